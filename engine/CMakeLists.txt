@@ -1,0 +1,11 @@
+add_library(saa_engine
+  config.cc
+  config_reader.cc
+  controller.cc
+  mixer.cc
+  pilot.cc
+  simulation.cc
+  vehicle.cc)
+add_library(saa::engine ALIAS saa_engine)
+target_include_directories(saa_engine PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(saa_engine PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE saa_warnings)

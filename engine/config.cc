@@ -1,0 +1,257 @@
+#include "engine/config.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <numeric>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/config_reader.h"
+
+namespace saa::engine {
+
+using nlohmann::json;
+using nlohmann::ordered_json;
+using namespace config_internal;
+
+std::size_t EditDistance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  std::iota(row.begin(), row.end(), std::size_t{0});
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+namespace {
+
+// A loop running at rate_hz must fire on whole dynamics steps.
+void CheckDividesDynamicsRate(ObjectReader& r, std::string_view key, double rate_hz, double dt_s) {
+  const double steps = 1.0 / (rate_hz * dt_s);
+  if (steps < 1.0 - 1e-9 || std::abs(steps - std::round(steps)) > 1e-6 * steps) {
+    r.Fail(key, rate_hz,
+           "must divide the dynamics rate 1/sim.dt_s = " + std::to_string(1.0 / dt_s) + " Hz into whole steps");
+  }
+}
+
+SimConfig ReadSim(ObjectReader r) {
+  SimConfig c;
+  r.Number("dt_s", c.dt_s, OpenBetween(0.0, 0.1));
+  r.Number("trace_rate_hz", c.trace_rate_hz, Gt(0.0));
+  r.Number("max_attitude_deg", c.max_attitude_deg, OpenBetween(0.0, 180.0));
+  r.Finish();
+  return c;
+}
+
+VehicleParams ReadVehicle(ObjectReader r) {
+  VehicleParams c;
+  r.Number("mass_kg", c.mass_kg, Gt(0.0));
+  r.Number("arm_length_m", c.arm_length_m, Gt(0.0));
+  r.Number("inertia_x_kgm2", c.inertia_x_kgm2, Gt(0.0));
+  r.Number("inertia_y_kgm2", c.inertia_y_kgm2, Gt(0.0));
+  r.Number("inertia_z_kgm2", c.inertia_z_kgm2, Gt(0.0));
+  r.Number("rotor_inertia_kgm2", c.rotor_inertia_kgm2, Ge(0.0));
+  r.Number("thrust_factor_ns2", c.thrust_factor_ns2, Gt(0.0));
+  r.Number("drag_factor_nms2", c.drag_factor_nms2, Gt(0.0));
+  r.Number("rotor_speed_min_radps", c.rotor_speed_min_radps, Ge(0.0));
+  r.Number("rotor_speed_max_radps", c.rotor_speed_max_radps, Gt(0.0));
+  r.Number("gravity_mps2", c.gravity_mps2, Gt(0.0));
+  r.Finish();
+  const double hover = HoverRotorSpeed(c);
+  if (c.rotor_speed_max_radps <= hover) {
+    r.Fail("rotor_speed_max_radps", c.rotor_speed_max_radps,
+           "must exceed the hover speed sqrt(m g / 4 b) = " + std::to_string(hover) + " rad/s");
+  }
+  if (c.rotor_speed_min_radps >= hover) {
+    r.Fail("rotor_speed_min_radps", c.rotor_speed_min_radps,
+           "must be below the hover speed sqrt(m g / 4 b) = " + std::to_string(hover) + " rad/s");
+  }
+  return c;
+}
+
+ControlConfig ReadControl(ObjectReader r, const SimConfig& sim) {
+  ControlConfig c;
+  r.Number("attitude_rate_hz", c.attitude_rate_hz, Gt(0.0));
+  r.Number("velocity_rate_hz", c.velocity_rate_hz, Gt(0.0));
+  r.Enum("attitude_frame", c.attitude_frame,
+         {{"desired_yaw", AttitudeFrame::kDesiredYaw}, {"actual_yaw", AttitudeFrame::kActualYaw}});
+  r.Number("k_roll", c.k_roll, Lt(0.0));
+  r.Number("k_pitch", c.k_pitch, Lt(0.0));
+  r.Number("k_yaw", c.k_yaw, Lt(0.0));
+  r.Number("w_roll", c.w_roll, Gt(0.0));
+  r.Number("w_pitch", c.w_pitch, Gt(0.0));
+  r.Number("w_yaw", c.w_yaw, Gt(0.0));
+  r.Number("k_vx", c.k_vx, Gt(0.0));
+  r.Number("k_vy", c.k_vy, Gt(0.0));
+  r.Number("k_z", c.k_z, Gt(0.0));
+  r.Number("k_vz", c.k_vz, Gt(0.0));
+  r.Number("max_tilt_deg", c.max_tilt_deg, OpenBetween(0.0, 60.0));
+  r.Number("thrust_min_ratio", c.thrust_min_ratio, OpenBetween(0.0, 1.0));
+  r.Number("thrust_max_ratio", c.thrust_max_ratio, Gt(1.0));
+  r.Number("yaw_hold_speed_mps", c.yaw_hold_speed_mps, Ge(0.0));
+  r.Finish();
+  CheckDividesDynamicsRate(r, "attitude_rate_hz", c.attitude_rate_hz, sim.dt_s);
+  CheckDividesDynamicsRate(r, "velocity_rate_hz", c.velocity_rate_hz, sim.dt_s);
+  return c;
+}
+
+ObjectConfig ReadObject(ObjectReader r) {
+  ObjectConfig c;
+  r.Vec2("position_m", c.position_m);
+  r.Vec2("velocity_mps", c.velocity_mps);
+  r.Number("radius_m", c.radius_m, Gt(0.0));
+  r.Finish();
+  return c;
+}
+
+PilotConfig ReadPilot(ObjectReader r) {
+  PilotConfig c;
+  r.Enum("model", c.model, {{"constant", PilotModel::kConstant}, {"schedule", PilotModel::kSchedule}});
+  if (c.model == PilotModel::kConstant) {
+    r.Vec2("velocity_mps", c.velocity_mps);
+  } else {
+    const json* steps = r.Find("steps");
+    if (!steps) r.Fail("steps", json(json::value_t::discarded), "required when model is \"schedule\"");
+    if (!steps->is_array() || steps->empty()) r.Fail("steps", *steps, "must be a non-empty array");
+    c.steps.clear();
+    for (std::size_t i = 0; i < steps->size(); ++i) {
+      ObjectReader s((*steps)[i], r.file(), r.Pointer("steps") + "/" + std::to_string(i));
+      PilotStep step;
+      s.Number("t_s", step.t_s, Ge(0.0));
+      s.Vec2("velocity_mps", step.velocity_mps);
+      s.Finish();
+      if (!c.steps.empty() && step.t_s < c.steps.back().t_s) {
+        FailAt(r.file(), s.Pointer("t_s"), step.t_s, "must not be earlier than the previous step's t_s");
+      }
+      c.steps.push_back(step);
+    }
+  }
+  r.Finish();
+  return c;
+}
+
+ScenarioConfig ReadScenario(ObjectReader r) {
+  ScenarioConfig c;
+  r.Number("duration_s", c.duration_s, Gt(0.0));
+  {
+    ObjectReader u = r.Child("uav");
+    u.Vec2("position_m", c.uav.position_m);
+    u.Number("altitude_m", c.uav.altitude_m, Gt(0.0));
+    u.Vec2("velocity_mps", c.uav.velocity_mps);
+    u.OptionalNumber("yaw_deg", c.uav.yaw_deg, Between(-360.0, 360.0));
+    u.Finish();
+  }
+  c.pilot = ReadPilot(r.Child("pilot"));
+  if (const json* objects = r.Find("objects")) {
+    if (!objects->is_array()) r.Fail("objects", *objects, "must be an array");
+    c.objects.clear();
+    for (std::size_t i = 0; i < objects->size(); ++i) {
+      c.objects.push_back(ReadObject(ObjectReader((*objects)[i], r.file(), r.Pointer("objects") + "/" + std::to_string(i))));
+    }
+  }
+  r.Finish();
+  return c;
+}
+
+ZonesConfig ReadZones(ObjectReader r) {
+  ZonesConfig c;
+  r.Number("gamma4_m", c.gamma4_m, Gt(0.0));
+  r.Number("gamma3_m", c.gamma3_m, Gt(0.0));
+  r.Number("gamma2_m", c.gamma2_m, Gt(0.0));
+  r.Number("gamma1_m", c.gamma1_m, Gt(0.0));
+  r.Number("ttc_threshold_s", c.ttc_threshold_s, Gt(0.0));
+  r.Finish();
+  // SPEC §5: 0 < γ4 < γ3 < γ2 ≤ γ1.
+  if (!(c.gamma3_m > c.gamma4_m)) r.Fail("gamma3_m", c.gamma3_m, "must be > gamma4_m = " + json(c.gamma4_m).dump());
+  if (!(c.gamma2_m > c.gamma3_m)) r.Fail("gamma2_m", c.gamma2_m, "must be > gamma3_m = " + json(c.gamma3_m).dump());
+  if (!(c.gamma1_m >= c.gamma2_m)) r.Fail("gamma1_m", c.gamma1_m, "must be >= gamma2_m = " + json(c.gamma2_m).dump());
+  return c;
+}
+
+nlohmann::ordered_json Vec2Json(const Eigen::Vector2d& v) { return {v.x(), v.y()}; }
+
+}  // namespace
+
+Config ConfigFromJson(const json& j, const std::string& file) {
+  ObjectReader r(j, file, "");
+  Config c;
+  // Free text, allowed at the top level only.
+  if (const json* d = r.Find("description"); d && !d->is_string()) r.Fail("description", *d, "must be a string");
+  c.sim = ReadSim(r.Child("sim"));
+  c.vehicle = ReadVehicle(r.Child("vehicle"));
+  c.control = ReadControl(r.Child("control"), c.sim);
+  c.scenario = ReadScenario(r.Child("scenario"));
+  c.zones = ReadZones(r.Child("zones"));
+  r.Finish();
+  return c;
+}
+
+Config LoadConfig(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(path + ": cannot open file");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  json j;
+  try {
+    j = json::parse(buffer.str());
+  } catch (const json::parse_error& e) {
+    throw ConfigError(path + ": invalid JSON: " + e.what());
+  }
+  return ConfigFromJson(j, path);
+}
+
+ordered_json ConfigToJson(const Config& c) {
+  ordered_json pilot = {{"model", c.scenario.pilot.model == PilotModel::kConstant ? "constant" : "schedule"}};
+  if (c.scenario.pilot.model == PilotModel::kConstant) {
+    pilot["velocity_mps"] = Vec2Json(c.scenario.pilot.velocity_mps);
+  } else {
+    pilot["steps"] = ordered_json::array();
+    for (const PilotStep& s : c.scenario.pilot.steps) {
+      pilot["steps"].push_back({{"t_s", s.t_s}, {"velocity_mps", Vec2Json(s.velocity_mps)}});
+    }
+  }
+  ordered_json objects = ordered_json::array();
+  for (const ObjectConfig& o : c.scenario.objects) {
+    objects.push_back({{"position_m", Vec2Json(o.position_m)}, {"velocity_mps", Vec2Json(o.velocity_mps)},
+                       {"radius_m", o.radius_m}});
+  }
+  const VehicleParams& v = c.vehicle;
+  const ControlConfig& k = c.control;
+  return {
+      {"sim", {{"dt_s", c.sim.dt_s}, {"trace_rate_hz", c.sim.trace_rate_hz}, {"max_attitude_deg", c.sim.max_attitude_deg}}},
+      {"vehicle",
+       {{"mass_kg", v.mass_kg}, {"arm_length_m", v.arm_length_m}, {"inertia_x_kgm2", v.inertia_x_kgm2},
+        {"inertia_y_kgm2", v.inertia_y_kgm2}, {"inertia_z_kgm2", v.inertia_z_kgm2},
+        {"rotor_inertia_kgm2", v.rotor_inertia_kgm2}, {"thrust_factor_ns2", v.thrust_factor_ns2},
+        {"drag_factor_nms2", v.drag_factor_nms2}, {"rotor_speed_min_radps", v.rotor_speed_min_radps},
+        {"rotor_speed_max_radps", v.rotor_speed_max_radps}, {"gravity_mps2", v.gravity_mps2}}},
+      {"control",
+       {{"attitude_rate_hz", k.attitude_rate_hz}, {"velocity_rate_hz", k.velocity_rate_hz},
+        {"attitude_frame", std::string(ToString(k.attitude_frame))}, {"k_roll", k.k_roll}, {"k_pitch", k.k_pitch},
+        {"k_yaw", k.k_yaw}, {"w_roll", k.w_roll}, {"w_pitch", k.w_pitch}, {"w_yaw", k.w_yaw}, {"k_vx", k.k_vx},
+        {"k_vy", k.k_vy}, {"k_z", k.k_z}, {"k_vz", k.k_vz}, {"max_tilt_deg", k.max_tilt_deg},
+        {"thrust_min_ratio", k.thrust_min_ratio}, {"thrust_max_ratio", k.thrust_max_ratio},
+        {"yaw_hold_speed_mps", k.yaw_hold_speed_mps}}},
+      {"scenario",
+       {{"duration_s", c.scenario.duration_s},
+        {"uav",
+         {{"position_m", Vec2Json(c.scenario.uav.position_m)}, {"altitude_m", c.scenario.uav.altitude_m},
+          {"velocity_mps", Vec2Json(c.scenario.uav.velocity_mps)},
+          {"yaw_deg", c.scenario.uav.yaw_deg ? ordered_json(*c.scenario.uav.yaw_deg) : ordered_json(nullptr)}}},
+        {"pilot", pilot},
+        {"objects", objects}}},
+      {"zones",
+       {{"gamma4_m", c.zones.gamma4_m}, {"gamma3_m", c.zones.gamma3_m}, {"gamma2_m", c.zones.gamma2_m},
+        {"gamma1_m", c.zones.gamma1_m}, {"ttc_threshold_s", c.zones.ttc_threshold_s}}},
+  };
+}
+
+}  // namespace saa::engine

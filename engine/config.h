@@ -1,0 +1,56 @@
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "engine/controller.h"
+#include "engine/scenario.h"
+#include "engine/vehicle.h"
+
+namespace saa::engine {
+
+/// Simulation-loop settings.
+struct SimConfig {
+  double dt_s = 1e-3;               ///< fixed RK4 step; loop rates must divide 1/dt_s
+  double trace_rate_hz = 100.0;     ///< trace rows per second (rounded to whole steps)
+  double max_attitude_deg = 80.0;   ///< |φ| or |θ| beyond this ends the run as diverged
+
+  bool operator==(const SimConfig&) const = default;
+};
+
+/// Everything one simulation needs. Every member has a default; the defaults together are the
+/// paper's Section VI scenario with the OS4 vehicle.
+struct Config {
+  SimConfig sim;
+  VehicleParams vehicle;
+  ControlConfig control;
+  ScenarioConfig scenario;
+  ZonesConfig zones;
+
+  bool operator==(const Config&) const = default;
+};
+
+/// A config that breaks a rule. what(): "FILE: /json/pointer = VALUE: rule".
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// JSON → Config. `file` names the source in messages. Unknown keys, wrong types, out-of-range
+/// values and inconsistent combinations throw ConfigError before anything runs.
+Config ConfigFromJson(const nlohmann::json& j, const std::string& file);
+
+/// Reads and parses a config file (see ConfigFromJson); unreadable or malformed JSON also
+/// throws ConfigError.
+Config LoadConfig(const std::string& path);
+
+/// The complete config as JSON in reading order, every knob present;
+/// ConfigFromJson(ConfigToJson(c)) == c.
+nlohmann::ordered_json ConfigToJson(const Config& c);
+
+/// Levenshtein distance, for "did you mean" suggestions.
+std::size_t EditDistance(std::string_view a, std::string_view b);
+
+}  // namespace saa::engine

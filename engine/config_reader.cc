@@ -1,0 +1,128 @@
+#include "engine/config_reader.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+namespace saa::engine::config_internal {
+namespace {
+
+std::string FormatNumber(double v) {
+  std::ostringstream s;
+  s.precision(12);
+  s << v;
+  return s.str();
+}
+
+const nlohmann::json& EmptyObject() {
+  static const nlohmann::json kEmpty = nlohmann::json::object();
+  return kEmpty;
+}
+
+}  // namespace
+
+bool Rule::Holds(double v) const {
+  if (!std::isfinite(v)) return false;
+  const bool lo_ok = lo_open ? v > lo : v >= lo;
+  const bool hi_ok = hi_open ? v < hi : v <= hi;
+  return lo_ok && hi_ok;
+}
+
+std::string Rule::Describe() const {
+  const bool has_lo = std::isfinite(lo), has_hi = std::isfinite(hi);
+  if (has_lo && has_hi) {
+    return "must be in " + std::string(lo_open ? "(" : "[") + FormatNumber(lo) + ", " + FormatNumber(hi) +
+           (hi_open ? ")" : "]");
+  }
+  if (has_lo) return std::string("must be ") + (lo_open ? "> " : ">= ") + FormatNumber(lo);
+  if (has_hi) return std::string("must be ") + (hi_open ? "< " : "<= ") + FormatNumber(hi);
+  return "must be a finite number";
+}
+
+std::string JoinPointer(const std::string& pointer, std::string_view key) {
+  std::string out = pointer + "/";
+  for (char c : key) {  // RFC 6901 escaping
+    if (c == '~') out += "~0";
+    else if (c == '/') out += "~1";
+    else out += c;
+  }
+  return out;
+}
+
+void FailAt(const std::string& file, const std::string& pointer, const nlohmann::json& value,
+            const std::string& rule) {
+  std::string where = file + ": " + (pointer.empty() ? "/" : pointer);
+  if (!value.is_discarded()) where += " = " + value.dump();
+  throw ConfigError(where + ": " + rule);
+}
+
+ObjectReader::ObjectReader(const nlohmann::json& j, const std::string& file, std::string pointer)
+    : j_(j), file_(file), pointer_(std::move(pointer)) {
+  if (!j_.is_object()) FailAt(file_, pointer_, j_, "must be an object");
+}
+
+const nlohmann::json* ObjectReader::Find(std::string_view key) {
+  known_.emplace_back(key);
+  const auto it = j_.find(key);
+  return it == j_.end() ? nullptr : &*it;
+}
+
+void ObjectReader::Fail(std::string_view key, const nlohmann::json& value, const std::string& rule) const {
+  FailAt(file_, Pointer(key), value, rule);
+}
+
+void ObjectReader::Number(std::string_view key, double& v, Rule rule) {
+  const nlohmann::json* x = Find(key);
+  if (!x) return;
+  if (!x->is_number()) Fail(key, *x, "must be a number");
+  const double d = x->get<double>();
+  if (!rule.Holds(d)) Fail(key, *x, rule.Describe());
+  v = d;
+}
+
+void ObjectReader::OptionalNumber(std::string_view key, std::optional<double>& v, Rule rule) {
+  const nlohmann::json* x = Find(key);
+  if (!x) return;
+  if (x->is_null()) {
+    v.reset();
+    return;
+  }
+  if (!x->is_number()) Fail(key, *x, "must be a number or null");
+  const double d = x->get<double>();
+  if (!rule.Holds(d)) Fail(key, *x, rule.Describe());
+  v = d;
+}
+
+void ObjectReader::Vec2(std::string_view key, Eigen::Vector2d& v) {
+  const nlohmann::json* x = Find(key);
+  if (!x) return;
+  if (!x->is_array() || x->size() != 2 || !(*x)[0].is_number() || !(*x)[1].is_number()) {
+    Fail(key, *x, "must be an array of two numbers [x, y]");
+  }
+  const Eigen::Vector2d d((*x)[0].get<double>(), (*x)[1].get<double>());
+  if (!d.allFinite()) Fail(key, *x, "must be finite");
+  v = d;
+}
+
+ObjectReader ObjectReader::Child(std::string_view key) {
+  const nlohmann::json* x = Find(key);
+  return ObjectReader(x ? *x : EmptyObject(), file_, Pointer(key));
+}
+
+void ObjectReader::Finish() const {
+  for (const auto& [key, value] : j_.items()) {
+    if (std::find(known_.begin(), known_.end(), key) != known_.end()) continue;
+    std::string nearest;
+    std::size_t best = std::string::npos;
+    std::string all;
+    for (const std::string& k : known_) {
+      if (const std::size_t d = EditDistance(key, k); d < best) best = d, nearest = k;
+      all += (all.empty() ? "" : ", ") + k;
+    }
+    std::string msg = "unknown key";
+    if (!nearest.empty()) msg += "; did you mean \"" + nearest + "\"? (known here: " + all + ")";
+    FailAt(file_, Pointer(key), nlohmann::json(nlohmann::json::value_t::discarded), msg);
+  }
+}
+
+}  // namespace saa::engine::config_internal

@@ -1,0 +1,74 @@
+#include "engine/controller.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "engine/angles.h"
+
+namespace saa::engine {
+
+std::string_view ToString(AttitudeFrame f) {
+  return f == AttitudeFrame::kDesiredYaw ? "desired_yaw" : "actual_yaw";
+}
+
+AttitudeSetpoint VelocityController::Update(const StateVector& x, const VelocityCommand& cmd) {
+  using namespace state;
+  flags_ = {};
+  const double g = p_.gravity_mps2;
+  const double max_tilt = DegToRad(c_.max_tilt_deg);
+
+  // Eq. 11: P on horizontal velocity, PD on altitude.
+  Eigen::Vector2d accel(c_.k_vx * (cmd.velocity_mps.x() - x[kVx]), c_.k_vy * (cmd.velocity_mps.y() - x[kVy]));
+  const double accel_vertical = c_.k_z * (cmd.z_m - x[kZ]) - c_.k_vz * x[kVz];
+  // SPEC §3: |ũ_1, ũ_2| ≤ g tan φ_max, direction kept.
+  const double accel_max = g * std::tan(max_tilt);
+  if (const double n = accel.norm(); n > accel_max) {
+    accel *= accel_max / n;
+    flags_.accel_limited = true;
+  }
+
+  // Eq. 12, forward-facing flight; hold the yaw when the command gives no direction.
+  if (cmd.velocity_mps.norm() > c_.yaw_hold_speed_mps) {
+    held_yaw_rad_ = std::atan2(cmd.velocity_mps.y(), cmd.velocity_mps.x());
+  }
+  const double yaw_d = held_yaw_rad_;
+
+  // Eq. 16 as SPEC corrects it: u_1 = m (g − ũ_3), bounded so Eq. 17 never divides by ~0.
+  double thrust = p_.mass_kg * (g - accel_vertical);
+  const double weight = p_.mass_kg * g;
+  const double thrust_clamped = std::clamp(thrust, c_.thrust_min_ratio * weight, c_.thrust_max_ratio * weight);
+  if (thrust_clamped != thrust) flags_.thrust_limited = true;
+  thrust = thrust_clamped;
+
+  // Eq. 14: α, β from the desired yaw (paper) or from the yaw actually flown.
+  const double frame_yaw = c_.attitude_frame == AttitudeFrame::kDesiredYaw ? yaw_d : x[kYaw];
+  const double alpha = std::cos(frame_yaw), beta = std::sin(frame_yaw);
+  // Eq. 17: the 2×2 system has determinant (u_1/m)², so its inverse is explicit.
+  const double a = thrust / p_.mass_kg;
+  double roll_d = (-beta * accel.x() + alpha * accel.y()) / a;
+  double pitch_d = (-alpha * accel.x() - beta * accel.y()) / a;
+  if (std::abs(roll_d) > max_tilt || std::abs(pitch_d) > max_tilt) {
+    roll_d = std::clamp(roll_d, -max_tilt, max_tilt);
+    pitch_d = std::clamp(pitch_d, -max_tilt, max_tilt);
+    flags_.tilt_limited = true;
+  }
+  return {roll_d, pitch_d, yaw_d, thrust};
+}
+
+Inputs AttitudeControl(const ControlConfig& c, const VehicleParams& p, const StateVector& x,
+                       const AttitudeSetpoint& sp) {
+  using namespace state;
+  const double ix = p.inertia_x_kgm2, iy = p.inertia_y_kgm2, iz = p.inertia_z_kgm2;
+  const double i1 = (iy - iz) / ix, i2 = (iz - ix) / iy, i3 = (ix - iy) / iz;
+  const double pr = x[kRollRate], qr = x[kPitchRate], rr = x[kYawRate];
+  // Eq. 8, then Eq. 7 with u*_j = w_j (x_jd − x_j).
+  const double f2 = (ix / p.arm_length_m) * (c.k_roll * pr - qr * rr * i1);
+  const double f3 = (iy / p.arm_length_m) * (c.k_pitch * qr - pr * rr * i2);
+  const double f4 = iz * (c.k_yaw * rr - pr * qr * i3);
+  return {sp.thrust_n,
+          f2 + c.w_roll * (sp.roll_rad - x[kRoll]),
+          f3 + c.w_pitch * (sp.pitch_rad - x[kPitch]),
+          f4 + c.w_yaw * WrapAngle(sp.yaw_rad - x[kYaw])};
+}
+
+}  // namespace saa::engine

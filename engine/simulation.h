@@ -1,0 +1,109 @@
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <string_view>
+#include <vector>
+
+#include "engine/config.h"
+#include "engine/controller.h"
+#include "engine/mixer.h"
+#include "engine/vehicle.h"
+
+namespace saa::engine {
+
+/// Why a run ended before its duration. A diverged run is an outcome, not a crash.
+enum class Divergence {
+  kNone,
+  kNonFiniteState,   ///< NaN or infinity in the state
+  kAttitudeLimit,    ///< |roll| or |pitch| beyond sim.max_attitude_deg: the vehicle tumbled
+};
+std::string_view ToString(Divergence d);
+
+/// Ground-truth metrics of one object over a run.
+struct ObjectMetrics {
+  double min_rd_m = std::numeric_limits<double>::infinity();
+  double t_min_rd_s = 0.0;
+  double first_collision_s = std::numeric_limits<double>::quiet_NaN();  ///< NaN: never R_d < 0
+
+  bool collided() const { return !std::isnan(first_collision_s); }
+};
+
+/// How often each limit was active: velocity-loop updates resp. attitude-loop updates.
+struct SaturationCounts {
+  std::int64_t velocity_updates = 0;
+  std::int64_t accel_limited = 0;
+  std::int64_t tilt_limited = 0;
+  std::int64_t thrust_limited = 0;
+  std::int64_t attitude_updates = 0;
+  std::int64_t mixer_yaw_reduced = 0;
+  std::int64_t mixer_thrust_clipped = 0;
+  std::int64_t mixer_roll_pitch_reduced = 0;
+};
+
+/// Ground-truth metrics of a run (always from ground truth, never from tracks: SPEC §5).
+struct RunMetrics {
+  std::vector<ObjectMetrics> objects;
+  double min_rd_m = std::numeric_limits<double>::infinity();
+  double max_speed_mps = 0.0;  ///< max horizontal speed ‖v_xy‖
+  double t_max_speed_s = 0.0;
+  double max_tilt_rad = 0.0;   ///< max of |roll|, |pitch|
+  double max_altitude_error_m = 0.0;
+  SaturationCounts saturation;
+  Divergence divergence = Divergence::kNone;
+  double end_time_s = 0.0;
+
+  bool collision() const;
+  double first_collision_s() const;  ///< earliest over objects, NaN if none
+};
+
+/// The closed loop of one encounter: pilot → velocity loop → attitude loop → mixer → RK4.
+/// Construct (allocates), then Step() until done(); Step() does not allocate.
+class Simulation {
+ public:
+  explicit Simulation(const Config& config);
+
+  /// Advances one dynamics step of sim.dt_s. No-op once done().
+  void Step();
+  /// Runs Step() until done().
+  void Run();
+  bool done() const { return done_; }
+
+  std::int64_t step_index() const { return step_; }
+  double time_s() const { return static_cast<double>(step_) * config_.sim.dt_s; }
+  const StateVector& state() const { return x_; }
+  const Allocation& allocation() const { return allocation_; }
+  const VelocityCommand& command() const { return command_; }
+  const AttitudeSetpoint& setpoint() const { return setpoint_; }
+  const VelocityLoopFlags& velocity_flags() const { return velocity_.flags(); }
+  /// R_d of each object at time_s(), config order.
+  const std::vector<double>& rd_m() const { return rd_m_; }
+  const RunMetrics& metrics() const { return metrics_; }
+  const Config& config() const { return config_; }
+
+ private:
+  void Observe();
+
+  Config config_;
+  std::int64_t total_steps_;
+  std::int64_t velocity_period_;
+  std::int64_t attitude_period_;
+  VelocityController velocity_;
+  StateVector x_;
+  Allocation allocation_;
+  VelocityCommand command_;
+  AttitudeSetpoint setpoint_;
+  std::vector<double> rd_m_;
+  RunMetrics metrics_;
+  std::int64_t step_ = 0;
+  bool done_ = false;
+};
+
+/// Initial heading in radians per UavInit::yaw_deg's rule.
+double InitialYaw(const ScenarioConfig& s);
+
+/// The state at t = 0: level, at the start altitude and velocity, body rates zero.
+StateVector InitialState(const ScenarioConfig& s);
+
+}  // namespace saa::engine

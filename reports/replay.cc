@@ -1,0 +1,131 @@
+#include "reports/replay.h"
+
+#include <cmath>
+#include <cstdio>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/angles.h"
+
+namespace saa::reports {
+
+using engine::RunMetrics;
+using json = nlohmann::ordered_json;
+
+std::string ToolVersion() { return SAA_VERSION; }
+
+namespace {
+
+json NumberOrNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+void AppendNumber(std::string& out, double v) {
+  char buf[32];
+  const int n = std::snprintf(buf, sizeof buf, ",%.9g", v);
+  out.append(buf, static_cast<std::size_t>(n));
+}
+
+}  // namespace
+
+TraceRecorder::TraceRecorder(const engine::Config& config) {
+  csv_ =
+      "t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,"
+      "rotor1_radps,rotor2_radps,rotor3_radps,rotor4_radps,"
+      "cmd_vx_mps,cmd_vy_mps,cmd_z_m,roll_d_rad,pitch_d_rad,yaw_d_rad,thrust_n,"
+      "accel_limited,tilt_limited,thrust_limited,mixer_yaw_reduced,mixer_thrust_clipped";
+  for (std::size_t i = 1; i <= config.scenario.objects.size(); ++i) csv_ += ",rd" + std::to_string(i) + "_m";
+  csv_ += '\n';
+}
+
+void TraceRecorder::Record(const engine::Simulation& sim) {
+  char buf[32];
+  csv_.append(buf, static_cast<std::size_t>(std::snprintf(buf, sizeof buf, "%.6f", sim.time_s())));
+  const engine::StateVector& x = sim.state();
+  for (int i = 0; i < 12; ++i) AppendNumber(csv_, i == engine::state::kYaw ? engine::WrapAngle(x[i]) : x[i]);
+  for (int i = 0; i < 4; ++i) AppendNumber(csv_, sim.allocation().rotor_speeds_radps[i]);
+  const engine::VelocityCommand& c = sim.command();
+  const engine::AttitudeSetpoint& sp = sim.setpoint();
+  for (double v : {c.velocity_mps.x(), c.velocity_mps.y(), c.z_m, sp.roll_rad, sp.pitch_rad, sp.yaw_rad, sp.thrust_n}) {
+    AppendNumber(csv_, v);
+  }
+  const engine::VelocityLoopFlags& f = sim.velocity_flags();
+  for (bool b : {f.accel_limited, f.tilt_limited, f.thrust_limited, sim.allocation().yaw_reduced,
+                 sim.allocation().thrust_clipped}) {
+    csv_ += b ? ",1" : ",0";
+  }
+  for (double rd : sim.rd_m()) AppendNumber(csv_, rd);
+  csv_ += '\n';
+  ++rows_;
+}
+
+RunMetrics RunReplay(const engine::Config& config, TraceRecorder* trace) {
+  engine::Simulation sim(config);
+  const std::int64_t period = std::max<std::int64_t>(1, std::llround(1.0 / (config.sim.trace_rate_hz * config.sim.dt_s)));
+  if (trace) trace->Record(sim);
+  while (!sim.done()) {
+    sim.Step();
+    if (trace && (sim.step_index() % period == 0 || sim.done())) trace->Record(sim);
+  }
+  return sim.metrics();
+}
+
+json ReplaySummaryJson(const engine::Config& config, const RunMetrics& m) {
+  json objects = json::array();
+  for (const engine::ObjectMetrics& o : m.objects) {
+    objects.push_back({{"min_rd_m", NumberOrNull(o.min_rd_m)},
+                       {"t_min_rd_s", o.t_min_rd_s},
+                       {"collision", o.collided()},
+                       {"first_collision_s", NumberOrNull(o.first_collision_s)}});
+  }
+  const engine::SaturationCounts& s = m.saturation;
+  return {
+      {"schema", "saa.replay"},
+      {"version", 1},
+      {"tool_version", ToolVersion()},
+      {"collision", m.collision()},
+      {"first_collision_s", NumberOrNull(m.first_collision_s())},
+      {"min_rd_m", NumberOrNull(m.min_rd_m)},
+      {"max_speed_mps", m.max_speed_mps},
+      {"t_max_speed_s", m.t_max_speed_s},
+      {"max_tilt_deg", engine::RadToDeg(m.max_tilt_rad)},
+      {"max_altitude_error_m", m.max_altitude_error_m},
+      {"diverged", m.divergence != engine::Divergence::kNone},
+      {"divergence", std::string(engine::ToString(m.divergence))},
+      {"end_time_s", m.end_time_s},
+      {"objects", objects},
+      {"saturation",
+       {{"velocity_updates", s.velocity_updates}, {"accel_limited", s.accel_limited},
+        {"tilt_limited", s.tilt_limited}, {"thrust_limited", s.thrust_limited},
+        {"attitude_updates", s.attitude_updates}, {"mixer_yaw_reduced", s.mixer_yaw_reduced},
+        {"mixer_thrust_clipped", s.mixer_thrust_clipped}, {"mixer_roll_pitch_reduced", s.mixer_roll_pitch_reduced}}},
+      {"config", engine::ConfigToJson(config)},
+  };
+}
+
+std::string ReplaySummaryText(const engine::Config& config, const RunMetrics& m) {
+  std::string out;
+  char line[256];
+  const auto add = [&](int n) { out.append(line, static_cast<std::size_t>(n)); };
+  add(std::snprintf(line, sizeof line, "simulated %.3f s of %.3f s, dt %.3g ms, %zu object(s), avoider none\n",
+                    m.end_time_s, config.scenario.duration_s, config.sim.dt_s * 1e3, m.objects.size()));
+  for (std::size_t i = 0; i < m.objects.size(); ++i) {
+    const engine::ObjectMetrics& o = m.objects[i];
+    add(std::snprintf(line, sizeof line, "  object %zu: min R_d %+8.3f m at t = %7.3f s", i + 1, o.min_rd_m,
+                      o.t_min_rd_s));
+    if (o.collided()) add(std::snprintf(line, sizeof line, "   COLLISION from t = %.3f s", o.first_collision_s));
+    out += '\n';
+  }
+  if (m.collision()) {
+    add(std::snprintf(line, sizeof line, "collision: yes, first at t = %.3f s\n", m.first_collision_s()));
+  } else {
+    out += "collision: no\n";
+  }
+  add(std::snprintf(line, sizeof line, "max horizontal speed: %.3f m/s at t = %.3f s; max tilt %.1f deg; max altitude error %.3f m\n",
+                    m.max_speed_mps, m.t_max_speed_s, engine::RadToDeg(m.max_tilt_rad), m.max_altitude_error_m));
+  if (m.divergence != engine::Divergence::kNone) {
+    add(std::snprintf(line, sizeof line, "DIVERGED at t = %.3f s: %s\n", m.end_time_s,
+                      std::string(engine::ToString(m.divergence)).c_str()));
+  }
+  return out;
+}
+
+}  // namespace saa::reports

@@ -1,0 +1,40 @@
+#pragma once
+
+#include <string>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "engine/config.h"
+#include "engine/simulation.h"
+
+namespace saa::reports {
+
+/// The tool's version, as in the report files.
+std::string ToolVersion();
+
+/// Collects CSV trace rows while a simulation runs. Columns: time, position, velocity, Euler
+/// angles, rotor speeds, commanded velocity and altitude, limit flags, R_d per object.
+class TraceRecorder {
+ public:
+  explicit TraceRecorder(const engine::Config& config);
+  /// Appends one row for the simulation's current step.
+  void Record(const engine::Simulation& sim);
+  const std::string& csv() const { return csv_; }
+  std::size_t rows() const { return rows_; }
+
+ private:
+  std::string csv_;
+  std::size_t rows_ = 0;
+};
+
+/// Runs the scenario for its duration with the pilot's command passed straight through.
+/// With `trace`, records a row every 1/sim.trace_rate_hz (rounded to whole steps) and at the end.
+engine::RunMetrics RunReplay(const engine::Config& config, TraceRecorder* trace = nullptr);
+
+/// The replay summary document ("schema": "saa.replay", "version": 1).
+nlohmann::ordered_json ReplaySummaryJson(const engine::Config& config, const engine::RunMetrics& m);
+
+/// A few lines for a person: min R_d per object and when, collision, max speed, divergence.
+std::string ReplaySummaryText(const engine::Config& config, const engine::RunMetrics& m);
+
+}  // namespace saa::reports
