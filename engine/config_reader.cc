@@ -68,7 +68,9 @@ const nlohmann::json* ObjectReader::Find(std::string_view key) {
 }
 
 void ObjectReader::Fail(std::string_view key, const nlohmann::json& value, const std::string& rule) const {
-  FailAt(file_, Pointer(key), value, rule);
+  // Echo the value as the file spells it, when the key is in the file.
+  const auto it = j_.find(key);
+  FailAt(file_, Pointer(key), it != j_.end() ? *it : value, rule);
 }
 
 void ObjectReader::Number(std::string_view key, double& v, Rule rule) {

@@ -54,6 +54,7 @@ class ObjectReader {
 
   std::string Pointer(std::string_view key) const { return JoinPointer(pointer_, key); }
   const std::string& file() const { return file_; }
+  /// Throws ConfigError for `key`, quoting the file's value (else `value`) and the rule.
   [[noreturn]] void Fail(std::string_view key, const nlohmann::json& value, const std::string& rule) const;
 
  private:

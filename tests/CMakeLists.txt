@@ -1,1 +1,25 @@
+include(GoogleTest)
 
+# saa_test(NAME SOURCES... [LIBS ...] [LABELS ...]): one gtest binary, its tests discovered.
+function(saa_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main saa_warnings)
+  target_compile_definitions(${name} PRIVATE SAA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  set(labels ${ARG_LABELS})
+  if(NOT labels)
+    set(labels unit)
+  endif()
+  gtest_discover_tests(${name} PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+endfunction()
+
+saa_test(engine_test
+  SOURCES engine/vehicle_test.cc engine/mixer_test.cc engine/controller_test.cc engine/flight_test.cc
+          engine/config_test.cc
+  LIBS saa::engine)
+saa_test(engine_allocation_test SOURCES engine/allocation_free_test.cc LIBS saa::engine)
+saa_test(reports_test SOURCES reports/replay_test.cc LIBS saa::reports)
+saa_test(cli_test SOURCES cli/saa_cli_test.cc LIBS nlohmann_json::nlohmann_json LABELS cli)
+target_compile_definitions(cli_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
+add_dependencies(cli_test saa)

@@ -1,0 +1,136 @@
+// End-to-end tests of the saa binary: exit codes, messages, and the files it writes.
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace {
+
+struct Result {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr together
+};
+
+Result Saa(const std::string& args) {
+  const std::string cmd = std::string(SAA_BINARY) + " " + args + " 2>&1";
+  Result r;
+  FILE* pipe = popen(cmd.c_str(), "r");
+  if (!pipe) return r;
+  char buf[4096];
+  while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe)) r.output.append(buf, n);
+  const int status = pclose(pipe);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string WriteTemp(const std::string& name, const std::string& content) {
+  const std::string path = ::testing::TempDir() + "/" + name;
+  std::ofstream(path) << content;
+  return path;
+}
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+TEST(SaaCli, ReplayOfPaperScenarioReportsTheCollisionAndWritesFiles) {
+  const std::string trace = ::testing::TempDir() + "/trace.csv", summary = ::testing::TempDir() + "/summary.json";
+  std::remove(trace.c_str());
+  std::remove(summary.c_str());
+  const Result r = Saa(std::string("replay ") + SAA_SOURCE_DIR "/configs/paper_two_objects.json --trace " + trace +
+                       " --json " + summary);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("collision: yes, first at t = 7.50"), std::string::npos) << r.output;
+
+  const nlohmann::json j = nlohmann::json::parse(Slurp(summary));
+  EXPECT_EQ(j["schema"], "saa.replay");
+  EXPECT_EQ(j["collision"], true);
+  EXPECT_LT(j["min_rd_m"].get<double>(), 0.0);
+  EXPECT_NEAR(j["max_speed_mps"].get<double>(), 1.0, 1e-6);
+  ASSERT_EQ(j["objects"].size(), 2u);
+  EXPECT_NEAR(j["objects"][0]["t_min_rd_s"].get<double>(), 7.647, 0.002);
+  EXPECT_GT(j["objects"][1]["min_rd_m"].get<double>(), 15.0);
+  EXPECT_EQ(j["config"]["scenario"]["objects"].size(), 2u);
+
+  const std::string csv = Slurp(trace);
+  std::istringstream lines(csv);
+  std::string header, first, line, last;
+  std::getline(lines, header);
+  std::getline(lines, first);
+  int rows = 1;
+  while (std::getline(lines, line)) last = line, ++rows;
+  EXPECT_EQ(rows, 3001);  // 30 s at 100 Hz, both ends included
+  EXPECT_EQ(header.rfind("t_s,x_m,y_m,z_m,vx_mps", 0), 0u);
+  EXPECT_NE(header.find(",rd1_m,rd2_m"), std::string::npos);
+  EXPECT_EQ(first.rfind("0.000000,", 0), 0u);
+  EXPECT_EQ(last.rfind("30.000000,", 0), 0u);
+}
+
+TEST(SaaCli, ReplayWithoutConfigRunsTheBuiltInDefault) {
+  const Result r = Saa("replay");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("built-in default"), std::string::npos);
+  EXPECT_NE(r.output.find("COLLISION"), std::string::npos);
+}
+
+TEST(SaaCli, BadConfigsExitWithCode2AndNameTheJsonPath) {
+  const struct {
+    const char* json;
+    const char* expected;
+  } cases[] = {
+      {R"({"scenario": {"duraton_s": 30}})", "/scenario/duraton_s: unknown key; did you mean \"duration_s\"?"},
+      {R"({"scenario": {"duration_s": "long"}})", "/scenario/duration_s = \"long\": must be a number"},
+      {R"({"zones": {"gamma3_m": 40}})", "/zones/gamma2_m = 21.5: must be > gamma3_m = 40"},
+      {R"({"scenario": {"objects": [{"radius_m": -2}]}})", "/scenario/objects/0/radius_m = -2: must be > 0"},
+      {R"({"zones": )", "invalid JSON"},
+  };
+  int i = 0;
+  for (const auto& c : cases) {
+    const std::string path = WriteTemp("bad" + std::to_string(i++) + ".json", c.json);
+    for (const std::string verb : {"validate ", "replay "}) {
+      const Result r = Saa(verb + path);
+      EXPECT_EQ(r.exit_code, 2) << verb << c.json << "\n" << r.output;
+      EXPECT_NE(r.output.find(path + ": "), std::string::npos) << r.output;
+      EXPECT_NE(r.output.find(c.expected), std::string::npos) << r.output;
+      EXPECT_EQ(r.output.find("simulated"), std::string::npos) << "work was done before the error";
+    }
+  }
+}
+
+TEST(SaaCli, ValidateAcceptsGoodConfigs) {
+  const Result r = Saa(std::string("validate ") + SAA_SOURCE_DIR "/configs/paper_two_objects.json");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find(": ok"), std::string::npos);
+}
+
+TEST(SaaCli, DefaultsPrintsACompleteConfigThatValidates) {
+  const Result r = Saa("defaults");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(r.output);
+  for (const char* section : {"sim", "vehicle", "control", "scenario", "zones"}) EXPECT_TRUE(j.contains(section)) << section;
+  EXPECT_EQ(j["zones"]["gamma3_m"], 11.5);
+  const Result v = Saa("validate " + WriteTemp("defaults.json", r.output));
+  EXPECT_EQ(v.exit_code, 0) << v.output;
+}
+
+TEST(SaaCli, UsageErrorsExitWithCode2) {
+  EXPECT_EQ(Saa("").exit_code, 2);
+  EXPECT_EQ(Saa("fly").exit_code, 2);
+  EXPECT_EQ(Saa("replay /nonexistent/config.json").exit_code, 2);
+  EXPECT_EQ(Saa("--help").exit_code, 0);
+}
+
+TEST(SaaCli, UnwritableOutputIsARunTimeFailure) {
+  const Result r = Saa("replay --json /nonexistent-dir/summary.json");
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("/nonexistent-dir/summary.json"), std::string::npos) << r.output;
+}
+
+}  // namespace
