@@ -1,1 +1,2 @@
-
+add_executable(engine_bench engine_bench.cc)
+target_link_libraries(engine_bench PRIVATE saa::engine benchmark::benchmark saa_warnings)

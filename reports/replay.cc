@@ -28,7 +28,8 @@ void AppendNumber(std::string& out, double v) {
 
 TraceRecorder::TraceRecorder(const engine::Config& config) {
   csv_ =
-      "t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,"
+      "t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,roll_rate_radps,pitch_rate_radps,"
+      "yaw_rate_radps,"
       "rotor1_radps,rotor2_radps,rotor3_radps,rotor4_radps,"
       "cmd_vx_mps,cmd_vy_mps,cmd_z_m,roll_d_rad,pitch_d_rad,yaw_d_rad,thrust_n,"
       "accel_limited,tilt_limited,thrust_limited,mixer_yaw_reduced,mixer_thrust_clipped";

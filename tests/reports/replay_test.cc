@@ -1,5 +1,6 @@
 #include "reports/replay.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -38,7 +39,12 @@ TEST(Replay, TraceRowsMatchTheSimulationAtTheirTimes) {
   // Row at t = 7.5 s: object 1's R_d column is ~0 (the collision instant).
   std::istringstream lines(trace.csv());
   std::string line;
+  std::getline(lines, line);
+  const auto fields = [](const std::string& l) { return std::count(l.begin(), l.end(), ',') + 1; };
+  const auto header_fields = fields(line);
+  EXPECT_EQ(header_fields, 1 + 12 + 4 + 7 + 5 + 2);  // time, state, rotors, command/setpoint, flags, R_d
   while (std::getline(lines, line)) {
+    ASSERT_EQ(fields(line), header_fields) << line;
     if (line.rfind("7.500000,", 0) != 0) continue;
     const double rd1 = std::stod(line.substr(line.find_last_of(',', line.find_last_of(',') - 1) + 1));
     EXPECT_NEAR(rd1, 0.0, 2e-3);
