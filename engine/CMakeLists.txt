@@ -2,10 +2,14 @@ add_library(saa_engine
   config.cc
   config_reader.cc
   controller.cc
+  detection.cc
+  lidar.cc
   mixer.cc
+  perception.cc
   pilot.cc
   simulation.cc
+  tracker.cc
   vehicle.cc)
 add_library(saa::engine ALIAS saa_engine)
 target_include_directories(saa_engine PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(saa_engine PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE saa_warnings)
+target_link_libraries(saa_engine PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json Random123::Random123 PRIVATE saa_warnings)

@@ -47,6 +47,8 @@ SimConfig ReadSim(ObjectReader r) {
   r.Number("dt_s", c.dt_s, OpenBetween(0.0, 0.1));
   r.Number("trace_rate_hz", c.trace_rate_hz, Gt(0.0));
   r.Number("max_attitude_deg", c.max_attitude_deg, OpenBetween(0.0, 180.0));
+  r.Unsigned("seed", c.seed);
+  r.Unsigned("encounter", c.encounter);
   r.Finish();
   return c;
 }
@@ -176,7 +178,59 @@ ZonesConfig ReadZones(ObjectReader r) {
   return c;
 }
 
-nlohmann::ordered_json Vec2Json(const Eigen::Vector2d& v) { return {v.x(), v.y()}; }
+PerceptionConfig ReadPerception(ObjectReader r, const SimConfig& sim) {
+  PerceptionConfig c;
+  r.Enum("mode", c.mode, {{"lidar", PerceptionMode::kLidar}, {"ground_truth", PerceptionMode::kGroundTruth}});
+  {
+    ObjectReader l = r.Child("lidar");
+    LidarConfig& x = c.lidar;
+    l.Number("fov_deg", x.fov_deg, {0.0, 360.0, true, true});
+    l.Number("resolution_deg", x.resolution_deg, OpenBetween(0.0, 10.0));
+    l.Number("range_min_m", x.range_min_m, Ge(0.0));
+    l.Number("range_max_m", x.range_max_m, Gt(0.0));
+    l.Number("rate_hz", x.rate_hz, Gt(0.0));
+    l.Number("noise_sigma_near_m", x.noise_sigma_near_m, Ge(0.0));
+    l.Number("noise_sigma_far_m", x.noise_sigma_far_m, Ge(0.0));
+    l.Number("noise_near_limit_m", x.noise_near_limit_m, Ge(0.0));
+    l.Number("dropout_probability", x.dropout_probability, {0.0, 1.0, false, true});
+    l.Finish();
+    if (!(x.range_max_m > x.range_min_m)) l.Fail("range_max_m", x.range_max_m, "must be > range_min_m");
+    CheckDividesDynamicsRate(l, "rate_hz", x.rate_hz, sim.dt_s);
+  }
+  {
+    ObjectReader d = r.Child("detection");
+    DetectionConfig& x = c.detection;
+    d.Number("breakpoint_lambda_deg", x.breakpoint_lambda_deg, OpenBetween(0.0, 90.0));
+    d.Number("breakpoint_sigma_m", x.breakpoint_sigma_m, Ge(0.0));
+    d.Integer("max_gap_beams", x.max_gap_beams, Between(0, 100));
+    d.Integer("min_points", x.min_points, Between(1, 1000));
+    d.Integer("min_fit_points", x.min_fit_points, Between(3, 1000));
+    d.Number("max_radius_m", x.max_radius_m, Gt(0.0));
+    d.Number("default_radius_m", x.default_radius_m, Gt(0.0));
+    d.Number("fit_sigma_floor_m", x.fit_sigma_floor_m, Gt(0.0));
+    d.Finish();
+  }
+  {
+    ObjectReader t = r.Child("tracking");
+    TrackingConfig& x = c.tracking;
+    t.Number("process_noise_psd_m2ps3", x.process_noise_psd_m2ps3, Ge(0.0));
+    t.Number("measurement_sigma_m", x.measurement_sigma_m, Gt(0.0));
+    t.Number("radius_sigma_ratio", x.radius_sigma_ratio, Gt(0.0));
+    t.Number("init_velocity_sigma_mps", x.init_velocity_sigma_mps, Gt(0.0));
+    t.Number("gate_chi2", x.gate_chi2, Gt(0.0));
+    t.Integer("confirm_hits", x.confirm_hits, Between(1, 31));
+    t.Integer("confirm_window", x.confirm_window, Between(1, 31));
+    t.Number("memory_s", x.memory_s, Ge(0.0));
+    t.Number("radius_smoothing", x.radius_smoothing, {0.0, 1.0, true, false});
+    t.Integer("max_tracks", x.max_tracks, Between(1, 1000));
+    t.Finish();
+    if (x.confirm_hits > x.confirm_window) t.Fail("confirm_hits", x.confirm_hits, "must be <= confirm_window");
+  }
+  r.Finish();
+  return c;
+}
+
+ordered_json Vec2Json(const Eigen::Vector2d& v) { return {v.x(), v.y()}; }
 
 }  // namespace
 
@@ -190,6 +244,7 @@ Config ConfigFromJson(const json& j, const std::string& file) {
   c.control = ReadControl(r.Child("control"), c.sim);
   c.scenario = ReadScenario(r.Child("scenario"));
   c.zones = ReadZones(r.Child("zones"));
+  c.perception = ReadPerception(r.Child("perception"), c.sim);
   r.Finish();
   return c;
 }
@@ -225,8 +280,14 @@ ordered_json ConfigToJson(const Config& c) {
   }
   const VehicleParams& v = c.vehicle;
   const ControlConfig& k = c.control;
+  const PerceptionConfig& p = c.perception;
+  const LidarConfig& l = p.lidar;
+  const DetectionConfig& d = p.detection;
+  const TrackingConfig& t = p.tracking;
   return {
-      {"sim", {{"dt_s", c.sim.dt_s}, {"trace_rate_hz", c.sim.trace_rate_hz}, {"max_attitude_deg", c.sim.max_attitude_deg}}},
+      {"sim",
+       {{"dt_s", c.sim.dt_s}, {"trace_rate_hz", c.sim.trace_rate_hz}, {"max_attitude_deg", c.sim.max_attitude_deg},
+        {"seed", c.sim.seed}, {"encounter", c.sim.encounter}}},
       {"vehicle",
        {{"mass_kg", v.mass_kg}, {"arm_length_m", v.arm_length_m}, {"inertia_x_kgm2", v.inertia_x_kgm2},
         {"inertia_y_kgm2", v.inertia_y_kgm2}, {"inertia_z_kgm2", v.inertia_z_kgm2},
@@ -251,6 +312,23 @@ ordered_json ConfigToJson(const Config& c) {
       {"zones",
        {{"gamma4_m", c.zones.gamma4_m}, {"gamma3_m", c.zones.gamma3_m}, {"gamma2_m", c.zones.gamma2_m},
         {"gamma1_m", c.zones.gamma1_m}, {"ttc_threshold_s", c.zones.ttc_threshold_s}}},
+      {"perception",
+       {{"mode", std::string(ToString(p.mode))},
+        {"lidar",
+         {{"fov_deg", l.fov_deg}, {"resolution_deg", l.resolution_deg}, {"range_min_m", l.range_min_m},
+          {"range_max_m", l.range_max_m}, {"rate_hz", l.rate_hz}, {"noise_sigma_near_m", l.noise_sigma_near_m},
+          {"noise_sigma_far_m", l.noise_sigma_far_m}, {"noise_near_limit_m", l.noise_near_limit_m},
+          {"dropout_probability", l.dropout_probability}}},
+        {"detection",
+         {{"breakpoint_lambda_deg", d.breakpoint_lambda_deg}, {"breakpoint_sigma_m", d.breakpoint_sigma_m},
+          {"max_gap_beams", d.max_gap_beams}, {"min_points", d.min_points}, {"min_fit_points", d.min_fit_points},
+          {"max_radius_m", d.max_radius_m}, {"default_radius_m", d.default_radius_m},
+          {"fit_sigma_floor_m", d.fit_sigma_floor_m}}},
+        {"tracking",
+         {{"process_noise_psd_m2ps3", t.process_noise_psd_m2ps3}, {"measurement_sigma_m", t.measurement_sigma_m},
+          {"radius_sigma_ratio", t.radius_sigma_ratio}, {"init_velocity_sigma_mps", t.init_velocity_sigma_mps},
+          {"gate_chi2", t.gate_chi2}, {"confirm_hits", t.confirm_hits}, {"confirm_window", t.confirm_window},
+          {"memory_s", t.memory_s}, {"radius_smoothing", t.radius_smoothing}, {"max_tracks", t.max_tracks}}}}},
   };
 }
 

@@ -6,6 +6,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include "engine/controller.h"
+#include "engine/perception.h"
 #include "engine/scenario.h"
 #include "engine/vehicle.h"
 
@@ -16,6 +17,8 @@ struct SimConfig {
   double dt_s = 1e-3;               ///< fixed RK4 step; loop rates must divide 1/dt_s
   double trace_rate_hz = 100.0;     ///< trace rows per second (rounded to whole steps)
   double max_attitude_deg = 80.0;   ///< |φ| or |θ| beyond this ends the run as diverged
+  std::uint64_t seed = 1;           ///< campaign seed: with `encounter`, keys every random stream
+  std::uint64_t encounter = 0;      ///< encounter index k; noise depends only on (seed, k)
 
   bool operator==(const SimConfig&) const = default;
 };
@@ -28,6 +31,7 @@ struct Config {
   ControlConfig control;
   ScenarioConfig scenario;
   ZonesConfig zones;
+  PerceptionConfig perception;
 
   bool operator==(const Config&) const = default;
 };

@@ -82,6 +82,24 @@ void ObjectReader::Number(std::string_view key, double& v, Rule rule) {
   v = d;
 }
 
+void ObjectReader::Integer(std::string_view key, int& v, Rule rule) {
+  const nlohmann::json* x = Find(key);
+  if (!x) return;
+  if (!x->is_number_integer()) Fail(key, *x, "must be an integer");
+  const auto d = x->get<std::int64_t>();
+  if (!rule.Holds(static_cast<double>(d)) || d < std::numeric_limits<int>::min() || d > std::numeric_limits<int>::max()) {
+    Fail(key, *x, rule.Describe());
+  }
+  v = static_cast<int>(d);
+}
+
+void ObjectReader::Unsigned(std::string_view key, std::uint64_t& v) {
+  const nlohmann::json* x = Find(key);
+  if (!x) return;
+  if (!x->is_number_unsigned()) Fail(key, *x, "must be an integer >= 0");
+  v = x->get<std::uint64_t>();
+}
+
 void ObjectReader::OptionalNumber(std::string_view key, std::optional<double>& v, Rule rule) {
   const nlohmann::json* x = Find(key);
   if (!x) return;

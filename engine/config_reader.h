@@ -3,6 +3,9 @@
 // Internal helper of engine/config.cc: reads one JSON object into typed fields, remembering
 // every key it was asked about so that Finish() can reject the rest.
 
+#include <cstdint>
+#include <limits>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -40,6 +43,10 @@ class ObjectReader {
   ObjectReader(const nlohmann::json& j, const std::string& file, std::string pointer);
 
   void Number(std::string_view key, double& v, Rule rule = Any());
+  /// An integer (a JSON number without fraction) that satisfies `rule`.
+  void Integer(std::string_view key, int& v, Rule rule = Any());
+  /// A non-negative integer up to 2^64 − 1 (seeds, indices).
+  void Unsigned(std::string_view key, std::uint64_t& v);
   void OptionalNumber(std::string_view key, std::optional<double>& v, Rule rule = Any());
   void Vec2(std::string_view key, Eigen::Vector2d& v);
   /// A string naming one of `names`; an unknown name lists the valid ones.

@@ -30,6 +30,16 @@ double RunMetrics::first_collision_s() const {
   return t;
 }
 
+double ObjectMetrics::position_rmse_m() const {
+  return tracked_cycles > 0 ? std::sqrt(position_se_sum_m2 / static_cast<double>(tracked_cycles))
+                            : std::numeric_limits<double>::quiet_NaN();
+}
+
+double ObjectMetrics::velocity_rmse_mps() const {
+  return tracked_cycles > 0 ? std::sqrt(velocity_se_sum_m2ps2 / static_cast<double>(tracked_cycles))
+                            : std::numeric_limits<double>::quiet_NaN();
+}
+
 double InitialYaw(const ScenarioConfig& s) {
   if (s.uav.yaw_deg) return WrapAngle(DegToRad(*s.uav.yaw_deg));
   if (s.uav.velocity_mps.norm() > 0.0) return std::atan2(s.uav.velocity_mps.y(), s.uav.velocity_mps.x());
@@ -61,9 +71,13 @@ Simulation::Simulation(const Config& config)
       total_steps_(std::llround(config.scenario.duration_s / config.sim.dt_s)),
       velocity_period_(StepsPer(config.control.velocity_rate_hz, config.sim.dt_s)),
       attitude_period_(StepsPer(config.control.attitude_rate_hz, config.sim.dt_s)),
+      perception_period_(StepsPer(config.perception.lidar.rate_hz, config.sim.dt_s)),
       velocity_(config.control, config.vehicle),
       x_(InitialState(config.scenario)),
-      rd_m_(config.scenario.objects.size(), 0.0) {
+      rd_m_(config.scenario.objects.size(), 0.0),
+      objects_(config.scenario.objects.size()),
+      perception_(config.perception, config.scenario.objects.size(),
+                  CounterRng(config.sim.seed, config.sim.encounter, Stream::kLidarNoise)) {
   velocity_.Reset(x_[state::kYaw]);
   metrics_.objects.resize(config.scenario.objects.size());
   command_.z_m = -config.scenario.uav.altitude_m;
@@ -76,6 +90,10 @@ void Simulation::Step() {
   if (done_) return;
   const double t = time_s();
   SaturationCounts& sat = metrics_.saturation;
+  if (step_ % perception_period_ == 0) {
+    perception_.Update(t, x_, objects_);  // objects_ holds the truth at t (Observe)
+    ScorePerception(t);
+  }
   if (step_ % velocity_period_ == 0) {
     command_.velocity_mps = PilotCommand(config_.scenario.pilot, t);
     setpoint_ = velocity_.Update(x_, command_);
@@ -101,14 +119,45 @@ void Simulation::Run() {
   while (!done_) Step();
 }
 
+int Simulation::TrackOf(std::size_t object) const {
+  const std::vector<Track>& tracks = perception_.tracks();
+  int best = -1;
+  double best_d2 = std::numeric_limits<double>::infinity();
+  for (std::size_t j = 0; j < tracks.size(); ++j) {
+    const Track& tr = tracks[j];
+    if (!tr.confirmed || tr.truth_object != static_cast<int>(object)) continue;
+    const double d2 = (tr.position_m - objects_[object].center_m).squaredNorm();
+    if (d2 < best_d2) best_d2 = d2, best = static_cast<int>(j);
+  }
+  return best;
+}
+
+void Simulation::ScorePerception(double t_s) {
+  const Eigen::Vector2d p(x_[state::kX], x_[state::kY]);
+  const double range_max = config_.perception.lidar.range_max_m;
+  for (std::size_t i = 0; i < objects_.size(); ++i) {
+    ObjectMetrics& m = metrics_.objects[i];
+    const int j = TrackOf(i);
+    if (j >= 0 && std::isnan(m.first_confirmed_s)) m.first_confirmed_s = t_s;
+    if ((objects_[i].center_m - p).norm() - objects_[i].radius_m > range_max) continue;
+    if (std::isnan(m.first_in_range_s)) m.first_in_range_s = t_s;
+    ++m.in_range_cycles;
+    if (j < 0) continue;
+    const Track& tr = perception_.tracks()[static_cast<std::size_t>(j)];
+    ++m.tracked_cycles;
+    m.position_se_sum_m2 += (tr.position_m - objects_[i].center_m).squaredNorm();
+    m.velocity_se_sum_m2ps2 += (tr.velocity_mps - objects_[i].velocity_mps).squaredNorm();
+  }
+}
+
 void Simulation::Observe() {
   using namespace state;
   const double t = time_s();
   metrics_.end_time_s = t;
   const Eigen::Vector2d p(x_[kX], x_[kY]);
   for (std::size_t i = 0; i < rd_m_.size(); ++i) {
-    const ObjectConfig& o = config_.scenario.objects[i];
-    const double rd = SeparationRd(p, ObjectPosition(o, t), o.radius_m, config_.zones.gamma4_m);
+    const ObjectState& o = objects_[i] = ObjectAt(config_.scenario.objects[i], t);
+    const double rd = SeparationRd(p, o.center_m, o.radius_m, config_.zones.gamma4_m);
     rd_m_[i] = rd;
     ObjectMetrics& m = metrics_.objects[i];
     if (rd < m.min_rd_m) m.min_rd_m = rd, m.t_min_rd_s = t;

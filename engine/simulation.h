@@ -9,6 +9,7 @@
 #include "engine/config.h"
 #include "engine/controller.h"
 #include "engine/mixer.h"
+#include "engine/perception.h"
 #include "engine/vehicle.h"
 
 namespace saa::engine {
@@ -27,7 +28,18 @@ struct ObjectMetrics {
   double t_min_rd_s = 0.0;
   double first_collision_s = std::numeric_limits<double>::quiet_NaN();  ///< NaN: never R_d < 0
 
+  // Perception quality, sampled every perception cycle while the object is within LIDAR range
+  // (horizontal distance to its periphery ≤ range_max_m), against its best confirmed track.
+  std::int64_t in_range_cycles = 0;
+  std::int64_t tracked_cycles = 0;  ///< in range and held by a confirmed track
+  double position_se_sum_m2 = 0.0;
+  double velocity_se_sum_m2ps2 = 0.0;
+  double first_in_range_s = std::numeric_limits<double>::quiet_NaN();
+  double first_confirmed_s = std::numeric_limits<double>::quiet_NaN();
+
   bool collided() const { return !std::isnan(first_collision_s); }
+  double position_rmse_m() const;    ///< NaN if never tracked
+  double velocity_rmse_mps() const;  ///< NaN if never tracked
 };
 
 /// How often each limit was active: velocity-loop updates resp. attitude-loop updates.
@@ -79,22 +91,33 @@ class Simulation {
   const VelocityLoopFlags& velocity_flags() const { return velocity_.flags(); }
   /// R_d of each object at time_s(), config order.
   const std::vector<double>& rd_m() const { return rd_m_; }
+  /// Ground truth of each object at time_s(), config order.
+  const std::vector<ObjectState>& objects() const { return objects_; }
+  /// What the onboard stack knows, as of the last perception cycle.
+  const Perception& perception() const { return perception_; }
+  /// Index into perception().tracks() of the confirmed track nearest object i's truth among
+  /// those that detected it, or −1.
+  int TrackOf(std::size_t object) const;
   const RunMetrics& metrics() const { return metrics_; }
   const Config& config() const { return config_; }
 
  private:
   void Observe();
+  void ScorePerception(double t_s);
 
   Config config_;
   std::int64_t total_steps_;
   std::int64_t velocity_period_;
   std::int64_t attitude_period_;
+  std::int64_t perception_period_;
   VelocityController velocity_;
   StateVector x_;
   Allocation allocation_;
   VelocityCommand command_;
   AttitudeSetpoint setpoint_;
   std::vector<double> rd_m_;
+  std::vector<ObjectState> objects_;
+  Perception perception_;
   RunMetrics metrics_;
   std::int64_t step_ = 0;
   bool done_ = false;

@@ -8,6 +8,19 @@
 
 namespace saa::engine {
 
+/// An object at one instant: its footprint (a circle in the x–y plane: a cylinder of infinite
+/// height) and its velocity.
+struct ObjectState {
+  Eigen::Vector2d center_m = Eigen::Vector2d::Zero();
+  Eigen::Vector2d velocity_mps = Eigen::Vector2d::Zero();
+  double radius_m = 1.0;
+};
+
+/// Ground-truth state of an object at time t_s (constant-velocity motion).
+inline ObjectState ObjectAt(const ObjectConfig& o, double t_s) {
+  return {o.position_m + t_s * o.velocity_mps, o.velocity_mps, o.radius_m};
+}
+
 /// Ground-truth centre of an object at time t_s (constant-velocity motion).
 inline Eigen::Vector2d ObjectPosition(const ObjectConfig& o, double t_s) {
   return o.position_m + t_s * o.velocity_mps;

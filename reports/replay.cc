@@ -1,5 +1,6 @@
 #include "reports/replay.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -34,6 +35,11 @@ TraceRecorder::TraceRecorder(const engine::Config& config) {
       "cmd_vx_mps,cmd_vy_mps,cmd_z_m,roll_d_rad,pitch_d_rad,yaw_d_rad,thrust_n,"
       "accel_limited,tilt_limited,thrust_limited,mixer_yaw_reduced,mixer_thrust_clipped";
   for (std::size_t i = 1; i <= config.scenario.objects.size(); ++i) csv_ += ",rd" + std::to_string(i) + "_m";
+  csv_ += ",tracks_confirmed";
+  for (std::size_t i = 1; i <= config.scenario.objects.size(); ++i) {
+    const std::string o = "trk" + std::to_string(i) + "_";
+    csv_ += "," + o + "id," + o + "x_m," + o + "y_m," + o + "vx_mps," + o + "vy_mps," + o + "radius_m";
+  }
   csv_ += '\n';
 }
 
@@ -54,6 +60,21 @@ void TraceRecorder::Record(const engine::Simulation& sim) {
     csv_ += b ? ",1" : ",0";
   }
   for (double rd : sim.rd_m()) AppendNumber(csv_, rd);
+  const std::vector<engine::Track>& tracks = sim.perception().tracks();
+  csv_ += ',' + std::to_string(std::count_if(tracks.begin(), tracks.end(), [](const engine::Track& t) { return t.confirmed; }));
+  // Per object, the confirmed track that holds it (empty cells when none).
+  for (std::size_t i = 0; i < sim.objects().size(); ++i) {
+    const int j = sim.TrackOf(i);
+    if (j < 0) {
+      csv_ += ",,,,,,";
+      continue;
+    }
+    const engine::Track& t = tracks[static_cast<std::size_t>(j)];
+    csv_ += ',' + std::to_string(t.id);
+    for (double v : {t.position_m.x(), t.position_m.y(), t.velocity_mps.x(), t.velocity_mps.y(), t.radius_m}) {
+      AppendNumber(csv_, v);
+    }
+  }
   csv_ += '\n';
   ++rows_;
 }
@@ -75,7 +96,15 @@ json ReplaySummaryJson(const engine::Config& config, const RunMetrics& m) {
     objects.push_back({{"min_rd_m", NumberOrNull(o.min_rd_m)},
                        {"t_min_rd_s", o.t_min_rd_s},
                        {"collision", o.collided()},
-                       {"first_collision_s", NumberOrNull(o.first_collision_s)}});
+                       {"first_collision_s", NumberOrNull(o.first_collision_s)},
+                       {"perception",
+                        {{"position_rmse_m", NumberOrNull(o.position_rmse_m())},
+                         {"velocity_rmse_mps", NumberOrNull(o.velocity_rmse_mps())},
+                         {"first_in_range_s", NumberOrNull(o.first_in_range_s)},
+                         {"first_confirmed_s", NumberOrNull(o.first_confirmed_s)},
+                         {"tracked_fraction", o.in_range_cycles > 0 ? json(static_cast<double>(o.tracked_cycles) /
+                                                                           static_cast<double>(o.in_range_cycles))
+                                                                    : json(nullptr)}}}});
   }
   const engine::SaturationCounts& s = m.saturation;
   return {
@@ -114,6 +143,14 @@ std::string ReplaySummaryText(const engine::Config& config, const RunMetrics& m)
                       o.t_min_rd_s));
     if (o.collided()) add(std::snprintf(line, sizeof line, "   COLLISION from t = %.3f s", o.first_collision_s));
     out += '\n';
+    if (!std::isnan(o.first_in_range_s)) {
+      add(std::snprintf(line, sizeof line,
+                        "            %s: in range from %.3f s, confirmed track from %.3f s, position RMSE %.3f m, "
+                        "velocity RMSE %.3f m/s, tracked %.0f%% of the time in range\n",
+                        std::string(engine::ToString(config.perception.mode)).c_str(), o.first_in_range_s,
+                        o.first_confirmed_s, o.position_rmse_m(), o.velocity_rmse_mps(),
+                        100.0 * static_cast<double>(o.tracked_cycles) / static_cast<double>(o.in_range_cycles)));
+    }
   }
   if (m.collision()) {
     add(std::snprintf(line, sizeof line, "collision: yes, first at t = %.3f s\n", m.first_collision_s()));

@@ -40,15 +40,34 @@ TEST(Replay, TraceRowsMatchTheSimulationAtTheirTimes) {
   std::istringstream lines(trace.csv());
   std::string line;
   std::getline(lines, line);
-  const auto fields = [](const std::string& l) { return std::count(l.begin(), l.end(), ',') + 1; };
-  const auto header_fields = fields(line);
-  EXPECT_EQ(header_fields, 1 + 12 + 4 + 7 + 5 + 2);  // time, state, rotors, command/setpoint, flags, R_d
+  const auto split = [](const std::string& l) {
+    std::vector<std::string> out;
+    std::stringstream ss(l);
+    for (std::string cell; std::getline(ss, cell, ',');) out.push_back(cell);
+    if (!l.empty() && l.back() == ',') out.emplace_back();
+    return out;
+  };
+  const std::vector<std::string> header = split(line);
+  // time, state, rotors, command/setpoint, flags, R_d ×2, confirmed count, 6 track cells ×2
+  EXPECT_EQ(header.size(), 1u + 12 + 4 + 7 + 5 + 2 + 1 + 12);
+  const auto column = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
+  };
+  const std::size_t rd1 = column("rd1_m"), trk1_x = column("trk1_x_m");
+  ASSERT_LT(rd1, header.size());
+  ASSERT_LT(trk1_x, header.size());
+  int checked = 0;
   while (std::getline(lines, line)) {
-    ASSERT_EQ(fields(line), header_fields) << line;
-    if (line.rfind("7.500000,", 0) != 0) continue;
-    const double rd1 = std::stod(line.substr(line.find_last_of(',', line.find_last_of(',') - 1) + 1));
-    EXPECT_NEAR(rd1, 0.0, 2e-3);
+    const std::vector<std::string> cells = split(line);
+    ASSERT_EQ(cells.size(), header.size()) << line;
+    if (cells[0] == "7.500000") {
+      EXPECT_NEAR(std::stod(cells[rd1]), 0.0, 2e-3);  // object 1 touches the anti-object zone
+      ASSERT_FALSE(cells[trk1_x].empty());            // and is tracked, 0.1 m from the truth
+      EXPECT_NEAR(std::stod(cells[trk1_x]), 30.0 - 3.0 * 7.5, 0.1);
+      ++checked;
+    }
   }
+  EXPECT_EQ(checked, 1);
   EXPECT_TRUE(m.collision());
 }
 

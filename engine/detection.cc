@@ -1,0 +1,157 @@
+#include "engine/detection.h"
+
+#include <cmath>
+
+#include <Eigen/Dense>
+
+#include "engine/angles.h"
+
+namespace saa::engine {
+
+bool FitCircle(const Eigen::Vector2d* pts, int n, double sigma_floor_m, CircleFit& fit) {
+  if (n < 3) return false;
+  // Taubin fit, centred on the mean for conditioning.
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (int i = 0; i < n; ++i) mean += pts[i];
+  mean /= n;
+  double mxx = 0, myy = 0, mxy = 0, mxz = 0, myz = 0, mzz = 0;
+  for (int i = 0; i < n; ++i) {
+    const double xi = pts[i].x() - mean.x(), yi = pts[i].y() - mean.y(), zi = xi * xi + yi * yi;
+    mxy += xi * yi, mxx += xi * xi, myy += yi * yi, mxz += xi * zi, myz += yi * zi, mzz += zi * zi;
+  }
+  mxx /= n, myy /= n, mxy /= n, mxz /= n, myz /= n, mzz /= n;
+  const double mz = mxx + myy, cov_xy = mxx * myy - mxy * mxy, var_z = mzz - mz * mz;
+  const double a3 = 4 * mz, a2 = -3 * mz * mz - mzz;
+  const double a1 = var_z * mz + 4 * cov_xy * mz - mxz * mxz - myz * myz;
+  const double a0 = mxz * (mxz * myy - myz * mxy) + myz * (myz * mxx - mxz * mxy) - var_z * cov_xy;
+  double x = 0.0, y = a0;
+  for (int iter = 0; iter < 99; ++iter) {  // Newton from x = 0 finds the root Taubin needs
+    const double dy = a1 + x * (2 * a2 + 3 * a3 * x);
+    const double x_new = x - y / dy;
+    if (x_new == x || !std::isfinite(x_new)) break;
+    const double y_new = a0 + x_new * (a1 + x_new * (a2 + x_new * a3));
+    if (std::abs(y_new) >= std::abs(y)) break;
+    x = x_new, y = y_new;
+  }
+  const double det = x * x - x * mz + cov_xy;
+  if (!(std::abs(det) > 1e-300)) return false;
+  Eigen::Vector2d c((mxz * (myy - x) - myz * mxy) / det / 2, (myz * (mxx - x) - mxz * mxy) / det / 2);
+  double r = std::sqrt(c.squaredNorm() + mz);
+  c += mean;
+  if (!std::isfinite(r) || !c.allFinite()) return false;
+
+  // Gauss–Newton on Σ (‖p_i − c‖ − r)²: the geometric fit, less biased under noise.
+  Eigen::Matrix3d jtj = Eigen::Matrix3d::Zero();
+  double sse = 0.0;
+  for (int iter = 0; iter < 10; ++iter) {
+    jtj.setZero();
+    Eigen::Vector3d jtr = Eigen::Vector3d::Zero();
+    sse = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector2d d = pts[i] - c;
+      const double dist = d.norm();
+      if (dist < 1e-12) continue;
+      const Eigen::Vector3d j(-d.x() / dist, -d.y() / dist, -1.0);
+      jtj += j * j.transpose();
+      jtr += j * (dist - r);
+      sse += (dist - r) * (dist - r);
+    }
+    const Eigen::Vector3d step = jtj.ldlt().solve(-jtr);
+    if (!step.allFinite()) break;
+    c += step.head<2>();
+    r += step[2];
+    if (step.norm() < 1e-10) break;
+  }
+  if (!std::isfinite(r) || r <= 0.0 || !c.allFinite()) return false;
+  const double rms = std::sqrt(sse / n);
+  const double sigma = std::max(sigma_floor_m, n > 3 ? rms * std::sqrt(double(n) / (n - 3)) : sigma_floor_m);
+  const Eigen::Matrix3d cov = sigma * sigma * jtj.inverse();
+  if (!cov.allFinite()) return false;
+  fit.center_m = c;
+  fit.radius_m = r;
+  fit.center_covariance = cov.topLeftCorner<2, 2>();
+  fit.rms_residual_m = rms;
+  return true;
+}
+
+Detector::Detector(const DetectionConfig& c, int beams) : c_(c) {
+  points_.reserve(beams);
+  beams_.reserve(beams);
+}
+
+void Detector::Emit(const LidarScan& scan, std::vector<Detection>& out) {
+  const int count = static_cast<int>(points_.size());
+  if (count < c_.min_points) return;
+  Detection d;
+  d.points = count;
+  d.truth_object = scan.object[beams_[count / 2]];
+  const Eigen::Vector2d sensor = scan.origin_m.head<2>();
+  d.surface_m = points_[count / 2];
+  d.los = (d.surface_m - sensor).normalized();
+  d.chord_m = (points_[count - 1] - points_[0]).norm();
+  // Truncated: at a field-of-view edge, or a neighbouring beam returns nearer (occlusion).
+  const int k_first = beams_.front(), k_last = beams_.back();
+  const int n_beams = static_cast<int>(scan.range_m.size());
+  const auto nearer = [&](int k, int neighbour) {
+    return neighbour >= 0 && neighbour < n_beams && scan.range_m[neighbour] < scan.range_m[k];
+  };
+  d.truncated = k_first == 0 || k_last == n_beams - 1 || nearer(k_first, k_first - 1) || nearer(k_last, k_last + 1);
+
+  CircleFit fit;
+  bool ok = count >= c_.min_fit_points && FitCircle(points_.data(), count, c_.fit_sigma_floor_m, fit);
+  // A fit must be a plausible object: bounded radius, and the arc must face the sensor (the
+  // centre lies beyond the points, not in front of them).
+  ok = ok && fit.radius_m <= c_.max_radius_m && (fit.center_m - sensor).norm() > (d.surface_m - sensor).norm();
+  if (ok) {
+    d.fitted = true;
+    d.center_m = fit.center_m;
+    d.radius_m = fit.radius_m;
+    d.covariance = fit.center_covariance;
+  } else {
+    d.fitted = false;
+    d.radius_m = std::max(c_.default_radius_m, 0.5 * d.chord_m);
+    d.center_m = d.surface_m + d.radius_m * d.los;
+    d.covariance = UnfittedCovariance(d, d.los, d.radius_m, d.radius_m);
+  }
+  out.push_back(d);
+}
+
+Eigen::Matrix2d UnfittedCovariance(const Detection& d, const Eigen::Vector2d& dir, double radius_m,
+                                   double radius_sigma_m) {
+  // Along dir the radius is the uncertainty; across it, where on the object the visible sliver
+  // lies: anywhere within the radius when truncated, else within half the chord.
+  const double along = radius_sigma_m;
+  const double across = d.truncated ? radius_m : std::max(0.5 * d.chord_m, 0.05);
+  const Eigen::Vector2d perp(-dir.y(), dir.x());
+  return along * along * dir * dir.transpose() + across * across * perp * perp.transpose();
+}
+
+void Detector::Detect(const LidarScan& scan, std::vector<Detection>& out) {
+  out.clear();
+  points_.clear();
+  beams_.clear();
+  const double lambda = DegToRad(c_.breakpoint_lambda_deg);
+  int last = -1;  // beam of the previous return in the current cluster
+  for (int k : scan.hit_beams) {
+    if (!scan.has_return(k)) continue;
+    const Eigen::Vector2d p = scan.Point(k);
+    if (last >= 0) {
+      const int gap = k - last;
+      const double dphi = gap * scan.step_rad;
+      const double d_max = dphi < lambda ? scan.range_m[last] * std::sin(dphi) / std::sin(lambda - dphi) +
+                                               3.0 * c_.breakpoint_sigma_m
+                                         : 0.0;
+      if (gap > c_.max_gap_beams + 1 || (p - points_.back()).norm() > d_max) {
+        Emit(scan, out);
+        points_.clear();
+        beams_.clear();
+      }
+    }
+    points_.push_back(p);
+    beams_.push_back(k);
+    last = k;
+  }
+  if (!points_.empty()) Emit(scan, out);
+}
+
+}  // namespace saa::engine

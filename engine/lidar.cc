@@ -1,0 +1,130 @@
+#include "engine/lidar.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <Eigen/Geometry>
+
+#include "engine/angles.h"
+
+namespace saa::engine {
+
+int LidarConfig::beams() const { return static_cast<int>(std::lround(fov_deg / resolution_deg)) + 1; }
+
+Eigen::Vector2d LidarScan::Point(int k) const {
+  const double a = first_angle_rad + k * step_rad;
+  const Eigen::Vector3d p = origin_m + range_m[k] * (std::cos(a) * axis_x + std::sin(a) * axis_y);
+  return p.head<2>();
+}
+
+Eigen::Matrix3d BodyToWorld(double roll_rad, double pitch_rad, double yaw_rad) {
+  return (Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(pitch_rad, Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(roll_rad, Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+Lidar::Lidar(const LidarConfig& c)
+    : c_(c),
+      beams_(c.beams()),
+      first_rad_(-DegToRad(c.fov_deg) / 2.0),
+      step_rad_(DegToRad(c.resolution_deg)),
+      cos_(beams_),
+      sin_(beams_) {
+  for (int k = 0; k < beams_; ++k) {
+    cos_[k] = std::cos(first_rad_ + k * step_rad_);
+    sin_[k] = std::sin(first_rad_ + k * step_rad_);
+  }
+}
+
+LidarScan Lidar::MakeScan() const {
+  LidarScan s;
+  s.range_m.assign(beams_, std::numeric_limits<double>::infinity());
+  s.object.assign(beams_, -1);
+  s.hit_beams.reserve(beams_);
+  s.first_angle_rad = first_rad_;
+  s.step_rad = step_rad_;
+  return s;
+}
+
+void Lidar::Scan(const StateVector& x, std::span<const ObjectState> circles, std::uint64_t scan_index,
+                 const CounterRng* noise, LidarScan& out) const {
+  using namespace state;
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  // Clear only what the previous scan touched.
+  for (int k : out.hit_beams) out.range_m[k] = kInf, out.object[k] = -1;
+  out.hit_beams.clear();
+
+  const Eigen::Matrix3d r = BodyToWorld(x[kRoll], x[kPitch], x[kYaw]);
+  out.origin_m = x.head<3>();
+  out.axis_x = r.col(0);
+  out.axis_y = r.col(1);
+  const Eigen::Vector2d p(x[kX], x[kY]);
+  // Horizontal projection of the scan plane, M (α1, α2) = α1 X_h + α2 Y_h. With tilt below 90°
+  // it is invertible and keeps the order of directions, so the beams that can hit a circle form
+  // one interval of scan angles: the preimage of the circle's bearing interval.
+  Eigen::Matrix2d m;
+  m.col(0) = out.axis_x.head<2>();
+  m.col(1) = out.axis_y.head<2>();
+  const double det = m.determinant();
+  if (!(det > 1e-9)) return;  // scan plane (near) vertical: no returns modelled
+  const Eigen::Matrix2d m_inv = m.inverse();
+  const auto scan_angle = [&](double bearing) {
+    const Eigen::Vector2d alpha = m_inv * Eigen::Vector2d(std::cos(bearing), std::sin(bearing));
+    return std::atan2(alpha.y(), alpha.x());
+  };
+  const double last_rad = first_rad_ + (beams_ - 1) * step_rad_;
+
+  for (std::size_t i = 0; i < circles.size(); ++i) {
+    const ObjectState& c = circles[i];
+    const Eigen::Vector2d w = c.center_m - p;
+    const double dist = w.norm();
+    if (dist - c.radius_m > c_.range_max_m) continue;  // slant range ≥ horizontal range
+    double lo, hi;
+    if (dist <= c.radius_m) {
+      lo = -std::numbers::pi, hi = std::numbers::pi;  // inside the object: every beam hits
+    } else {
+      const double bearing = std::atan2(w.y(), w.x()), half = std::asin(c.radius_m / dist);
+      const double mid = scan_angle(bearing);
+      lo = mid + WrapAngle(scan_angle(bearing - half) - mid);
+      hi = mid + WrapAngle(scan_angle(bearing + half) - mid);
+    }
+    const Eigen::Vector2d f = -w;  // sensor relative to centre
+    const double cc = f.squaredNorm() - c.radius_m * c.radius_m;
+    for (double shift : {-2.0 * std::numbers::pi, 0.0, 2.0 * std::numbers::pi}) {
+      const double a0 = std::max(lo + shift, first_rad_), a1 = std::min(hi + shift, last_rad);
+      if (a0 > a1) continue;
+      // One beam of margin each side; the exact test below decides.
+      const int k0 = std::max(0, static_cast<int>(std::floor((a0 - first_rad_) / step_rad_)) - 1);
+      const int k1 = std::min(beams_ - 1, static_cast<int>(std::ceil((a1 - first_rad_) / step_rad_)) + 1);
+      for (int k = k0; k <= k1; ++k) {
+        // Ray p + s d: solve |d_h|² s² + 2 (d_h·f) s + |f|² − λ² = 0, nearest s ≥ 0.
+        const Eigen::Vector2d d = cos_[k] * m.col(0) + sin_[k] * m.col(1);
+        const double aa = d.squaredNorm(), bb = d.dot(f);
+        const double disc = bb * bb - aa * cc;
+        if (disc < 0.0) continue;
+        const double root = std::sqrt(disc);
+        double s = (-bb - root) / aa;
+        if (s < 0.0) s = (-bb + root) / aa;
+        if (s < c_.range_min_m || s > c_.range_max_m || s >= out.range_m[k]) continue;
+        if (out.object[k] < 0) out.hit_beams.push_back(k);
+        out.range_m[k] = s;
+        out.object[k] = static_cast<int>(i);
+      }
+    }
+  }
+  std::sort(out.hit_beams.begin(), out.hit_beams.end());
+
+  if (!noise) return;
+  for (int k : out.hit_beams) {
+    const auto words = noise->Words(scan_index, static_cast<std::uint64_t>(k));
+    if (c_.dropout_probability > 0.0 && UniformOpen01(words[2]) < c_.dropout_probability) {
+      out.range_m[k] = kInf;  // stays in hit_beams so the next scan clears it
+      continue;
+    }
+    const double sigma = out.range_m[k] < c_.noise_near_limit_m ? c_.noise_sigma_near_m : c_.noise_sigma_far_m;
+    out.range_m[k] = std::max(0.0, out.range_m[k] + sigma * StandardNormal(words[0], words[1]));
+  }
+}
+
+}  // namespace saa::engine
