@@ -7,6 +7,7 @@ add_library(saa_engine
   mixer.cc
   perception.cc
   pilot.cc
+  rng.cc
   simulation.cc
   tracker.cc
   vehicle.cc)

@@ -40,27 +40,33 @@ bool FitCircle(const Eigen::Vector2d* pts, int n, double sigma_floor_m, CircleFi
   c += mean;
   if (!std::isfinite(r) || !c.allFinite()) return false;
 
-  // Gauss–Newton on Σ (‖p_i − c‖ − r)²: the geometric fit, less biased under noise.
+  // Gauss–Newton on Σ (‖p_i − c‖ − r)²: the geometric fit, less biased under noise. The Jacobian
+  // row of point i is (−u_x, −u_y, −1) with u the unit vector from the centre, so JᵀJ and Jᵀr
+  // are six and three running sums. From Taubin's estimate two or three iterations reach the
+  // micrometre.
   Eigen::Matrix3d jtj = Eigen::Matrix3d::Zero();
   double sse = 0.0;
-  for (int iter = 0; iter < 10; ++iter) {
-    jtj.setZero();
-    Eigen::Vector3d jtr = Eigen::Vector3d::Zero();
+  for (int iter = 0; iter < 6; ++iter) {
+    double sxx = 0, sxy = 0, syy = 0, sx = 0, sy = 0, rx = 0, ry = 0, rr = 0;
+    int used = 0;
     sse = 0.0;
     for (int i = 0; i < n; ++i) {
-      const Eigen::Vector2d d = pts[i] - c;
-      const double dist = d.norm();
+      const double dx = pts[i].x() - c.x(), dy = pts[i].y() - c.y();
+      const double dist = std::sqrt(dx * dx + dy * dy);
       if (dist < 1e-12) continue;
-      const Eigen::Vector3d j(-d.x() / dist, -d.y() / dist, -1.0);
-      jtj += j * j.transpose();
-      jtr += j * (dist - r);
-      sse += (dist - r) * (dist - r);
+      const double ux = dx / dist, uy = dy / dist, e = dist - r;
+      sxx += ux * ux, sxy += ux * uy, syy += uy * uy, sx += ux, sy += uy;
+      rx += ux * e, ry += uy * e, rr += e;
+      sse += e * e;
+      ++used;
     }
+    jtj << sxx, sxy, sx, sxy, syy, sy, sx, sy, used;
+    const Eigen::Vector3d jtr(-rx, -ry, -rr);
     const Eigen::Vector3d step = jtj.ldlt().solve(-jtr);
     if (!step.allFinite()) break;
     c += step.head<2>();
     r += step[2];
-    if (step.norm() < 1e-10) break;
+    if (step.norm() < 1e-6) break;  // a micrometre: far below the range noise
   }
   if (!std::isfinite(r) || r <= 0.0 || !c.allFinite()) return false;
   const double rms = std::sqrt(sse / n);
@@ -74,7 +80,12 @@ bool FitCircle(const Eigen::Vector2d* pts, int n, double sigma_floor_m, CircleFi
   return true;
 }
 
-Detector::Detector(const DetectionConfig& c, int beams) : c_(c) {
+Detector::Detector(const DetectionConfig& c, int beams, double step_rad) : c_(c) {
+  const double lambda = DegToRad(c.breakpoint_lambda_deg);
+  for (int g = 0; g <= c.max_gap_beams + 1; ++g) {
+    const double dphi = g * step_rad;
+    breakpoint_factor_.push_back(dphi < lambda ? std::sin(dphi) / std::sin(lambda - dphi) : 0.0);
+  }
   points_.reserve(beams);
   beams_.reserve(beams);
 }
@@ -130,18 +141,16 @@ void Detector::Detect(const LidarScan& scan, std::vector<Detection>& out) {
   out.clear();
   points_.clear();
   beams_.clear();
-  const double lambda = DegToRad(c_.breakpoint_lambda_deg);
   int last = -1;  // beam of the previous return in the current cluster
   for (int k : scan.hit_beams) {
     if (!scan.has_return(k)) continue;
-    const Eigen::Vector2d p = scan.Point(k);
+    const Eigen::Vector2d& p = scan.Point(k);
     if (last >= 0) {
       const int gap = k - last;
-      const double dphi = gap * scan.step_rad;
-      const double d_max = dphi < lambda ? scan.range_m[last] * std::sin(dphi) / std::sin(lambda - dphi) +
-                                               3.0 * c_.breakpoint_sigma_m
-                                         : 0.0;
-      if (gap > c_.max_gap_beams + 1 || (p - points_.back()).norm() > d_max) {
+      const bool far_apart =
+          gap > c_.max_gap_beams + 1 ||
+          (p - points_.back()).norm() > scan.range_m[last] * breakpoint_factor_[gap] + 3.0 * c_.breakpoint_sigma_m;
+      if (far_apart) {
         Emit(scan, out);
         points_.clear();
         beams_.clear();

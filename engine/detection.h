@@ -68,7 +68,8 @@ Eigen::Matrix2d UnfittedCovariance(const Detection& d, const Eigen::Vector2d& di
 /// Turns scans into detections. Detect() does not allocate after construction.
 class Detector {
  public:
-  Detector(const DetectionConfig& c, int beams);
+  /// `step_rad`: the LIDAR's angular step between beams.
+  Detector(const DetectionConfig& c, int beams, double step_rad);
   /// Replaces `out` with the detections of `scan` (out's capacity is reused).
   void Detect(const LidarScan& scan, std::vector<Detection>& out);
 
@@ -76,6 +77,7 @@ class Detector {
   void Emit(const LidarScan& scan, std::vector<Detection>& out);  // the current cluster
 
   DetectionConfig c_;
+  std::vector<double> breakpoint_factor_;  // per beam gap g: sin(g Δφ) / sin(λ − g Δφ), 0 if g Δφ ≥ λ
   std::vector<Eigen::Vector2d> points_;  // the current cluster's world points
   std::vector<int> beams_;               // their beam indices
 };

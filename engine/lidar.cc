@@ -12,12 +12,6 @@ namespace saa::engine {
 
 int LidarConfig::beams() const { return static_cast<int>(std::lround(fov_deg / resolution_deg)) + 1; }
 
-Eigen::Vector2d LidarScan::Point(int k) const {
-  const double a = first_angle_rad + k * step_rad;
-  const Eigen::Vector3d p = origin_m + range_m[k] * (std::cos(a) * axis_x + std::sin(a) * axis_y);
-  return p.head<2>();
-}
-
 Eigen::Matrix3d BodyToWorld(double roll_rad, double pitch_rad, double yaw_rad) {
   return (Eigen::AngleAxisd(yaw_rad, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(pitch_rad, Eigen::Vector3d::UnitY()) *
           Eigen::AngleAxisd(roll_rad, Eigen::Vector3d::UnitX()))
@@ -30,7 +24,8 @@ Lidar::Lidar(const LidarConfig& c)
       first_rad_(-DegToRad(c.fov_deg) / 2.0),
       step_rad_(DegToRad(c.resolution_deg)),
       cos_(beams_),
-      sin_(beams_) {
+      sin_(beams_),
+      touched_(beams_, 0) {
   for (int k = 0; k < beams_; ++k) {
     cos_[k] = std::cos(first_rad_ + k * step_rad_);
     sin_[k] = std::sin(first_rad_ + k * step_rad_);
@@ -41,6 +36,7 @@ LidarScan Lidar::MakeScan() const {
   LidarScan s;
   s.range_m.assign(beams_, std::numeric_limits<double>::infinity());
   s.object.assign(beams_, -1);
+  s.point_m.assign(beams_, Eigen::Vector2d::Zero());
   s.hit_beams.reserve(beams_);
   s.first_angle_rad = first_rad_;
   s.step_rad = step_rad_;
@@ -74,6 +70,7 @@ void Lidar::Scan(const StateVector& x, std::span<const ObjectState> circles, std
     return std::atan2(alpha.y(), alpha.x());
   };
   const double last_rad = first_rad_ + (beams_ - 1) * step_rad_;
+  int k_min = beams_, k_max = -1;
 
   for (std::size_t i = 0; i < circles.size(); ++i) {
     const ObjectState& c = circles[i];
@@ -107,23 +104,38 @@ void Lidar::Scan(const StateVector& x, std::span<const ObjectState> circles, std
         double s = (-bb - root) / aa;
         if (s < 0.0) s = (-bb + root) / aa;
         if (s < c_.range_min_m || s > c_.range_max_m || s >= out.range_m[k]) continue;
-        if (out.object[k] < 0) out.hit_beams.push_back(k);
         out.range_m[k] = s;
         out.object[k] = static_cast<int>(i);
+        touched_[k] = 1;
+        k_min = std::min(k_min, k), k_max = std::max(k_max, k);
       }
     }
   }
-  std::sort(out.hit_beams.begin(), out.hit_beams.end());
+  // Hit beams in ascending order: one pass over the span the objects covered.
+  for (int k = k_min; k <= k_max; ++k) {
+    if (touched_[k]) out.hit_beams.push_back(k), touched_[k] = 0;
+  }
 
-  if (!noise) return;
+  // Noise, then each return's world point: p + r d_h (d_h the beam's horizontal direction).
+  constexpr std::uint64_t kNormalSlot = 0, kDropoutSlot = 1, kZigguratExtraSlot = 2;
+  std::uint64_t block = std::numeric_limits<std::uint64_t>::max(), dropout_block = block;
+  r123::Philox4x64::ctr_type words{}, dropout_words{};
   for (int k : out.hit_beams) {
-    const auto words = noise->Words(scan_index, static_cast<std::uint64_t>(k));
-    if (c_.dropout_probability > 0.0 && UniformOpen01(words[2]) < c_.dropout_probability) {
-      out.range_m[k] = kInf;  // stays in hit_beams so the next scan clears it
-      continue;
+    if (noise) {
+      const auto beam = static_cast<std::uint64_t>(k);
+      if (c_.dropout_probability > 0.0) {
+        if (beam / 4 != dropout_block) dropout_block = beam / 4, dropout_words = noise->Words(scan_index, dropout_block, kDropoutSlot);
+        if (UniformOpen01(dropout_words[beam % 4]) < c_.dropout_probability) {
+          out.range_m[k] = kInf;  // stays in hit_beams so the next scan clears it
+          continue;
+        }
+      }
+      if (beam / 4 != block) block = beam / 4, words = noise->Words(scan_index, block, kNormalSlot);
+      const double z = ZigguratNormal(words[beam % 4], *noise, scan_index, beam, kZigguratExtraSlot);
+      const double sigma = out.range_m[k] < c_.noise_near_limit_m ? c_.noise_sigma_near_m : c_.noise_sigma_far_m;
+      out.range_m[k] = std::max(0.0, out.range_m[k] + sigma * z);
     }
-    const double sigma = out.range_m[k] < c_.noise_near_limit_m ? c_.noise_sigma_near_m : c_.noise_sigma_far_m;
-    out.range_m[k] = std::max(0.0, out.range_m[k] + sigma * StandardNormal(words[0], words[1]));
+    out.point_m[k] = p + out.range_m[k] * (cos_[k] * m.col(0) + sin_[k] * m.col(1));
   }
 }
 

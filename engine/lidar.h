@@ -38,6 +38,7 @@ struct LidarScan {
   std::vector<double> range_m;  ///< +inf: no return
   std::vector<int> object;      ///< index of the object hit (ground truth, for metrics), −1 none
   std::vector<int> hit_beams;   ///< beams that hit an object, ascending (a dropout keeps range +inf)
+  std::vector<Eigen::Vector2d> point_m;  ///< world x–y point of each return (valid where has_return)
   Eigen::Vector3d origin_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d axis_x = Eigen::Vector3d::UnitX();
   Eigen::Vector3d axis_y = Eigen::Vector3d::UnitY();
@@ -47,7 +48,7 @@ struct LidarScan {
 
   bool has_return(int k) const { return range_m[k] < std::numeric_limits<double>::infinity(); }
   /// World-frame x–y point of beam k's return.
-  Eigen::Vector2d Point(int k) const;
+  const Eigen::Vector2d& Point(int k) const { return point_m[k]; }
 };
 
 /// Body → inertial rotation R(φ, θ, ψ) = R_z(ψ) R_y(θ) R_x(φ), as in Eq. 1 and 4.
@@ -60,9 +61,11 @@ class Lidar {
  public:
   explicit Lidar(const LidarConfig& c);
 
-  /// Scans from the UAV state x among `circles`. Range noise and dropout come from `noise`,
-  /// counter (scan_index, beam), so every beam's draw is independent of every other; pass
-  /// nullptr for a noiseless scan.
+  /// Scans from the UAV state x among `circles`. Range noise and dropout come from `noise`:
+  /// beam k's normal (ziggurat) from word k % 4 of block (scan_index, k / 4, slot 0), its
+  /// dropout uniform from the same word of slot 1, and the rare extra words the ziggurat needs
+  /// from (scan_index, k, slot ≥ 3). Every beam's draw depends only on (seed, encounter, scan,
+  /// beam), never on the scene. Pass nullptr for a noiseless scan.
   void Scan(const StateVector& x, std::span<const ObjectState> circles, std::uint64_t scan_index,
             const CounterRng* noise, LidarScan& out) const;
 
@@ -74,6 +77,7 @@ class Lidar {
   int beams_;
   double first_rad_, step_rad_;
   std::vector<double> cos_, sin_;  // per beam, body frame
+  mutable std::vector<std::uint8_t> touched_;  // per beam: hit by some object in this scan
 };
 
 }  // namespace saa::engine

@@ -1,5 +1,7 @@
 #include "engine/perception.h"
 
+#include "engine/angles.h"
+
 namespace saa::engine {
 
 std::string_view ToString(PerceptionMode m) { return m == PerceptionMode::kLidar ? "lidar" : "ground_truth"; }
@@ -7,7 +9,7 @@ std::string_view ToString(PerceptionMode m) { return m == PerceptionMode::kLidar
 Perception::Perception(const PerceptionConfig& c, std::size_t objects, const CounterRng& noise)
     : mode_(c.mode),
       lidar_(c.lidar),
-      detector_(c.detection, c.lidar.beams()),
+      detector_(c.detection, c.lidar.beams(), DegToRad(c.lidar.resolution_deg)),
       tracker_(c.tracking),
       noise_(noise),
       scan_(lidar_.MakeScan()) {

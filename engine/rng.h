@@ -24,9 +24,10 @@ class CounterRng {
   CounterRng(std::uint64_t seed, std::uint64_t encounter, Stream stream)
       : key_{{seed, encounter}}, stream_(static_cast<std::uint64_t>(stream)) {}
 
-  /// Four independent 64-bit words for counter (i, j).
-  r123::Philox4x64::ctr_type Words(std::uint64_t i, std::uint64_t j) const {
-    return r123::Philox4x64()({{stream_, i, j, 0}}, key_);
+  /// Four independent 64-bit words for counter (i, j, slot). Slots separate uses of the same
+  /// (i, j): e.g. the main draw and the rare extra words a rejection sampler needs.
+  r123::Philox4x64::ctr_type Words(std::uint64_t i, std::uint64_t j, std::uint64_t slot = 0) const {
+    return r123::Philox4x64()({{stream_, i, j, slot}}, key_);
   }
 
  private:
@@ -34,15 +35,33 @@ class CounterRng {
   std::uint64_t stream_;
 };
 
-/// Uniform on the open interval (0, 1) from the top 53 bits: never 0, so log() is safe.
+/// Uniform on the open interval (0, 1) from the top 52 bits: (n + ½) 2⁻⁵², never 0 (log() is
+/// safe) and never 1 (with 53 bits the largest value would round up to exactly 1).
 inline double UniformOpen01(std::uint64_t word) {
-  return (static_cast<double>(word >> 11) + 0.5) * 0x1.0p-53;
+  return (static_cast<double>(word >> 12) + 0.5) * 0x1.0p-52;
 }
 
-/// Standard normal from two words (Box–Muller, cosine branch). Our own transform, so results do
-/// not depend on the standard library's distributions.
-inline double StandardNormal(std::uint64_t w1, std::uint64_t w2) {
-  return std::sqrt(-2.0 * std::log(UniformOpen01(w1))) * std::cos(2.0 * std::numbers::pi * UniformOpen01(w2));
+/// Two independent standard normals from two words (Box–Muller, both branches). Our own
+/// transform, so results do not depend on the standard library's distributions.
+inline void StandardNormalPair(std::uint64_t w1, std::uint64_t w2, double& z1, double& z2) {
+  const double rho = std::sqrt(-2.0 * std::log(UniformOpen01(w1)));
+  const double phi = 2.0 * std::numbers::pi * UniformOpen01(w2);
+  z1 = rho * std::cos(phi);
+  z2 = rho * std::sin(phi);
 }
+
+/// One standard normal from two words (the cosine branch of StandardNormalPair).
+inline double StandardNormal(std::uint64_t w1, std::uint64_t w2) {
+  double z1, z2;
+  StandardNormalPair(w1, w2, z1, z2);
+  return z1;
+}
+
+/// Standard normal by the ziggurat method (Marsaglia & Tsang 2000, in Doornik's 2005 double
+/// form, 128 layers). `word` gives the layer (low 7 bits) and a uniform (top 52 bits); ~99 % of
+/// draws end there. The rest need more uniforms: they come from rng.Words(i, j, slot + 1 + n),
+/// so the draw is still a pure function of (word, rng, i, j, slot).
+double ZigguratNormal(std::uint64_t word, const CounterRng& rng, std::uint64_t i, std::uint64_t j,
+                      std::uint64_t slot);
 
 }  // namespace saa::engine

@@ -43,7 +43,7 @@ TEST(Detector, NoiselessScanOfOneCylinderGivesItsCircle) {
   LidarScan scan = lidar.MakeScan();
   const std::vector<ObjectState> objects{{{10.0, 2.0}, {0, 0}, 1.0}, {{4.0, -6.0}, {0, 0}, 0.4}};
   lidar.Scan(Level(), objects, 0, nullptr, scan);
-  Detector detector(DetectionConfig{}, LidarConfig{}.beams());
+  Detector detector(DetectionConfig{}, LidarConfig{}.beams(), DegToRad(LidarConfig{}.resolution_deg));
   std::vector<Detection> out;
   detector.Detect(scan, out);
   ASSERT_EQ(out.size(), 2u);
@@ -62,7 +62,7 @@ TEST(Detector, CentreErrorWithDefaultNoiseForAOneMetreObjectAtTenMetres) {
   // points lies on the sensor's side of the object, more than 0.5 m short of the centre.
   const Lidar lidar{LidarConfig{}};
   LidarScan scan = lidar.MakeScan();
-  Detector detector(DetectionConfig{}, LidarConfig{}.beams());
+  Detector detector(DetectionConfig{}, LidarConfig{}.beams(), DegToRad(LidarConfig{}.resolution_deg));
   std::vector<Detection> out;
   const CounterRng rng(3, 0, Stream::kLidarNoise);
   const Eigen::Vector2d c(10.0, 0.0);
@@ -91,7 +91,7 @@ TEST(Detector, ClustersTooSmallToFitGetAnExplicitEstimate) {
   lidar.Scan(Level(), std::vector<ObjectState>{{c, {0, 0}, 0.1}}, 0, nullptr, scan);
   ASSERT_GE(scan.hit_beams.size(), 2u);
   ASSERT_LT(scan.hit_beams.size(), 5u);
-  Detector detector(DetectionConfig{}, LidarConfig{}.beams());
+  Detector detector(DetectionConfig{}, LidarConfig{}.beams(), DegToRad(LidarConfig{}.resolution_deg));
   std::vector<Detection> out;
   detector.Detect(scan, out);
   ASSERT_EQ(out.size(), 1u);
@@ -107,7 +107,7 @@ TEST(Detector, TouchingObjectsSplitAtTheirRangeJump) {
   LidarScan scan = lidar.MakeScan();
   const std::vector<ObjectState> objects{{{8.0, 0.0}, {0, 0}, 1.0}, {{14.0, 2.6}, {0, 0}, 1.0}};
   lidar.Scan(Level(), objects, 0, nullptr, scan);
-  Detector detector(DetectionConfig{}, LidarConfig{}.beams());
+  Detector detector(DetectionConfig{}, LidarConfig{}.beams(), DegToRad(LidarConfig{}.resolution_deg));
   std::vector<Detection> out;
   detector.Detect(scan, out);
   ASSERT_EQ(out.size(), 2u);
