@@ -30,6 +30,7 @@ add_library(Random123::Random123 INTERFACE IMPORTED)
 target_include_directories(Random123::Random123 SYSTEM INTERFACE ${RANDOM123_INCLUDE_DIR})
 
 add_subdirectory(engine)
+add_subdirectory(avoiders)
 add_subdirectory(reports)
 add_subdirectory(cli)
 

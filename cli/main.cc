@@ -9,6 +9,7 @@
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
 
+#include "avoiders/avoider.h"
 #include "engine/config.h"
 #include "reports/atomic_file.h"
 #include "reports/replay.h"
@@ -18,12 +19,25 @@ namespace {
 constexpr int kExitFailure = 1;
 constexpr int kExitBadInput = 2;
 
-saa::engine::Config LoadOrDefault(const std::string& path) {
-  return path.empty() ? saa::engine::Config{} : saa::engine::LoadConfig(path);
+// The config as every command sees it: the file (or the built-in default), command-line
+// overrides, then the avoider sections validated, all before any work.
+struct Overrides {
+  std::string avoider, perception;
+};
+
+saa::engine::Config Load(const std::string& path, const Overrides& o) {
+  saa::engine::Config c = path.empty() ? saa::engine::Config{} : saa::engine::LoadConfig(path);
+  const std::string source = path.empty() ? "built-in default" : path;
+  if (!o.avoider.empty()) c.avoider.name = o.avoider;
+  if (o.perception == "lidar") c.perception.mode = saa::engine::PerceptionMode::kLidar;
+  if (o.perception == "ground_truth") c.perception.mode = saa::engine::PerceptionMode::kGroundTruth;
+  saa::avoiders::ValidateAvoiderConfig(c, o.avoider.empty() ? source : source + " with --avoider " + o.avoider);
+  return c;
 }
 
-int Replay(const std::string& config_path, const std::string& trace_path, const std::string& json_path) {
-  const saa::engine::Config config = LoadOrDefault(config_path);
+int Replay(const std::string& config_path, const Overrides& overrides, const std::string& trace_path,
+           const std::string& json_path) {
+  const saa::engine::Config config = Load(config_path, overrides);
   std::printf("config: %s\n", config_path.empty() ? "built-in default (the paper's Section VI scenario)"
                                                   : config_path.c_str());
   saa::reports::TraceRecorder trace(config);
@@ -54,6 +68,12 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingFile);
   replay->add_option("--trace", trace_path, "Write a CSV trace of the flight here");
   replay->add_option("--json", json_path, "Write the JSON summary here");
+  Overrides overrides;
+  std::string avoider_names;
+  for (const std::string& n : saa::avoiders::AvoiderNames()) avoider_names += (avoider_names.empty() ? "" : ", ") + n;
+  replay->add_option("--avoider", overrides.avoider, "Avoider flying in AVOID (" + avoider_names + ")");
+  replay->add_option("--perception", overrides.perception, "lidar or ground_truth")
+      ->check(CLI::IsMember({"lidar", "ground_truth"}));
 
   std::string validate_path;
   CLI::App* validate = app.add_subcommand("validate", "Check a config file; exit 2 if it breaks a rule");
@@ -69,16 +89,19 @@ int main(int argc, char** argv) {
   }
 
   try {
-    if (*replay) return Replay(config_path, trace_path, json_path);
+    if (*replay) return Replay(config_path, overrides, trace_path, json_path);
     if (*validate) {
-      const saa::engine::Config c = saa::engine::LoadConfig(validate_path);
+      const saa::engine::Config c = Load(validate_path, {});
       std::printf("%s: ok (%zu object(s), %.3g s, attitude frame %s)\n", validate_path.c_str(),
                   c.scenario.objects.size(), c.scenario.duration_s,
                   std::string(saa::engine::ToString(c.control.attitude_frame)).c_str());
       return 0;
     }
     if (*defaults) {
-      std::cout << saa::engine::ConfigToJson(saa::engine::Config{}).dump(2) << '\n';
+      nlohmann::ordered_json j = saa::engine::ConfigToJson(saa::engine::Config{});
+      const nlohmann::ordered_json sections = saa::avoiders::AvoiderDefaults();  // outlives the loop
+      for (const auto& [name, section] : sections.items()) j["avoider"][name] = section;
+      std::cout << j.dump(2) << '\n';
       return 0;
     }
   } catch (const saa::engine::ConfigError& e) {

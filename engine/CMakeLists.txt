@@ -3,12 +3,14 @@ add_library(saa_engine
   config_reader.cc
   controller.cc
   detection.cc
+  evaluation.cc
   lidar.cc
   mixer.cc
   perception.cc
   pilot.cc
   rng.cc
   simulation.cc
+  supervisor.cc
   tracker.cc
   vehicle.cc)
 add_library(saa::engine ALIAS saa_engine)

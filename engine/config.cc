@@ -232,6 +232,12 @@ PerceptionConfig ReadPerception(ObjectReader r, const SimConfig& sim) {
 
 ordered_json Vec2Json(const Eigen::Vector2d& v) { return {v.x(), v.y()}; }
 
+ordered_json AvoiderJson(const AvoiderSelection& a) {
+  ordered_json out = {{"name", a.name}, {"r_max_mps", a.r_max_mps}};
+  for (const auto& [key, value] : a.sections.items()) out[key] = ordered_json::parse(value.dump());
+  return out;
+}
+
 }  // namespace
 
 Config ConfigFromJson(const json& j, const std::string& file) {
@@ -245,6 +251,38 @@ Config ConfigFromJson(const json& j, const std::string& file) {
   c.scenario = ReadScenario(r.Child("scenario"));
   c.zones = ReadZones(r.Child("zones"));
   c.perception = ReadPerception(r.Child("perception"), c.sim);
+  {
+    ObjectReader e = r.Child("evaluation");
+    e.Number("rate_hz", c.evaluation.rate_hz, Ge(0.0));
+    e.Enum("ttc", c.evaluation.ttc, {{"paper", TtcModel::kPaper}, {"first_contact", TtcModel::kFirstContact}});
+    e.Number("alert_persistence_s", c.evaluation.alert_persistence_s, Ge(0.0));
+    e.Finish();
+    if (c.evaluation.rate_hz > 0.0) CheckDividesDynamicsRate(e, "rate_hz", c.evaluation.rate_hz, c.sim.dt_s);
+  }
+  {
+    ObjectReader u = r.Child("supervisor");
+    u.Enum("handback", c.supervisor.handback, {{"pilot", Handback::kPilot}, {"hover", Handback::kHover}});
+    u.Number("handback_hover_s", c.supervisor.handback_hover_s, Ge(0.0));
+    u.Finish();
+  }
+  {
+    ObjectReader a = r.Child("avoider");
+    if (const json* name = a.Find("name")) {
+      if (!name->is_string() || name->get_ref<const std::string&>().empty()) a.Fail("name", *name, "must be an avoider name");
+      c.avoider.name = name->get<std::string>();
+    }
+    a.Number("r_max_mps", c.avoider.r_max_mps, Gt(0.0));
+    // Per-avoider sections: objects, checked by the avoiders module.
+    if (const json* section = j.is_object() && j.contains("avoider") ? &j["avoider"] : nullptr) {
+      for (const auto& [key, value] : section->items()) {
+        if (key == "name" || key == "r_max_mps") continue;
+        a.Find(key);
+        if (!value.is_object()) a.Fail(key, value, "must be an object (the settings of avoider \"" + key + "\")");
+        c.avoider.sections[key] = value;
+      }
+    }
+    a.Finish();
+  }
   r.Finish();
   return c;
 }
@@ -312,6 +350,13 @@ ordered_json ConfigToJson(const Config& c) {
       {"zones",
        {{"gamma4_m", c.zones.gamma4_m}, {"gamma3_m", c.zones.gamma3_m}, {"gamma2_m", c.zones.gamma2_m},
         {"gamma1_m", c.zones.gamma1_m}, {"ttc_threshold_s", c.zones.ttc_threshold_s}}},
+      {"evaluation",
+       {{"rate_hz", c.evaluation.rate_hz}, {"ttc", std::string(ToString(c.evaluation.ttc))},
+        {"alert_persistence_s", c.evaluation.alert_persistence_s}}},
+      {"supervisor",
+       {{"handback", c.supervisor.handback == Handback::kPilot ? "pilot" : "hover"},
+        {"handback_hover_s", c.supervisor.handback_hover_s}}},
+      {"avoider", AvoiderJson(c.avoider)},
       {"perception",
        {{"mode", std::string(ToString(p.mode))},
         {"lidar",

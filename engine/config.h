@@ -3,11 +3,13 @@
 #include <stdexcept>
 #include <string>
 
-#include <nlohmann/json_fwd.hpp>
+#include <nlohmann/json.hpp>
 
 #include "engine/controller.h"
+#include "engine/evaluation.h"
 #include "engine/perception.h"
 #include "engine/scenario.h"
+#include "engine/supervisor.h"
 #include "engine/vehicle.h"
 
 namespace saa::engine {
@@ -23,6 +25,17 @@ struct SimConfig {
   bool operator==(const SimConfig&) const = default;
 };
 
+/// Which avoider flies in AVOID, and its settings. The engine reads `name` and `r_max_mps`;
+/// every other key is a section named after an avoider (e.g. "guidance": {...}), kept as JSON
+/// here and validated by the avoiders module (avoiders/avoider.h) before anything runs.
+struct AvoiderSelection {
+  std::string name = "none";
+  double r_max_mps = 1.5;  ///< the paper's maximum desirable speed
+  nlohmann::json sections = nlohmann::json::object();
+
+  bool operator==(const AvoiderSelection&) const = default;
+};
+
 /// Everything one simulation needs. Every member has a default; the defaults together are the
 /// paper's Section VI scenario with the OS4 vehicle.
 struct Config {
@@ -32,6 +45,9 @@ struct Config {
   ScenarioConfig scenario;
   ZonesConfig zones;
   PerceptionConfig perception;
+  EvaluationConfig evaluation;
+  SupervisorConfig supervisor;
+  AvoiderSelection avoider;
 
   bool operator==(const Config&) const = default;
 };

@@ -1,6 +1,7 @@
 #include "engine/simulation.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 
 #include "engine/angles.h"
@@ -18,6 +19,17 @@ std::string_view ToString(Divergence d) {
   return "unknown";
 }
 
+std::string_view ToString(EventType t) {
+  switch (t) {
+    case EventType::kZone: return "zone";
+    case EventType::kThreatOn: return "threat_on";
+    case EventType::kThreatOff: return "threat_off";
+    case EventType::kMode: return "mode";
+    case EventType::kCollision: return "collision";
+  }
+  return "?";
+}
+
 bool RunMetrics::collision() const {
   return std::any_of(objects.begin(), objects.end(), [](const ObjectMetrics& o) { return o.collided(); });
 }
@@ -29,6 +41,12 @@ double RunMetrics::first_collision_s() const {
   }
   return t;
 }
+
+namespace {
+std::int64_t StepsPer(double rate_hz, double dt_s) {
+  return std::max<std::int64_t>(1, std::llround(1.0 / (rate_hz * dt_s)));
+}
+}  // namespace
 
 double ObjectMetrics::position_rmse_m() const {
   return tracked_cycles > 0 ? std::sqrt(position_se_sum_m2 / static_cast<double>(tracked_cycles))
@@ -61,17 +79,27 @@ StateVector InitialState(const ScenarioConfig& s) {
 }
 
 namespace {
-std::int64_t StepsPer(double rate_hz, double dt_s) {
-  return std::max<std::int64_t>(1, std::llround(1.0 / (rate_hz * dt_s)));
+constexpr std::size_t kEventCapacity = 4096;
+
+std::int64_t EvaluationPeriod(const Config& c) {
+  if (c.evaluation.rate_hz > 0.0) return StepsPer(c.evaluation.rate_hz, c.sim.dt_s);
+  return c.perception.mode == PerceptionMode::kLidar ? StepsPer(c.perception.lidar.rate_hz, c.sim.dt_s)
+                                                     : StepsPer(c.control.velocity_rate_hz, c.sim.dt_s);
 }
 }  // namespace
 
-Simulation::Simulation(const Config& config)
+Simulation::Simulation(const Config& config, Avoider* avoider)
     : config_(config),
       total_steps_(std::llround(config.scenario.duration_s / config.sim.dt_s)),
       velocity_period_(StepsPer(config.control.velocity_rate_hz, config.sim.dt_s)),
       attitude_period_(StepsPer(config.control.attitude_rate_hz, config.sim.dt_s)),
-      perception_period_(StepsPer(config.perception.lidar.rate_hz, config.sim.dt_s)),
+      // Ground-truth perception refreshes at every evaluation.
+      perception_period_(config.perception.mode == PerceptionMode::kLidar
+                             ? StepsPer(config.perception.lidar.rate_hz, config.sim.dt_s)
+                             : EvaluationPeriod(config)),
+      evaluation_period_(EvaluationPeriod(config)),
+      avoider_(avoider),
+      supervisor_(config.supervisor),
       velocity_(config.control, config.vehicle),
       x_(InitialState(config.scenario)),
       rd_m_(config.scenario.objects.size(), 0.0),
@@ -80,6 +108,13 @@ Simulation::Simulation(const Config& config)
                   CounterRng(config.sim.seed, config.sim.encounter, Stream::kLidarNoise)) {
   velocity_.Reset(x_[state::kYaw]);
   metrics_.objects.resize(config.scenario.objects.size());
+  metrics_.events.reserve(kEventCapacity);
+  const auto max_tracks = static_cast<std::size_t>(std::max<int>(config.perception.tracking.max_tracks,
+                                                                  static_cast<int>(config.scenario.objects.size())));
+  threats_.reserve(max_tracks);
+  threat_hold_.reserve(max_tracks);
+  views_.resize(config.scenario.objects.size());
+  if (avoider_) avoider_->Reset();
   command_.z_m = -config.scenario.uav.altitude_m;
   // Start from the hover allocation so that the first trace row shows sensible rotor speeds.
   allocation_ = Allocate(config_.vehicle, {config_.vehicle.mass_kg * config_.vehicle.gravity_mps2, 0, 0, 0});
@@ -94,8 +129,14 @@ void Simulation::Step() {
     perception_.Update(t, x_, objects_);  // objects_ holds the truth at t (Observe)
     ScorePerception(t);
   }
+  if (step_ % evaluation_period_ == 0) Evaluate(t);
   if (step_ % velocity_period_ == 0) {
-    command_.velocity_mps = PilotCommand(config_.scenario.pilot, t);
+    switch (supervisor_.mode()) {
+      case Mode::kPilot: command_.velocity_mps = PilotCommand(config_.scenario.pilot, t); break;
+      case Mode::kAvoid: command_.velocity_mps = avoid_command_; break;
+      // The paper holds the last avoidance command; the hover hand-back brakes to zero.
+      case Mode::kCoast: command_.velocity_mps = supervisor_.hovering() ? Eigen::Vector2d::Zero() : avoid_command_; break;
+    }
     setpoint_ = velocity_.Update(x_, command_);
     const VelocityLoopFlags& f = velocity_.flags();
     ++sat.velocity_updates;
@@ -132,6 +173,102 @@ int Simulation::TrackOf(std::size_t object) const {
   return best;
 }
 
+void Simulation::AddEvent(const Event& e) {
+  if (metrics_.events.size() < kEventCapacity) {
+    metrics_.events.push_back(e);
+  } else {
+    ++metrics_.avoidance.events_dropped;
+  }
+}
+
+void Simulation::Evaluate(double t_s) {
+  using namespace state;
+  const Eigen::Vector2d p(x_[kX], x_[kY]), v(x_[kVx], x_[kVy]);
+  const ZonesConfig& zones = config_.zones;
+  const std::vector<Track>& tracks = perception_.tracks();
+  threats_.clear();
+  bool any_in_d = false;
+  for (const Track& tr : tracks) {
+    if (!tr.confirmed) continue;
+    const Engagement e = Engage(p, v, tr.position_m, tr.velocity_mps, tr.radius_m, zones, config_.evaluation.ttc);
+    bool threat = IsThreat(e, zones);
+    if (config_.evaluation.alert_persistence_s > 0.0) {  // hold a threat for a minimum time
+      auto it = std::find_if(threat_hold_.begin(), threat_hold_.end(), [&](const auto& h) { return h.first == tr.id; });
+      if (threat) {
+        const double until = t_s + config_.evaluation.alert_persistence_s;
+        if (it != threat_hold_.end()) it->second = until;
+        else if (threat_hold_.size() < threat_hold_.capacity()) threat_hold_.emplace_back(tr.id, until);
+      } else if (it != threat_hold_.end() && t_s < it->second) {
+        threat = true;
+      }
+    }
+    any_in_d |= e.zone != Zone::kOutside;
+    if (threat) threats_.push_back({tr.position_m, tr.velocity_mps, tr.radius_m, e, tr.id});
+  }
+
+  const Mode before = supervisor_.mode();
+  const Mode mode = supervisor_.Update(t_s, !threats_.empty(), any_in_d);
+  AvoidanceMetrics& am = metrics_.avoidance;
+  if (mode != before) {
+    ++am.mode_changes;
+    AddEvent({t_s, EventType::kMode, 0, Zone::kOutside, mode});
+    if (mode == Mode::kAvoid && before == Mode::kPilot) {
+      ++am.interventions;
+      yaw_at_onset_rad_ = x_[kYaw];
+      if (std::isnan(am.first_trigger_s)) am.first_trigger_s = t_s;
+    }
+  }
+  if (mode == Mode::kAvoid) {
+    const Eigen::Vector2d pilot = PilotCommand(config_.scenario.pilot, t_s);
+    if (avoider_) {
+      AvoiderInput in;
+      in.t_s = t_s;
+      in.uav_position_m = p;
+      in.uav_velocity_mps = v;
+      in.uav_yaw_rad = WrapAngle(x_[kYaw]);
+      in.yaw_at_onset_rad = WrapAngle(yaw_at_onset_rad_);
+      in.altitude_m = -x_[kZ];
+      in.pilot_velocity_mps = pilot;
+      in.r_max_mps = config_.avoider.r_max_mps;
+      in.threats = threats_;
+      in.tracks = tracks;
+      const auto start = std::chrono::steady_clock::now();
+      const AvoiderOutput out = avoider_->Command(in);
+      const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
+      ++am.solves;
+      am.solve_time_total_us += us;
+      am.solve_time_max_us = std::max(am.solve_time_max_us, us);
+      am.solver_evaluations += out.evaluations;
+      am.solver_stopped += out.status == SolveStatus::kStopped;
+      am.solver_fallbacks += out.status == SolveStatus::kFallback;
+      avoid_command_ = out.velocity_mps.allFinite() ? out.velocity_mps : Eigen::Vector2d::Zero();
+      if (std::isfinite(out.altitude_m)) command_.z_m = -out.altitude_m;
+    } else {
+      avoid_command_ = pilot;
+    }
+  }
+
+  // Per object, through the track that holds it: views for traces, events on change.
+  for (std::size_t i = 0; i < views_.size(); ++i) {
+    ObjectView now;
+    const int j = TrackOf(i);
+    if (j >= 0) {
+      const Track& tr = tracks[static_cast<std::size_t>(j)];
+      now.tracked = true;
+      now.engagement = Engage(p, v, tr.position_m, tr.velocity_mps, tr.radius_m, zones, config_.evaluation.ttc);
+      now.threat = std::any_of(threats_.begin(), threats_.end(), [&](const Threat& th) { return th.track_id == tr.id; });
+    }
+    const ObjectView& was = views_[i];
+    const int object = static_cast<int>(i) + 1;
+    if (now.engagement.zone != was.engagement.zone) AddEvent({t_s, EventType::kZone, object, now.engagement.zone, mode});
+    if (now.threat != was.threat) {
+      AddEvent({t_s, now.threat ? EventType::kThreatOn : EventType::kThreatOff, object, now.engagement.zone, mode});
+      if (now.threat && std::isnan(metrics_.objects[i].first_threat_s)) metrics_.objects[i].first_threat_s = t_s;
+    }
+    views_[i] = now;
+  }
+}
+
 void Simulation::ScorePerception(double t_s) {
   const Eigen::Vector2d p(x_[state::kX], x_[state::kY]);
   const double range_max = config_.perception.lidar.range_max_m;
@@ -161,10 +298,21 @@ void Simulation::Observe() {
     rd_m_[i] = rd;
     ObjectMetrics& m = metrics_.objects[i];
     if (rd < m.min_rd_m) m.min_rd_m = rd, m.t_min_rd_s = t;
-    if (rd < 0.0 && !m.collided()) m.first_collision_s = t;
+    if (rd < 0.0 && !m.collided()) {
+      m.first_collision_s = t;
+      AddEvent({t, EventType::kCollision, static_cast<int>(i) + 1, Zone::kOmega, supervisor_.mode()});
+    }
     metrics_.min_rd_m = std::min(metrics_.min_rd_m, rd);
   }
   const double speed = std::hypot(x_[kVx], x_[kVy]);
+  if (step_ > 0) {
+    if (supervisor_.mode() == Mode::kAvoid) {
+      metrics_.avoidance.time_in_avoid_s += config_.sim.dt_s;
+      metrics_.avoidance.max_speed_in_avoid_mps = std::max(metrics_.avoidance.max_speed_in_avoid_mps, speed);
+    } else if (supervisor_.mode() == Mode::kCoast) {
+      metrics_.avoidance.time_in_coast_s += config_.sim.dt_s;
+    }
+  }
   if (speed > metrics_.max_speed_mps) metrics_.max_speed_mps = speed, metrics_.t_max_speed_s = t;
   metrics_.max_tilt_rad = std::max({metrics_.max_tilt_rad, std::abs(x_[kRoll]), std::abs(x_[kPitch])});
   metrics_.max_altitude_error_m = std::max(metrics_.max_altitude_error_m, std::abs(x_[kZ] - command_.z_m));

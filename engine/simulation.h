@@ -6,10 +6,12 @@
 #include <string_view>
 #include <vector>
 
+#include "engine/avoidance.h"
 #include "engine/config.h"
 #include "engine/controller.h"
 #include "engine/mixer.h"
 #include "engine/perception.h"
+#include "engine/supervisor.h"
 #include "engine/vehicle.h"
 
 namespace saa::engine {
@@ -36,10 +38,40 @@ struct ObjectMetrics {
   double velocity_se_sum_m2ps2 = 0.0;
   double first_in_range_s = std::numeric_limits<double>::quiet_NaN();
   double first_confirmed_s = std::numeric_limits<double>::quiet_NaN();
+  double first_threat_s = std::numeric_limits<double>::quiet_NaN();
 
   bool collided() const { return !std::isnan(first_collision_s); }
   double position_rmse_m() const;    ///< NaN if never tracked
   double velocity_rmse_mps() const;  ///< NaN if never tracked
+};
+
+/// A time-stamped change in the evaluation or the supervisor (SPEC §6).
+enum class EventType { kZone, kThreatOn, kThreatOff, kMode, kCollision };
+std::string_view ToString(EventType t);
+
+struct Event {
+  double t_s = 0.0;
+  EventType type = EventType::kMode;
+  int object = 0;  ///< 1-based, config order; 0 for mode changes
+  Zone zone = Zone::kOutside;  ///< kZone: the zone entered
+  Mode mode = Mode::kPilot;    ///< kMode: the mode entered
+};
+
+/// What the supervisor and the avoider did over a run.
+struct AvoidanceMetrics {
+  double time_in_avoid_s = 0.0;
+  double time_in_coast_s = 0.0;
+  std::int64_t mode_changes = 0;
+  std::int64_t interventions = 0;  ///< PILOT → AVOID transitions
+  double first_trigger_s = std::numeric_limits<double>::quiet_NaN();
+  double max_speed_in_avoid_mps = 0.0;  ///< overshoot = this − r_max (only meaningful if AVOID occurred)
+  std::int64_t solves = 0;
+  double solve_time_total_us = 0.0;
+  double solve_time_max_us = 0.0;
+  std::int64_t solver_stopped = 0;
+  std::int64_t solver_fallbacks = 0;
+  std::int64_t solver_evaluations = 0;
+  std::int64_t events_dropped = 0;  ///< beyond the reserved event capacity (never in practice)
 };
 
 /// How often each limit was active: velocity-loop updates resp. attitude-loop updates.
@@ -63,6 +95,8 @@ struct RunMetrics {
   double max_tilt_rad = 0.0;   ///< max of |roll|, |pitch|
   double max_altitude_error_m = 0.0;
   SaturationCounts saturation;
+  AvoidanceMetrics avoidance;
+  std::vector<Event> events;
   Divergence divergence = Divergence::kNone;
   double end_time_s = 0.0;
 
@@ -70,11 +104,21 @@ struct RunMetrics {
   double first_collision_s() const;  ///< earliest over objects, NaN if none
 };
 
-/// The closed loop of one encounter: pilot → velocity loop → attitude loop → mixer → RK4.
-/// Construct (allocates), then Step() until done(); Step() does not allocate.
+/// The evaluation of one object, through the track that holds it (for traces and events).
+struct ObjectView {
+  bool tracked = false;
+  bool threat = false;
+  Engagement engagement;
+};
+
+/// The closed loop of one encounter: perception → emergency evaluation → supervisor →
+/// (pilot | avoider) → velocity loop → attitude loop → mixer → RK4.
+/// Construct (allocates), then Step() until done(); Step() itself does not allocate (an
+/// avoider's solver may, inside Command()).
 class Simulation {
  public:
-  explicit Simulation(const Config& config);
+  /// `avoider` (not owned; nullptr: the pilot's command also in AVOID, i.e. avoider "none").
+  explicit Simulation(const Config& config, Avoider* avoider = nullptr);
 
   /// Advances one dynamics step of sim.dt_s. No-op once done().
   void Step();
@@ -98,18 +142,31 @@ class Simulation {
   /// Index into perception().tracks() of the confirmed track nearest object i's truth among
   /// those that detected it, or −1.
   int TrackOf(std::size_t object) const;
+  Mode mode() const { return supervisor_.mode(); }
+  /// Per object (config order): its evaluation at the last evaluation step.
+  const std::vector<ObjectView>& object_views() const { return views_; }
   const RunMetrics& metrics() const { return metrics_; }
   const Config& config() const { return config_; }
 
  private:
   void Observe();
   void ScorePerception(double t_s);
+  void Evaluate(double t_s);
+  void AddEvent(const Event& e);
 
   Config config_;
   std::int64_t total_steps_;
   std::int64_t velocity_period_;
   std::int64_t attitude_period_;
   std::int64_t perception_period_;
+  std::int64_t evaluation_period_;
+  Avoider* avoider_;
+  Supervisor supervisor_;
+  std::vector<Threat> threats_;
+  std::vector<ObjectView> views_;
+  std::vector<std::pair<int, double>> threat_hold_;  // (track id, held until) for alert persistence
+  Eigen::Vector2d avoid_command_ = Eigen::Vector2d::Zero();
+  double yaw_at_onset_rad_ = 0.0;
   VelocityController velocity_;
   StateVector x_;
   Allocation allocation_;

@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "avoiders/avoider.h"
 #include "engine/angles.h"
 
 namespace saa::reports {
@@ -35,7 +36,11 @@ TraceRecorder::TraceRecorder(const engine::Config& config) {
       "cmd_vx_mps,cmd_vy_mps,cmd_z_m,roll_d_rad,pitch_d_rad,yaw_d_rad,thrust_n,"
       "accel_limited,tilt_limited,thrust_limited,mixer_yaw_reduced,mixer_thrust_clipped";
   for (std::size_t i = 1; i <= config.scenario.objects.size(); ++i) csv_ += ",rd" + std::to_string(i) + "_m";
-  csv_ += ",tracks_confirmed";
+  csv_ += ",mode,cmd_speed_mps,cmd_heading_rad,tracks_confirmed";
+  for (std::size_t i = 1; i <= config.scenario.objects.size(); ++i) {
+    const std::string o = "obj" + std::to_string(i) + "_";
+    csv_ += "," + o + "sigma_dot_radps," + o + "range_rate_mps," + o + "ttc_s," + o + "zone," + o + "threat";
+  }
   for (std::size_t i = 1; i <= config.scenario.objects.size(); ++i) {
     const std::string o = "trk" + std::to_string(i) + "_";
     csv_ += "," + o + "id," + o + "x_m," + o + "y_m," + o + "vx_mps," + o + "vy_mps," + o + "radius_m";
@@ -61,7 +66,25 @@ void TraceRecorder::Record(const engine::Simulation& sim) {
   }
   for (double rd : sim.rd_m()) AppendNumber(csv_, rd);
   const std::vector<engine::Track>& tracks = sim.perception().tracks();
+  csv_ += ',';
+  csv_ += engine::ToString(sim.mode());
+  AppendNumber(csv_, c.velocity_mps.norm());
+  AppendNumber(csv_, std::atan2(c.velocity_mps.y(), c.velocity_mps.x()));
   csv_ += ',' + std::to_string(std::count_if(tracks.begin(), tracks.end(), [](const engine::Track& t) { return t.confirmed; }));
+  // Fig. 7's quantities per object, from the track that holds it (empty when untracked).
+  for (const engine::ObjectView& v : sim.object_views()) {
+    if (!v.tracked) {
+      csv_ += ",,,,outside,0";
+      continue;
+    }
+    AppendNumber(csv_, v.engagement.los_rate_radps);
+    AppendNumber(csv_, v.engagement.range_rate_mps);
+    if (std::isfinite(v.engagement.ttc_s)) AppendNumber(csv_, v.engagement.ttc_s);
+    else csv_ += ",inf";
+    csv_ += ',';
+    csv_ += engine::ToString(v.engagement.zone);
+    csv_ += v.threat ? ",1" : ",0";
+  }
   // Per object, the confirmed track that holds it (empty cells when none).
   for (std::size_t i = 0; i < sim.objects().size(); ++i) {
     const int j = sim.TrackOf(i);
@@ -80,7 +103,8 @@ void TraceRecorder::Record(const engine::Simulation& sim) {
 }
 
 RunMetrics RunReplay(const engine::Config& config, TraceRecorder* trace) {
-  engine::Simulation sim(config);
+  const std::unique_ptr<engine::Avoider> avoider = avoiders::MakeAvoider(config.avoider.name, config);
+  engine::Simulation sim(config, avoider.get());
   const std::int64_t period = std::max<std::int64_t>(1, std::llround(1.0 / (config.sim.trace_rate_hz * config.sim.dt_s)));
   if (trace) trace->Record(sim);
   while (!sim.done()) {
@@ -97,6 +121,7 @@ json ReplaySummaryJson(const engine::Config& config, const RunMetrics& m) {
                        {"t_min_rd_s", o.t_min_rd_s},
                        {"collision", o.collided()},
                        {"first_collision_s", NumberOrNull(o.first_collision_s)},
+                       {"first_threat_s", NumberOrNull(o.first_threat_s)},
                        {"perception",
                         {{"position_rmse_m", NumberOrNull(o.position_rmse_m())},
                          {"velocity_rmse_mps", NumberOrNull(o.velocity_rmse_mps())},
@@ -107,10 +132,41 @@ json ReplaySummaryJson(const engine::Config& config, const RunMetrics& m) {
                                                                     : json(nullptr)}}}});
   }
   const engine::SaturationCounts& s = m.saturation;
+  json events = json::array();
+  for (const engine::Event& e : m.events) {
+    json ev = {{"t_s", e.t_s}, {"type", std::string(engine::ToString(e.type))}};
+    if (e.type != engine::EventType::kMode) ev["object"] = e.object;
+    if (e.type == engine::EventType::kZone || e.type == engine::EventType::kThreatOn ||
+        e.type == engine::EventType::kThreatOff) {
+      ev["zone"] = std::string(engine::ToString(e.zone));
+    }
+    ev["mode"] = std::string(engine::ToString(e.mode));
+    events.push_back(ev);
+  }
+  const engine::AvoidanceMetrics& a = m.avoidance;
+  const bool avoided = a.time_in_avoid_s > 0.0;
+  const json avoidance = {
+      {"interventions", a.interventions},
+      {"mode_changes", a.mode_changes},
+      {"first_trigger_s", NumberOrNull(a.first_trigger_s)},
+      {"time_in_avoid_s", a.time_in_avoid_s},
+      {"time_in_coast_s", a.time_in_coast_s},
+      {"max_speed_in_avoid_mps", avoided ? json(a.max_speed_in_avoid_mps) : json(nullptr)},
+      {"velocity_overshoot_mps", avoided ? json(a.max_speed_in_avoid_mps - config.avoider.r_max_mps) : json(nullptr)},
+      {"solves", a.solves},
+      {"solve_time_mean_us", a.solves > 0 ? json(a.solve_time_total_us / static_cast<double>(a.solves)) : json(nullptr)},
+      {"solve_time_max_us", a.solves > 0 ? json(a.solve_time_max_us) : json(nullptr)},
+      {"solver_evaluations", a.solver_evaluations},
+      {"solver_stopped", a.solver_stopped},
+      {"solver_fallbacks", a.solver_fallbacks},
+      {"events_dropped", a.events_dropped},
+  };
   return {
       {"schema", "saa.replay"},
       {"version", 1},
       {"tool_version", ToolVersion()},
+      {"avoider", config.avoider.name},
+      {"perception", std::string(engine::ToString(config.perception.mode))},
       {"collision", m.collision()},
       {"first_collision_s", NumberOrNull(m.first_collision_s())},
       {"min_rd_m", NumberOrNull(m.min_rd_m)},
@@ -122,6 +178,8 @@ json ReplaySummaryJson(const engine::Config& config, const RunMetrics& m) {
       {"divergence", std::string(engine::ToString(m.divergence))},
       {"end_time_s", m.end_time_s},
       {"objects", objects},
+      {"avoidance", avoidance},
+      {"events", events},
       {"saturation",
        {{"velocity_updates", s.velocity_updates}, {"accel_limited", s.accel_limited},
         {"tilt_limited", s.tilt_limited}, {"thrust_limited", s.thrust_limited},
@@ -135,8 +193,20 @@ std::string ReplaySummaryText(const engine::Config& config, const RunMetrics& m)
   std::string out;
   char line[256];
   const auto add = [&](int n) { out.append(line, static_cast<std::size_t>(n)); };
-  add(std::snprintf(line, sizeof line, "simulated %.3f s of %.3f s, dt %.3g ms, %zu object(s), avoider none\n",
-                    m.end_time_s, config.scenario.duration_s, config.sim.dt_s * 1e3, m.objects.size()));
+  add(std::snprintf(line, sizeof line, "simulated %.3f s of %.3f s, dt %.3g ms, %zu object(s), avoider %s, %s perception\n",
+                    m.end_time_s, config.scenario.duration_s, config.sim.dt_s * 1e3, m.objects.size(),
+                    config.avoider.name.c_str(), std::string(engine::ToString(config.perception.mode)).c_str()));
+  // The timeline: mode changes, threats and collisions (zone changes are in the JSON).
+  for (const engine::Event& e : m.events) {
+    if (e.type == engine::EventType::kZone) continue;
+    if (e.type == engine::EventType::kMode) {
+      add(std::snprintf(line, sizeof line, "  %8.3f s  mode %s\n", e.t_s, std::string(engine::ToString(e.mode)).c_str()));
+    } else {
+      add(std::snprintf(line, sizeof line, "  %8.3f s  %-10s object %d (zone %s)\n", e.t_s,
+                        std::string(engine::ToString(e.type)).c_str(), e.object,
+                        std::string(engine::ToString(e.zone)).c_str()));
+    }
+  }
   for (std::size_t i = 0; i < m.objects.size(); ++i) {
     const engine::ObjectMetrics& o = m.objects[i];
     add(std::snprintf(line, sizeof line, "  object %zu: min R_d %+8.3f m at t = %7.3f s", i + 1, o.min_rd_m,
@@ -159,6 +229,16 @@ std::string ReplaySummaryText(const engine::Config& config, const RunMetrics& m)
   }
   add(std::snprintf(line, sizeof line, "max horizontal speed: %.3f m/s at t = %.3f s; max tilt %.1f deg; max altitude error %.3f m\n",
                     m.max_speed_mps, m.t_max_speed_s, engine::RadToDeg(m.max_tilt_rad), m.max_altitude_error_m));
+  if (m.avoidance.time_in_avoid_s > 0.0) {
+    add(std::snprintf(line, sizeof line,
+                      "avoidance: %lld intervention(s), %.3f s in AVOID, %.3f s in COAST, peak speed in AVOID %.3f m/s "
+                      "(r_max %.2f), %lld solves, mean %.1f us, max %.1f us, %lld fallback(s)\n",
+                      static_cast<long long>(m.avoidance.interventions), m.avoidance.time_in_avoid_s,
+                      m.avoidance.time_in_coast_s, m.avoidance.max_speed_in_avoid_mps, config.avoider.r_max_mps,
+                      static_cast<long long>(m.avoidance.solves),
+                      m.avoidance.solves ? m.avoidance.solve_time_total_us / static_cast<double>(m.avoidance.solves) : 0.0,
+                      m.avoidance.solve_time_max_us, static_cast<long long>(m.avoidance.solver_fallbacks)));
+  }
   if (m.divergence != engine::Divergence::kNone) {
     add(std::snprintf(line, sizeof line, "DIVERGED at t = %.3f s: %s\n", m.end_time_s,
                       std::string(engine::ToString(m.divergence)).c_str()));

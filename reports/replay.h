@@ -27,7 +27,7 @@ class TraceRecorder {
   std::size_t rows_ = 0;
 };
 
-/// Runs the scenario for its duration with the pilot's command passed straight through.
+/// Runs the scenario for its duration with the avoider config.avoider.name (from the registry).
 /// With `trace`, records a row every 1/sim.trace_rate_hz (rounded to whole steps) and at the end.
 engine::RunMetrics RunReplay(const engine::Config& config, TraceRecorder* trace = nullptr);
 
