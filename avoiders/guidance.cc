@@ -67,6 +67,7 @@ struct GuidanceAvoider::NloptState {
   nlopt_opt opt = nullptr;
   const GuidanceProblem* problem = nullptr;
   double r = 0.0;
+  double sign[GuidanceProblem::kMaxThreats];  // sign of each σ̇ term on the current piece
   int evaluations = 0;
   ~NloptState() {
     if (opt) nlopt_destroy(opt);
@@ -75,11 +76,21 @@ struct GuidanceAvoider::NloptState {
 
 namespace {
 
+// J on the current piece, where every |·| has a fixed sign: a smooth sinusoid (and J's exact
+// value there). Giving NLopt this extension, not J with its kinks at the piece's bounds, keeps
+// value and gradient consistent up to the bounds.
 double NloptObjective(unsigned, const double* x, double* grad, void* data) {
   auto* s = static_cast<GuidanceAvoider::NloptState*>(data);
+  const GuidanceProblem& p = *s->problem;
   ++s->evaluations;
-  if (grad) grad[0] = s->problem->DerivativePsi(s->r, x[0]);
-  return s->problem->Value(s->r, x[0]);
+  double j = 0.0, g = 0.0;
+  for (int i = 0; i < p.n; ++i) {
+    const double d = x[0] - p.sigma[i], sd = std::sin(d), cd = std::cos(d);
+    j += p.w_sigma[i] * s->sign[i] * (p.a[i] - s->r * sd) / p.range[i] + p.w_range[i] * (p.b[i] - s->r * cd);
+    g += -p.w_sigma[i] * s->sign[i] * s->r * cd / p.range[i] + p.w_range[i] * s->r * sd;
+  }
+  if (grad) grad[0] = g;
+  return j;
 }
 
 // The maximum of the sinusoid J(r, ψ) on [lo, hi], where no |·| term changes sign: J is
@@ -172,18 +183,19 @@ GuidanceAvoider::Solution GuidanceAvoider::Solve(const GuidanceProblem& p, doubl
       consider(PieceArgmaxExact(p, r_max, a, b));
       continue;
     }
+    double x = 0.5 * (a + b), f = 0.0;
+    for (int i = 0; i < p.n; ++i) nlopt_->sign[i] = p.a[i] - r_max * std::sin(x - p.sigma[i]) >= 0.0 ? 1.0 : -1.0;
     nlopt_set_lower_bound(nlopt_->opt, 0, a);
     nlopt_set_upper_bound(nlopt_->opt, 0, b);
-    double x = 0.5 * (a + b), f = 0.0;
     nlopt_->evaluations = 0;
     const nlopt_result res = nlopt_optimize(nlopt_->opt, &x, &f);
     evaluations += nlopt_->evaluations;
     if (res == NLOPT_MAXEVAL_REACHED) {
       status = std::max(status, SolveStatus::kStopped);
     } else if (res < 0 && res != NLOPT_ROUNDOFF_LIMITED) {
-      status = SolveStatus::kFallback;  // the kinks and ends above remain as the answer
-      continue;
+      status = SolveStatus::kFallback;  // counted; the candidates gathered so far stand
     }
+    // Whatever NLopt returned is a feasible point, scored on the true J: it can only help.
     if (std::isfinite(x)) consider(std::clamp(x, a, b));
   }
   best.status = status;

@@ -16,9 +16,10 @@ endfunction()
 
 saa_test(engine_test
   SOURCES engine/vehicle_test.cc engine/mixer_test.cc engine/controller_test.cc engine/flight_test.cc
-          engine/config_test.cc engine/rng_test.cc engine/lidar_test.cc engine/detection_test.cc engine/tracking_test.cc
+          engine/config_test.cc engine/rng_test.cc engine/evaluation_test.cc engine/lidar_test.cc engine/detection_test.cc engine/tracking_test.cc
   LIBS saa::engine)
 saa_test(engine_allocation_test SOURCES engine/allocation_free_test.cc LIBS saa::engine)
+saa_test(avoiders_test SOURCES avoiders/guidance_test.cc avoiders/paper_flight_test.cc LIBS saa::avoiders)
 saa_test(reports_test SOURCES reports/replay_test.cc LIBS saa::reports)
 saa_test(cli_test SOURCES cli/saa_cli_test.cc LIBS nlohmann_json::nlohmann_json LABELS cli)
 target_compile_definitions(cli_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")

@@ -48,8 +48,9 @@ TEST(Replay, TraceRowsMatchTheSimulationAtTheirTimes) {
     return out;
   };
   const std::vector<std::string> header = split(line);
-  // time, state, rotors, command/setpoint, flags, R_d ×2, confirmed count, 6 track cells ×2
-  EXPECT_EQ(header.size(), 1u + 12 + 4 + 7 + 5 + 2 + 1 + 12);
+  // time, state, rotors, command/setpoint, flags, R_d ×2, mode + commanded speed and heading,
+  // confirmed count, 5 evaluation cells ×2, 6 track cells ×2
+  EXPECT_EQ(header.size(), 1u + 12 + 4 + 7 + 5 + 2 + 3 + 1 + 10 + 12);
   const auto column = [&](const std::string& name) {
     return static_cast<std::size_t>(std::find(header.begin(), header.end(), name) - header.begin());
   };
