@@ -73,6 +73,45 @@ TEST(SaaCli, ReplayOfPaperScenarioReportsTheCollisionAndWritesFiles) {
   EXPECT_EQ(last.rfind("30.000000,", 0), 0u);
 }
 
+TEST(SaaCli, ReplayWithGuidanceAvoidsAndReportsTheTimeline) {
+  const std::string summary = ::testing::TempDir() + "/guidance.json";
+  const Result r = Saa("replay --avoider guidance --perception ground_truth --json " + summary);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("avoider guidance, ground_truth perception"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("3.115 s  mode AVOID"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("collision: no"), std::string::npos) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(Slurp(summary));
+  EXPECT_EQ(j["avoider"], "guidance");
+  EXPECT_EQ(j["collision"], false);
+  ASSERT_FALSE(j["events"].empty());
+  const nlohmann::json& first = j["events"][0];
+  EXPECT_EQ(first["type"], "zone");
+  EXPECT_EQ(first["object"], 1);
+  EXPECT_EQ(first["zone"], "D");
+  bool mode_event = false;
+  for (const auto& e : j["events"]) {
+    if (e["type"] == "mode") {
+      mode_event = true;
+      EXPECT_FALSE(e.contains("object"));
+      EXPECT_TRUE(e["mode"] == "PILOT" || e["mode"] == "AVOID" || e["mode"] == "COAST");
+    }
+  }
+  EXPECT_TRUE(mode_event);
+  EXPECT_GT(j["avoidance"]["solves"].get<int>(), 100);
+  EXPECT_EQ(j["avoidance"]["solver_fallbacks"], 0);
+}
+
+TEST(SaaCli, UnknownAvoiderIsABadInputListingTheValidOnes) {
+  const Result r = Saa("replay --avoider guidnace");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("unknown avoider; valid: none, guidance"), std::string::npos) << r.output;
+  EXPECT_EQ(Saa("replay --perception radar").exit_code, 2);
+  const std::string path = WriteTemp("bad_guidance.json", R"({"avoider": {"guidance": {"zeta": 3}}})");
+  const Result v = Saa("validate " + path);
+  EXPECT_EQ(v.exit_code, 2) << v.output;
+  EXPECT_NE(v.output.find("/avoider/guidance/zeta: unknown key; did you mean \"eta\"?"), std::string::npos) << v.output;
+}
+
 TEST(SaaCli, ReplayWithoutConfigRunsTheBuiltInDefault) {
   const Result r = Saa("replay");
   EXPECT_EQ(r.exit_code, 0) << r.output;
@@ -114,7 +153,11 @@ TEST(SaaCli, DefaultsPrintsACompleteConfigThatValidates) {
   const Result r = Saa("defaults");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const nlohmann::json j = nlohmann::json::parse(r.output);
-  for (const char* section : {"sim", "vehicle", "control", "scenario", "zones"}) EXPECT_TRUE(j.contains(section)) << section;
+  for (const char* section : {"sim", "vehicle", "control", "scenario", "zones", "perception", "evaluation", "supervisor",
+                              "avoider"}) {
+    EXPECT_TRUE(j.contains(section)) << section;
+  }
+  EXPECT_EQ(j["avoider"]["guidance"]["zeta_over_eta"], 6.25);  // every avoider's knobs are listed
   EXPECT_EQ(j["zones"]["gamma3_m"], 11.5);
   const Result v = Saa("validate " + WriteTemp("defaults.json", r.output));
   EXPECT_EQ(v.exit_code, 0) << v.output;
