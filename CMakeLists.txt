@@ -24,6 +24,7 @@ pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
 find_package(nlohmann_json 3.11 REQUIRED CONFIG)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(CLI11 2.1 REQUIRED CONFIG)
+find_package(Boost 1.74 REQUIRED)  # Boost.Math: beta and binomial quantiles for the statistics
 # Random123 (librandom123-dev) is header-only and ships no CMake config.
 find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 add_library(Random123::Random123 INTERFACE IMPORTED)
@@ -31,6 +32,7 @@ target_include_directories(Random123::Random123 SYSTEM INTERFACE ${RANDOM123_INC
 
 add_subdirectory(engine)
 add_subdirectory(avoiders)
+add_subdirectory(sampler)
 add_subdirectory(reports)
 add_subdirectory(cli)
 

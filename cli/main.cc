@@ -2,8 +2,15 @@
 // Exit codes: 0 success, 1 a run-time failure (e.g. a file that cannot be written),
 // 2 bad input (usage or config) detected before any work.
 
+#include <omp.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
+#include <sstream>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -12,7 +19,10 @@
 #include "avoiders/avoider.h"
 #include "engine/config.h"
 #include "reports/atomic_file.h"
+#include "reports/campaign.h"
 #include "reports/replay.h"
+#include "reports/statistics.h"
+#include "sampler/sampler.h"
 
 namespace {
 
@@ -54,6 +64,164 @@ int Replay(const std::string& config_path, const Overrides& overrides, const std
   return 0;
 }
 
+struct CampaignArgs {
+  std::string config, out = "saa_report.json", records, journal, avoiders, perception;
+  std::uint64_t encounters = 0, first = 0, seed = 0, stop_after = 0;
+  bool has_first = false, has_seed = false, resume = false;
+  int threads = 0;
+};
+
+std::vector<std::string> SplitCommas(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream ss(s);
+  for (std::string item; std::getline(ss, item, ',');) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+// The campaign as it will run: file (or built-in default), overrides, every avoider validated.
+saa::sampler::CampaignConfig LoadCampaign(const CampaignArgs& a) {
+  saa::sampler::CampaignConfig c =
+      a.config.empty() ? saa::sampler::DefaultCampaign() : saa::sampler::LoadCampaign(a.config);
+  const std::string source = a.config.empty() ? "built-in default campaign" : a.config;
+  if (a.encounters > 0) c.encounters = a.encounters;
+  if (a.has_first) c.first = a.first;
+  if (a.has_seed) c.seed = a.seed;
+  if (!a.avoiders.empty()) c.avoiders = SplitCommas(a.avoiders);
+  if (a.perception == "lidar") c.base.perception.mode = saa::engine::PerceptionMode::kLidar;
+  if (a.perception == "ground_truth") c.base.perception.mode = saa::engine::PerceptionMode::kGroundTruth;
+  const std::vector<std::string> known = saa::avoiders::AvoiderNames();
+  for (const std::string& name : c.avoiders) {
+    if (std::find(known.begin(), known.end(), name) == known.end()) {
+      std::string valid;
+      for (const std::string& k : known) valid += (valid.empty() ? "" : ", ") + k;
+      throw saa::engine::ConfigError(source + ": /campaign/avoiders: \"" + name + "\" is not an avoider; valid: " + valid);
+    }
+    saa::engine::Config probe = c.base;
+    probe.avoider.name = name;
+    saa::avoiders::ValidateAvoiderConfig(probe, source);
+  }
+  return c;
+}
+
+int Campaign(const CampaignArgs& a) {
+  const saa::sampler::CampaignConfig c = LoadCampaign(a);
+  saa::reports::RunOptions options;
+  options.threads = a.threads > 0 ? a.threads : omp_get_max_threads();
+  options.journal = a.journal;
+  options.resume = a.resume;
+  options.records = a.records;
+  options.stop_after = a.stop_after;
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  const auto start = std::chrono::steady_clock::now();
+  std::uint64_t last_decile = 0;
+  options.progress = [&](std::uint64_t done, std::uint64_t total) {
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double rate = elapsed > 0 ? static_cast<double>(done) / elapsed : 0.0;
+    const double eta = rate > 0 ? static_cast<double>(total - done) / rate : 0.0;
+    if (tty) {
+      const int width = 30, filled = static_cast<int>(width * done / std::max<std::uint64_t>(total, 1));
+      std::fprintf(stderr, "\r[%s%s] %llu/%llu  %.1f enc/s  ETA %.0f s ", std::string(filled, '#').c_str(),
+                   std::string(width - filled, ' ').c_str(), static_cast<unsigned long long>(done),
+                   static_cast<unsigned long long>(total), rate, eta);
+      if (done == total) std::fputc('\n', stderr);
+    } else if (const std::uint64_t decile = 10 * done / std::max<std::uint64_t>(total, 1); decile > last_decile || done == total) {
+      last_decile = decile;
+      std::fprintf(stderr, "campaign: %llu/%llu encounters, %.1f enc/s, ETA %.0f s\n", static_cast<unsigned long long>(done),
+                   static_cast<unsigned long long>(total), rate, eta);
+    }
+  };
+  std::printf("campaign: %llu encounters from %llu, seed %llu, avoiders %s, %s perception, %d thread(s)\n",
+              static_cast<unsigned long long>(c.encounters), static_cast<unsigned long long>(c.first),
+              static_cast<unsigned long long>(c.seed), a.avoiders.empty() ? [&] {
+                std::string n;
+                for (const std::string& x : c.avoiders) n += (n.empty() ? "" : ",") + x;
+                return n;
+              }().c_str() : a.avoiders.c_str(),
+              std::string(saa::engine::ToString(c.base.perception.mode)).c_str(), options.threads);
+  const saa::reports::CampaignResult r = saa::reports::RunCampaign(c, options);
+  std::fputs(saa::reports::CampaignSummaryTable(c, r).c_str(), stdout);
+  double simulated = 0.0;
+  for (const auto& agg : r.avoiders) simulated += agg.simulated_s;
+  std::printf("%llu encounters (%llu from the journal) in %.2f s wall: %.1f encounter-runs/s, %.0fx real time\n",
+              static_cast<unsigned long long>(r.encounters_done), static_cast<unsigned long long>(r.resumed_encounters),
+              r.wall_time_s, static_cast<double>((r.encounters_done - r.resumed_encounters) * c.avoiders.size()) / r.wall_time_s,
+              simulated / r.wall_time_s);
+  saa::reports::WriteFileAtomically(a.out, saa::reports::CampaignReportJson(c, r).dump(2) + "\n");
+  std::printf("report: %s%s\n", a.out.c_str(), r.encounters_done < c.encounters ? " (partial: resume with --journal --resume)" : "");
+  if (!a.records.empty()) std::printf("records: %s\n", a.records.c_str());
+  return 0;
+}
+
+nlohmann::json ReadJsonFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw saa::engine::ConfigError(path + ": cannot open file");
+  std::stringstream b;
+  b << in.rdbuf();
+  const nlohmann::json j = nlohmann::json::parse(b.str(), nullptr, false);
+  if (j.is_discarded() || !j.is_object() || j.value("schema", "") != "saa.report") {
+    throw saa::engine::ConfigError(path + ": not a saa.report file");
+  }
+  return j;
+}
+
+const nlohmann::json& AvoiderOf(const nlohmann::json& report, const std::string& name, const std::string& path) {
+  if (!report["avoiders"].contains(name)) throw saa::engine::ConfigError(path + ": no avoider \"" + name + "\" in the report");
+  return report["avoiders"][name];
+}
+
+int Gate(const std::string& path, const std::string& avoider, double max_rate, double confidence) {
+  const nlohmann::json report = ReadJsonFile(path);
+  const nlohmann::json& a = AvoiderOf(report, avoider, path);
+  const auto n = a["runs"].get<std::uint64_t>() - a["errors"].get<std::uint64_t>();
+  const auto k = a["collisions"].get<std::uint64_t>();
+  const double upper = saa::reports::ClopperPearsonUpper(k, n, confidence);
+  const bool pass = upper <= max_rate;
+  std::printf("gate %s: %s: %llu collision(s) in %llu runs, one-sided %.0f%% upper bound %.5f %s %.5f\n",
+              pass ? "PASS" : "FAIL", avoider.c_str(), static_cast<unsigned long long>(k), static_cast<unsigned long long>(n),
+              100 * confidence, upper, pass ? "<=" : ">", max_rate);
+  return pass ? 0 : 1;
+}
+
+int Compare(const std::string& base_path, const std::string& new_path, const std::string& avoider,
+            std::string base_avoider, double alpha, bool require_better) {
+  if (base_avoider.empty()) base_avoider = avoider;
+  const nlohmann::json base = ReadJsonFile(base_path), fresh = ReadJsonFile(new_path);
+  const nlohmann::json& a0 = AvoiderOf(base, base_avoider, base_path);
+  const nlohmann::json& a1 = AvoiderOf(fresh, avoider, new_path);
+  const bool paired = base["campaign_hash"] == fresh["campaign_hash"] && base["seed"] == fresh["seed"] &&
+                      base["first_encounter"] == fresh["first_encounter"] && base["encounters"] == fresh["encounters"];
+  double p_worse, p_better;
+  std::string how;
+  if (paired) {
+    // Exact McNemar on the discordant encounters.
+    const auto c0 = a0["collided_encounters"].get<std::vector<std::uint64_t>>();
+    const auto c1 = a1["collided_encounters"].get<std::vector<std::uint64_t>>();
+    std::uint64_t only_base = 0, only_new = 0;
+    for (std::uint64_t k : c0) only_base += std::find(c1.begin(), c1.end(), k) == c1.end();
+    for (std::uint64_t k : c1) only_new += std::find(c0.begin(), c0.end(), k) == c0.end();
+    p_worse = saa::reports::McNemarOneSidedP(only_base, only_new);
+    p_better = saa::reports::McNemarOneSidedP(only_new, only_base);
+    how = "paired, exact McNemar: " + std::to_string(only_base) + " encounter(s) collide only in BASE, " +
+          std::to_string(only_new) + " only in NEW";
+  } else {
+    const auto n0 = a0["runs"].get<std::uint64_t>() - a0["errors"].get<std::uint64_t>();
+    const auto n1 = a1["runs"].get<std::uint64_t>() - a1["errors"].get<std::uint64_t>();
+    const auto k0 = a0["collisions"].get<std::uint64_t>(), k1 = a1["collisions"].get<std::uint64_t>();
+    p_worse = saa::reports::TwoProportionOneSidedP(k0, n0, k1, n1);
+    p_better = saa::reports::TwoProportionOneSidedP(k1, n1, k0, n0);
+    how = "unpaired, two-proportion z-test: " + std::to_string(k0) + "/" + std::to_string(n0) + " vs " +
+          std::to_string(k1) + "/" + std::to_string(n1);
+  }
+  const bool worse = p_worse < alpha, better = p_better < alpha;
+  const bool fail = worse || (require_better && !better);
+  std::printf("compare %s: %s (BASE %s) vs %s (NEW %s); %s; p(NEW worse) = %.4g, p(NEW better) = %.4g, alpha %.3g\n",
+              fail ? "FAIL" : "PASS", base_avoider.c_str(), base_path.c_str(), avoider.c_str(), new_path.c_str(),
+              how.c_str(), p_worse, p_better, alpha);
+  return fail ? 1 : 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -81,6 +249,50 @@ int main(int argc, char** argv) {
 
   CLI::App* defaults = app.add_subcommand("defaults", "Print the complete default config as JSON");
 
+  CampaignArgs ca;
+  CLI::App* campaign = app.add_subcommand("campaign", "Fly every avoider through many sampled encounters; report");
+  campaign->add_option("CONFIG", ca.config, "Campaign config; default: the built-in default campaign")
+      ->check(CLI::ExistingFile);
+  campaign->add_option("--encounters", ca.encounters, "Number of encounters")->check(CLI::PositiveNumber);
+  campaign->add_option_function<std::uint64_t>("--first", [&](std::uint64_t v) { ca.first = v, ca.has_first = true; },
+                                               "First encounter index (run any range alone)");
+  campaign->add_option_function<std::uint64_t>("--seed", [&](std::uint64_t v) { ca.seed = v, ca.has_seed = true; },
+                                               "Campaign seed");
+  campaign->add_option("--avoiders", ca.avoiders, "Comma-separated avoiders (" + avoider_names + ")");
+  campaign->add_option("--perception", ca.perception, "lidar or ground_truth")->check(CLI::IsMember({"lidar", "ground_truth"}));
+  campaign->add_option("--threads", ca.threads, "Worker threads (default: all cores)")->check(CLI::PositiveNumber);
+  campaign->add_option("--out", ca.out, "Report file (JSON, written atomically)");
+  campaign->add_option("--records", ca.records, "Per-encounter records (JSON lines)");
+  campaign->add_option("--journal", ca.journal, "Append finished blocks here, for --resume");
+  campaign->add_flag("--resume", ca.resume, "Continue the campaign in --journal")->needs("--journal");
+  campaign->add_option("--stop-after", ca.stop_after, "Run at most this many new encounters now (resume later)");
+
+  std::string sample_path;
+  std::uint64_t sample_k = 0;
+  CLI::App* sample = app.add_subcommand("sample", "Print encounter K of a campaign as a replayable config");
+  sample->add_option("CONFIG", sample_path, "Campaign config; default: the built-in default campaign")->check(CLI::ExistingFile);
+  sample->add_option("--encounter", sample_k, "Encounter index")->required();
+
+  std::string gate_path, gate_avoider;
+  double gate_max = 0.0, gate_confidence = 0.95;
+  CLI::App* gate = app.add_subcommand("gate", "Exit 1 unless an avoider's collision rate is provably low enough");
+  gate->add_option("REPORT", gate_path, "Campaign report")->required()->check(CLI::ExistingFile);
+  gate->add_option("--avoider", gate_avoider, "Avoider to gate")->required();
+  gate->add_option("--max-collision-rate", gate_max, "Largest acceptable collision rate")->required()->check(CLI::Range(0.0, 1.0));
+  gate->add_option("--confidence", gate_confidence, "One-sided confidence of the Clopper-Pearson bound")
+      ->check(CLI::Range(0.5, 0.999999));
+
+  std::string cmp_base, cmp_new, cmp_avoider = "guidance", cmp_base_avoider;
+  double cmp_alpha = 0.05;
+  bool cmp_better = false;
+  CLI::App* compare = app.add_subcommand("compare", "Exit 1 when NEW is significantly worse than BASE");
+  compare->add_option("BASE", cmp_base, "Baseline report")->required()->check(CLI::ExistingFile);
+  compare->add_option("NEW", cmp_new, "New report (may be the same file)")->required()->check(CLI::ExistingFile);
+  compare->add_option("--avoider", cmp_avoider, "Avoider in NEW (default guidance)");
+  compare->add_option("--base-avoider", cmp_base_avoider, "Avoider in BASE (default: the same)");
+  compare->add_option("--alpha", cmp_alpha, "Significance level")->check(CLI::Range(1e-9, 0.5));
+  compare->add_flag("--require-better", cmp_better, "Also fail unless NEW is significantly better");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -91,12 +303,40 @@ int main(int argc, char** argv) {
   try {
     if (*replay) return Replay(config_path, overrides, trace_path, json_path);
     if (*validate) {
+      // A campaign file has a "campaign" section; anything else is a scenario config.
+      std::ifstream probe_in(validate_path);
+      std::stringstream probe_text;
+      probe_text << probe_in.rdbuf();
+      const nlohmann::json probe = nlohmann::json::parse(probe_text.str(), nullptr, false);
+      if (probe.is_object() && probe.contains("campaign")) {
+        CampaignArgs va;
+        va.config = validate_path;
+        const saa::sampler::CampaignConfig cc = LoadCampaign(va);
+        std::printf("%s: ok (campaign of %llu encounters, %zu avoider(s))\n", validate_path.c_str(),
+                    static_cast<unsigned long long>(cc.encounters), cc.avoiders.size());
+        return 0;
+      }
       const saa::engine::Config c = Load(validate_path, {});
       std::printf("%s: ok (%zu object(s), %.3g s, attitude frame %s)\n", validate_path.c_str(),
                   c.scenario.objects.size(), c.scenario.duration_s,
                   std::string(saa::engine::ToString(c.control.attitude_frame)).c_str());
       return 0;
     }
+    if (*campaign) return Campaign(ca);
+    if (*sample) {
+      CampaignArgs sa;
+      sa.config = sample_path;
+      const saa::sampler::CampaignConfig c = LoadCampaign(sa);
+      nlohmann::ordered_json j = {{"description", "encounter " + std::to_string(sample_k) + " of campaign " +
+                                                      saa::reports::CampaignHash(c) + " (seed " + std::to_string(c.seed) +
+                                                      "); replay with saa replay FILE --avoider NAME"}};
+      const nlohmann::ordered_json encounter = saa::engine::ConfigToJson(saa::sampler::SampleEncounter(c, sample_k));
+      for (const auto& [key, value] : encounter.items()) j[key] = value;
+      std::cout << j.dump(2) << '\n';
+      return 0;
+    }
+    if (*gate) return Gate(gate_path, gate_avoider, gate_max, gate_confidence);
+    if (*compare) return Compare(cmp_base, cmp_new, cmp_avoider, cmp_base_avoider, cmp_alpha, cmp_better);
     if (*defaults) {
       nlohmann::ordered_json j = saa::engine::ConfigToJson(saa::engine::Config{});
       const nlohmann::ordered_json sections = saa::avoiders::AvoiderDefaults();  // outlives the loop

@@ -112,6 +112,41 @@ TEST(SaaCli, UnknownAvoiderIsABadInputListingTheValidOnes) {
   EXPECT_NE(v.output.find("/avoider/guidance/zeta: unknown key; did you mean \"eta\"?"), std::string::npos) << v.output;
 }
 
+TEST(SaaCli, CampaignGateAndCompareExitCodes) {
+  const std::string report = ::testing::TempDir() + "/cli_report.json";
+  const Result r = Saa("campaign --encounters 24 --threads 2 --perception ground_truth --out " + report);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("guidance"), std::string::npos) << r.output;
+  const nlohmann::json j = nlohmann::json::parse(Slurp(report));
+  EXPECT_EQ(j["schema"], "saa.report");
+  EXPECT_EQ(j["encounters"], 24);
+  const auto k = j["avoiders"]["none"]["collisions"].get<int>();
+  ASSERT_GT(k, 5);  // the default distribution is dangerous for the pilot alone
+  // The pilot alone cannot pass a 1 % gate; with no limit at all (rate 1) anything passes.
+  EXPECT_EQ(Saa("gate " + report + " --avoider none --max-collision-rate 0.01").exit_code, 1);
+  EXPECT_EQ(Saa("gate " + report + " --avoider none --max-collision-rate 1").exit_code, 0);
+  const Result g = Saa("gate " + report + " --avoider guidance --max-collision-rate 0.5");
+  EXPECT_EQ(g.exit_code, 0) << g.output;
+  EXPECT_NE(g.output.find("gate PASS: guidance"), std::string::npos) << g.output;
+  // Paired comparison inside one report: guidance is significantly better than none …
+  const Result better = Saa("compare " + report + " " + report + " --base-avoider none --avoider guidance --require-better");
+  EXPECT_EQ(better.exit_code, 0) << better.output;
+  EXPECT_NE(better.output.find("paired, exact McNemar"), std::string::npos) << better.output;
+  // … and none is significantly worse than guidance.
+  EXPECT_EQ(Saa("compare " + report + " " + report + " --base-avoider guidance --avoider none").exit_code, 1);
+  EXPECT_EQ(Saa("gate " + report + " --avoider vo --max-collision-rate 0.1").exit_code, 2);
+}
+
+TEST(SaaCli, SampleReplaysACampaignEncounter) {
+  const std::string config = ::testing::TempDir() + "/encounter5.json";
+  const Result s = Saa("sample --encounter 5");
+  ASSERT_EQ(s.exit_code, 0) << s.output;
+  std::ofstream(config) << s.output;
+  const Result r = Saa("replay " + config + " --avoider guidance");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("avoider guidance"), std::string::npos) << r.output;
+}
+
 TEST(SaaCli, ReplayWithoutConfigRunsTheBuiltInDefault) {
   const Result r = Saa("replay");
   EXPECT_EQ(r.exit_code, 0) << r.output;

@@ -1,0 +1,425 @@
+#include "reports/campaign.h"
+
+#include <omp.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include "avoiders/avoider.h"
+#include "engine/simulation.h"
+#include "reports/atomic_file.h"
+#include "reports/replay.h"
+#include "reports/statistics.h"
+
+namespace saa::reports {
+
+using json = nlohmann::ordered_json;
+
+namespace {
+json NumberOrNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+double NumberOrNan(const nlohmann::json& j) {
+  return j.is_number() ? j.get<double>() : std::numeric_limits<double>::quiet_NaN();
+}
+bool SameDouble(double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); }
+}  // namespace
+
+bool EncounterRecord::operator==(const EncounterRecord& o) const {
+  return encounter == o.encounter && avoider == o.avoider && outcome == o.outcome && reason == o.reason &&
+         collision == o.collision && SameDouble(min_rd_m, o.min_rd_m) && SameDouble(first_collision_s, o.first_collision_s) &&
+         SameDouble(max_speed_in_avoid_mps, o.max_speed_in_avoid_mps) && time_in_avoid_s == o.time_in_avoid_s &&
+         time_in_coast_s == o.time_in_coast_s && interventions == o.interventions && mode_changes == o.mode_changes &&
+         SameDouble(first_trigger_s, o.first_trigger_s) && solves == o.solves && solver_failures == o.solver_failures &&
+         simulated_s == o.simulated_s;
+  // Solve times are wall-clock measurements: deliberately not part of equality.
+}
+
+json RecordToJson(const EncounterRecord& r, const std::vector<std::string>& avoiders) {
+  return {{"encounter", r.encounter},
+          {"avoider", avoiders.at(static_cast<std::size_t>(r.avoider))},
+          {"outcome", r.outcome},
+          {"reason", r.reason},
+          {"collision", r.collision},
+          {"min_rd_m", NumberOrNull(r.min_rd_m)},
+          {"first_collision_s", NumberOrNull(r.first_collision_s)},
+          {"max_speed_in_avoid_mps", NumberOrNull(r.max_speed_in_avoid_mps)},
+          {"time_in_avoid_s", r.time_in_avoid_s},
+          {"time_in_coast_s", r.time_in_coast_s},
+          {"interventions", r.interventions},
+          {"mode_changes", r.mode_changes},
+          {"first_trigger_s", NumberOrNull(r.first_trigger_s)},
+          {"solves", r.solves},
+          {"solver_failures", r.solver_failures},
+          {"solve_time_mean_us", r.solve_time_mean_us},
+          {"solve_time_max_us", r.solve_time_max_us},
+          {"simulated_s", r.simulated_s}};
+}
+
+EncounterRecord RecordFromJson(const nlohmann::json& j, const std::vector<std::string>& avoiders) {
+  EncounterRecord r;
+  r.encounter = j.at("encounter").get<std::uint64_t>();
+  const auto it = std::find(avoiders.begin(), avoiders.end(), j.at("avoider").get<std::string>());
+  if (it == avoiders.end()) throw std::runtime_error("record names an avoider not in the campaign");
+  r.avoider = static_cast<int>(it - avoiders.begin());
+  r.outcome = j.at("outcome").get<std::string>();
+  r.reason = j.at("reason").get<std::string>();
+  r.collision = j.at("collision").get<bool>();
+  r.min_rd_m = NumberOrNan(j.at("min_rd_m"));
+  r.first_collision_s = NumberOrNan(j.at("first_collision_s"));
+  r.max_speed_in_avoid_mps = NumberOrNan(j.at("max_speed_in_avoid_mps"));
+  r.time_in_avoid_s = j.at("time_in_avoid_s").get<double>();
+  r.time_in_coast_s = j.at("time_in_coast_s").get<double>();
+  r.interventions = j.at("interventions").get<std::int64_t>();
+  r.mode_changes = j.at("mode_changes").get<std::int64_t>();
+  r.first_trigger_s = NumberOrNan(j.at("first_trigger_s"));
+  r.solves = j.at("solves").get<std::int64_t>();
+  r.solver_failures = j.at("solver_failures").get<std::int64_t>();
+  r.solve_time_mean_us = j.at("solve_time_mean_us").get<double>();
+  r.solve_time_max_us = j.at("solve_time_max_us").get<double>();
+  r.simulated_s = j.at("simulated_s").get<double>();
+  return r;
+}
+
+void Histogram::Add(double x) {
+  if (std::isnan(x)) return;
+  if (log10) x = x > 0.0 ? std::log10(x) : -std::numeric_limits<double>::infinity();
+  const double pos = (x - lo) / width;
+  if (pos < 0.0) {
+    ++underflow;
+  } else if (pos >= static_cast<double>(counts.size())) {
+    ++overflow;
+  } else {
+    ++counts[static_cast<std::size_t>(pos)];
+  }
+}
+
+std::int64_t Histogram::total() const {
+  std::int64_t n = underflow + overflow;
+  for (std::int64_t c : counts) n += c;
+  return n;
+}
+
+double Histogram::Quantile(double q) const {
+  const std::int64_t n = total();
+  if (n == 0) return std::numeric_limits<double>::quiet_NaN();
+  const double target = q * static_cast<double>(n);
+  double seen = static_cast<double>(underflow);
+  const auto unlog = [&](double v) { return log10 ? std::pow(10.0, v) : v; };
+  if (target <= seen) return unlog(lo);
+  for (std::size_t i = 0; i < counts.size(); ++i) {
+    const double c = static_cast<double>(counts[i]);
+    if (c > 0 && seen + c >= target) return unlog(lo + width * (static_cast<double>(i) + (target - seen) / c));
+    seen += c;
+  }
+  return unlog(lo + width * static_cast<double>(counts.size()));
+}
+
+json Histogram::ToJson() const {
+  return {{"lo", lo}, {"width", width}, {"log10", log10}, {"counts", counts}, {"underflow", underflow}, {"overflow", overflow}};
+}
+
+void AvoiderAggregate::Add(const EncounterRecord& r, double r_max_mps) {
+  ++runs;
+  if (r.outcome == "diverged") ++diverged;
+  if (r.outcome == "error") {
+    ++errors;
+    return;  // no flight metrics
+  }
+  if (r.collision) ++collisions, collided_encounters.push_back(r.encounter);
+  if (std::isfinite(r.min_rd_m)) min_rd_sum_m += r.min_rd_m, min_rd_m.Add(r.min_rd_m);
+  if (std::isfinite(r.max_speed_in_avoid_mps)) {
+    const double over = r.max_speed_in_avoid_mps - r_max_mps;
+    ++avoid_runs;
+    overshoot_sum_mps += over;
+    overshoot_max_mps = std::max(overshoot_max_mps, over);
+    overshoot_mps.Add(over);
+  }
+  time_in_avoid_sum_s += r.time_in_avoid_s;
+  interventions_sum += static_cast<std::uint64_t>(r.interventions);
+  if (r.solves > 0) solve_time_us.Add(r.solve_time_mean_us);
+  solve_time_max_us = std::max(solve_time_max_us, r.solve_time_max_us);
+  solver_failures += static_cast<std::uint64_t>(r.solver_failures);
+  simulated_s += r.simulated_s;
+}
+
+EncounterRecord RunEncounter(const engine::Config& encounter, std::uint64_t k, int avoider_index) {
+  EncounterRecord r;
+  r.encounter = k;
+  r.avoider = avoider_index;
+  try {
+    const std::unique_ptr<engine::Avoider> avoider = avoiders::MakeAvoider(encounter.avoider.name, encounter);
+    engine::Simulation sim(encounter, avoider.get());
+    sim.Run();
+    const engine::RunMetrics& m = sim.metrics();
+    const engine::AvoidanceMetrics& a = m.avoidance;
+    r.collision = m.collision();
+    r.min_rd_m = m.min_rd_m;
+    r.first_collision_s = m.first_collision_s();
+    r.max_speed_in_avoid_mps = a.time_in_avoid_s > 0.0 ? a.max_speed_in_avoid_mps : std::numeric_limits<double>::quiet_NaN();
+    r.time_in_avoid_s = a.time_in_avoid_s;
+    r.time_in_coast_s = a.time_in_coast_s;
+    r.interventions = a.interventions;
+    r.mode_changes = a.mode_changes;
+    r.first_trigger_s = a.first_trigger_s;
+    r.solves = a.solves;
+    r.solver_failures = a.solver_fallbacks;
+    r.solve_time_mean_us = a.solves > 0 ? a.solve_time_total_us / static_cast<double>(a.solves) : 0.0;
+    r.solve_time_max_us = a.solve_time_max_us;
+    r.simulated_s = m.end_time_s;
+    if (m.divergence != engine::Divergence::kNone) {
+      r.outcome = "diverged";
+      r.reason = std::string(engine::ToString(m.divergence)) + " at t = " + std::to_string(m.end_time_s) + " s";
+    }
+  } catch (const std::exception& e) {
+    r.outcome = "error";
+    r.reason = e.what();
+  } catch (...) {
+    r.outcome = "error";
+    r.reason = "unknown exception";
+  }
+  return r;
+}
+
+std::string CampaignHash(const sampler::CampaignConfig& c) {
+  sampler::CampaignConfig identity = c;
+  identity.encounters = 0;  // a journal may be resumed for the same campaign with any count
+  const std::string text = sampler::CampaignToJson(identity).dump();
+  std::uint64_t h = 1469598103934665603ULL;
+  for (unsigned char ch : text) h = (h ^ ch) * 1099511628211ULL;
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+namespace {
+
+// The journal: a header line, then one line per finished block with its records.
+class Journal {
+ public:
+  Journal(const std::string& path, const sampler::CampaignConfig& c, bool resume,
+          std::vector<std::vector<EncounterRecord>>& done_blocks, std::uint64_t n_blocks)
+      : path_(path) {
+    const json header = {{"journal", "saa.campaign"}, {"version", 1}, {"campaign_hash", CampaignHash(c)},
+                         {"first", c.first}, {"block_size", c.block_size}};
+    if (resume) {
+      std::ifstream in(path);
+      if (!in) throw std::runtime_error(path + ": cannot read the journal to resume");
+      std::string line;
+      if (!std::getline(in, line) || nlohmann::json::parse(line, nullptr, false) != nlohmann::json::parse(header.dump())) {
+        throw std::runtime_error(path + ": journal belongs to a different campaign (config, seed, first or block size)");
+      }
+      std::streampos good = in.tellg();
+      while (std::getline(in, line)) {
+        const nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
+        if (j.is_discarded() || !j.contains("block")) break;  // a line cut by the interruption
+        const auto b = j["block"].get<std::uint64_t>();
+        if (b >= n_blocks) break;
+        std::vector<EncounterRecord> records;
+        for (const auto& r : j["records"]) records.push_back(RecordFromJson(r, c.avoiders));
+        done_blocks[b] = std::move(records);
+        good = in.tellg();
+      }
+      in.close();
+      if (good >= 0 && ::truncate(path.c_str(), static_cast<off_t>(good)) != 0) {
+        throw std::runtime_error(path + ": cannot drop the journal's cut-off last line");
+      }
+      file_ = std::fopen(path.c_str(), "a");
+    } else {
+      file_ = std::fopen(path.c_str(), "w");
+      if (file_) Write(header.dump());
+    }
+    if (!file_) throw std::runtime_error(path + ": cannot open the journal for writing");
+  }
+  ~Journal() {
+    if (file_) std::fclose(file_);
+  }
+  void Block(std::uint64_t b, const std::vector<EncounterRecord>& records, const std::vector<std::string>& avoiders) {
+    json line = {{"block", b}, {"records", json::array()}};
+    for (const EncounterRecord& r : records) line["records"].push_back(RecordToJson(r, avoiders));
+    Write(line.dump());
+  }
+
+ private:
+  void Write(const std::string& line) {
+    std::fputs(line.c_str(), file_);
+    std::fputc('\n', file_);
+    if (std::fflush(file_) != 0 || ::fsync(::fileno(file_)) != 0) throw std::runtime_error(path_ + ": journal write failed");
+  }
+  std::string path_;
+  std::FILE* file_ = nullptr;
+};
+
+}  // namespace
+
+CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& options) {
+  const auto start = std::chrono::steady_clock::now();
+  const std::size_t n_avoiders = c.avoiders.size();
+  const auto block_size = static_cast<std::uint64_t>(c.block_size);
+  const std::uint64_t n_blocks = (c.encounters + block_size - 1) / block_size;
+  CampaignResult result;
+  result.threads = std::max(1, options.threads);
+  for (const std::string& name : c.avoiders) {
+    AvoiderAggregate a;
+    a.name = name;
+    result.avoiders.push_back(std::move(a));
+  }
+  const auto none = std::find(c.avoiders.begin(), c.avoiders.end(), "none");
+  const int none_index = none == c.avoiders.end() ? -1 : static_cast<int>(none - c.avoiders.begin());
+
+  std::vector<std::vector<EncounterRecord>> journaled(n_blocks);
+  std::unique_ptr<Journal> journal;
+  if (!options.journal.empty()) journal = std::make_unique<Journal>(options.journal, c, options.resume, journaled, n_blocks);
+  std::string records_text;
+
+  std::uint64_t ran_now = 0;
+  std::vector<EncounterRecord> block;
+  for (std::uint64_t b = 0; b < n_blocks; ++b) {
+    const std::uint64_t k0 = c.first + b * block_size;
+    const std::uint64_t count = std::min(block_size, c.first + c.encounters - k0);
+    if (!journaled[b].empty()) {
+      block = journaled[b];
+      result.resumed_encounters += count;
+    } else {
+      if (options.stop_after > 0 && ran_now >= options.stop_after) break;
+      block.assign(count * n_avoiders, EncounterRecord{});
+      const auto tasks = static_cast<std::int64_t>(count * n_avoiders);
+      // Each task is one (encounter, avoider): sampled, flown and recorded on its own.
+#pragma omp parallel for schedule(dynamic, 1) num_threads(result.threads)
+      for (std::int64_t t = 0; t < tasks; ++t) {
+        const std::uint64_t i = static_cast<std::uint64_t>(t) / n_avoiders;
+        const int a = static_cast<int>(static_cast<std::uint64_t>(t) % n_avoiders);
+        try {
+          engine::Config e = sampler::SampleEncounter(c, k0 + i);
+          e.avoider.name = c.avoiders[static_cast<std::size_t>(a)];
+          block[static_cast<std::size_t>(t)] = RunEncounter(e, k0 + i, a);
+        } catch (const std::exception& ex) {  // sampling failed: still an outcome
+          EncounterRecord r;
+          r.encounter = k0 + i, r.avoider = a, r.outcome = "error", r.reason = ex.what();
+          block[static_cast<std::size_t>(t)] = r;
+        }
+      }
+      ran_now += count;
+      if (journal) journal->Block(b, block, c.avoiders);
+    }
+    // Reduce in encounter order: identical for any thread count and any interruption.
+    for (std::uint64_t i = 0; i < count; ++i) {
+      const EncounterRecord* row = &block[i * n_avoiders];
+      const bool none_collided = none_index >= 0 && row[none_index].collision;
+      for (std::size_t a = 0; a < n_avoiders; ++a) {
+        AvoiderAggregate& agg = result.avoiders[a];
+        agg.Add(row[a], c.base.avoider.r_max_mps);
+        if (none_index >= 0 && static_cast<int>(a) != none_index) {
+          agg.induced += row[a].collision && !none_collided;
+          agg.resolved += !row[a].collision && none_collided;
+        }
+        if (!options.records.empty()) records_text += RecordToJson(row[a], c.avoiders).dump() + "\n";
+      }
+    }
+    result.encounters_done += count;
+    if (options.progress) options.progress(result.encounters_done, c.encounters);
+  }
+  if (!options.records.empty()) WriteFileAtomically(options.records, records_text);
+  result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return result;
+}
+
+json CampaignReportJson(const sampler::CampaignConfig& c, const CampaignResult& r) {
+  const AvoiderAggregate* none = nullptr;
+  for (const AvoiderAggregate& a : r.avoiders) {
+    if (a.name == "none") none = &a;
+  }
+  json avoiders = json::object();
+  for (const AvoiderAggregate& a : r.avoiders) {
+    const std::uint64_t n = a.runs - a.errors;  // flights with metrics
+    const Interval wilson = WilsonInterval(a.collisions, n);
+    json entry = {
+        {"runs", a.runs},
+        {"collisions", a.collisions},
+        {"collision_rate", n ? json(static_cast<double>(a.collisions) / static_cast<double>(n)) : json(nullptr)},
+        {"collision_rate_ci95", {wilson.lo, wilson.hi}},
+        {"collision_rate_upper95", ClopperPearsonUpper(a.collisions, n, 0.95)},
+        {"min_rd_m",
+         {{"mean", a.min_rd_m.total() ? json(a.min_rd_sum_m / static_cast<double>(a.min_rd_m.total())) : json(nullptr)},
+          {"p01", NumberOrNull(a.min_rd_m.Quantile(0.01))},
+          {"p05", NumberOrNull(a.min_rd_m.Quantile(0.05))},
+          {"p50", NumberOrNull(a.min_rd_m.Quantile(0.50))},
+          {"p95", NumberOrNull(a.min_rd_m.Quantile(0.95))},
+          {"histogram", a.min_rd_m.ToJson()}}},
+        {"velocity_overshoot_mps",
+         {{"runs_with_avoid", a.avoid_runs},
+          {"mean", a.avoid_runs ? json(a.overshoot_sum_mps / static_cast<double>(a.avoid_runs)) : json(nullptr)},
+          {"p95", NumberOrNull(a.overshoot_mps.Quantile(0.95))},
+          {"max", a.avoid_runs ? json(a.overshoot_max_mps) : json(nullptr)}}},
+        {"time_in_avoid_s", {{"mean", n ? json(a.time_in_avoid_sum_s / static_cast<double>(n)) : json(nullptr)}}},
+        {"interventions", {{"mean", n ? json(static_cast<double>(a.interventions_sum) / static_cast<double>(n)) : json(nullptr)}}},
+        {"solve_time_us",
+         {{"p50", NumberOrNull(a.solve_time_us.Quantile(0.50))},
+          {"p99", NumberOrNull(a.solve_time_us.Quantile(0.99))},
+          {"max", a.solve_time_max_us}}},
+        {"solver_failures", a.solver_failures},
+        {"diverged", a.diverged},
+        {"errors", a.errors},
+        {"collided_encounters", a.collided_encounters},
+    };
+    if (none && &a != none) {
+      const RiskRatio rr = RiskRatioKatz(a.collisions, n, none->collisions, none->runs - none->errors);
+      entry["risk_ratio_vs_none"] = {{"value", rr.value}, {"ci95", {rr.ci.lo, rr.ci.hi}}};
+      entry["induced_collisions"] = a.induced;
+      entry["resolved_collisions"] = a.resolved;
+      entry["mcnemar_p_vs_none"] = McNemarExactP(a.induced, a.resolved);
+    }
+    avoiders[a.name] = entry;
+  }
+  double simulated = 0.0;
+  for (const AvoiderAggregate& a : r.avoiders) simulated += a.simulated_s;
+  return {
+      {"schema", "saa.report"},
+      {"version", 1},
+      {"tool_version", ToolVersion()},
+      {"campaign_hash", CampaignHash(c)},
+      {"seed", c.seed},
+      {"first_encounter", c.first},
+      {"encounters", r.encounters_done},
+      {"encounters_requested", c.encounters},
+      {"complete", r.encounters_done == c.encounters},
+      {"threads", r.threads},
+      {"wall_time_s", r.wall_time_s},
+      {"simulated_s", simulated},
+      {"avoiders", avoiders},
+      {"config", sampler::CampaignToJson(c)},
+  };
+}
+
+std::string CampaignSummaryTable(const sampler::CampaignConfig& c, const CampaignResult& r) {
+  const json report = CampaignReportJson(c, r);
+  std::string out;
+  char line[512];
+  std::snprintf(line, sizeof line, "%-10s %6s %5s %-24s %-20s %8s %8s %9s %17s %5s\n", "avoider", "runs", "coll",
+                "collision rate [95% CI]", "risk ratio vs none", "minRd p5", "p50", "ovr p95", "solve us p50/p99", "div");
+  out += line;
+  for (const auto& [name, a] : report["avoiders"].items()) {
+    const double rate = a["collision_rate"].is_number() ? a["collision_rate"].get<double>() : NAN;
+    char rr[64] = "-";
+    if (a.contains("risk_ratio_vs_none")) {
+      std::snprintf(rr, sizeof rr, "%.2f [%.2f, %.2f]", a["risk_ratio_vs_none"]["value"].get<double>(),
+                    a["risk_ratio_vs_none"]["ci95"][0].get<double>(), a["risk_ratio_vs_none"]["ci95"][1].get<double>());
+    }
+    const auto num = [](const json& v) { return v.is_number() ? v.get<double>() : NAN; };
+    std::snprintf(line, sizeof line, "%-10s %6llu %5llu %6.3f [%.3f, %.3f]    %-20s %7.2fm %7.2fm %6.2fm/s %8.1f/%-8.1f %5llu\n",
+                  name.c_str(), static_cast<unsigned long long>(a["runs"].get<std::uint64_t>()),
+                  static_cast<unsigned long long>(a["collisions"].get<std::uint64_t>()), rate,
+                  a["collision_rate_ci95"][0].get<double>(), a["collision_rate_ci95"][1].get<double>(), rr,
+                  num(a["min_rd_m"]["p05"]), num(a["min_rd_m"]["p50"]), num(a["velocity_overshoot_mps"]["p95"]),
+                  num(a["solve_time_us"]["p50"]), num(a["solve_time_us"]["p99"]),
+                  static_cast<unsigned long long>(a["diverged"].get<std::uint64_t>()));
+    out += line;
+  }
+  return out;
+}
+
+}  // namespace saa::reports

@@ -1,0 +1,88 @@
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/config.h"
+
+namespace saa::sampler {
+
+/// A closed interval [lo, hi] to draw uniformly from (lo == hi: a fixed value).
+struct Range {
+  double lo = 0.0, hi = 0.0;
+  bool operator==(const Range&) const = default;
+};
+
+/// Weights of the pilot models (normalised when drawn).
+struct PilotMix {
+  double constant = 0.5;         ///< one command for the whole flight
+  double heading_changes = 0.3;  ///< turns by a random angle at random times
+  double careless = 0.2;         ///< steers straight at a static obstacle (constant if none)
+  bool operator==(const PilotMix&) const = default;
+};
+
+/// The distribution encounters are drawn from (SPEC §8). The UAV starts at the origin flying
+/// north at its pilot's speed; moving objects are placed from their closest-point-of-approach
+/// geometry relative to the pilot's intended straight path, as aviation encounter models do.
+struct EncounterDistribution {
+  double duration_s = 30.0;
+  Range uav_speed_mps{1.0, 1.5};
+  Range moving_objects{1, 3};           ///< count, integers
+  Range time_to_cpa_s{6.0, 14.0};
+  Range miss_distance_m{0.0, 3.0};      ///< centre-to-centre at CPA, for threatening objects
+  Range approach_bearing_deg{-150.0, 150.0};  ///< where the object comes from, 0 = dead ahead
+  Range object_speed_mps{0.5, 3.5};
+  Range radius_m{0.3, 2.0};
+  double non_threatening_share = 0.2;   ///< objects whose miss distance is drawn from non_threatening_miss_m
+  Range non_threatening_miss_m{12.0, 30.0};
+  Range static_obstacles{0, 2};         ///< count, integers
+  Range static_radius_m{0.2, 1.0};
+  double static_corridor_length_m = 45.0;   ///< obstacles lie ahead along the intended path …
+  double static_corridor_half_width_m = 6.0;  ///< … within this distance of it
+  double clear_start_m = 8.0;               ///< and no closer than this to the start
+  PilotMix pilot;
+  Range heading_change_interval_s{4.0, 10.0};
+  Range heading_change_deg{-60.0, 60.0};
+  Range lidar_noise_scale{1.0, 1.0};    ///< multiplies the base config's LIDAR σ
+
+  bool operator==(const EncounterDistribution&) const = default;
+};
+
+/// A campaign: which encounters, which avoiders, on which base config.
+struct CampaignConfig {
+  std::uint64_t encounters = 1000;
+  std::uint64_t first = 0;       ///< first encounter index: any range [first, first + encounters) runs alone
+  std::uint64_t seed = 1;
+  std::vector<std::string> avoiders = {"none", "guidance"};
+  int block_size = 64;           ///< encounters per block (journal and reduction unit)
+  EncounterDistribution distribution;
+  std::vector<std::uint64_t> inject_divergence;  ///< encounter indices forced to diverge (testing)
+  engine::Config base;           ///< everything not drawn: vehicle, control, perception, zones, …
+
+  bool operator==(const CampaignConfig&) const = default;
+};
+
+/// Reads a campaign file: a "campaign" section plus any engine sections (the base config).
+/// Errors are engine::ConfigError naming the file and JSON pointer.
+CampaignConfig CampaignFromJson(const nlohmann::json& j, const std::string& file);
+CampaignConfig LoadCampaign(const std::string& path);
+nlohmann::ordered_json CampaignToJson(const CampaignConfig& c);
+
+/// The built-in default campaign (also configs/campaign_default.json).
+CampaignConfig DefaultCampaign();
+
+/// Encounter k as a complete, replayable engine config. A pure function of (config, k): the
+/// geometry comes from the stream (seed, k, kGeometry), the pilot from (seed, k, kPilot).
+engine::Config SampleEncounter(const CampaignConfig& c, std::uint64_t k);
+
+/// What the sampler intended for moving object i of an encounter (for tests of the geometry).
+struct IntendedCpa {
+  double time_s = 0.0;
+  double miss_m = 0.0;
+};
+std::vector<IntendedCpa> IntendedGeometry(const CampaignConfig& c, std::uint64_t k);
+
+}  // namespace saa::sampler

@@ -1,0 +1,134 @@
+#include "reports/campaign.h"
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+namespace saa::reports {
+namespace {
+
+sampler::CampaignConfig Small(std::uint64_t encounters = 24) {
+  sampler::CampaignConfig c;
+  c.encounters = encounters;
+  c.block_size = 8;
+  c.distribution.duration_s = 16.0;
+  return c;
+}
+
+// The report without what legitimately differs between runs: wall time, threads, solve times.
+nlohmann::json Comparable(const sampler::CampaignConfig& c, const CampaignResult& r) {
+  nlohmann::json j = nlohmann::json::parse(CampaignReportJson(c, r).dump());
+  j.erase("wall_time_s");
+  j.erase("threads");
+  for (auto& [name, a] : j["avoiders"].items()) a.erase("solve_time_us");
+  return j;
+}
+
+std::string Slurp(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::vector<EncounterRecord> Records(const std::string& path, const sampler::CampaignConfig& c) {
+  std::vector<EncounterRecord> out;
+  std::istringstream lines(Slurp(path));
+  for (std::string line; std::getline(lines, line);) out.push_back(RecordFromJson(nlohmann::json::parse(line), c.avoiders));
+  return out;
+}
+
+TEST(Campaign, OneAndTwoThreadsGiveIdenticalRecordsAndAggregates) {
+  const sampler::CampaignConfig c = Small();
+  RunOptions one, two;
+  one.threads = 1, two.threads = 2;
+  one.records = ::testing::TempDir() + "/records1.jsonl";
+  two.records = ::testing::TempDir() + "/records2.jsonl";
+  const CampaignResult r1 = RunCampaign(c, one), r2 = RunCampaign(c, two);
+  EXPECT_EQ(Comparable(c, r1), Comparable(c, r2));
+  const std::vector<EncounterRecord> a = Records(one.records, c), b = Records(two.records, c);
+  ASSERT_EQ(a.size(), 48u);
+  EXPECT_EQ(a, b);
+  // Every avoider flew the same encounters: both lists name 0 … 23 in order.
+  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].encounter, i / 2);
+}
+
+TEST(Campaign, ResumedCampaignEqualsAnUninterruptedOne) {
+  const sampler::CampaignConfig c = Small();
+  const CampaignResult whole = RunCampaign(c, {});
+  RunOptions first;
+  first.journal = ::testing::TempDir() + "/journal.jsonl";
+  first.stop_after = 8;  // "killed" after the first block
+  const CampaignResult partial = RunCampaign(c, first);
+  EXPECT_EQ(partial.encounters_done, 8u);
+  // The interruption also cut a line in half.
+  { std::ofstream(first.journal, std::ios::app) << "{\"block\": 1, \"records\": [{\"enc"; }
+  RunOptions again = first;
+  again.stop_after = 0;
+  again.resume = true;
+  again.threads = 2;
+  const CampaignResult resumed = RunCampaign(c, again);
+  EXPECT_EQ(resumed.resumed_encounters, 8u);
+  EXPECT_EQ(resumed.encounters_done, 24u);
+  EXPECT_EQ(Comparable(c, resumed), Comparable(c, whole));
+  // The journal now holds the header and three whole blocks.
+  std::istringstream lines(Slurp(first.journal));
+  int n = 0;
+  for (std::string line; std::getline(lines, line);) {
+    EXPECT_FALSE(nlohmann::json::parse(line, nullptr, false).is_discarded()) << line;
+    ++n;
+  }
+  EXPECT_EQ(n, 4);
+  // Resuming another campaign from this journal is refused.
+  sampler::CampaignConfig other = c;
+  other.seed = 99;
+  EXPECT_THROW(RunCampaign(other, again), std::runtime_error);
+}
+
+TEST(Campaign, InjectedDivergenceIsCountedAndTheCampaignFinishes) {
+  sampler::CampaignConfig c = Small(16);
+  c.inject_divergence = {3, 11};
+  const CampaignResult r = RunCampaign(c, {});
+  const nlohmann::ordered_json report = CampaignReportJson(c, r);
+  for (const std::string name : {"none", "guidance"}) {
+    EXPECT_EQ(report["avoiders"][name]["runs"], 16);
+    EXPECT_EQ(report["avoiders"][name]["diverged"], 2);
+    EXPECT_EQ(report["avoiders"][name]["errors"], 0);
+  }
+  EXPECT_EQ(report["complete"], true);
+}
+
+TEST(Campaign, SampledEncounterReplaysToTheSameRecord) {
+  // What `saa sample --encounter K` prints, parsed back, flies exactly the campaign's encounter.
+  const sampler::CampaignConfig c = Small(8);
+  RunOptions o;
+  o.records = ::testing::TempDir() + "/records_replay.jsonl";
+  RunCampaign(c, o);
+  const std::vector<EncounterRecord> records = Records(o.records, c);
+  for (const EncounterRecord& rec : records) {
+    engine::Config e = engine::ConfigFromJson(
+        nlohmann::json::parse(engine::ConfigToJson(sampler::SampleEncounter(c, rec.encounter)).dump()), "sample");
+    e.avoider.name = c.avoiders[static_cast<std::size_t>(rec.avoider)];
+    EXPECT_EQ(RunEncounter(e, rec.encounter, rec.avoider), rec) << "encounter " << rec.encounter;
+  }
+}
+
+TEST(Campaign, HistogramQuantilesAndExactMerge) {
+  Histogram h(0.0, 0.1, 100);
+  for (int i = 0; i < 1000; ++i) h.Add(i / 100.0);  // uniform on [0, 10)
+  EXPECT_NEAR(h.Quantile(0.5), 5.0, 0.1);
+  EXPECT_NEAR(h.Quantile(0.05), 0.5, 0.1);
+  h.Add(-1.0);
+  h.Add(20.0);
+  EXPECT_EQ(h.underflow, 1);
+  EXPECT_EQ(h.overflow, 1);
+  EXPECT_EQ(h.total(), 1002);
+  Histogram log(-2.0, 0.02, 400, true);
+  log.Add(3.0);
+  EXPECT_NEAR(log.Quantile(0.5), 3.0, 3.0 * 0.05);
+}
+
+}  // namespace
+}  // namespace saa::reports

@@ -1,0 +1,80 @@
+#include "reports/statistics.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+namespace saa::reports {
+namespace {
+
+// P(X ≤ k) for X ~ Bin(n, p), summed directly: an independent check on Boost's quantiles.
+double BinomialCdf(std::uint64_t k, std::uint64_t n, double p) {
+  double term = std::pow(1 - p, static_cast<double>(n)), sum = 0.0;
+  for (std::uint64_t i = 0; i <= k; ++i) {
+    sum += term;
+    term *= static_cast<double>(n - i) / static_cast<double>(i + 1) * p / (1 - p);
+  }
+  return sum;
+}
+
+TEST(Statistics, WilsonIntervalMatchesPublishedValues) {
+  // Newcombe (1998), Table I: 0/10 → [0, 0.2775]; 5/10 → [0.2366, 0.7634]; 10/10 → [0.7225, 1].
+  Interval w = WilsonInterval(0, 10);
+  EXPECT_NEAR(w.lo, 0.0, 1e-12);
+  EXPECT_NEAR(w.hi, 0.2775, 5e-5);
+  w = WilsonInterval(5, 10);
+  EXPECT_NEAR(w.lo, 0.2366, 5e-5);
+  EXPECT_NEAR(w.hi, 0.7634, 5e-5);
+  w = WilsonInterval(10, 10);
+  EXPECT_NEAR(w.lo, 0.7225, 5e-5);
+  EXPECT_NEAR(w.hi, 1.0, 1e-12);
+  // Newcombe Table I, 81/263: [0.2553, 0.3662].
+  w = WilsonInterval(81, 263);
+  EXPECT_NEAR(w.lo, 0.2553, 5e-5);
+  EXPECT_NEAR(w.hi, 0.3662, 5e-5);
+}
+
+TEST(Statistics, ClopperPearsonUpperBound) {
+  // 0 of n: 1 − α^(1/n) in closed form ("rule of three" ≈ 3/n); 0/100 → 0.0295.
+  for (std::uint64_t n : {1, 10, 100, 3000}) {
+    EXPECT_NEAR(ClopperPearsonUpper(0, n, 0.95), 1 - std::pow(0.05, 1.0 / static_cast<double>(n)), 1e-12) << n;
+  }
+  EXPECT_NEAR(ClopperPearsonUpper(0, 100, 0.95), 0.0295, 5e-5);
+  EXPECT_EQ(ClopperPearsonUpper(10, 10, 0.95), 1.0);  // n of n
+  // In general the bound p solves P(X ≤ k | n, p) = 1 − C.
+  for (const auto& [k, n] : {std::pair{1, 10}, {5, 10}, {3, 200}, {17, 1000}}) {
+    const double p = ClopperPearsonUpper(k, n, 0.95);
+    EXPECT_NEAR(BinomialCdf(k, n, p), 0.05, 1e-9) << k << "/" << n;
+    EXPECT_NEAR(BinomialCdf(k, n, ClopperPearsonUpper(k, n, 0.99)), 0.01, 1e-9);
+  }
+}
+
+TEST(Statistics, McNemarExactAgainstHandComputedValues) {
+  // b = 1, c = 9: X ~ Bin(10, ½), P(X ≤ 1) = 11/1024 → two-sided 22/1024; P(X ≥ 9) = 11/1024.
+  EXPECT_NEAR(McNemarExactP(1, 9), 22.0 / 1024.0, 1e-12);
+  EXPECT_NEAR(McNemarOneSidedP(1, 9), 11.0 / 1024.0, 1e-12);
+  EXPECT_NEAR(McNemarOneSidedP(9, 1), 1.0 - 1.0 / 1024.0, 1e-12);  // P(X ≥ 1)
+  // b = c = 3: two-sided 2 P(X ≤ 3 | 6) = 2 · 42/64 > 1 → 1.
+  EXPECT_EQ(McNemarExactP(3, 3), 1.0);
+  EXPECT_EQ(McNemarExactP(0, 0), 1.0);
+  // 0 vs 5: 2 / 32.
+  EXPECT_NEAR(McNemarExactP(0, 5), 2.0 / 32.0, 1e-12);
+}
+
+TEST(Statistics, TwoProportionAndRiskRatio) {
+  // 10/100 vs 30/100: pooled 0.2, se = √(0.2 · 0.8 · 0.02) = 0.05657, z = 3.5355, p = 2.03e-4.
+  EXPECT_NEAR(TwoProportionOneSidedP(10, 100, 30, 100), 2.0348e-4, 1e-7);
+  EXPECT_GT(TwoProportionOneSidedP(30, 100, 10, 100), 0.999);
+  const RiskRatio rr = RiskRatioKatz(10, 100, 30, 100);
+  EXPECT_NEAR(rr.value, 1.0 / 3.0, 1e-12);
+  // Katz: se = √(1/10 − 1/100 + 1/30 − 1/100) = √0.113333 = 0.336650; RR · exp(± 1.959964 se).
+  EXPECT_NEAR(rr.ci.lo, (1.0 / 3.0) * std::exp(-1.959964 * 0.336650), 1e-5);
+  EXPECT_NEAR(rr.ci.hi, (1.0 / 3.0) * std::exp(1.959964 * 0.336650), 1e-5);
+  const RiskRatio zero = RiskRatioKatz(0, 100, 40, 100);  // Haldane–Anscombe: finite
+  EXPECT_GT(zero.value, 0.0);
+  EXPECT_LT(zero.value, 0.05);
+  EXPECT_TRUE(std::isfinite(zero.ci.hi));
+}
+
+}  // namespace
+}  // namespace saa::reports
