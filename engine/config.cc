@@ -110,6 +110,8 @@ ObjectConfig ReadObject(ObjectReader r) {
   r.Vec2("position_m", c.position_m);
   r.Vec2("velocity_mps", c.velocity_mps);
   r.Number("radius_m", c.radius_m, Gt(0.0));
+  r.Number("turn_rate_deg_s", c.turn_rate_deg_s, Between(-360.0, 360.0));
+  r.Number("acceleration_mps2", c.acceleration_mps2, Between(-20.0, 20.0));
   r.Finish();
   return c;
 }
@@ -314,7 +316,8 @@ ordered_json ConfigToJson(const Config& c) {
   ordered_json objects = ordered_json::array();
   for (const ObjectConfig& o : c.scenario.objects) {
     objects.push_back({{"position_m", Vec2Json(o.position_m)}, {"velocity_mps", Vec2Json(o.velocity_mps)},
-                       {"radius_m", o.radius_m}});
+                       {"radius_m", o.radius_m}, {"turn_rate_deg_s", o.turn_rate_deg_s},
+                       {"acceleration_mps2", o.acceleration_mps2}});
   }
   const VehicleParams& v = c.vehicle;
   const ControlConfig& k = c.control;

@@ -19,12 +19,15 @@ struct UavInit {
   bool operator==(const UavInit&) const = default;
 };
 
-/// One object: a vertical cylinder of infinite height (a circle in the x–y plane) moving at
-/// constant velocity. A static obstacle is an object at rest.
+/// One object: a vertical cylinder of infinite height (a circle in the x–y plane). It moves at
+/// constant velocity unless it manoeuvres: a constant turn rate and a constant along-track
+/// acceleration (its speed stops at zero). A static obstacle is an object at rest.
 struct ObjectConfig {
   Eigen::Vector2d position_m = Eigen::Vector2d::Zero();  ///< centre at t = 0
-  Eigen::Vector2d velocity_mps = Eigen::Vector2d::Zero();
+  Eigen::Vector2d velocity_mps = Eigen::Vector2d::Zero();  ///< at t = 0
   double radius_m = 1.0;  ///< λ, > 0
+  double turn_rate_deg_s = 0.0;      ///< positive turns right (like yaw)
+  double acceleration_mps2 = 0.0;    ///< along the track
 
   bool operator==(const ObjectConfig&) const = default;
 };

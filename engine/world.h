@@ -16,15 +16,11 @@ struct ObjectState {
   double radius_m = 1.0;
 };
 
-/// Ground-truth state of an object at time t_s (constant-velocity motion).
-inline ObjectState ObjectAt(const ObjectConfig& o, double t_s) {
-  return {o.position_m + t_s * o.velocity_mps, o.velocity_mps, o.radius_m};
-}
+/// Ground-truth state of an object at time t_s, in closed form (no integration error).
+ObjectState ObjectAt(const ObjectConfig& o, double t_s);
 
-/// Ground-truth centre of an object at time t_s (constant-velocity motion).
-inline Eigen::Vector2d ObjectPosition(const ObjectConfig& o, double t_s) {
-  return o.position_m + t_s * o.velocity_mps;
-}
+/// Ground-truth centre of an object at time t_s.
+inline Eigen::Vector2d ObjectPosition(const ObjectConfig& o, double t_s) { return ObjectAt(o, t_s).center_m; }
 
 /// R_d = ‖P_Q − P_i‖ − γ4 − λ_i (SPEC §5): the gap between the UAV's anti-object zone and the
 /// object's periphery. Negative means collision.

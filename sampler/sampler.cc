@@ -112,6 +112,9 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
     ReadRange(d, "radius_m", x.radius_m, Gt(0.0));
     d.Number("non_threatening_share", x.non_threatening_share, Between(0.0, 1.0));
     ReadRange(d, "non_threatening_miss_m", x.non_threatening_miss_m, Ge(0.0));
+    d.Number("maneuvering_share", x.maneuvering_share, Between(0.0, 1.0));
+    ReadRange(d, "turn_rate_deg_s", x.turn_rate_deg_s, Between(-360.0, 360.0));
+    ReadRange(d, "acceleration_mps2", x.acceleration_mps2, Between(-20.0, 20.0));
     ReadRange(d, "static_obstacles", x.static_obstacles, Between(0, 64), true);
     ReadRange(d, "static_radius_m", x.static_radius_m, Gt(0.0));
     d.Number("static_corridor_length_m", x.static_corridor_length_m, Gt(0.0));
@@ -174,6 +177,9 @@ ordered_json CampaignToJson(const CampaignConfig& c) {
         {"radius_m", RangeJson(x.radius_m)},
         {"non_threatening_share", x.non_threatening_share},
         {"non_threatening_miss_m", RangeJson(x.non_threatening_miss_m)},
+        {"maneuvering_share", x.maneuvering_share},
+        {"turn_rate_deg_s", RangeJson(x.turn_rate_deg_s)},
+        {"acceleration_mps2", RangeJson(x.acceleration_mps2)},
         {"static_obstacles", RangeJson(x.static_obstacles)},
         {"static_radius_m", RangeJson(x.static_radius_m)},
         {"static_corridor_length_m", x.static_corridor_length_m},
@@ -256,7 +262,12 @@ engine::Config Sample(const CampaignConfig& c, std::uint64_t k, std::vector<Inte
     const Eigen::Vector2d n = Eigen::Vector2d(-v_rel.y(), v_rel.x()).normalized();
     // At t_cpa the relative position is perpendicular to v_rel with length `miss`.
     const Eigen::Vector2d p_obj0 = v_cmd * t_cpa + side * miss * n - v_obj * t_cpa;
-    e.scenario.objects.push_back({p_obj0, v_obj, radius});
+    engine::ObjectConfig object{p_obj0, v_obj, radius};
+    if (geo.Uniform() < x.maneuvering_share) {
+      object.turn_rate_deg_s = geo.In(x.turn_rate_deg_s);
+      object.acceleration_mps2 = geo.In(x.acceleration_mps2);
+    }
+    e.scenario.objects.push_back(object);
     if (intended) intended->push_back({t_cpa, miss});
   }
 

@@ -38,6 +38,10 @@ struct EncounterDistribution {
   Range radius_m{0.3, 2.0};
   double non_threatening_share = 0.2;   ///< objects whose miss distance is drawn from non_threatening_miss_m
   Range non_threatening_miss_m{12.0, 30.0};
+  double maneuvering_share = 0.2;       ///< moving objects that turn and change speed (their CPA
+                                        ///< is then only where they would pass flying straight)
+  Range turn_rate_deg_s{-8.0, 8.0};
+  Range acceleration_mps2{-0.2, 0.2};
   Range static_obstacles{0, 2};         ///< count, integers
   Range static_radius_m{0.2, 1.0};
   double static_corridor_length_m = 45.0;   ///< obstacles lie ahead along the intended path …

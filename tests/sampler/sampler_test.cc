@@ -34,6 +34,7 @@ TEST(Sampler, IntendedClosestApproachIsRealisedInTheGroundTruth) {
   CampaignConfig c;
   c.distribution.pilot = {1.0, 0.0, 0.0};
   c.distribution.static_obstacles = {0, 0};
+  c.distribution.maneuvering_share = 0.0;  // a manoeuvring object's CPA is only nominal
   c.base.perception.mode = engine::PerceptionMode::kGroundTruth;
   int checked = 0;
   for (std::uint64_t k = 0; k < 20; ++k) {
@@ -64,12 +65,16 @@ TEST(Sampler, IntendedClosestApproachIsRealisedInTheGroundTruth) {
 TEST(Sampler, PilotModelsAndStaticObstaclesFollowTheDistribution) {
   CampaignConfig c;
   c.distribution.static_obstacles = {2, 2};
-  int careless = 0, changes = 0, constant = 0;
+  int careless = 0, changes = 0, constant = 0, moving = 0, manoeuvring = 0;
   for (std::uint64_t k = 0; k < 300; ++k) {
     const engine::Config e = SampleEncounter(c, k);
     int statics = 0;
     for (const engine::ObjectConfig& o : e.scenario.objects) {
-      if (o.velocity_mps.norm() > 0) continue;
+      if (o.velocity_mps.norm() > 0) {
+        ++moving;
+        manoeuvring += o.turn_rate_deg_s != 0.0 && o.acceleration_mps2 != 0.0;
+        continue;
+      }
       ++statics;
       EXPECT_GE(o.position_m.norm(), c.distribution.clear_start_m);  // the start area is clear
       EXPECT_LE(std::abs(o.position_m.y()), c.distribution.static_corridor_half_width_m + 1e-12);
@@ -85,6 +90,7 @@ TEST(Sampler, PilotModelsAndStaticObstaclesFollowTheDistribution) {
       ++constant;
     }
   }
+  EXPECT_NEAR(static_cast<double>(manoeuvring) / moving, c.distribution.maneuvering_share, 0.06);
   // Weights 0.5 / 0.3 / 0.2 over 300 draws (±4σ).
   EXPECT_NEAR(constant / 300.0, 0.5, 0.12);
   EXPECT_NEAR(changes / 300.0, 0.3, 0.11);
