@@ -155,12 +155,8 @@ int Campaign(const CampaignArgs& a) {
 }
 
 nlohmann::json ReadJsonFile(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw saa::engine::ConfigError(path + ": cannot open file");
-  std::stringstream b;
-  b << in.rdbuf();
-  const nlohmann::json j = nlohmann::json::parse(b.str(), nullptr, false);
-  if (j.is_discarded() || !j.is_object() || j.value("schema", "") != "saa.report") {
+  const nlohmann::json j = saa::engine::ReadConfigJson(path);
+  if (!j.is_object() || j.value("schema", "") != "saa.report") {
     throw saa::engine::ConfigError(path + ": not a saa.report file");
   }
   return j;
@@ -304,10 +300,7 @@ int main(int argc, char** argv) {
     if (*replay) return Replay(config_path, overrides, trace_path, json_path);
     if (*validate) {
       // A campaign file has a "campaign" section; anything else is a scenario config.
-      std::ifstream probe_in(validate_path);
-      std::stringstream probe_text;
-      probe_text << probe_in.rdbuf();
-      const nlohmann::json probe = nlohmann::json::parse(probe_text.str(), nullptr, false);
+      const nlohmann::json probe = saa::engine::ReadConfigJson(validate_path);
       if (probe.is_object() && probe.contains("campaign")) {
         CampaignArgs va;
         va.config = validate_path;

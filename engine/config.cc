@@ -289,19 +289,19 @@ Config ConfigFromJson(const json& j, const std::string& file) {
   return c;
 }
 
-Config LoadConfig(const std::string& path) {
+json ReadConfigJson(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError(path + ": cannot open file");
   std::stringstream buffer;
   buffer << in.rdbuf();
-  json j;
   try {
-    j = json::parse(buffer.str());
+    return json::parse(buffer.str());
   } catch (const json::parse_error& e) {
     throw ConfigError(path + ": invalid JSON: " + e.what());
   }
-  return ConfigFromJson(j, path);
 }
+
+Config LoadConfig(const std::string& path) { return ConfigFromJson(ReadConfigJson(path), path); }
 
 ordered_json ConfigToJson(const Config& c) {
   ordered_json pilot = {{"model", c.scenario.pilot.model == PilotModel::kConstant ? "constant" : "schedule"}};

@@ -62,6 +62,9 @@ class ConfigError : public std::runtime_error {
 /// values and inconsistent combinations throw ConfigError before anything runs.
 Config ConfigFromJson(const nlohmann::json& j, const std::string& file);
 
+/// Reads a JSON file; an unreadable file or malformed JSON throws ConfigError naming it.
+nlohmann::json ReadConfigJson(const std::string& path);
+
 /// Reads and parses a config file (see ConfigFromJson); unreadable or malformed JSON also
 /// throws ConfigError.
 Config LoadConfig(const std::string& path);

@@ -187,6 +187,7 @@ void Simulation::Evaluate(double t_s) {
   const ZonesConfig& zones = config_.zones;
   const std::vector<Track>& tracks = perception_.tracks();
   threats_.clear();
+  std::erase_if(threat_hold_, [&](const auto& h) { return h.second <= t_s; });  // expired holds
   bool any_in_d = false;
   for (const Track& tr : tracks) {
     if (!tr.confirmed) continue;

@@ -2,9 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <numbers>
-#include <sstream>
 
 #include "engine/angles.h"
 #include "engine/config_reader.h"
@@ -142,19 +140,7 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
   return c;
 }
 
-CampaignConfig LoadCampaign(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path + ": cannot open file");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  json j;
-  try {
-    j = json::parse(buffer.str());
-  } catch (const json::parse_error& e) {
-    throw ConfigError(path + ": invalid JSON: " + e.what());
-  }
-  return CampaignFromJson(j, path);
-}
+CampaignConfig LoadCampaign(const std::string& path) { return CampaignFromJson(engine::ReadConfigJson(path), path); }
 
 ordered_json CampaignToJson(const CampaignConfig& c) {
   const EncounterDistribution& x = c.distribution;

@@ -64,6 +64,19 @@ TEST(PaperFlight, CalibratedWeightsLandNearThePaperTimeline) {
   EXPECT_NEAR(t5, 21.91, 1.0);
 }
 
+TEST(PaperFlight, AlertPersistenceRemovesTheModeChatter) {
+  // Without persistence the first threat lapses at 3.735 s and returns at 5.750 s
+  // (AVOID → COAST → AVOID); holding each threat for 3 s bridges that gap.
+  const engine::RunMetrics plain = Fly("guidance", engine::PerceptionMode::kGroundTruth);
+  engine::Config c;
+  c.evaluation.alert_persistence_s = 3.0;
+  const engine::RunMetrics held = Fly("guidance", engine::PerceptionMode::kGroundTruth, c);
+  EXPECT_EQ(plain.avoidance.mode_changes, 5);
+  EXPECT_EQ(held.avoidance.mode_changes, 3);  // AVOID, COAST, PILOT
+  EXPECT_GT(held.avoidance.time_in_avoid_s, plain.avoidance.time_in_avoid_s);
+  EXPECT_FALSE(held.collision());
+}
+
 TEST(PaperFlight, HandbackReturnsControlToThePilot) {
   // After the last object leaves D the mode is PILOT and the vehicle flies the pilot's (1, 0).
   engine::Config c;
