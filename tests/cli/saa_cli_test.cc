@@ -1,7 +1,13 @@
 // End-to-end tests of the saa binary: exit codes, messages, and the files it writes.
 
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <thread>
 #include <sstream>
 #include <string>
 
@@ -135,6 +141,49 @@ TEST(SaaCli, CampaignGateAndCompareExitCodes) {
   // … and none is significantly worse than guidance.
   EXPECT_EQ(Saa("compare " + report + " " + report + " --base-avoider guidance --avoider none").exit_code, 1);
   EXPECT_EQ(Saa("gate " + report + " --avoider vo --max-collision-rate 0.1").exit_code, 2);
+}
+
+// The report without what legitimately differs between runs.
+nlohmann::json Comparable(nlohmann::json j) {
+  j.erase("wall_time_s");
+  j.erase("threads");
+  for (auto& [name, a] : j["avoiders"].items()) a.erase("solve_time_us");
+  return j;
+}
+
+TEST(SaaCli, CampaignKilledWithSigkillResumesToTheUninterruptedReport) {
+  const std::string dir = ::testing::TempDir();
+  const std::string config = WriteTemp("kill_campaign.json", R"({"campaign": {"encounters": 48, "block_size": 4,
+      "distribution": {"duration_s": 12}}})");
+  const std::string journal = dir + "/kill.journal", killed = dir + "/kill_report.json", whole = dir + "/whole_report.json";
+  std::remove(journal.c_str());
+  // Run in the background and kill -9 it once the journal holds the header and one block.
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    execl(SAA_BINARY, SAA_BINARY, "campaign", config.c_str(), "--threads", "1", "--journal", journal.c_str(), "--out",
+          killed.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  bool mid_run = false;
+  for (int i = 0; i < 2000 && !mid_run; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    std::istringstream lines(Slurp(journal));
+    int n = 0;
+    for (std::string line; std::getline(lines, line);) ++n;
+    mid_run = n >= 2;
+  }
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(mid_run) << "the campaign never journaled a block";
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the campaign finished before it could be killed";
+  const Result resumed = Saa("campaign " + config + " --threads 2 --journal " + journal + " --resume --out " + killed);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_NE(resumed.output.find("from the journal"), std::string::npos);
+  const Result clean = Saa("campaign " + config + " --threads 2 --out " + whole);
+  ASSERT_EQ(clean.exit_code, 0) << clean.output;
+  EXPECT_EQ(Comparable(nlohmann::json::parse(Slurp(killed))), Comparable(nlohmann::json::parse(Slurp(whole))));
 }
 
 TEST(SaaCli, SampleReplaysACampaignEncounter) {
