@@ -204,6 +204,14 @@ GuidanceAvoider::Solution GuidanceAvoider::Solve(const GuidanceProblem& p, doubl
 }
 
 AvoiderOutput GuidanceAvoider::Command(const AvoiderInput& in) {
+  if (in.threats.empty()) {
+    // Nothing to avoid: Eq. 26 is identically zero. Follow the pilot, within r_max.
+    AvoiderOutput out;
+    const double speed = in.pilot_velocity_mps.norm();
+    out.velocity_mps = speed > in.r_max_mps ? Eigen::Vector2d(in.pilot_velocity_mps * (in.r_max_mps / speed))
+                                            : in.pilot_velocity_mps;
+    return out;
+  }
   GuidanceProblem p;
   BuildProblem(in, p);
   const double psi0 = c_.psi0 == GuidanceConfig::Psi0::kCurrentYaw ? in.uav_yaw_rad : in.yaw_at_onset_rad;
