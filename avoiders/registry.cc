@@ -1,6 +1,7 @@
 #include <functional>
 
 #include "avoiders/avoider.h"
+#include "avoiders/field.h"
 #include "avoiders/guidance.h"
 #include "avoiders/none.h"
 #include "engine/config_reader.h"
@@ -23,6 +24,8 @@ const std::vector<Entry>& Registry() {
       {"none", [](ObjectReader r) { r.Finish(); return std::make_unique<NoneAvoider>(); }, nullptr},
       {"guidance", [](ObjectReader r) { return std::make_unique<GuidanceAvoider>(GuidanceFromJson(r)); },
        [] { return GuidanceToJson(GuidanceConfig{}); }},
+      {"field", [](ObjectReader r) { return std::make_unique<FieldAvoider>(FieldFromJson(r)); },
+       [] { return FieldToJson(FieldConfig{}); }},
   };
   return kRegistry;
 }

@@ -19,7 +19,8 @@ saa_test(engine_test
           engine/config_test.cc engine/rng_test.cc engine/world_test.cc engine/evaluation_test.cc engine/lidar_test.cc engine/detection_test.cc engine/tracking_test.cc
   LIBS saa::engine)
 saa_test(engine_allocation_test SOURCES engine/allocation_free_test.cc LIBS saa::engine)
-saa_test(avoiders_test SOURCES avoiders/contract_test.cc avoiders/guidance_test.cc avoiders/paper_flight_test.cc
+saa_test(avoiders_test SOURCES avoiders/contract_test.cc avoiders/field_test.cc avoiders/guidance_test.cc
+  avoiders/paper_flight_test.cc
   LIBS saa::avoiders)
 saa_test(sampler_test SOURCES sampler/sampler_test.cc LIBS saa::sampler)
 saa_test(reports_test SOURCES reports/replay_test.cc reports/statistics_test.cc reports/campaign_test.cc LIBS saa::reports)
