@@ -1,4 +1,5 @@
 add_library(saa_engine
+  avoidance.cc
   config.cc
   config_reader.cc
   controller.cc

@@ -1,7 +1,5 @@
 #include "engine/supervisor.h"
 
-#include "engine/avoidance.h"
-
 namespace saa::engine {
 
 std::string_view ToString(Mode m) {
@@ -9,15 +7,6 @@ std::string_view ToString(Mode m) {
     case Mode::kPilot: return "PILOT";
     case Mode::kAvoid: return "AVOID";
     case Mode::kCoast: return "COAST";
-  }
-  return "?";
-}
-
-std::string_view ToString(SolveStatus s) {
-  switch (s) {
-    case SolveStatus::kOk: return "ok";
-    case SolveStatus::kStopped: return "stopped";
-    case SolveStatus::kFallback: return "fallback";
   }
   return "?";
 }
