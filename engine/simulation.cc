@@ -112,6 +112,7 @@ Simulation::Simulation(const Config& config, Avoider* avoider)
   const auto max_tracks = static_cast<std::size_t>(std::max<int>(config.perception.tracking.max_tracks,
                                                                   static_cast<int>(config.scenario.objects.size())));
   threats_.reserve(max_tracks);
+  track_views_.reserve(max_tracks);
   threat_hold_.reserve(max_tracks);
   views_.resize(config.scenario.objects.size());
   if (avoider_) avoider_->Reset();
@@ -187,9 +188,11 @@ void Simulation::Evaluate(double t_s) {
   const ZonesConfig& zones = config_.zones;
   const std::vector<Track>& tracks = perception_.tracks();
   threats_.clear();
+  track_views_.assign(tracks.size(), ObjectView{});  // within the reserved capacity
   std::erase_if(threat_hold_, [&](const auto& h) { return h.second <= t_s; });  // expired holds
   bool any_in_d = false;
-  for (const Track& tr : tracks) {
+  for (std::size_t j = 0; j < tracks.size(); ++j) {
+    const Track& tr = tracks[j];
     if (!tr.confirmed) continue;
     const Engagement e = Engage(p, v, tr.position_m, tr.velocity_mps, tr.radius_m, zones, config_.evaluation.ttc);
     bool threat = IsThreat(e, zones);
@@ -205,6 +208,7 @@ void Simulation::Evaluate(double t_s) {
     }
     any_in_d |= e.zone != Zone::kOutside;
     if (threat) threats_.push_back({tr.position_m, tr.velocity_mps, tr.radius_m, e, tr.id});
+    track_views_[j] = {true, threat, e};
   }
 
   const Mode before = supervisor_.mode();
@@ -251,14 +255,8 @@ void Simulation::Evaluate(double t_s) {
 
   // Per object, through the track that holds it: views for traces, events on change.
   for (std::size_t i = 0; i < views_.size(); ++i) {
-    ObjectView now;
-    const int j = TrackOf(i);
-    if (j >= 0) {
-      const Track& tr = tracks[static_cast<std::size_t>(j)];
-      now.tracked = true;
-      now.engagement = Engage(p, v, tr.position_m, tr.velocity_mps, tr.radius_m, zones, config_.evaluation.ttc);
-      now.threat = std::any_of(threats_.begin(), threats_.end(), [&](const Threat& th) { return th.track_id == tr.id; });
-    }
+    const int j = TrackOf(i);  // confirmed, so evaluated above
+    const ObjectView now = j >= 0 ? track_views_[static_cast<std::size_t>(j)] : ObjectView{};
     const ObjectView& was = views_[i];
     const int object = static_cast<int>(i) + 1;
     if (now.engagement.zone != was.engagement.zone) AddEvent({t_s, EventType::kZone, object, now.engagement.zone, mode});

@@ -163,6 +163,7 @@ class Simulation {
   Avoider* avoider_;
   Supervisor supervisor_;
   std::vector<Threat> threats_;
+  std::vector<ObjectView> track_views_;  // per track of the last evaluation (index as in tracks())
   std::vector<ObjectView> views_;
   std::vector<std::pair<int, double>> threat_hold_;  // (track id, held until) for alert persistence
   Eigen::Vector2d avoid_command_ = Eigen::Vector2d::Zero();
