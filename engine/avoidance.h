@@ -4,6 +4,7 @@
 // depending on the avoiders module (engine ← avoiders). Implementations and the registry live
 // in avoiders/; avoiders/avoider.h is their public header.
 
+#include <cstdint>
 #include <limits>
 #include <span>
 #include <string_view>
@@ -11,6 +12,7 @@
 #include <Eigen/Core>
 
 #include "engine/evaluation.h"
+#include "engine/lidar.h"
 #include "engine/tracker.h"
 
 namespace saa::engine {
@@ -34,8 +36,11 @@ struct AvoiderInput {
   double altitude_m = 0.0;           ///< current altitude above ground
   Eigen::Vector2d pilot_velocity_mps = Eigen::Vector2d::Zero();
   double r_max_mps = 1.5;            ///< maximum desirable speed
+  double uav_radius_m = 1.5;         ///< γ4: R_d < 0 (a collision) when an object's periphery is closer
   std::span<const Threat> threats;   ///< the threats, at least one in AVOID
   std::span<const Track> tracks;     ///< every track, threatening or not
+  /// The last LIDAR scan (its raw range returns, for range-based avoiders); nullptr if none.
+  const LidarScan* scan = nullptr;
 };
 
 /// How a solve ended. Every avoider maps its solver's statuses onto these.
@@ -54,6 +59,12 @@ struct AvoiderOutput {
   int evaluations = 0;  ///< objective evaluations (or solver iterations) spent
 };
 
+/// How many solves ended in one raw solver status (e.g. Ipopt's "Solve_Succeeded").
+struct SolverStatusCount {
+  std::string_view status;
+  std::int64_t count = 0;
+};
+
 /// A swappable avoidance strategy. Called at the evaluation rate while the supervisor is in
 /// AVOID; each worker owns its own instance. Command() must not throw: solver failures are
 /// mapped to SolveStatus::kFallback with a defined command.
@@ -64,6 +75,8 @@ class Avoider {
   /// Forgets state between encounters (warm starts, filters).
   virtual void Reset() {}
   virtual AvoiderOutput Command(const AvoiderInput& in) = 0;
+  /// Every raw solver status seen since Reset(), with its count (empty: no solver to report).
+  virtual std::span<const SolverStatusCount> solver_statuses() const { return {}; }
 };
 
 }  // namespace saa::engine

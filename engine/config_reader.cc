@@ -82,6 +82,13 @@ void ObjectReader::Number(std::string_view key, double& v, Rule rule) {
   v = d;
 }
 
+void ObjectReader::Bool(std::string_view key, bool& v) {
+  const nlohmann::json* x = Find(key);
+  if (!x) return;
+  if (!x->is_boolean()) Fail(key, *x, "must be true or false");
+  v = x->get<bool>();
+}
+
 void ObjectReader::Integer(std::string_view key, int& v, Rule rule) {
   const nlohmann::json* x = Find(key);
   if (!x) return;

@@ -43,6 +43,7 @@ class ObjectReader {
   ObjectReader(const nlohmann::json& j, const std::string& file, std::string pointer);
 
   void Number(std::string_view key, double& v, Rule rule = Any());
+  void Bool(std::string_view key, bool& v);
   /// An integer (a JSON number without fraction) that satisfies `rule`.
   void Integer(std::string_view key, int& v, Rule rule = Any());
   /// A non-negative integer up to 2^64 − 1 (seeds, indices).

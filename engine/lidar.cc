@@ -40,6 +40,7 @@ LidarScan Lidar::MakeScan() const {
   s.hit_beams.reserve(beams_);
   s.first_angle_rad = first_rad_;
   s.step_rad = step_rad_;
+  s.range_max_m = c_.range_max_m;
   return s;
 }
 

@@ -44,6 +44,7 @@ struct LidarScan {
   Eigen::Vector3d axis_y = Eigen::Vector3d::UnitY();
   double first_angle_rad = 0.0;
   double step_rad = 0.0;
+  double range_max_m = 30.0;  ///< no return: nothing within this range
   double time_s = 0.0;
 
   bool has_return(int k) const { return range_m[k] < std::numeric_limits<double>::infinity(); }

@@ -19,6 +19,10 @@ Perception::Perception(const PerceptionConfig& c, std::size_t objects, const Cou
 
 void Perception::Update(double t_s, const StateVector& x, std::span<const ObjectState> truth) {
   const std::uint64_t index = scan_index_++;
+  // The scan runs in both modes: range-based avoiders read the sensor's returns even when the
+  // tracks are ground truth.
+  lidar_.Scan(x, truth, index, &noise_, scan_);
+  scan_.time_s = t_s;
   if (mode_ == PerceptionMode::kGroundTruth) {
     for (std::size_t i = 0; i < truth.size() && i < truth_tracks_.size(); ++i) {
       Track& t = truth_tracks_[i];
@@ -33,8 +37,6 @@ void Perception::Update(double t_s, const StateVector& x, std::span<const Object
     }
     return;
   }
-  lidar_.Scan(x, truth, index, &noise_, scan_);
-  scan_.time_s = t_s;
   detector_.Detect(scan_, detections_);
   tracker_.Update(t_s, detections_);
 }

@@ -235,8 +235,10 @@ void Simulation::Evaluate(double t_s) {
       in.altitude_m = -x_[kZ];
       in.pilot_velocity_mps = pilot;
       in.r_max_mps = config_.avoider.r_max_mps;
+      in.uav_radius_m = zones.gamma4_m;
       in.threats = threats_;
       in.tracks = tracks;
+      in.scan = &perception_.scan();
       const auto start = std::chrono::steady_clock::now();
       const AvoiderOutput out = avoider_->Command(in);
       const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
