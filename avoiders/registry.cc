@@ -3,7 +3,10 @@
 #include "avoiders/avoider.h"
 #include "avoiders/field.h"
 #include "avoiders/guidance.h"
+#include "avoiders/mpc.h"
 #include "avoiders/none.h"
+#include "avoiders/velocity_limit.h"
+#include "avoiders/vo.h"
 #include "engine/config_reader.h"
 
 namespace saa::avoiders {
@@ -24,8 +27,13 @@ const std::vector<Entry>& Registry() {
       {"none", [](ObjectReader r) { r.Finish(); return std::make_unique<NoneAvoider>(); }, nullptr},
       {"guidance", [](ObjectReader r) { return std::make_unique<GuidanceAvoider>(GuidanceFromJson(r)); },
        [] { return GuidanceToJson(GuidanceConfig{}); }},
+      {"mpc", [](ObjectReader r) { return std::make_unique<MpcAvoider>(MpcFromJson(r)); }, [] { return MpcToJson(MpcConfig{}); }},
       {"field", [](ObjectReader r) { return std::make_unique<FieldAvoider>(FieldFromJson(r)); },
        [] { return FieldToJson(FieldConfig{}); }},
+      {"velocity_limit",
+       [](ObjectReader r) { return std::make_unique<VelocityLimitAvoider>(VelocityLimitFromJson(r)); },
+       [] { return VelocityLimitToJson(VelocityLimitConfig{}); }},
+      {"vo", [](ObjectReader r) { return std::make_unique<VoAvoider>(VoFromJson(r)); }, [] { return VoToJson(VoConfig{}); }},
   };
   return kRegistry;
 }

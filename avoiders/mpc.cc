@@ -1,0 +1,647 @@
+#include "avoiders/mpc.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <mutex>
+#include <numbers>
+#include <sstream>
+
+#include <IpIpoptApplication.hpp>
+#include <IpSolveStatistics.hpp>
+#include <IpTNLP.hpp>
+
+namespace saa::avoiders {
+
+using engine::SolveStatus;
+using engine::config_internal::Between;
+using engine::config_internal::Ge;
+using engine::config_internal::Gt;
+
+namespace {
+constexpr double kInfinity = 2e19;  // beyond Ipopt's nlp_{lower,upper}_bound_inf (±1e19)
+}
+
+MpcConfig MpcFromJson(engine::config_internal::ObjectReader r) {
+  MpcConfig c;
+  r.Integer("horizon_steps", c.horizon_steps, Between(1, 200));
+  r.Number("step_s", c.step_s, Gt(0.0));
+  r.Number("response_time_s", c.response_time_s, Gt(0.0));
+  r.Number("max_accel_mps2", c.max_accel_mps2, Ge(0.0));
+  r.Number("margin_m", c.margin_m, Ge(0.0));
+  r.Number("smoothness_weight", c.smoothness_weight, Ge(0.0));
+  r.Integer("max_iterations", c.max_iterations, Between(1, 10000));
+  r.Number("tolerance", c.tolerance, Gt(0.0));
+  r.Bool("warm_start", c.warm_start);
+  r.Enum("hessian", c.hessian, {{"exact", MpcConfig::Hessian::kExact}, {"limited_memory", MpcConfig::Hessian::kLimitedMemory}});
+  r.Integer("fallback_headings", c.fallback_headings, Between(1, 3600));
+  r.Finish();
+  return c;
+}
+
+nlohmann::ordered_json MpcToJson(const MpcConfig& c) {
+  return {{"horizon_steps", c.horizon_steps},
+          {"step_s", c.step_s},
+          {"response_time_s", c.response_time_s},
+          {"max_accel_mps2", c.max_accel_mps2},
+          {"margin_m", c.margin_m},
+          {"smoothness_weight", c.smoothness_weight},
+          {"max_iterations", c.max_iterations},
+          {"tolerance", c.tolerance},
+          {"warm_start", c.warm_start},
+          {"hessian", c.hessian == MpcConfig::Hessian::kExact ? "exact" : "limited_memory"},
+          {"fallback_headings", c.fallback_headings}};
+}
+
+// ---------------------------------------------------------------------------------------------
+// The model.
+
+MpcModel::MpcModel(const MpcConfig& c)
+    : n_(c.horizon_steps),
+      h_(c.step_s),
+      alpha_(-std::expm1(-c.step_s / c.response_time_s)),
+      accel_bound_sq_(0.0),
+      tau_alpha_(c.response_time_s * alpha_),
+      w_s_(c.smoothness_weight),
+      margin_(c.margin_m),
+      accel_(c.max_accel_mps2 > 0.0) {
+  if (accel_) accel_bound_sq_ = std::pow(c.max_accel_mps2 * h_ / alpha_, 2);
+  p_ = Rows::Zero(n_ + 1, 2);
+  v_ = Rows::Zero(n_ + 1, 2);
+  held_.assign(static_cast<std::size_t>(2 * n_), 0.0);
+}
+
+void MpcModel::Set(const AvoiderInput& in, const Eigen::Vector2d& applied_command) {
+  p0_ = in.uav_position_m;
+  v0_ = in.uav_velocity_mps;
+  // The nearest threats (by distance to their periphery), nearest first.
+  std::array<std::pair<double, int>, kMaxThreats> best;
+  threats_ = 0;
+  for (std::size_t i = 0; i < in.threats.size(); ++i) {
+    const engine::Threat& t = in.threats[i];
+    const double gap = (t.position_m - in.uav_position_m).norm() - t.radius_m;
+    if (threats_ == kMaxThreats && gap >= best[kMaxThreats - 1].first) continue;
+    int j = std::min(threats_, kMaxThreats - 1);
+    for (; j > 0 && best[static_cast<std::size_t>(j - 1)].first > gap; --j) best[static_cast<std::size_t>(j)] = best[static_cast<std::size_t>(j - 1)];
+    best[static_cast<std::size_t>(j)] = {gap, static_cast<int>(i)};
+    threats_ = std::min(threats_ + 1, kMaxThreats);
+  }
+  for (int i = 0; i < threats_; ++i) {
+    const engine::Threat& t = in.threats[static_cast<std::size_t>(best[static_cast<std::size_t>(i)].second)];
+    q_[static_cast<std::size_t>(i)] = t.position_m;
+    w_[static_cast<std::size_t>(i)] = t.velocity_mps;
+    rho_[static_cast<std::size_t>(i)] = in.uav_radius_m + t.radius_m + margin_;
+    ids_[static_cast<std::size_t>(i)] = t.track_id;
+  }
+  pilot_ = in.pilot_velocity_mps;
+  applied_ = applied_command;
+  r_max_ = in.r_max_mps;
+}
+
+int MpcModel::jacobian_nonzeros() const {
+  // Dynamics: 2 rows × (3 + 4 entries) per step, less the fixed state at k = 0 (2 × 3).
+  return 14 * n_ - 6 + 2 * threats_ * n_ + 2 * n_ + (accel_ ? 4 * n_ - 2 : 0);
+}
+
+int MpcModel::hessian_nonzeros() const {
+  // u diagonal and sub-diagonal, p diagonal, v diagonal, and the v_k–u_k coupling of ‖u_k − v_k‖².
+  return 2 * n_ + 2 * (n_ - 1) + 2 * n_ + 2 * n_ + 2 * (n_ - 1);
+}
+
+void MpcModel::Simulate(const double* u, Rows& p, Rows& v) const {
+  p.row(0) = p0_.transpose();
+  v.row(0) = v0_.transpose();
+  for (int k = 0; k < n_; ++k) {
+    const Eigen::RowVector2d uk(u[2 * k], u[2 * k + 1]);
+    p.row(k + 1) = p.row(k) + h_ * uk + tau_alpha_ * (v.row(k) - uk);
+    v.row(k + 1) = v.row(k) + alpha_ * (uk - v.row(k));
+  }
+}
+
+void MpcModel::CompleteStates(double* x) const {
+  Simulate(x, p_, v_);
+  for (int k = 1; k <= n_; ++k) {
+    for (int d = 0; d < 2; ++d) x[P(k, d)] = p_(k, d), x[V(k, d)] = v_(k, d);
+  }
+}
+
+void MpcModel::Bounds(double* x_l, double* x_u, double* g_l, double* g_u) const {
+  for (int j = 0; j < 2 * n_; ++j) x_l[j] = -r_max_, x_u[j] = r_max_;
+  for (int j = 2 * n_; j < 6 * n_; ++j) x_l[j] = -kInfinity, x_u[j] = kInfinity;
+  int r = 0;
+  for (int k = 0; k < n_; ++k) {  // dynamics: the fixed initial state moves to the right-hand side
+    for (int d = 0; d < 2; ++d) {
+      g_l[r] = g_u[r] = k == 0 ? (1.0 - alpha_) * v0_[d] : 0.0;
+      ++r;
+      g_l[r] = g_u[r] = k == 0 ? p0_[d] + tau_alpha_ * v0_[d] : 0.0;
+      ++r;
+    }
+  }
+  for (int i = 0; i < threats_; ++i) {
+    const double rho = rho_[static_cast<std::size_t>(i)];
+    for (int k = 1; k <= n_; ++k, ++r) g_l[r] = rho * rho, g_u[r] = kInfinity;
+  }
+  for (int k = 0; k < n_; ++k, ++r) g_l[r] = -kInfinity, g_u[r] = r_max_ * r_max_;
+  if (accel_) {
+    for (int k = 0; k < n_; ++k, ++r) g_l[r] = -kInfinity, g_u[r] = accel_bound_sq_;
+  }
+}
+
+double MpcModel::Objective(const double* x) const {
+  double j = 0.0;
+  for (int k = 0; k < n_; ++k) {
+    const Eigen::Vector2d u(x[U(k, 0)], x[U(k, 1)]);
+    const Eigen::Vector2d before = k == 0 ? applied_ : Eigen::Vector2d(x[U(k - 1, 0)], x[U(k - 1, 1)]);
+    j += (u - pilot_).squaredNorm() + w_s_ * (u - before).squaredNorm();
+  }
+  return j;
+}
+
+void MpcModel::Gradient(const double* x, double* grad) const {
+  std::fill_n(grad, 6 * n_, 0.0);
+  for (int k = 0; k < n_; ++k) {
+    for (int d = 0; d < 2; ++d) {
+      const double u = x[U(k, d)];
+      const double before = k == 0 ? applied_[d] : x[U(k - 1, d)];
+      double g = 2.0 * (u - pilot_[d]) + 2.0 * w_s_ * (u - before);
+      if (k + 1 < n_) g -= 2.0 * w_s_ * (x[U(k + 1, d)] - u);
+      grad[U(k, d)] = g;
+    }
+  }
+}
+
+void MpcModel::Constraints(const double* x, double* g) const {
+  int r = 0;
+  for (int k = 0; k < n_; ++k) {
+    for (int d = 0; d < 2; ++d) {
+      const double u = x[U(k, d)];
+      const double vk = k == 0 ? 0.0 : x[V(k, d)], pk = k == 0 ? 0.0 : x[P(k, d)];  // k = 0: in the bounds
+      g[r++] = x[V(k + 1, d)] - (1.0 - alpha_) * vk - alpha_ * u;
+      g[r++] = x[P(k + 1, d)] - pk - (h_ - tau_alpha_) * u - tau_alpha_ * vk;
+    }
+  }
+  for (int i = 0; i < threats_; ++i) {
+    for (int k = 1; k <= n_; ++k) g[r++] = (Eigen::Vector2d(x[P(k, 0)], x[P(k, 1)]) - Obstacle(i, k)).squaredNorm();
+  }
+  for (int k = 0; k < n_; ++k) g[r++] = x[U(k, 0)] * x[U(k, 0)] + x[U(k, 1)] * x[U(k, 1)];
+  if (accel_) {
+    for (int k = 0; k < n_; ++k) {
+      const Eigen::Vector2d v = k == 0 ? v0_ : Eigen::Vector2d(x[V(k, 0)], x[V(k, 1)]);
+      g[r++] = (Eigen::Vector2d(x[U(k, 0)], x[U(k, 1)]) - v).squaredNorm();
+    }
+  }
+}
+
+void MpcModel::JacobianStructure(int* rows, int* cols) const {
+  int e = 0, r = 0;
+  auto add = [&](int row, int col) { rows[e] = row, cols[e] = col, ++e; };
+  for (int k = 0; k < n_; ++k) {
+    for (int d = 0; d < 2; ++d) {
+      add(r, V(k + 1, d)), add(r, U(k, d));
+      if (k > 0) add(r, V(k, d));
+      ++r;
+      add(r, P(k + 1, d)), add(r, U(k, d));
+      if (k > 0) add(r, P(k, d)), add(r, V(k, d));
+      ++r;
+    }
+  }
+  for (int i = 0; i < threats_; ++i) {
+    for (int k = 1; k <= n_; ++k, ++r) add(r, P(k, 0)), add(r, P(k, 1));
+  }
+  for (int k = 0; k < n_; ++k, ++r) add(r, U(k, 0)), add(r, U(k, 1));
+  if (accel_) {
+    for (int k = 0; k < n_; ++k, ++r) {
+      add(r, U(k, 0)), add(r, U(k, 1));
+      if (k > 0) add(r, V(k, 0)), add(r, V(k, 1));
+    }
+  }
+}
+
+void MpcModel::JacobianValues(const double* x, double* values) const {
+  int e = 0;
+  for (int k = 0; k < n_; ++k) {
+    for (int d = 0; d < 2; ++d) {
+      values[e++] = 1.0, values[e++] = -alpha_;
+      if (k > 0) values[e++] = -(1.0 - alpha_);
+      values[e++] = 1.0, values[e++] = -(h_ - tau_alpha_);
+      if (k > 0) values[e++] = -1.0, values[e++] = -tau_alpha_;
+    }
+  }
+  for (int i = 0; i < threats_; ++i) {
+    for (int k = 1; k <= n_; ++k) {
+      const Eigen::Vector2d d2 = 2.0 * (Eigen::Vector2d(x[P(k, 0)], x[P(k, 1)]) - Obstacle(i, k));
+      values[e++] = d2.x(), values[e++] = d2.y();
+    }
+  }
+  for (int k = 0; k < n_; ++k) values[e++] = 2.0 * x[U(k, 0)], values[e++] = 2.0 * x[U(k, 1)];
+  if (accel_) {
+    for (int k = 0; k < n_; ++k) {
+      const Eigen::Vector2d v = k == 0 ? v0_ : Eigen::Vector2d(x[V(k, 0)], x[V(k, 1)]);
+      const Eigen::Vector2d e2 = 2.0 * (Eigen::Vector2d(x[U(k, 0)], x[U(k, 1)]) - v);
+      values[e++] = e2.x(), values[e++] = e2.y();
+      if (k > 0) values[e++] = -e2.x(), values[e++] = -e2.y();
+    }
+  }
+}
+
+void MpcModel::HessianStructure(int* rows, int* cols) const {
+  int e = 0;
+  auto add = [&](int row, int col) { rows[e] = row, cols[e] = col, ++e; };  // lower triangle: row ≥ col
+  for (int k = 0; k < n_; ++k) {
+    for (int d = 0; d < 2; ++d) {
+      add(U(k, d), U(k, d));
+      if (k > 0) add(U(k, d), U(k - 1, d));
+    }
+  }
+  for (int k = 1; k <= n_; ++k) add(P(k, 0), P(k, 0)), add(P(k, 1), P(k, 1));
+  for (int k = 1; k <= n_; ++k) {
+    for (int d = 0; d < 2; ++d) {
+      add(V(k, d), V(k, d));
+      if (k < n_) add(V(k, d), U(k, d));
+    }
+  }
+}
+
+void MpcModel::HessianValues(double obj_factor, const double* lambda, double* values) const {
+  // Multipliers by block: dynamics (linear, no curvature), separation, speed, acceleration.
+  const double* sep = lambda + 4 * n_;
+  const double* speed = sep + threats_ * n_;
+  const double* accel = speed + n_;
+  int e = 0;
+  for (int k = 0; k < n_; ++k) {
+    const double diag = obj_factor * 2.0 * (1.0 + w_s_ * (k + 1 < n_ ? 2.0 : 1.0)) + 2.0 * speed[k] + (accel_ ? 2.0 * accel[k] : 0.0);
+    for (int d = 0; d < 2; ++d) {
+      values[e++] = diag;
+      if (k > 0) values[e++] = -2.0 * obj_factor * w_s_;
+    }
+  }
+  for (int k = 1; k <= n_; ++k) {
+    double w = 0.0;
+    for (int i = 0; i < threats_; ++i) w += sep[i * n_ + (k - 1)];
+    values[e++] = 2.0 * w, values[e++] = 2.0 * w;
+  }
+  for (int k = 1; k <= n_; ++k) {
+    const double nu = accel_ && k < n_ ? accel[k] : 0.0;
+    for (int d = 0; d < 2; ++d) {
+      values[e++] = 2.0 * nu;
+      if (k < n_) values[e++] = -2.0 * nu;
+    }
+  }
+}
+
+double MpcModel::MaxViolation(const double* u) const {
+  Simulate(u, p_, v_);
+  double worst = -std::numeric_limits<double>::infinity();
+  for (int i = 0; i < threats_; ++i) {
+    for (int k = 1; k <= n_; ++k) {
+      worst = std::max(worst, rho_[static_cast<std::size_t>(i)] - (p_.row(k).transpose() - Obstacle(i, k)).norm());
+    }
+  }
+  const double accel_bound = std::sqrt(accel_bound_sq_);
+  for (int k = 0; k < n_; ++k) {
+    const Eigen::Vector2d uk(u[2 * k], u[2 * k + 1]);
+    worst = std::max(worst, uk.norm() - r_max_);
+    if (accel_) worst = std::max(worst, (uk - v_.row(k).transpose()).norm() - accel_bound);
+  }
+  return worst;
+}
+
+MpcModel::Rows MpcModel::Positions(const double* u) const {
+  Simulate(u, p_, v_);
+  return p_.bottomRows(n_);
+}
+
+double MpcModel::HeldClearance(const Eigen::Vector2d& u) const {
+  for (int k = 0; k < n_; ++k) held_[static_cast<std::size_t>(2 * k)] = u.x(), held_[static_cast<std::size_t>(2 * k + 1)] = u.y();
+  Simulate(held_.data(), p_, v_);
+  double worst = std::numeric_limits<double>::infinity();
+  for (int k = 1; k <= n_; ++k) {
+    for (int i = 0; i < threats_; ++i) {
+      worst = std::min(worst, (p_.row(k).transpose() - Obstacle(i, k)).norm() - rho_[static_cast<std::size_t>(i)]);
+    }
+  }
+  return worst;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Ipopt.
+
+namespace {
+
+std::mutex& IpoptMutex() {  // MUMPS is not thread-safe (coin-or/Ipopt#733)
+  static std::mutex m;
+  return m;
+}
+
+constexpr std::array<std::pair<Ipopt::ApplicationReturnStatus, std::string_view>, 19> kStatusNames = {{
+    {Ipopt::Solve_Succeeded, "Solve_Succeeded"},
+    {Ipopt::Solved_To_Acceptable_Level, "Solved_To_Acceptable_Level"},
+    {Ipopt::Infeasible_Problem_Detected, "Infeasible_Problem_Detected"},
+    {Ipopt::Search_Direction_Becomes_Too_Small, "Search_Direction_Becomes_Too_Small"},
+    {Ipopt::Diverging_Iterates, "Diverging_Iterates"},
+    {Ipopt::User_Requested_Stop, "User_Requested_Stop"},
+    {Ipopt::Feasible_Point_Found, "Feasible_Point_Found"},
+    {Ipopt::Maximum_Iterations_Exceeded, "Maximum_Iterations_Exceeded"},
+    {Ipopt::Restoration_Failed, "Restoration_Failed"},
+    {Ipopt::Error_In_Step_Computation, "Error_In_Step_Computation"},
+    {Ipopt::Maximum_CpuTime_Exceeded, "Maximum_CpuTime_Exceeded"},
+    {Ipopt::Not_Enough_Degrees_Of_Freedom, "Not_Enough_Degrees_Of_Freedom"},
+    {Ipopt::Invalid_Problem_Definition, "Invalid_Problem_Definition"},
+    {Ipopt::Invalid_Option, "Invalid_Option"},
+    {Ipopt::Invalid_Number_Detected, "Invalid_Number_Detected"},
+    {Ipopt::Unrecoverable_Exception, "Unrecoverable_Exception"},
+    {Ipopt::NonIpopt_Exception_Thrown, "NonIpopt_Exception_Thrown"},
+    {Ipopt::Insufficient_Memory, "Insufficient_Memory"},
+    {Ipopt::Internal_Error, "Internal_Error"},
+}};
+
+// A primal-dual point: x, bound multipliers z_L and z_U, constraint multipliers λ.
+struct Iterate {
+  std::vector<double> x, z_l, z_u, lambda;
+  void Resize(std::size_t n, std::size_t m) { x.resize(n), z_l.resize(n), z_u.resize(n), lambda.resize(m); }
+};
+
+// The TNLP over MpcModel: Ipopt's view of one horizon problem.
+class MpcTnlp final : public Ipopt::TNLP {
+ public:
+  MpcTnlp(const MpcModel& model, const Iterate& start, Iterate& solution)
+      : model_(model), start_(start), solution_(solution) {}
+
+  bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac_g, Ipopt::Index& nnz_h_lag,
+                    IndexStyleEnum& index_style) override {
+    n = model_.variables();
+    m = model_.constraints();
+    nnz_jac_g = model_.jacobian_nonzeros();
+    nnz_h_lag = model_.hessian_nonzeros();
+    index_style = C_STYLE;
+    return true;
+  }
+  bool get_bounds_info(Ipopt::Index, Ipopt::Number* x_l, Ipopt::Number* x_u, Ipopt::Index, Ipopt::Number* g_l,
+                       Ipopt::Number* g_u) override {
+    model_.Bounds(x_l, x_u, g_l, g_u);
+    return true;
+  }
+  bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool init_z, Ipopt::Number* z_l,
+                          Ipopt::Number* z_u, Ipopt::Index m, bool init_lambda, Ipopt::Number* lambda) override {
+    if (init_x) std::copy_n(start_.x.data(), n, x);
+    if (init_z) std::copy_n(start_.z_l.data(), n, z_l), std::copy_n(start_.z_u.data(), n, z_u);
+    if (init_lambda) std::copy_n(start_.lambda.data(), m, lambda);
+    return true;
+  }
+  bool eval_f(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Number& f) override {
+    f = model_.Objective(x);
+    return true;
+  }
+  bool eval_grad_f(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Number* g) override {
+    model_.Gradient(x, g);
+    return true;
+  }
+  bool eval_g(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Index, Ipopt::Number* g) override {
+    model_.Constraints(x, g);
+    return true;
+  }
+  bool eval_jac_g(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Index, Ipopt::Index, Ipopt::Index* rows,
+                  Ipopt::Index* cols, Ipopt::Number* values) override {
+    if (values == nullptr) model_.JacobianStructure(rows, cols);
+    else model_.JacobianValues(x, values);
+    return true;
+  }
+  bool eval_h(Ipopt::Index, const Ipopt::Number*, bool, Ipopt::Number obj_factor, Ipopt::Index, const Ipopt::Number* lambda,
+              bool, Ipopt::Index, Ipopt::Index* rows, Ipopt::Index* cols, Ipopt::Number* values) override {
+    if (values == nullptr) model_.HessianStructure(rows, cols);
+    else model_.HessianValues(obj_factor, lambda, values);
+    return true;
+  }
+  void finalize_solution(Ipopt::SolverReturn, Ipopt::Index n, const Ipopt::Number* x, const Ipopt::Number* z_l,
+                         const Ipopt::Number* z_u, Ipopt::Index m, const Ipopt::Number*, const Ipopt::Number* lambda,
+                         Ipopt::Number, const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+    solution_.Resize(static_cast<std::size_t>(n), static_cast<std::size_t>(m));
+    std::copy_n(x, n, solution_.x.data());
+    std::copy_n(z_l, n, solution_.z_l.data());
+    std::copy_n(z_u, n, solution_.z_u.data());
+    std::copy_n(lambda, m, solution_.lambda.data());
+    finalized_ = true;
+  }
+  bool finalized() const { return finalized_; }
+  void Begin() { finalized_ = false; }
+
+ private:
+  const MpcModel& model_;
+  const Iterate& start_;
+  Iterate& solution_;
+  bool finalized_ = false;
+};
+
+// v at fractional step t of a per-step family: old[base + k · width + r], k = 0 … steps − 1,
+// linearly interpolated, the last step held.
+double Interpolated(const std::vector<double>& old, int base, int width, int r, int steps, double t) {
+  t = std::min(t, static_cast<double>(steps - 1));
+  const int k0 = static_cast<int>(std::floor(t)), k1 = std::min(k0 + 1, steps - 1);
+  const double f = t - k0;
+  return (1.0 - f) * old[static_cast<std::size_t>(base + k0 * width + r)] + f * old[static_cast<std::size_t>(base + k1 * width + r)];
+}
+
+// Shifts every per-step family of `old` by `shift` steps into `out` (same layout).
+void ShiftFamily(const std::vector<double>& old, std::vector<double>& out, int base, int width, int steps, double shift) {
+  for (int k = 0; k < steps; ++k) {
+    for (int r = 0; r < width; ++r) out[static_cast<std::size_t>(base + k * width + r)] = Interpolated(old, base, width, r, steps, k + shift);
+  }
+}
+
+}  // namespace
+
+struct MpcAvoider::Impl {
+  MpcConfig c;
+  MpcModel model;
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+  Iterate start, solution, plan;  // plan: the last accepted solution, for warm starts
+  Ipopt::SmartPtr<MpcTnlp> tnlp;  // one object, so that Ipopt can re-optimise it
+  int structure = -1;             // threats in the problem Ipopt last built; −1: none
+  double plan_time_s = std::numeric_limits<double>::quiet_NaN();  // NaN: no plan to warm-start from
+  std::array<int, MpcModel::kMaxThreats> plan_ids{};  // the plan's threats, in constraint order
+  int plan_threats = 0;
+  Eigen::Vector2d applied = Eigen::Vector2d::Zero();
+  bool applied_valid = false;  // false: nothing commanded yet this encounter
+  std::array<engine::SolverStatusCount, kStatusNames.size() + 1> statuses{};
+  int iterations = 0;
+  std::string_view status = "none";
+
+  explicit Impl(const MpcConfig& config) : c(config), model(config) {
+    const std::size_t n = static_cast<std::size_t>(model.variables());
+    const std::size_t m = static_cast<std::size_t>(4 * c.horizon_steps + (MpcModel::kMaxThreats + 2) * c.horizon_steps);
+    for (Iterate* it : {&start, &solution, &plan}) {
+      it->x.reserve(n), it->z_l.reserve(n), it->z_u.reserve(n), it->lambda.reserve(m);
+      it->Resize(n, 0);
+    }
+    tnlp = new MpcTnlp(model, start, solution);
+    for (std::size_t i = 0; i < kStatusNames.size(); ++i) statuses[i].status = kStatusNames[i].second;
+    statuses.back().status = "no_threats";
+    const std::lock_guard<std::mutex> lock(IpoptMutex());
+    app = IpoptApplicationFactory();
+    Ipopt::OptionsList& o = *app->Options();
+    o.SetIntegerValue("print_level", 0);
+    o.SetStringValue("sb", "yes");  // no banner
+    o.SetIntegerValue("max_iter", c.max_iterations);
+    o.SetNumericValue("tol", c.tolerance);
+    o.SetStringValue("hessian_approximation", c.hessian == MpcConfig::Hessian::kExact ? "exact" : "limited-memory");
+    // A monotone barrier keeps a warm start's small μ (the adaptive strategy restarts from a
+    // large one). The starting point and multipliers are ours, so Ipopt need not move them.
+    o.SetStringValue("mu_strategy", "monotone");
+    for (const char* name : {"warm_start_bound_push", "warm_start_bound_frac", "warm_start_slack_bound_push",
+                             "warm_start_slack_bound_frac", "warm_start_mult_bound_push"}) {
+      o.SetNumericValue(name, 1e-6);
+    }
+    // MUMPS's scalings cost more than they give on these small, well-scaled systems.
+    o.SetIntegerValue("mumps_permuting_scaling", 0);
+    o.SetIntegerValue("mumps_scaling", 0);
+    std::istringstream no_options_file;  // Initialize() would read ./ipopt.opt: results must not depend on the cwd
+    if (app->Initialize(no_options_file) != Ipopt::Solve_Succeeded) throw std::runtime_error("mpc: Ipopt failed to initialise");
+  }
+
+  void Count(std::string_view name) {
+    for (auto& st : statuses) {
+      if (st.status == name) ++st.count;
+    }
+  }
+
+  /// Fills `start` for the current model: the plan shifted by the time elapsed, else the
+  /// pilot's command clipped to r_max. Returns true if the plan's multipliers carried over too
+  /// (same threats in the same order).
+  bool Start(const AvoiderInput& in) {
+    const int n = c.horizon_steps, t = model.threats();
+    start.Resize(static_cast<std::size_t>(model.variables()), static_cast<std::size_t>(model.constraints()));
+    const bool have_plan = c.warm_start && std::isfinite(plan_time_s) && in.t_s >= plan_time_s &&
+                           in.t_s - plan_time_s < n * c.step_s;
+    if (!have_plan) {
+      Eigen::Vector2d u = in.pilot_velocity_mps;
+      if (const double v = u.norm(); v > in.r_max_mps) u *= in.r_max_mps / v;
+      for (int k = 0; k < n; ++k) start.x[static_cast<std::size_t>(2 * k)] = u.x(), start.x[static_cast<std::size_t>(2 * k + 1)] = u.y();
+      model.CompleteStates(start.x.data());
+      return false;
+    }
+    const double shift = (in.t_s - plan_time_s) / c.step_s;
+    ShiftFamily(plan.x, start.x, 0, 2, n, shift);
+    model.CompleteStates(start.x.data());  // states consistent with the shifted commands
+    bool same = t == plan_threats;
+    for (int i = 0; same && i < t; ++i) same = plan_ids[static_cast<std::size_t>(i)] == model.threat_id(i);
+    if (!same) return false;
+    std::fill(start.z_l.begin(), start.z_l.end(), 0.0);
+    std::fill(start.z_u.begin(), start.z_u.end(), 0.0);
+    ShiftFamily(plan.z_l, start.z_l, 0, 2, n, shift);  // only u has bounds
+    ShiftFamily(plan.z_u, start.z_u, 0, 2, n, shift);
+    ShiftFamily(plan.lambda, start.lambda, 0, 4, n, shift);  // dynamics
+    for (int i = 0; i < t; ++i) ShiftFamily(plan.lambda, start.lambda, 4 * n + i * n, 1, n, shift);  // separation
+    ShiftFamily(plan.lambda, start.lambda, 4 * n + t * n, 1, n, shift);                          // speed
+    if (model.constraints() > 4 * n + t * n + n) ShiftFamily(plan.lambda, start.lambda, 4 * n + t * n + n, 1, n, shift);
+    return true;
+  }
+
+  void Keep(double t_s) {
+    plan.x = solution.x, plan.z_l = solution.z_l, plan.z_u = solution.z_u, plan.lambda = solution.lambda;
+    plan_time_s = t_s;
+    plan_threats = model.threats();
+    for (int i = 0; i < plan_threats; ++i) plan_ids[static_cast<std::size_t>(i)] = model.threat_id(i);
+  }
+};
+
+MpcAvoider::MpcAvoider(const MpcConfig& c) : impl_(std::make_unique<Impl>(c)) {}
+MpcAvoider::~MpcAvoider() {
+  const std::lock_guard<std::mutex> lock(IpoptMutex());
+  impl_->tnlp = nullptr;
+  impl_->app = nullptr;
+}
+
+void MpcAvoider::Reset() {
+  impl_->plan_time_s = std::numeric_limits<double>::quiet_NaN();
+  impl_->plan_threats = 0;
+  impl_->applied.setZero();
+  impl_->applied_valid = false;
+  for (auto& st : impl_->statuses) st.count = 0;
+  impl_->iterations = 0;
+  impl_->status = "none";
+  impl_->structure = -1;
+}
+
+std::span<const engine::SolverStatusCount> MpcAvoider::solver_statuses() const { return impl_->statuses; }
+int MpcAvoider::last_iterations() const { return impl_->iterations; }
+std::string_view MpcAvoider::last_status() const { return impl_->status; }
+const std::vector<double>& MpcAvoider::last_plan() const { return impl_->solution.x; }
+const MpcModel& MpcAvoider::model() const { return impl_->model; }
+
+AvoiderOutput MpcAvoider::Command(const AvoiderInput& in) {
+  Impl& s = *impl_;
+  AvoiderOutput out;
+  s.model.Set(in, s.applied_valid ? s.applied : in.uav_velocity_mps);
+  s.iterations = 0;
+  if (s.model.threats() == 0) {  // nothing to avoid
+    out.velocity_mps = in.pilot_velocity_mps;
+    if (const double v = out.velocity_mps.norm(); v > in.r_max_mps) out.velocity_mps *= in.r_max_mps / v;
+    s.status = "no_threats";
+    s.Count(s.status);
+    return out;
+  }
+  const bool dual_warm_start = s.Start(in);
+
+  Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
+  bool finalized = false;
+  {
+    const std::lock_guard<std::mutex> lock(IpoptMutex());
+    try {
+      Ipopt::OptionsList& o = *s.app->Options();
+      // With the previous multipliers the iterate is already near-central for a small μ.
+      o.SetStringValue("warm_start_init_point", dual_warm_start ? "yes" : "no");
+      o.SetNumericValue("mu_init", dual_warm_start ? 1e-4 : 0.1);
+      // Same sparsity as the last solve (same threat count): re-optimise, which keeps Ipopt's
+      // algorithm objects. Reset() forces a fresh build, so that a result never depends on an
+      // earlier encounter.
+      const Ipopt::SmartPtr<Ipopt::TNLP> problem(Ipopt::GetRawPtr(s.tnlp));
+      s.tnlp->Begin();
+      status = s.structure == s.model.threats() ? s.app->ReOptimizeTNLP(problem) : s.app->OptimizeTNLP(problem);
+      s.structure = s.model.threats();
+      finalized = s.tnlp->finalized();
+      if (Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = s.app->Statistics(); Ipopt::IsValid(stats)) {
+        s.iterations = stats->IterationCount();
+      }
+    } catch (...) {
+      status = Ipopt::NonIpopt_Exception_Thrown;
+    }
+  }
+  s.status = "Internal_Error";
+  for (const auto& [code, name] : kStatusNames) {
+    if (code == status) s.status = name;
+  }
+  s.Count(s.status);
+  out.evaluations = s.iterations;
+
+  constexpr double kFeasibilityTol = 1e-3;  // m, m/s: what we accept from a stopped solve
+  const bool feasible = finalized && s.model.MaxViolation(s.solution.x.data()) <= kFeasibilityTol;
+  const bool success = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level ||
+                       status == Ipopt::Feasible_Point_Found;
+  const bool stopped = status == Ipopt::Maximum_Iterations_Exceeded || status == Ipopt::Maximum_CpuTime_Exceeded ||
+                       status == Ipopt::Search_Direction_Becomes_Too_Small || status == Ipopt::User_Requested_Stop;
+  if (feasible && (success || stopped)) {
+    out.status = success ? SolveStatus::kOk : SolveStatus::kStopped;
+    out.velocity_mps = {s.solution.x[0], s.solution.x[1]};
+    s.Keep(in.t_s);
+  } else {
+    // Fallback: the best command held over the horizon (see the class comment).
+    out.status = SolveStatus::kFallback;
+    const Eigen::Vector2d pilot = in.pilot_velocity_mps;
+    double best_clear = -std::numeric_limits<double>::infinity(), best_dev = std::numeric_limits<double>::infinity();
+    Eigen::Vector2d best = Eigen::Vector2d::Zero();
+    for (int h = -1; h < s.c.fallback_headings; ++h) {
+      const double psi = 2.0 * std::numbers::pi * h / s.c.fallback_headings;
+      const Eigen::Vector2d u = h < 0 ? Eigen::Vector2d::Zero() : Eigen::Vector2d(in.r_max_mps * std::cos(psi), in.r_max_mps * std::sin(psi));
+      const double clear = std::min(s.model.HeldClearance(u), 0.0);  // all safe candidates tie on 0
+      const double dev = (u - pilot).squaredNorm();
+      if (clear > best_clear || (clear == best_clear && dev < best_dev)) best_clear = clear, best_dev = dev, best = u;
+    }
+    out.velocity_mps = best;
+    s.plan_time_s = std::numeric_limits<double>::quiet_NaN();  // nothing to warm-start from
+  }
+  s.applied = out.velocity_mps;
+  s.applied_valid = true;
+  return out;
+}
+
+}  // namespace saa::avoiders
