@@ -20,7 +20,8 @@ saa_test(engine_test
   LIBS saa::engine)
 saa_test(engine_allocation_test SOURCES engine/allocation_free_test.cc LIBS saa::engine)
 saa_test(avoiders_test SOURCES avoiders/contract_test.cc avoiders/field_test.cc avoiders/guidance_test.cc
-  avoiders/paper_flight_test.cc
+  avoiders/mpc_test.cc avoiders/paper_flight_test.cc avoiders/scenarios_test.cc avoiders/velocity_limit_test.cc
+  avoiders/vo_test.cc
   LIBS saa::avoiders)
 saa_test(sampler_test SOURCES sampler/sampler_test.cc LIBS saa::sampler)
 saa_test(reports_test SOURCES reports/replay_test.cc reports/statistics_test.cc reports/campaign_test.cc LIBS saa::reports)

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "avoiders/avoider.h"
+#include "engine/lidar.h"
 #include "engine/rng.h"
 
 namespace saa::avoiders {
@@ -30,8 +31,40 @@ std::vector<engine::Threat> Threats(int n, std::uint64_t k) {
   return out;
 }
 
-AvoiderInput Input(const std::vector<engine::Threat>& threats) {
+// The same objects as tracks and as a LIDAR scan, so that every avoider sees them whichever
+// input it reads (threats, tracks or range returns).
+struct Scene {
+  std::vector<engine::Track> tracks;
+  engine::LidarScan scan;
+};
+
+Scene SceneOf(const std::vector<engine::Threat>& threats) {
+  Scene s;
+  std::vector<engine::ObjectState> objects;
+  for (const engine::Threat& t : threats) {
+    engine::Track tr;
+    tr.id = t.track_id;
+    tr.position_m = t.position_m;
+    tr.velocity_mps = t.velocity_mps;
+    tr.radius_m = t.radius_m;
+    tr.confirmed = true;
+    s.tracks.push_back(tr);
+    objects.push_back({t.position_m, t.velocity_mps, t.radius_m});
+  }
+  const engine::Lidar lidar{engine::LidarConfig{}};
+  s.scan = lidar.MakeScan();
+  engine::StateVector x = engine::StateVector::Zero();
+  x[engine::state::kZ] = -2.0;
+  x[engine::state::kVx] = 1.0;
+  x[engine::state::kVy] = 0.2;
+  x[engine::state::kYaw] = 0.2;
+  lidar.Scan(x, objects, 0, nullptr, s.scan);
+  return s;
+}
+
+AvoiderInput Input(const std::vector<engine::Threat>& threats, const Scene* scene = nullptr) {
   AvoiderInput in;
+  if (scene) in.tracks = scene->tracks, in.scan = &scene->scan;
   in.uav_velocity_mps = {1.0, 0.2};
   in.uav_yaw_rad = 0.2;
   in.yaw_at_onset_rad = 0.1;
@@ -51,14 +84,20 @@ TEST_P(AvoiderContract, NameMatchesTheRegistry) { EXPECT_EQ(Make()->name(), GetP
 
 TEST_P(AvoiderContract, FiniteBoundedDeterministicCommands) {
   const std::unique_ptr<Avoider> a = Make(), b = Make();
+  int changed = 0;  // commands that differ from the pilot's: the avoider reacted
   for (int n : {1, 2, 5, 10}) {
     for (std::uint64_t k = 0; k < 20; ++k) {
       const std::vector<engine::Threat> threats = Threats(n, k);
-      const AvoiderOutput out = a->Command(Input(threats));
+      const Scene scene = SceneOf(threats);
+      const AvoiderOutput out = a->Command(Input(threats, &scene));
       ASSERT_TRUE(out.velocity_mps.allFinite()) << n << " threats, set " << k;
       EXPECT_LE(out.velocity_mps.norm(), 1.5 + 1e-9) << n << " threats, set " << k;
-      EXPECT_EQ(b->Command(Input(threats)).velocity_mps, out.velocity_mps);  // same input, same answer
+      EXPECT_EQ(b->Command(Input(threats, &scene)).velocity_mps, out.velocity_mps);  // same input, same answer
+      changed += out.velocity_mps != Eigen::Vector2d(1.2, 0.3);
     }
+  }
+  if (GetParam() != "none") {
+    EXPECT_GT(changed, 10) << "never reacted to any of 80 scenes";
   }
 }
 
@@ -70,10 +109,16 @@ TEST_P(AvoiderContract, NoThreatsFollowsThePilot) {
 TEST_P(AvoiderContract, ResetForgetsState) {
   const std::unique_ptr<Avoider> a = Make();
   const std::vector<engine::Threat> threats = Threats(3, 7);
-  const Eigen::Vector2d first = a->Command(Input(threats)).velocity_mps;
-  for (std::uint64_t k = 0; k < 5; ++k) a->Command(Input(Threats(2, k)));
+  const Scene scene = SceneOf(threats);
+  const Eigen::Vector2d first = a->Command(Input(threats, &scene)).velocity_mps;
+  for (std::uint64_t k = 0; k < 5; ++k) {
+    const std::vector<engine::Threat> other = Threats(2, k);
+    const Scene s = SceneOf(other);
+    a->Command(Input(other, &s));
+  }
   a->Reset();
-  EXPECT_EQ(a->Command(Input(threats)).velocity_mps, first);
+  EXPECT_EQ(a->Command(Input(threats, &scene)).velocity_mps, first);
+  for (const auto& s : a->solver_statuses()) EXPECT_LE(s.count, 1) << s.status;  // counts restart too
 }
 
 INSTANTIATE_TEST_SUITE_P(Registry, AvoiderContract, ::testing::ValuesIn(AvoiderNames()),

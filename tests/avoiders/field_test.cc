@@ -4,7 +4,6 @@
 
 #include <gtest/gtest.h>
 
-#include "engine/simulation.h"
 
 namespace saa::avoiders {
 namespace {
@@ -72,24 +71,7 @@ TEST(Field, TangentialPushWidensTheMissAndBreaksTheHeadOnTie) {
   EXPECT_GT(Command(c, Object({5, -0.5}, {-1, 0}, 0.5)).velocity_mps.y(), 0.0);
 }
 
-TEST(Field, SingleHeadOnObjectIsResolved) {
-  // Ground-truth perception; the object flies straight at the UAV (exactly, and offset).
-  for (double offset : {0.0, 0.3, -1.0}) {
-    engine::Config c;
-    c.perception.mode = engine::PerceptionMode::kGroundTruth;
-    c.avoider.name = "field";
-    c.scenario.duration_s = 25.0;
-    c.scenario.objects = {{{25.0, offset}, {-1.5, 0.0}, 0.5}};
-    const auto a = MakeAvoider("field", c);
-    engine::Simulation sim(c, a.get());
-    sim.Run();
-    EXPECT_FALSE(sim.metrics().collision()) << offset;
-    EXPECT_GT(sim.metrics().min_rd_m, 0.1) << offset;
-    engine::Simulation alone(c);
-    alone.Run();
-    EXPECT_TRUE(alone.metrics().collision()) << offset;  // the pilot alone would have hit it
-  }
-}
+// Head-on resolution: scenarios_test.cc, with the other avoiders.
 
 }  // namespace
 }  // namespace saa::avoiders

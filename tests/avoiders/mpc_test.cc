@@ -1,0 +1,245 @@
+#include "avoiders/mpc.h"
+
+#include <cmath>
+#include <map>
+#include <set>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "engine/rng.h"
+#include "engine/simulation.h"
+#include "testing/flight.h"
+
+namespace saa::avoiders {
+namespace {
+
+engine::Threat MakeThreat(Eigen::Vector2d p, Eigen::Vector2d v, double radius, int id) {
+  engine::Threat t;
+  t.position_m = p;
+  t.velocity_mps = v;
+  t.radius_m = radius;
+  t.track_id = id;
+  return t;
+}
+
+struct Problem {
+  std::vector<engine::Threat> threats;
+  AvoiderInput in;
+};
+
+// Random encounters: n threats 4–15 m away, each flying roughly at the UAV.
+Problem RandomProblem(int n, std::uint64_t k) {
+  const engine::CounterRng rng(77, k, engine::Stream::kGeometry);
+  std::uint64_t j = 0;
+  auto u = [&](double lo, double hi) { return lo + (hi - lo) * engine::UniformOpen01(rng.Words(0, j++)[0]); };
+  Problem p;
+  for (int i = 0; i < n; ++i) {
+    const double bearing = u(-3.0, 3.0), range = u(4.0, 15.0);
+    const Eigen::Vector2d pos = range * Eigen::Vector2d(std::cos(bearing), std::sin(bearing));
+    const Eigen::Vector2d aim = (Eigen::Vector2d(u(-2, 2), u(-2, 2)) - pos).normalized();
+    p.threats.push_back(MakeThreat(pos, u(0.0, 2.5) * aim, u(0.3, 1.5), i + 1));
+  }
+  p.in.uav_velocity_mps = {u(-1.2, 1.2), u(-1.2, 1.2)};
+  p.in.pilot_velocity_mps = {1.2, 0.3};
+  p.in.r_max_mps = 1.5;
+  p.in.threats = p.threats;
+  return p;
+}
+
+// The dense matrix of a triplet list.
+Eigen::MatrixXd Dense(int rows, int cols, const std::vector<int>& r, const std::vector<int>& c, const std::vector<double>& v) {
+  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(rows, cols);
+  for (std::size_t e = 0; e < v.size(); ++e) m(r[e], c[e]) += v[e];
+  return m;
+}
+
+TEST(MpcModel, DerivativesMatchFiniteDifferences) {
+  for (int threats : {1, 3}) {
+    const Problem prob = RandomProblem(threats, 3);
+    MpcConfig cfg;
+    cfg.horizon_steps = 8;  // small enough for dense finite differences, same code paths
+    MpcModel m(cfg);
+    m.Set(prob.in, {0.4, -0.2});
+    const int n = m.variables(), rows = m.constraints();
+    const engine::CounterRng rng(9, 1, engine::Stream::kGeometry);
+    std::vector<double> x(static_cast<std::size_t>(n)), lambda(static_cast<std::size_t>(rows));
+    for (int i = 0; i < n; ++i) x[static_cast<std::size_t>(i)] = 4.0 * engine::UniformOpen01(rng.Words(0, static_cast<std::uint64_t>(i))[0]) - 2.0;
+    for (int i = 0; i < rows; ++i) lambda[static_cast<std::size_t>(i)] = engine::UniformOpen01(rng.Words(1, static_cast<std::uint64_t>(i))[0]) - 0.3;
+    const double sigma = 0.7, h = 1e-6;
+
+    // Gradient.
+    std::vector<double> grad(static_cast<std::size_t>(n));
+    m.Gradient(x.data(), grad.data());
+    for (int j = 0; j < n; ++j) {
+      std::vector<double> a = x, b = x;
+      a[static_cast<std::size_t>(j)] += h, b[static_cast<std::size_t>(j)] -= h;
+      EXPECT_NEAR(grad[static_cast<std::size_t>(j)], (m.Objective(a.data()) - m.Objective(b.data())) / (2 * h), 1e-6) << j;
+    }
+
+    // Jacobian: structure valid, values against central differences of the constraints.
+    const int nnz = m.jacobian_nonzeros();
+    std::vector<int> jr(static_cast<std::size_t>(nnz)), jc(static_cast<std::size_t>(nnz));
+    std::vector<double> jv(static_cast<std::size_t>(nnz));
+    m.JacobianStructure(jr.data(), jc.data());
+    m.JacobianValues(x.data(), jv.data());
+    std::set<std::pair<int, int>> seen;
+    for (int e = 0; e < nnz; ++e) {
+      ASSERT_TRUE(jr[static_cast<std::size_t>(e)] >= 0 && jr[static_cast<std::size_t>(e)] < rows);
+      ASSERT_TRUE(jc[static_cast<std::size_t>(e)] >= 0 && jc[static_cast<std::size_t>(e)] < n);
+      EXPECT_TRUE(seen.insert({jr[static_cast<std::size_t>(e)], jc[static_cast<std::size_t>(e)]}).second) << "duplicate entry";
+    }
+    const Eigen::MatrixXd jac = Dense(rows, n, jr, jc, jv);
+    auto constraints = [&](const std::vector<double>& at) {
+      Eigen::VectorXd g(rows);
+      m.Constraints(at.data(), g.data());
+      return g;
+    };
+    Eigen::MatrixXd jac_fd(rows, n);
+    for (int j = 0; j < n; ++j) {
+      std::vector<double> a = x, b = x;
+      a[static_cast<std::size_t>(j)] += h, b[static_cast<std::size_t>(j)] -= h;
+      jac_fd.col(j) = (constraints(a) - constraints(b)) / (2 * h);
+    }
+    EXPECT_LT((jac - jac_fd).cwiseAbs().maxCoeff(), 1e-5) << threats << " threats";
+
+    // Hessian of the Lagrangian σ f + λᵀ g: lower triangle only, against differences of its gradient.
+    const int hnz = m.hessian_nonzeros();
+    std::vector<int> hr(static_cast<std::size_t>(hnz)), hc(static_cast<std::size_t>(hnz));
+    std::vector<double> hv(static_cast<std::size_t>(hnz));
+    m.HessianStructure(hr.data(), hc.data());
+    m.HessianValues(sigma, lambda.data(), hv.data());
+    seen.clear();
+    for (int e = 0; e < hnz; ++e) {
+      EXPECT_GE(hr[static_cast<std::size_t>(e)], hc[static_cast<std::size_t>(e)]) << "upper-triangle entry";
+      EXPECT_TRUE(seen.insert({hr[static_cast<std::size_t>(e)], hc[static_cast<std::size_t>(e)]}).second) << "duplicate entry";
+    }
+    Eigen::MatrixXd hess = Dense(n, n, hr, hc, hv);
+    hess = hess + hess.transpose() - Eigen::MatrixXd(hess.diagonal().asDiagonal());
+    auto lagrangian_gradient = [&](const std::vector<double>& at) {
+      Eigen::VectorXd g(n);
+      m.Gradient(at.data(), g.data());
+      std::vector<double> v(static_cast<std::size_t>(nnz));
+      m.JacobianValues(at.data(), v.data());
+      const Eigen::Map<const Eigen::VectorXd> l(lambda.data(), rows);
+      return Eigen::VectorXd(sigma * g + Dense(rows, n, jr, jc, v).transpose() * l);
+    };
+    Eigen::MatrixXd hess_fd(n, n);
+    for (int j = 0; j < n; ++j) {
+      std::vector<double> a = x, b = x;
+      a[static_cast<std::size_t>(j)] += h, b[static_cast<std::size_t>(j)] -= h;
+      hess_fd.col(j) = (lagrangian_gradient(a) - lagrangian_gradient(b)) / (2 * h);
+    }
+    EXPECT_LT((hess - hess_fd).cwiseAbs().maxCoeff(), 1e-5) << threats << " threats";
+  }
+}
+
+TEST(MpcModel, PredictionMatchesTheClosedLoopVehicle) {
+  // A 0.5 m/s step (below every saturation): the model's prediction against the full vehicle
+  // (controller, mixer, rigid body) over the 2 s horizon.
+  const engine::Config c = testing::OpenSky({0.0, 0.0}, {0.5, 0.2}, 2.0);
+  engine::Simulation sim(c);
+  MpcConfig cfg;
+  MpcModel m(cfg);
+  AvoiderInput in;
+  in.r_max_mps = 1.5;
+  m.Set(in, {0, 0});
+  std::vector<double> u(static_cast<std::size_t>(2 * cfg.horizon_steps));
+  for (int k = 0; k < cfg.horizon_steps; ++k) u[static_cast<std::size_t>(2 * k)] = 0.5, u[static_cast<std::size_t>(2 * k + 1)] = 0.2;
+  const auto predicted = m.Positions(u.data());
+  const int per_step = static_cast<int>(std::lround(cfg.step_s / c.sim.dt_s));
+  const Eigen::Vector2d origin(sim.state()[engine::state::kX], sim.state()[engine::state::kY]);
+  double worst = 0.0;
+  for (int k = 1; k <= cfg.horizon_steps; ++k) {
+    for (int s = 0; s < per_step; ++s) sim.Step();
+    const Eigen::Vector2d actual = Eigen::Vector2d(sim.state()[engine::state::kX], sim.state()[engine::state::kY]) - origin;
+    worst = std::max(worst, (predicted.row(k - 1).transpose() - actual).norm());
+  }
+  EXPECT_LT(worst, 0.03);  // metres, over 2 s and 1.1 m travelled
+  // A model that ignored the lag (α = 1) would be off by about v τ_v = 0.1 m.
+}
+
+TEST(Mpc, ConstraintsHoldInItsOwnPredictionWheneverIpoptSucceeds) {
+  MpcAvoider a{MpcConfig{}};
+  std::map<std::string, int> seen;
+  int successes = 0;
+  for (int n : {1, 2, 5}) {
+    for (std::uint64_t k = 0; k < 30; ++k) {
+      const Problem p = RandomProblem(n, 100 * static_cast<std::uint64_t>(n) + k);
+      a.Reset();
+      const AvoiderOutput out = a.Command(p.in);
+      ++seen[std::string(a.last_status())];
+      ASSERT_TRUE(out.velocity_mps.allFinite());
+      EXPECT_LE(out.velocity_mps.norm(), 1.5 + 1e-6);
+      if (a.last_status() == "Solve_Succeeded") {
+        ++successes;
+        EXPECT_EQ(out.status, engine::SolveStatus::kOk);
+        EXPECT_LE(a.model().MaxViolation(a.last_plan().data()), 1e-4) << n << " threats, set " << k;
+        EXPECT_EQ(out.velocity_mps, Eigen::Vector2d(a.last_plan()[0], a.last_plan()[1]));
+      }
+      if (out.status == engine::SolveStatus::kFallback) {  // a hover or r_max candidate
+        EXPECT_TRUE(out.velocity_mps.norm() < 1e-12 || std::abs(out.velocity_mps.norm() - 1.5) < 1e-9);
+      }
+    }
+  }
+  EXPECT_GT(successes, 45);  // most of these problems are feasible
+  for (const auto& [status, count] : seen) std::printf("  %-32s %d\n", status.c_str(), count);
+}
+
+TEST(Mpc, InfeasibleProblemFallsBackToTheSafestHeldCommand) {
+  // A large object already inside the required separation, closing fast from the north: no plan
+  // keeps ρ, so Ipopt cannot succeed; the fallback flies away at r_max.
+  MpcAvoider a{MpcConfig{}};
+  std::vector<engine::Threat> t = {MakeThreat({2.5, 0.0}, {-1.0, 0.0}, 1.0, 1)};
+  AvoiderInput in;
+  in.pilot_velocity_mps = {1.0, 0.0};
+  in.r_max_mps = 1.5;
+  in.threats = t;
+  const AvoiderOutput out = a.Command(in);
+  EXPECT_EQ(out.status, engine::SolveStatus::kFallback) << a.last_status();
+  EXPECT_NEAR(out.velocity_mps.norm(), 1.5, 1e-9);
+  EXPECT_LT(out.velocity_mps.x(), -1.0);  // away from the object
+  // Every status is counted, and the counts add up to the calls.
+  std::int64_t total = 0;
+  for (const auto& s : a.solver_statuses()) total += s.count;
+  EXPECT_EQ(total, 1);
+}
+
+TEST(Mpc, WarmStartReducesIterations) {
+  // The paper scenario with LIDAR perception: Ipopt iterations summed over every solve.
+  auto iterations = [](bool warm) {
+    engine::Config c;
+    c.avoider.name = "mpc";
+    c.avoider.sections["mpc"] = {{"warm_start", warm}};
+    const auto a = MakeAvoider("mpc", c);
+    engine::Simulation sim(c, a.get());
+    sim.Run();
+    EXPECT_FALSE(sim.metrics().collision());
+    std::int64_t counted = 0;
+    for (const auto& s : a->solver_statuses()) counted += s.count;
+    EXPECT_EQ(counted, sim.metrics().avoidance.solves);  // every status counted
+    return std::pair{sim.metrics().avoidance.solver_evaluations, sim.metrics().avoidance.solves};
+  };
+  const auto [warm, solves_warm] = iterations(true);
+  const auto [cold, solves_cold] = iterations(false);
+  std::printf("  iterations per solve: warm %.2f, cold %.2f\n", static_cast<double>(warm) / static_cast<double>(solves_warm),
+              static_cast<double>(cold) / static_cast<double>(solves_cold));
+  EXPECT_LT(static_cast<double>(warm) / static_cast<double>(solves_warm), 0.6 * static_cast<double>(cold) / static_cast<double>(solves_cold));
+}
+
+TEST(Mpc, ConfigIsValidated) {
+  engine::Config c;
+  c.avoider.sections["mpc"] = {{"horizon_step", 10}};
+  try {
+    MakeAvoider("mpc", c, "x.json");
+    FAIL() << "accepted an unknown key";
+  } catch (const engine::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("horizon_steps"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("x.json"), std::string::npos) << e.what();
+  }
+  c.avoider.sections["mpc"] = {{"response_time_s", 0.0}};
+  EXPECT_THROW(MakeAvoider("mpc", c), engine::ConfigError);
+}
+
+}  // namespace
+}  // namespace saa::avoiders
