@@ -23,8 +23,10 @@ struct MpcConfig {
   double max_accel_mps2 = 4.5;
   double margin_m = 0.5;           ///< required separation: γ4 + λ_i + margin
   double smoothness_weight = 1.0;  ///< w_s on ‖u_k − u_{k−1}‖² against 1 on ‖u_k − v_pilot‖²
-  int max_iterations = 40;         ///< Ipopt max_iter: the effort bound (Ipopt 3.11's max_cpu_time
-                                   ///< accumulates across solves, so it cannot bound one solve)
+  /// Ipopt max_iter: the effort bound (Ipopt 3.11's max_cpu_time accumulates across solves, so
+  /// it cannot bound one). Warm-started solves take 2–3; on the default campaign, 15 instead of
+  /// 40 halves the mean solve time at no cost in collisions (README, "Baselines").
+  int max_iterations = 15;
   double tolerance = 1e-6;         ///< Ipopt tol
   bool warm_start = true;          ///< start from the previous plan shifted by the time elapsed
   enum class Hessian { kExact, kLimitedMemory } hessian = Hessian::kExact;

@@ -325,6 +325,11 @@ void Simulation::Observe() {
     metrics_.divergence = Divergence::kAttitudeLimit;
   }
   done_ = metrics_.divergence != Divergence::kNone || step_ >= total_steps_;
+  if (done_ && avoider_) {  // the avoider's raw solver statuses, once, at the end
+    for (const SolverStatusCount& st : avoider_->solver_statuses()) {
+      if (st.count > 0) metrics_.avoidance.solver_statuses.emplace_back(std::string(st.status), st.count);
+    }
+  }
 }
 
 }  // namespace saa::engine

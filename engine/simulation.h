@@ -3,7 +3,9 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "engine/avoidance.h"
@@ -72,6 +74,8 @@ struct AvoidanceMetrics {
   std::int64_t solver_fallbacks = 0;
   std::int64_t solver_evaluations = 0;
   std::int64_t events_dropped = 0;  ///< beyond the reserved event capacity (never in practice)
+  /// The avoider's raw solver statuses seen (e.g. Ipopt's), with counts; filled when the run ends.
+  std::vector<std::pair<std::string, std::int64_t>> solver_statuses;
 };
 
 /// How often each limit was active: velocity-loop updates resp. attitude-loop updates.

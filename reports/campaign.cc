@@ -27,6 +27,11 @@ double NumberOrNan(const nlohmann::json& j) {
   return j.is_number() ? j.get<double>() : std::numeric_limits<double>::quiet_NaN();
 }
 bool SameDouble(double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); }
+json StatusesToJson(const std::vector<std::pair<std::string, std::int64_t>>& statuses) {
+  json j = json::object();
+  for (const auto& [name, count] : statuses) j[name] = count;
+  return j;
+}
 }  // namespace
 
 bool EncounterRecord::operator==(const EncounterRecord& o) const {
@@ -35,7 +40,7 @@ bool EncounterRecord::operator==(const EncounterRecord& o) const {
          SameDouble(max_speed_in_avoid_mps, o.max_speed_in_avoid_mps) && time_in_avoid_s == o.time_in_avoid_s &&
          time_in_coast_s == o.time_in_coast_s && interventions == o.interventions && mode_changes == o.mode_changes &&
          SameDouble(first_trigger_s, o.first_trigger_s) && solves == o.solves && solver_failures == o.solver_failures &&
-         simulated_s == o.simulated_s;
+         solver_stopped == o.solver_stopped && solver_statuses == o.solver_statuses && simulated_s == o.simulated_s;
   // Solve times are wall-clock measurements: deliberately not part of equality.
 }
 
@@ -55,6 +60,8 @@ json RecordToJson(const EncounterRecord& r, const std::vector<std::string>& avoi
           {"first_trigger_s", NumberOrNull(r.first_trigger_s)},
           {"solves", r.solves},
           {"solver_failures", r.solver_failures},
+          {"solver_stopped", r.solver_stopped},
+          {"solver_statuses", StatusesToJson(r.solver_statuses)},
           {"solve_time_mean_us", r.solve_time_mean_us},
           {"solve_time_max_us", r.solve_time_max_us},
           {"simulated_s", r.simulated_s}};
@@ -79,6 +86,8 @@ EncounterRecord RecordFromJson(const nlohmann::json& j, const std::vector<std::s
   r.first_trigger_s = NumberOrNan(j.at("first_trigger_s"));
   r.solves = j.at("solves").get<std::int64_t>();
   r.solver_failures = j.at("solver_failures").get<std::int64_t>();
+  r.solver_stopped = j.at("solver_stopped").get<std::int64_t>();
+  for (const auto& [name, count] : j.at("solver_statuses").items()) r.solver_statuses.emplace_back(name, count.get<std::int64_t>());
   r.solve_time_mean_us = j.at("solve_time_mean_us").get<double>();
   r.solve_time_max_us = j.at("solve_time_max_us").get<double>();
   r.simulated_s = j.at("simulated_s").get<double>();
@@ -144,6 +153,8 @@ void AvoiderAggregate::Add(const EncounterRecord& r, double r_max_mps) {
   if (r.solves > 0) solve_time_us.Add(r.solve_time_mean_us);
   solve_time_max_us = std::max(solve_time_max_us, r.solve_time_max_us);
   solver_failures += static_cast<std::uint64_t>(r.solver_failures);
+  solver_stopped += static_cast<std::uint64_t>(r.solver_stopped);
+  for (const auto& [status, count] : r.solver_statuses) solver_statuses[status] += static_cast<std::uint64_t>(count);
   simulated_s += r.simulated_s;
 }
 
@@ -168,6 +179,8 @@ EncounterRecord RunEncounter(const engine::Config& encounter, std::uint64_t k, i
     r.first_trigger_s = a.first_trigger_s;
     r.solves = a.solves;
     r.solver_failures = a.solver_fallbacks;
+    r.solver_stopped = a.solver_stopped;
+    r.solver_statuses = a.solver_statuses;
     r.solve_time_mean_us = a.solves > 0 ? a.solve_time_total_us / static_cast<double>(a.solves) : 0.0;
     r.solve_time_max_us = a.solve_time_max_us;
     r.simulated_s = m.end_time_s;
@@ -362,6 +375,8 @@ json CampaignReportJson(const sampler::CampaignConfig& c, const CampaignResult& 
           {"p99", NumberOrNull(a.solve_time_us.Quantile(0.99))},
           {"max", a.solve_time_max_us}}},
         {"solver_failures", a.solver_failures},
+        {"solver_stopped", a.solver_stopped},
+        {"solver_statuses", a.solver_statuses},
         {"diverged", a.diverged},
         {"errors", a.errors},
         {"collided_encounters", a.collided_encounters},

@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <functional>
 #include <limits>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -25,7 +26,10 @@ struct EncounterRecord {
   double time_in_avoid_s = 0.0, time_in_coast_s = 0.0;
   std::int64_t interventions = 0, mode_changes = 0;
   double first_trigger_s = std::numeric_limits<double>::quiet_NaN();
-  std::int64_t solves = 0, solver_failures = 0;
+  std::int64_t solves = 0, solver_failures = 0;  ///< failures: solves that used the avoider's fallback
+  std::int64_t solver_stopped = 0;              ///< solves stopped at an effort limit (best point used)
+  /// The avoider's raw solver statuses (e.g. Ipopt's) with their counts, those seen only.
+  std::vector<std::pair<std::string, std::int64_t>> solver_statuses;
   double solve_time_mean_us = 0.0, solve_time_max_us = 0.0;
   double simulated_s = 0.0;
 
@@ -64,7 +68,8 @@ struct AvoiderAggregate {
   std::uint64_t interventions_sum = 0;
   Histogram solve_time_us{-2.0, 0.02, 400, true};  // 0.01 µs … 1e6 µs, 50 bins a decade (by run mean)
   double solve_time_max_us = 0.0;
-  std::uint64_t solver_failures = 0;
+  std::uint64_t solver_failures = 0, solver_stopped = 0;
+  std::map<std::string, std::uint64_t> solver_statuses;  ///< summed over runs: merges exactly
   std::vector<std::uint64_t> collided_encounters;  ///< sparse: which encounters collided (for pairing)
   double simulated_s = 0.0;
 

@@ -19,6 +19,11 @@ std::string ToolVersion() { return SAA_VERSION; }
 namespace {
 
 json NumberOrNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+json StatusCounts(const std::vector<std::pair<std::string, std::int64_t>>& statuses) {
+  json j = json::object();
+  for (const auto& [name, count] : statuses) j[name] = count;
+  return j;
+}
 
 void AppendNumber(std::string& out, double v) {
   char buf[32];
@@ -159,6 +164,7 @@ json ReplaySummaryJson(const engine::Config& config, const RunMetrics& m) {
       {"solver_evaluations", a.solver_evaluations},
       {"solver_stopped", a.solver_stopped},
       {"solver_fallbacks", a.solver_fallbacks},
+      {"solver_statuses", StatusCounts(a.solver_statuses)},
       {"events_dropped", a.events_dropped},
   };
   return {
@@ -238,6 +244,13 @@ std::string ReplaySummaryText(const engine::Config& config, const RunMetrics& m)
                       static_cast<long long>(m.avoidance.solves),
                       m.avoidance.solves ? m.avoidance.solve_time_total_us / static_cast<double>(m.avoidance.solves) : 0.0,
                       m.avoidance.solve_time_max_us, static_cast<long long>(m.avoidance.solver_fallbacks)));
+    if (!m.avoidance.solver_statuses.empty()) {
+      out += "solver statuses:";
+      for (const auto& [status, count] : m.avoidance.solver_statuses) {
+        add(std::snprintf(line, sizeof line, " %s %lld", status.c_str(), static_cast<long long>(count)));
+      }
+      out += "\n";
+    }
   }
   if (m.divergence != engine::Divergence::kNone) {
     add(std::snprintf(line, sizeof line, "DIVERGED at t = %.3f s: %s\n", m.end_time_s,

@@ -60,7 +60,8 @@ struct CampaignConfig {
   std::uint64_t encounters = 1000;
   std::uint64_t first = 0;       ///< first encounter index: any range [first, first + encounters) runs alone
   std::uint64_t seed = 1;
-  std::vector<std::string> avoiders = {"none", "guidance"};
+  /// The cheap baselines fly by default; mpc (≈ 4 s of solver time per encounter) is opt-in.
+  std::vector<std::string> avoiders = {"none", "guidance", "field", "velocity_limit", "vo"};
   int block_size = 64;           ///< encounters per block (journal and reduction unit)
   EncounterDistribution distribution;
   std::vector<std::uint64_t> inject_divergence;  ///< encounter indices forced to diverge (testing)

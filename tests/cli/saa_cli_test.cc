@@ -140,7 +140,7 @@ TEST(SaaCli, CampaignGateAndCompareExitCodes) {
   EXPECT_NE(better.output.find("paired, exact McNemar"), std::string::npos) << better.output;
   // … and none is significantly worse than guidance.
   EXPECT_EQ(Saa("compare " + report + " " + report + " --base-avoider guidance --avoider none").exit_code, 1);
-  EXPECT_EQ(Saa("gate " + report + " --avoider vo --max-collision-rate 0.1").exit_code, 2);
+  EXPECT_EQ(Saa("gate " + report + " --avoider mpc --max-collision-rate 0.1").exit_code, 2);  // not flown
 }
 
 // The report without what legitimately differs between runs.

@@ -12,6 +12,7 @@ namespace {
 sampler::CampaignConfig Small(std::uint64_t encounters = 24) {
   sampler::CampaignConfig c;
   c.encounters = encounters;
+  c.avoiders = {"none", "guidance"};
   c.block_size = 8;
   c.distribution.duration_s = 16.0;
   return c;
@@ -53,6 +54,36 @@ TEST(Campaign, OneAndTwoThreadsGiveIdenticalRecordsAndAggregates) {
   EXPECT_EQ(a, b);
   // Every avoider flew the same encounters: both lists name 0 … 23 in order.
   for (std::size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].encounter, i / 2);
+}
+
+TEST(Campaign, EveryBaselineIsDeterministicAcrossThreadsAndCountsItsSolverStatuses) {
+  // Stateful solvers (Ipopt's re-optimisation, warm starts) must not leak between encounters:
+  // a worker's history differs with the thread count, the records must not.
+  sampler::CampaignConfig c = Small(4);
+  c.block_size = 1;  // four blocks, so that both threads fly mpc
+  c.distribution.duration_s = 10.0;
+  c.avoiders = {"none", "mpc", "vo", "velocity_limit", "field"};
+  RunOptions one, two;
+  one.threads = 1, two.threads = 2;
+  one.records = ::testing::TempDir() + "/baselines1.jsonl";
+  two.records = ::testing::TempDir() + "/baselines2.jsonl";
+  const CampaignResult r1 = RunCampaign(c, one), r2 = RunCampaign(c, two);
+  EXPECT_EQ(Comparable(c, r1), Comparable(c, r2));
+  const std::vector<EncounterRecord> a = Records(one.records, c), b = Records(two.records, c);
+  EXPECT_EQ(a, b);  // including each record's solver statuses
+  std::int64_t mpc_solves = 0;
+  for (const EncounterRecord& r : a) {
+    if (c.avoiders[static_cast<std::size_t>(r.avoider)] == "mpc") mpc_solves += r.solves;
+  }
+  ASSERT_GT(mpc_solves, 0) << "no encounter made mpc solve";
+  const AvoiderAggregate& mpc = r1.avoiders[1];
+  std::uint64_t counted = 0;
+  for (const auto& [status, n] : mpc.solver_statuses) counted += n;
+  EXPECT_EQ(counted, static_cast<std::uint64_t>(mpc_solves));  // every solve has a status
+  EXPECT_GT(mpc.solver_statuses.count("Solve_Succeeded"), 0u);
+  const nlohmann::json report = nlohmann::json::parse(CampaignReportJson(c, r1).dump());
+  EXPECT_EQ(report["avoiders"]["mpc"]["solver_statuses"]["Solve_Succeeded"].get<std::uint64_t>(),
+            mpc.solver_statuses.at("Solve_Succeeded"));
 }
 
 TEST(Campaign, ResumedCampaignEqualsAnUninterruptedOne) {
