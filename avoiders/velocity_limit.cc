@@ -71,22 +71,34 @@ int VelocityLimitAvoider::BinOf(double bearing_rad) const {
 
 void VelocityLimitAvoider::Bin(const AvoiderInput& in) {
   const engine::LidarScan& s = *in.scan;
-  const double heading = std::atan2(s.axis_x.y(), s.axis_x.x());
   const int beams = static_cast<int>(s.range_m.size());
-  const double first = s.first_angle_rad, last = first + (beams - 1) * s.step_rad;
+  // Beam k points at bearing heading + first + k · step; in bin units (bin b covers [b − ½, b + ½))
+  // that is start + k · step_bins, with start in [0, bins). A field of view of at most 360°
+  // spans at most `bins` bins, so one subtraction wraps any beam.
+  const double inv = 1.0 / bin_rad_, bins = static_cast<double>(bins_);
+  double start = (std::atan2(s.axis_x.y(), s.axis_x.x()) + s.first_angle_rad) * inv + 0.5;
+  start -= bins * std::floor(start / bins);
+  const double step_bins = s.step_rad * inv;
+  auto bin = [&](int k) {
+    const int b = static_cast<int>(start + k * step_bins);  // ≥ 0: truncation is floor
+    return b >= bins_ ? b - bins_ : b;
+  };
   // Coverage: a bin has data if some beam points into it; where no beam returned, it is free to
-  // the sensor's range.
-  for (int b = 0; b < bins_; ++b) {
-    const double rel = engine::WrapAngle(b * bin_rad_ - heading);
-    const bool covered = rel >= first - 0.5 * bin_rad_ && rel < last + 0.5 * bin_rad_;
-    distance_[static_cast<std::size_t>(b)] = covered ? s.range_max_m : kNoData;
-  }
+  // the sensor's range. Distances are kept squared until the end.
+  std::fill(distance_.begin(), distance_.end(), kNoData);
+  const int first = static_cast<int>(start);
+  const int span = std::min(bins_ - 1, static_cast<int>(start + (beams - 1) * step_bins) - first);
+  const double free_sq = s.range_max_m * s.range_max_m;
+  for (int j = 0, b = first; j <= span; ++j, b = b + 1 == bins_ ? 0 : b + 1) distance_[static_cast<std::size_t>(b)] = free_sq;
   // The nearest return per bin, measured from where the UAV is now.
   for (const int k : s.hit_beams) {
     if (!s.has_return(k)) continue;  // a dropout
-    const int b = BinOf(heading + first + k * s.step_rad);
-    double& d = distance_[static_cast<std::size_t>(b)];
-    d = std::min(std::isnan(d) ? s.range_max_m : d, (s.Point(k) - in.uav_position_m).norm());
+    double& d = distance_[static_cast<std::size_t>(bin(k))];
+    d = std::min(d, (s.Point(k) - in.uav_position_m).squaredNorm());
+  }
+  for (double& d : distance_) {
+    if (d < free_sq) d = std::sqrt(d);
+    else if (d == free_sq) d = s.range_max_m;
   }
 }
 
@@ -117,9 +129,12 @@ Eigen::Vector2d VelocityLimitAvoider::Stop(const AvoiderInput& in) const {
   double limit = speed;
   if (std::isnan(distance_[static_cast<std::size_t>(sp)]) && !c_.move_without_data) limit = 0.0;
   // Every bin the command has a component towards caps the speed so that the component fits.
+  // A free bin (nothing up to the sensor's range) cannot cap a command slower than s(range).
+  const double free = in.scan->range_max_m;
+  const bool free_bins_cap = AllowedSpeed(free) < limit;
   for (int b = 0; b < bins_; ++b) {
     const double d = distance_[static_cast<std::size_t>(b)];
-    if (std::isnan(d)) continue;
+    if (std::isnan(d) || (d >= free && !free_bins_cap)) continue;
     const double projection = unit_[static_cast<std::size_t>(b)].dot(dir);
     if (projection > 0.0) limit = std::min(limit, AllowedSpeed(d) / projection);
   }
