@@ -139,7 +139,7 @@ TEST(MpcModel, PredictionMatchesTheClosedLoopVehicle) {
   // (controller, mixer, rigid body) over the 2 s horizon.
   const engine::Config c = testing::OpenSky({0.0, 0.0}, {0.5, 0.2}, 2.0);
   engine::Simulation sim(c);
-  MpcConfig cfg;
+  MpcConfig cfg;  // τ_v = 0.2 s fits best: 0.15 / 0.18 / 0.2 / 0.25 s give 3.7 / 2.8 / 2.5 / 3.7 cm
   MpcModel m(cfg);
   AvoiderInput in;
   in.r_max_mps = 1.5;
@@ -155,6 +155,7 @@ TEST(MpcModel, PredictionMatchesTheClosedLoopVehicle) {
     const Eigen::Vector2d actual = Eigen::Vector2d(sim.state()[engine::state::kX], sim.state()[engine::state::kY]) - origin;
     worst = std::max(worst, (predicted.row(k - 1).transpose() - actual).norm());
   }
+  std::printf("  worst predicted-position error over the horizon: %.4f m\n", worst);
   EXPECT_LT(worst, 0.03);  // metres, over 2 s and 1.1 m travelled
   // A model that ignored the lag (α = 1) would be off by about v τ_v = 0.1 m.
 }

@@ -154,7 +154,7 @@ nlohmann::json Comparable(nlohmann::json j) {
 TEST(SaaCli, CampaignKilledWithSigkillResumesToTheUninterruptedReport) {
   const std::string dir = ::testing::TempDir();
   const std::string config = WriteTemp("kill_campaign.json", R"({"campaign": {"encounters": 48, "block_size": 4,
-      "distribution": {"duration_s": 12}}})");
+      "avoiders": ["none", "guidance"], "distribution": {"duration_s": 12}}})");
   const std::string journal = dir + "/kill.journal", killed = dir + "/kill_report.json", whole = dir + "/whole_report.json";
   std::remove(journal.c_str());
   // Run in the background and kill -9 it once the journal holds the header and one block.
@@ -166,7 +166,7 @@ TEST(SaaCli, CampaignKilledWithSigkillResumesToTheUninterruptedReport) {
     _exit(127);
   }
   bool mid_run = false;
-  for (int i = 0; i < 2000 && !mid_run; ++i) {
+  for (int i = 0; i < 12000 && !mid_run; ++i) {  // up to a minute: sanitizer builds are slow
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
     std::istringstream lines(Slurp(journal));
     int n = 0;
