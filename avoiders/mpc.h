@@ -49,11 +49,13 @@ nlohmann::ordered_json MpcToJson(const MpcConfig& c);
 ///   ‖p_k − q_i − w_i k h‖² ≥ (γ4 + λ_i + margin)²   every threat i, k = 1 … N (constant velocity),
 ///   ‖u_k‖² ≤ r_max²,   ‖u_k − v_k‖² ≤ (a_max h / α)²  (i.e. ‖v_{k+1} − v_k‖ ≤ a_max h).
 ///
-/// Ipopt is a sparse solver, so the problem is posed in multiple-shooting form: the variables are
+/// The problem is posed in multiple-shooting form: the variables are
 /// x = (u_0 … u_{N−1}, p_1 … p_N, v_1 … v_N) ∈ R^{6N} and the prediction enters as 4N linear
-/// equality constraints. Every other constraint then touches one or two steps, and the KKT
-/// matrix is banded; the condensed form (u only) has the same solution but a dense KKT matrix
-/// that costs MUMPS ≈ 8× more per iteration at N = 20. First and second derivatives are exact.
+/// equality constraints. Every other constraint then touches one or two steps, so the KKT matrix
+/// is banded and its size grows linearly in N and in the threats. (The condensed form, u only,
+/// has a dense KKT matrix; measured at N = 20 before the warm-start and MUMPS tuning, it took
+/// 0.8 ms per iteration against 1.3 ms for this form: MUMPS's fixed costs dominate at this size.)
+/// First and second derivatives are exact.
 class MpcModel {
  public:
   static constexpr int kMaxThreats = 16;  ///< the nearest threats beyond this many are dropped

@@ -46,8 +46,8 @@ class VelocityLimitAvoider final : public Avoider {
 
   /// s(d): the speed allowed towards a return d_m away.
   double AllowedSpeed(double d_m) const;
-  /// The nearest return per bin after the last Command(): +inf where the sensor saw nothing up
-  /// to its range, NaN where it has no coverage. Bin b is centred on bearing b · bin_deg.
+  /// The nearest return per bin after the last Command(): the sensor's range where it saw nothing
+  /// (free), NaN where it has no coverage. Bin b is centred on bearing b · bin_deg.
   const std::vector<double>& bins() const { return distance_; }
 
  private:
