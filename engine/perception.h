@@ -14,7 +14,8 @@ namespace saa::engine {
 
 enum class PerceptionMode {
   kLidar,        ///< scans → detections → tracks: what the onboard stack really knows
-  kGroundTruth,  ///< exact object states as confirmed tracks (validation; SPEC §4)
+  kGroundTruth,  ///< exact object states as confirmed tracks (validation; SPEC §4); the LIDAR still
+                 ///< scans, for avoiders that read its returns
 };
 std::string_view ToString(PerceptionMode m);
 
