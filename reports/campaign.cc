@@ -27,11 +27,6 @@ double NumberOrNan(const nlohmann::json& j) {
   return j.is_number() ? j.get<double>() : std::numeric_limits<double>::quiet_NaN();
 }
 bool SameDouble(double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); }
-json StatusesToJson(const std::vector<std::pair<std::string, std::int64_t>>& statuses) {
-  json j = json::object();
-  for (const auto& [name, count] : statuses) j[name] = count;
-  return j;
-}
 }  // namespace
 
 bool EncounterRecord::operator==(const EncounterRecord& o) const {
@@ -61,7 +56,7 @@ json RecordToJson(const EncounterRecord& r, const std::vector<std::string>& avoi
           {"solves", r.solves},
           {"solver_failures", r.solver_failures},
           {"solver_stopped", r.solver_stopped},
-          {"solver_statuses", StatusesToJson(r.solver_statuses)},
+          {"solver_statuses", SolverStatusesJson(r.solver_statuses)},
           {"solve_time_mean_us", r.solve_time_mean_us},
           {"solve_time_max_us", r.solve_time_max_us},
           {"simulated_s", r.simulated_s}};

@@ -19,11 +19,6 @@ std::string ToolVersion() { return SAA_VERSION; }
 namespace {
 
 json NumberOrNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-json StatusCounts(const std::vector<std::pair<std::string, std::int64_t>>& statuses) {
-  json j = json::object();
-  for (const auto& [name, count] : statuses) j[name] = count;
-  return j;
-}
 
 void AppendNumber(std::string& out, double v) {
   char buf[32];
@@ -107,6 +102,12 @@ void TraceRecorder::Record(const engine::Simulation& sim) {
   ++rows_;
 }
 
+json SolverStatusesJson(const std::vector<std::pair<std::string, std::int64_t>>& statuses) {
+  json j = json::object();
+  for (const auto& [status, count] : statuses) j[status] = count;
+  return j;
+}
+
 RunMetrics RunReplay(const engine::Config& config, TraceRecorder* trace) {
   const std::unique_ptr<engine::Avoider> avoider = avoiders::MakeAvoider(config.avoider.name, config);
   engine::Simulation sim(config, avoider.get());
@@ -164,7 +165,7 @@ json ReplaySummaryJson(const engine::Config& config, const RunMetrics& m) {
       {"solver_evaluations", a.solver_evaluations},
       {"solver_stopped", a.solver_stopped},
       {"solver_fallbacks", a.solver_fallbacks},
-      {"solver_statuses", StatusCounts(a.solver_statuses)},
+      {"solver_statuses", SolverStatusesJson(a.solver_statuses)},
       {"events_dropped", a.events_dropped},
   };
   return {

@@ -1,6 +1,9 @@
 #pragma once
 
+#include <cstdint>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <nlohmann/json_fwd.hpp>
 
@@ -30,6 +33,9 @@ class TraceRecorder {
 /// Runs the scenario for its duration with the avoider config.avoider.name (from the registry).
 /// With `trace`, records a row every 1/sim.trace_rate_hz (rounded to whole steps) and at the end.
 engine::RunMetrics RunReplay(const engine::Config& config, TraceRecorder* trace = nullptr);
+
+/// {status: count, ...} of an avoider's raw solver statuses, as replays, records and reports write them.
+nlohmann::ordered_json SolverStatusesJson(const std::vector<std::pair<std::string, std::int64_t>>& statuses);
 
 /// The replay summary document ("schema": "saa.replay", "version": 1).
 nlohmann::ordered_json ReplaySummaryJson(const engine::Config& config, const engine::RunMetrics& m);
