@@ -90,12 +90,23 @@ void VelocityLimitAvoider::Bin(const AvoiderInput& in) {
   const int span = std::min(bins_ - 1, static_cast<int>(start + (beams - 1) * step_bins) - first);
   const double free_sq = s.range_max_m * s.range_max_m;
   for (int j = 0, b = first; j <= span; ++j, b = b + 1 == bins_ ? 0 : b + 1) distance_[static_cast<std::size_t>(b)] = free_sq;
-  // The nearest return per bin, measured from where the UAV is now.
+  // The nearest return per bin, measured from where the UAV is now. Consecutive returns mostly
+  // share a bin (20 beams per 5°), so the running minimum stays in a register until the bin
+  // changes, instead of a store-to-load chain through the bin array on every beam.
+  int current = -1;
+  double nearest = 0.0;
   for (const int k : s.hit_beams) {
     if (!s.has_return(k)) continue;  // a dropout
-    double& d = distance_[static_cast<std::size_t>(bin(k))];
-    d = std::min(d, (s.Point(k) - in.uav_position_m).squaredNorm());
+    const int b = bin(k);
+    const double d = (s.Point(k) - in.uav_position_m).squaredNorm();
+    if (b == current) {
+      nearest = std::min(nearest, d);
+      continue;
+    }
+    if (current >= 0) distance_[static_cast<std::size_t>(current)] = std::min(distance_[static_cast<std::size_t>(current)], nearest);
+    current = b, nearest = d;
   }
+  if (current >= 0) distance_[static_cast<std::size_t>(current)] = std::min(distance_[static_cast<std::size_t>(current)], nearest);
   for (double& d : distance_) {
     if (d < free_sq) d = std::sqrt(d);
     else if (d == free_sq) d = s.range_max_m;
