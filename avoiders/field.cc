@@ -51,9 +51,8 @@ AvoiderOutput FieldAvoider::Command(const AvoiderInput& in) {
     const Eigen::Vector2d tangent = side.norm() > 0.05 ? Eigen::Vector2d(side.normalized()) : Eigen::Vector2d(n.y(), -n.x());
     v += Repulsion(rd, range_rate) * (n + c_.tangential_ratio * tangent);
   }
-  if (const double speed = v.norm(); speed > in.r_max_mps) v *= in.r_max_mps / speed;
   AvoiderOutput out;
-  out.velocity_mps = v;
+  out.velocity_mps = engine::ClipSpeed(v, in.r_max_mps);
   out.evaluations = static_cast<int>(in.tracks.size());
   return out;
 }

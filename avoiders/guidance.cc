@@ -207,9 +207,7 @@ AvoiderOutput GuidanceAvoider::Command(const AvoiderInput& in) {
   if (in.threats.empty()) {
     // Nothing to avoid: Eq. 26 is identically zero. Follow the pilot, within r_max.
     AvoiderOutput out;
-    const double speed = in.pilot_velocity_mps.norm();
-    out.velocity_mps = speed > in.r_max_mps ? Eigen::Vector2d(in.pilot_velocity_mps * (in.r_max_mps / speed))
-                                            : in.pilot_velocity_mps;
+    out.velocity_mps = engine::ClipSpeed(in.pilot_velocity_mps, in.r_max_mps);
     return out;
   }
   GuidanceProblem p;

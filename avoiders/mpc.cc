@@ -513,8 +513,7 @@ struct MpcAvoider::Impl {
     const bool have_plan = c.warm_start && std::isfinite(plan_time_s) && in.t_s >= plan_time_s &&
                            in.t_s - plan_time_s < n * c.step_s;
     if (!have_plan) {
-      Eigen::Vector2d u = in.pilot_velocity_mps;
-      if (const double v = u.norm(); v > in.r_max_mps) u *= in.r_max_mps / v;
+      const Eigen::Vector2d u = engine::ClipSpeed(in.pilot_velocity_mps, in.r_max_mps);
       for (int k = 0; k < n; ++k) start.x[static_cast<std::size_t>(2 * k)] = u.x(), start.x[static_cast<std::size_t>(2 * k + 1)] = u.y();
       model.CompleteStates(start.x.data());
       return false;
@@ -574,8 +573,7 @@ AvoiderOutput MpcAvoider::Command(const AvoiderInput& in) {
   s.model.Set(in, s.applied_valid ? s.applied : in.uav_velocity_mps);
   s.iterations = 0;
   if (s.model.threats() == 0) {  // nothing to avoid
-    out.velocity_mps = in.pilot_velocity_mps;
-    if (const double v = out.velocity_mps.norm(); v > in.r_max_mps) out.velocity_mps *= in.r_max_mps / v;
+    out.velocity_mps = engine::ClipSpeed(in.pilot_velocity_mps, in.r_max_mps);
     s.status = "no_threats";
     s.Count(s.status);
     return out;

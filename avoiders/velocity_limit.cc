@@ -122,14 +122,15 @@ Eigen::Vector2d VelocityLimitAvoider::Stop(const AvoiderInput& in) const {
   // one with the most room (its distance plus its neighbourhood's mean), at a cost per bin of
   // turning away from the pilot's direction. Bins without data count as the margin.
   if (const int g = static_cast<int>(std::floor(c_.guide_angle_deg / c_.bin_deg + 1e-9)); g > 0) {
+    auto wrap = [&](int i) { return ((i % bins_) + bins_) % bins_; };
     auto at = [&](int i) {
-      const double d = distance_[static_cast<std::size_t>(((i % bins_) + bins_) % bins_)];
+      const double d = distance_[static_cast<std::size_t>(wrap(i))];
       return std::isnan(d) ? c_.margin_m : d;
     };
     double best = std::numeric_limits<double>::infinity();
     int best_bin = sp;
     for (int i = sp - g; i <= sp + g; ++i) {
-      const int b = ((i % bins_) + bins_) % bins_;
+      const int b = wrap(i);
       if (std::isnan(distance_[static_cast<std::size_t>(b)])) continue;
       const double mean = (at(i - 1) + at(i) + at(i + 1)) / 3.0;
       const double cost = 0.5 * c_.margin_m * std::abs(i - sp) - mean - at(i);
@@ -174,7 +175,7 @@ AvoiderOutput VelocityLimitAvoider::Command(const AvoiderInput& in) {
     out.velocity_mps = c_.behavior == VelocityLimitConfig::Behavior::kStop ? Stop(in) : Slide(in);
     out.evaluations = bins_;
   }
-  if (const double speed = out.velocity_mps.norm(); speed > in.r_max_mps) out.velocity_mps *= in.r_max_mps / speed;
+  out.velocity_mps = engine::ClipSpeed(out.velocity_mps, in.r_max_mps);
   return out;
 }
 

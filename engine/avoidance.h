@@ -65,6 +65,12 @@ struct SolverStatusCount {
   std::int64_t count = 0;
 };
 
+/// `v` scaled down to at most `max_speed` (direction kept): how every avoider keeps ‖v‖ ≤ r_max.
+inline Eigen::Vector2d ClipSpeed(const Eigen::Vector2d& v, double max_speed) {
+  const double speed = v.norm();
+  return speed > max_speed ? Eigen::Vector2d(v * (max_speed / speed)) : v;
+}
+
 /// A swappable avoidance strategy. Called at the evaluation rate while the supervisor is in
 /// AVOID; each worker owns its own instance. Command() must not throw: solver failures are
 /// mapped to SolveStatus::kFallback with a defined command.
