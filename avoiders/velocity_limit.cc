@@ -14,7 +14,6 @@ using engine::config_internal::Ge;
 using engine::config_internal::Gt;
 
 namespace {
-constexpr double kTwoPi = 2.0 * std::numbers::pi;
 constexpr double kNoData = std::numeric_limits<double>::quiet_NaN();
 }  // namespace
 

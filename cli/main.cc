@@ -1,15 +1,18 @@
 // saa: the command-line front end. Parses arguments, loads configs, calls the library.
 // Exit codes: 0 success, 1 a run-time failure (e.g. a file that cannot be written),
-// 2 bad input (usage or config) detected before any work.
+// 2 bad input (usage, config, report or journal) detected before any work, 128 + N for a
+// campaign stopped by signal N (130 for SIGINT, 143 for SIGTERM).
 
 #include <omp.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <cstdarg>
+#include <csignal>
 #include <cstdio>
-#include <fstream>
-#include <iostream>
 #include <sstream>
 #include <string>
 
@@ -18,7 +21,9 @@
 
 #include "avoiders/avoider.h"
 #include "engine/config.h"
-#include "reports/atomic_file.h"
+#include "reports/journal.h"
+#include "reports/output_file.h"
+#include "reports/report_reader.h"
 #include "reports/campaign.h"
 #include "reports/replay.h"
 #include "reports/statistics.h"
@@ -28,6 +33,79 @@ namespace {
 
 constexpr int kExitFailure = 1;
 constexpr int kExitBadInput = 2;
+
+// stdout, every write checked: a full disk or a closed pipe is an error, never exit 0.
+void Out(std::string_view s) { saa::reports::WriteAll(STDOUT_FILENO, s, "stdout"); }
+
+[[gnu::format(printf, 1, 2)]] std::string Format(const char* fmt, ...) {
+  va_list args;
+  va_start(args, fmt);
+  va_list again;
+  va_copy(again, args);
+  const int n = std::vsnprintf(nullptr, 0, fmt, args);
+  va_end(args);
+  std::string out(static_cast<std::size_t>(std::max(n, 0)), '\0');
+  std::vsnprintf(out.data(), out.size() + 1, fmt, again);
+  va_end(again);
+  return out;
+}
+
+// SIGINT and SIGTERM during a campaign: the first asks the runner to stop after dropping the
+// block in flight; a second exits at once (the journal is valid: each block is one write).
+std::atomic<bool> g_stop{false};
+volatile std::sig_atomic_t g_signal = 0;
+
+extern "C" void OnStopSignal(int sig) {
+  if (g_signal != 0) {
+    saa::reports::RemoveTemporaryFilesFromSignalHandler();
+    _exit(128 + sig);
+  }
+  g_signal = sig;
+  g_stop.store(true);
+  static const char kMsg[] = "\nsaa: stopping: finishing the journal and the partial report (signal again to quit at once)\n";
+  [[maybe_unused]] const ssize_t n = ::write(STDERR_FILENO, kMsg, sizeof kMsg - 1);
+}
+
+void InstallStopHandlers() {
+  struct sigaction sa {};
+  sa.sa_handler = OnStopSignal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
+// The command line, quoted for a POSIX shell, to print the exact command that resumes.
+std::string ShellQuote(const std::string& arg) {
+  if (!arg.empty() && arg.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-./=:,+@%") ==
+                          std::string::npos) {
+    return arg;
+  }
+  std::string out = "'";
+  for (char c : arg) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+// One rough line on what a config will cost, for saa validate: the quantities that drive it
+// and a time from the throughput measured on the reference machine (2-core EPYC VM,
+// 2026-12-13): about 2 000x real time per core at dt = 1 ms for the cheap avoiders with LIDAR,
+// about 4 s of Ipopt per 30 s encounter for mpc.
+std::string CostLine(const saa::engine::Config& c, const std::vector<std::string>& avoiders, std::uint64_t encounters) {
+  const double steps = c.scenario.duration_s / c.sim.dt_s;
+  const saa::engine::LidarConfig& l = c.perception.lidar;
+  const double beams = std::floor(l.fov_deg / l.resolution_deg) + 1, scans = c.scenario.duration_s * l.rate_hz;
+  const double slowdown = 1e-3 / c.sim.dt_s;  // the work per simulated second grows with 1/dt
+  double core_s = 0.0;
+  for (const std::string& a : avoiders) {
+    const double real_time_factor = a == "mpc" ? 7.5 : 2000.0;
+    core_s += static_cast<double>(encounters) * c.scenario.duration_s * slowdown / real_time_factor;
+  }
+  const bool lidar = c.perception.mode == saa::engine::PerceptionMode::kLidar;
+  return Format("cost: %llu encounter(s) x %zu avoider(s) x %.0f steps of %g ms%s; roughly %.3g core-s (%.3g s on %d thread(s))\n",
+                static_cast<unsigned long long>(encounters), avoiders.size(), steps, c.sim.dt_s * 1e3,
+                lidar ? Format(", %.0f LIDAR scans of %.0f beams each", scans, beams).c_str() : ", ground-truth perception",
+                core_s, core_s / std::max(1, omp_get_max_threads()), std::max(1, omp_get_max_threads()));
+}
 
 // The config as every command sees it: the file (or the built-in default), command-line
 // overrides, then the avoider sections validated, all before any work.
@@ -48,18 +126,23 @@ saa::engine::Config Load(const std::string& path, const Overrides& o) {
 int Replay(const std::string& config_path, const Overrides& overrides, const std::string& trace_path,
            const std::string& json_path) {
   const saa::engine::Config config = Load(config_path, overrides);
-  std::printf("config: %s\n", config_path.empty() ? "built-in default (the paper's Section VI scenario)"
-                                                  : config_path.c_str());
+  // Outputs are opened before the flight: an unwritable destination fails first.
+  std::unique_ptr<saa::reports::OutputFile> trace_file, json_file;
+  if (!trace_path.empty()) trace_file = std::make_unique<saa::reports::OutputFile>(trace_path);
+  if (!json_path.empty()) json_file = std::make_unique<saa::reports::OutputFile>(json_path);
+  Out(Format("config: %s\n", config_path.empty() ? "built-in default (the paper's Section VI scenario)" : config_path.c_str()));
   saa::reports::TraceRecorder trace(config);
   const saa::engine::RunMetrics m = saa::reports::RunReplay(config, trace_path.empty() ? nullptr : &trace);
-  std::fputs(saa::reports::ReplaySummaryText(config, m).c_str(), stdout);
-  if (!trace_path.empty()) {
-    saa::reports::WriteFileAtomically(trace_path, trace.csv());
-    std::printf("trace: %s (%zu rows)\n", trace_path.c_str(), trace.rows());
+  Out(saa::reports::ReplaySummaryText(config, m));
+  if (trace_file) {
+    trace_file->Write(trace.csv());
+    trace_file->Commit();
+    Out(Format("trace: %s (%zu rows)\n", trace_path.c_str(), trace.rows()));
   }
-  if (!json_path.empty()) {
-    saa::reports::WriteFileAtomically(json_path, saa::reports::ReplaySummaryJson(config, m).dump(2) + "\n");
-    std::printf("summary: %s\n", json_path.c_str());
+  if (json_file) {
+    json_file->Write(saa::reports::ReplaySummaryJson(config, m).dump(2) + "\n");
+    json_file->Commit();
+    Out(Format("summary: %s\n", json_path.c_str()));
   }
   return 0;
 }
@@ -85,9 +168,16 @@ saa::sampler::CampaignConfig LoadCampaign(const CampaignArgs& a) {
   saa::sampler::CampaignConfig c =
       a.config.empty() ? saa::sampler::DefaultCampaign() : saa::sampler::LoadCampaign(a.config);
   const std::string source = a.config.empty() ? "built-in default campaign" : a.config;
+  if (a.encounters > saa::sampler::kMaxEncounters) {
+    throw saa::engine::ConfigError("--encounters " + std::to_string(a.encounters) + ": must be <= " +
+                                   std::to_string(saa::sampler::kMaxEncounters) + " (split larger campaigns with --first)");
+  }
   if (a.encounters > 0) c.encounters = a.encounters;
   if (a.has_first) c.first = a.first;
   if (a.has_seed) c.seed = a.seed;
+  if (c.first > std::numeric_limits<std::uint64_t>::max() - c.encounters) {
+    throw saa::engine::ConfigError("--first " + std::to_string(c.first) + ": first + encounters must not pass 2^64 - 1");
+  }
   if (!a.avoiders.empty()) c.avoiders = SplitCommas(a.avoiders);
   if (a.perception == "lidar") c.base.perception.mode = saa::engine::PerceptionMode::kLidar;
   if (a.perception == "ground_truth") c.base.perception.mode = saa::engine::PerceptionMode::kGroundTruth;
@@ -105,14 +195,17 @@ saa::sampler::CampaignConfig LoadCampaign(const CampaignArgs& a) {
   return c;
 }
 
-int Campaign(const CampaignArgs& a) {
+int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
   const saa::sampler::CampaignConfig c = LoadCampaign(a);
+  saa::reports::OutputFile report(a.out);  // before any work: an unwritable report fails now
   saa::reports::RunOptions options;
   options.threads = a.threads > 0 ? a.threads : omp_get_max_threads();
   options.journal = a.journal;
   options.resume = a.resume;
   options.records = a.records;
   options.stop_after = a.stop_after;
+  options.cancel = &g_stop;
+  options.warn = [](const std::string& w) { std::fprintf(stderr, "saa: warning: %s\n", w.c_str()); };
   const bool tty = ::isatty(STDERR_FILENO) != 0;
   const auto start = std::chrono::steady_clock::now();
   std::uint64_t last_decile = 0;
@@ -132,58 +225,73 @@ int Campaign(const CampaignArgs& a) {
                    static_cast<unsigned long long>(total), rate, eta);
     }
   };
-  std::printf("campaign: %llu encounters from %llu, seed %llu, avoiders %s, %s perception, %d thread(s)\n",
+  Out(Format("campaign: %llu encounters from %llu, seed %llu, avoiders %s, %s perception, %d thread(s)\n",
               static_cast<unsigned long long>(c.encounters), static_cast<unsigned long long>(c.first),
               static_cast<unsigned long long>(c.seed), a.avoiders.empty() ? [&] {
                 std::string n;
                 for (const std::string& x : c.avoiders) n += (n.empty() ? "" : ",") + x;
                 return n;
               }().c_str() : a.avoiders.c_str(),
-              std::string(saa::engine::ToString(c.base.perception.mode)).c_str(), options.threads);
+              std::string(saa::engine::ToString(c.base.perception.mode)).c_str(), options.threads));
+  InstallStopHandlers();
   const saa::reports::CampaignResult r = saa::reports::RunCampaign(c, options);
-  std::fputs(saa::reports::CampaignSummaryTable(c, r).c_str(), stdout);
+  Out(saa::reports::CampaignSummaryTable(c, r));
   double simulated = 0.0;
   for (const auto& agg : r.avoiders) simulated += agg.simulated_s;
-  std::printf("%llu encounters (%llu from the journal) in %.2f s wall: %.1f encounter-runs/s, %.0fx real time\n",
-              static_cast<unsigned long long>(r.encounters_done), static_cast<unsigned long long>(r.resumed_encounters),
-              r.wall_time_s, static_cast<double>((r.encounters_done - r.resumed_encounters) * c.avoiders.size()) / r.wall_time_s,
-              simulated / r.wall_time_s);
-  saa::reports::WriteFileAtomically(a.out, saa::reports::CampaignReportJson(c, r).dump(2) + "\n");
-  std::printf("report: %s%s\n", a.out.c_str(), r.encounters_done < c.encounters ? " (partial: resume with --journal --resume)" : "");
-  if (!a.records.empty()) std::printf("records: %s\n", a.records.c_str());
+  Out(Format("%llu encounters (%llu from the journal) in %.2f s wall: %.1f encounter-runs/s, %.0fx real time\n",
+             static_cast<unsigned long long>(r.encounters_done), static_cast<unsigned long long>(r.resumed_encounters),
+             r.wall_time_s, static_cast<double>((r.encounters_done - r.resumed_encounters) * c.avoiders.size()) / r.wall_time_s,
+             simulated / r.wall_time_s));
+  report.Write(saa::reports::CampaignReportJson(c, r).dump(2) + "\n");
+  report.Commit();
+  const bool partial = r.encounters_done < c.encounters;
+  Out(Format("report: %s%s\n", a.out.c_str(),
+             partial ? Format(" (partial: encounters [%llu, %llu) of [%llu, %llu))", static_cast<unsigned long long>(c.first),
+                              static_cast<unsigned long long>(c.first + r.encounters_done),
+                              static_cast<unsigned long long>(c.first), static_cast<unsigned long long>(c.first + c.encounters))
+                           .c_str()
+                     : ""));
+  if (!a.records.empty()) Out(Format("records: %s\n", a.records.c_str()));
+  if (partial) {
+    if (a.journal.empty()) {
+      Out("no --journal was given, so the finished encounters are only in this report; add --journal FILE to make a "
+          "campaign resumable\n");
+    } else {
+      std::string resume;
+      for (const std::string& arg : argv) resume += (resume.empty() ? "" : " ") + ShellQuote(arg);
+      if (std::find(argv.begin(), argv.end(), "--resume") == argv.end()) resume += " --resume";
+      Out("resume with: " + resume + "\n");
+    }
+  }
+  if (r.interrupted) {
+    std::fprintf(stderr, "saa: interrupted by %s\n", g_signal == SIGTERM ? "SIGTERM" : "SIGINT");
+    return 128 + static_cast<int>(g_signal);
+  }
   return 0;
 }
 
-nlohmann::json ReadJsonFile(const std::string& path) {
-  const nlohmann::json j = saa::engine::ReadConfigJson(path);
-  if (!j.is_object() || j.value("schema", "") != "saa.report") {
-    throw saa::engine::ConfigError(path + ": not a saa.report file");
-  }
-  return j;
-}
-
 const nlohmann::json& AvoiderOf(const nlohmann::json& report, const std::string& name, const std::string& path) {
-  if (!report["avoiders"].contains(name)) throw saa::engine::ConfigError(path + ": no avoider \"" + name + "\" in the report");
+  if (!report["avoiders"].contains(name)) throw saa::engine::InputError(path + ": no avoider \"" + name + "\" in the report");
   return report["avoiders"][name];
 }
 
 int Gate(const std::string& path, const std::string& avoider, double max_rate, double confidence) {
-  const nlohmann::json report = ReadJsonFile(path);
+  const nlohmann::json report = saa::reports::ReadReport(path);
   const nlohmann::json& a = AvoiderOf(report, avoider, path);
   const auto n = a["runs"].get<std::uint64_t>() - a["errors"].get<std::uint64_t>();
   const auto k = a["collisions"].get<std::uint64_t>();
   const double upper = saa::reports::ClopperPearsonUpper(k, n, confidence);
   const bool pass = upper <= max_rate;
-  std::printf("gate %s: %s: %llu collision(s) in %llu runs, one-sided %.0f%% upper bound %.5f %s %.5f\n",
-              pass ? "PASS" : "FAIL", avoider.c_str(), static_cast<unsigned long long>(k), static_cast<unsigned long long>(n),
-              100 * confidence, upper, pass ? "<=" : ">", max_rate);
+  Out(Format("gate %s: %s: %llu collision(s) in %llu runs, one-sided %.0f%% upper bound %.5f %s %.5f\n",
+             pass ? "PASS" : "FAIL", avoider.c_str(), static_cast<unsigned long long>(k), static_cast<unsigned long long>(n),
+             100 * confidence, upper, pass ? "<=" : ">", max_rate));
   return pass ? 0 : 1;
 }
 
 int Compare(const std::string& base_path, const std::string& new_path, const std::string& avoider,
             std::string base_avoider, double alpha, bool require_better) {
   if (base_avoider.empty()) base_avoider = avoider;
-  const nlohmann::json base = ReadJsonFile(base_path), fresh = ReadJsonFile(new_path);
+  const nlohmann::json base = saa::reports::ReadReport(base_path), fresh = saa::reports::ReadReport(new_path);
   const nlohmann::json& a0 = AvoiderOf(base, base_avoider, base_path);
   const nlohmann::json& a1 = AvoiderOf(fresh, avoider, new_path);
   const bool paired = base["campaign_hash"] == fresh["campaign_hash"] && base["seed"] == fresh["seed"] &&
@@ -212,15 +320,18 @@ int Compare(const std::string& base_path, const std::string& new_path, const std
   }
   const bool worse = p_worse < alpha, better = p_better < alpha;
   const bool fail = worse || (require_better && !better);
-  std::printf("compare %s: %s (BASE %s) vs %s (NEW %s); %s; p(NEW worse) = %.4g, p(NEW better) = %.4g, alpha %.3g\n",
-              fail ? "FAIL" : "PASS", base_avoider.c_str(), base_path.c_str(), avoider.c_str(), new_path.c_str(),
-              how.c_str(), p_worse, p_better, alpha);
+  Out(Format("compare %s: %s (BASE %s) vs %s (NEW %s); %s; p(NEW worse) = %.4g, p(NEW better) = %.4g, alpha %.3g\n",
+             fail ? "FAIL" : "PASS", base_avoider.c_str(), base_path.c_str(), avoider.c_str(), new_path.c_str(), how.c_str(),
+             p_worse, p_better, alpha));
   return fail ? 1 : 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A closed pipe on stdout or a FIFO is a write error (EPIPE) reported like any other.
+  std::signal(SIGPIPE, SIG_IGN);
+  const std::vector<std::string> args(argv, argv + argc);
   CLI::App app{"saa " + saa::reports::ToolVersion() +
                ": how safe is a sense-and-avoid system? Simulates a piloted quadrotor's encounters."};
   app.require_subcommand(1);
@@ -305,17 +416,20 @@ int main(int argc, char** argv) {
         CampaignArgs va;
         va.config = validate_path;
         const saa::sampler::CampaignConfig cc = LoadCampaign(va);
-        std::printf("%s: ok (campaign of %llu encounters, %zu avoider(s))\n", validate_path.c_str(),
-                    static_cast<unsigned long long>(cc.encounters), cc.avoiders.size());
+        saa::engine::Config typical = cc.base;
+        typical.scenario.duration_s = cc.distribution.duration_s;
+        Out(Format("%s: ok (campaign of %llu encounters, %zu avoider(s))\n", validate_path.c_str(),
+                   static_cast<unsigned long long>(cc.encounters), cc.avoiders.size()) +
+            CostLine(typical, cc.avoiders, cc.encounters));
         return 0;
       }
       const saa::engine::Config c = Load(validate_path, {});
-      std::printf("%s: ok (%zu object(s), %.3g s, attitude frame %s)\n", validate_path.c_str(),
-                  c.scenario.objects.size(), c.scenario.duration_s,
-                  std::string(saa::engine::ToString(c.control.attitude_frame)).c_str());
+      Out(Format("%s: ok (%zu object(s), %.3g s, attitude frame %s)\n", validate_path.c_str(), c.scenario.objects.size(),
+                 c.scenario.duration_s, std::string(saa::engine::ToString(c.control.attitude_frame)).c_str()) +
+          CostLine(c, {c.avoider.name}, 1));
       return 0;
     }
-    if (*campaign) return Campaign(ca);
+    if (*campaign) return Campaign(ca, args);
     if (*sample) {
       CampaignArgs sa;
       sa.config = sample_path;
@@ -325,7 +439,7 @@ int main(int argc, char** argv) {
                                                       "); replay with saa replay FILE --avoider NAME"}};
       const nlohmann::ordered_json encounter = saa::engine::ConfigToJson(saa::sampler::SampleEncounter(c, sample_k));
       for (const auto& [key, value] : encounter.items()) j[key] = value;
-      std::cout << j.dump(2) << '\n';
+      Out(j.dump(2) + "\n");
       return 0;
     }
     if (*gate) return Gate(gate_path, gate_avoider, gate_max, gate_confidence);
@@ -334,11 +448,14 @@ int main(int argc, char** argv) {
       nlohmann::ordered_json j = saa::engine::ConfigToJson(saa::engine::Config{});
       const nlohmann::ordered_json sections = saa::avoiders::AvoiderDefaults();  // outlives the loop
       for (const auto& [name, section] : sections.items()) j["avoider"][name] = section;
-      std::cout << j.dump(2) << '\n';
+      Out(j.dump(2) + "\n");
       return 0;
     }
   } catch (const saa::engine::ConfigError& e) {
     std::fprintf(stderr, "saa: config error: %s\n", e.what());
+    return kExitBadInput;
+  } catch (const saa::engine::InputError& e) {
+    std::fprintf(stderr, "saa: error: %s\n", e.what());
     return kExitBadInput;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "saa: error: %s\n", e.what());

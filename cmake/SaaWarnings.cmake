@@ -12,3 +12,7 @@ if(SAA_SANITIZE)
     -fno-sanitize-recover=all)
   target_link_options(saa_warnings INTERFACE -fsanitize=${_saa_san})
 endif()
+if(SAA_FUZZ)
+  # Coverage instrumentation for libFuzzer in every library; the fuzz targets add the driver.
+  target_compile_options(saa_warnings INTERFACE -fsanitize=fuzzer-no-link)
+endif()

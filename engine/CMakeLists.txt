@@ -5,6 +5,7 @@ add_library(saa_engine
   controller.cc
   detection.cc
   evaluation.cc
+  json_input.cc
   lidar.cc
   mixer.cc
   perception.cc

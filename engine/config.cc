@@ -44,8 +44,8 @@ void CheckDividesDynamicsRate(ObjectReader& r, std::string_view key, double rate
 
 SimConfig ReadSim(ObjectReader r) {
   SimConfig c;
-  r.Number("dt_s", c.dt_s, OpenBetween(0.0, 0.1));
-  r.Number("trace_rate_hz", c.trace_rate_hz, Gt(0.0));
+  r.Number("dt_s", c.dt_s, {kMinDtS, 0.1, false, true});  // cost: 1/dt steps per simulated second
+  r.Number("trace_rate_hz", c.trace_rate_hz, {0.0, kMaxTraceRateHz, true, false});
   r.Number("max_attitude_deg", c.max_attitude_deg, OpenBetween(0.0, 180.0));
   r.Unsigned("seed", c.seed);
   r.Unsigned("encounter", c.encounter);
@@ -125,6 +125,10 @@ PilotConfig ReadPilot(ObjectReader r) {
     const json* steps = r.Find("steps");
     if (!steps) r.Fail("steps", json(json::value_t::discarded), "required when model is \"schedule\"");
     if (!steps->is_array() || steps->empty()) r.Fail("steps", *steps, "must be a non-empty array");
+    if (steps->size() > kMaxPilotSteps) {
+      FailAt(r.file(), r.Pointer("steps"), json(json::value_t::discarded),
+             "holds " + std::to_string(steps->size()) + " steps; at most " + std::to_string(kMaxPilotSteps) + " are allowed");
+    }
     c.steps.clear();
     for (std::size_t i = 0; i < steps->size(); ++i) {
       ObjectReader s((*steps)[i], r.file(), r.Pointer("steps") + "/" + std::to_string(i));
@@ -144,7 +148,7 @@ PilotConfig ReadPilot(ObjectReader r) {
 
 ScenarioConfig ReadScenario(ObjectReader r) {
   ScenarioConfig c;
-  r.Number("duration_s", c.duration_s, Gt(0.0));
+  r.Number("duration_s", c.duration_s, {0.0, kMaxDurationS, true, false});
   {
     ObjectReader u = r.Child("uav");
     u.Vec2("position_m", c.uav.position_m);
@@ -156,6 +160,10 @@ ScenarioConfig ReadScenario(ObjectReader r) {
   c.pilot = ReadPilot(r.Child("pilot"));
   if (const json* objects = r.Find("objects")) {
     if (!objects->is_array()) r.Fail("objects", *objects, "must be an array");
+    if (objects->size() > kMaxObjects) {
+      FailAt(r.file(), r.Pointer("objects"), json(json::value_t::discarded),
+             "holds " + std::to_string(objects->size()) + " objects; at most " + std::to_string(kMaxObjects) + " are allowed");
+    }
     c.objects.clear();
     for (std::size_t i = 0; i < objects->size(); ++i) {
       c.objects.push_back(ReadObject(ObjectReader((*objects)[i], r.file(), r.Pointer("objects") + "/" + std::to_string(i))));
@@ -187,10 +195,10 @@ PerceptionConfig ReadPerception(ObjectReader r, const SimConfig& sim) {
     ObjectReader l = r.Child("lidar");
     LidarConfig& x = c.lidar;
     l.Number("fov_deg", x.fov_deg, {0.0, 360.0, true, true});
-    l.Number("resolution_deg", x.resolution_deg, OpenBetween(0.0, 10.0));
+    l.Number("resolution_deg", x.resolution_deg, {kMinLidarResolutionDeg, 10.0, false, true});  // cost: beams per scan
     l.Number("range_min_m", x.range_min_m, Ge(0.0));
     l.Number("range_max_m", x.range_max_m, Gt(0.0));
-    l.Number("rate_hz", x.rate_hz, Gt(0.0));
+    l.Number("rate_hz", x.rate_hz, {0.0, kMaxLidarRateHz, true, false});
     l.Number("noise_sigma_near_m", x.noise_sigma_near_m, Ge(0.0));
     l.Number("noise_sigma_far_m", x.noise_sigma_far_m, Ge(0.0));
     l.Number("noise_near_limit_m", x.noise_near_limit_m, Ge(0.0));
@@ -289,17 +297,7 @@ Config ConfigFromJson(const json& j, const std::string& file) {
   return c;
 }
 
-json ReadConfigJson(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path + ": cannot open file");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  try {
-    return json::parse(buffer.str());
-  } catch (const json::parse_error& e) {
-    throw ConfigError(path + ": invalid JSON: " + e.what());
-  }
-}
+json ReadConfigJson(const std::string& path) { return ReadJsonFile(path); }
 
 Config LoadConfig(const std::string& path) { return ConfigFromJson(ReadConfigJson(path), path); }
 

@@ -7,12 +7,23 @@
 
 #include "engine/controller.h"
 #include "engine/evaluation.h"
+#include "engine/json_input.h"
 #include "engine/perception.h"
 #include "engine/scenario.h"
 #include "engine/supervisor.h"
 #include "engine/vehicle.h"
 
 namespace saa::engine {
+
+/// Bounds on what drives the cost of one simulation, checked by ConfigFromJson (a config past
+/// them would run for days or exhaust memory, and is far outside what the model was built for).
+inline constexpr double kMinDtS = 1e-5;                  ///< 100 kHz dynamics
+inline constexpr double kMaxDurationS = 3600.0;          ///< one hour of flight per encounter
+inline constexpr std::size_t kMaxObjects = 256;          ///< objects in one scenario
+inline constexpr std::size_t kMaxPilotSteps = 10000;     ///< pilot schedule entries
+inline constexpr double kMinLidarResolutionDeg = 0.01;   ///< at most 36 000 beams a scan
+inline constexpr double kMaxLidarRateHz = 1000.0;
+inline constexpr double kMaxTraceRateHz = 1000.0;        ///< trace rows per simulated second
 
 /// Simulation-loop settings.
 struct SimConfig {
@@ -53,16 +64,17 @@ struct Config {
 };
 
 /// A config that breaks a rule. what(): "FILE: /json/pointer = VALUE: rule".
-class ConfigError : public std::runtime_error {
+class ConfigError : public InputError {
  public:
-  using std::runtime_error::runtime_error;
+  using InputError::InputError;
 };
 
 /// JSON → Config. `file` names the source in messages. Unknown keys, wrong types, out-of-range
 /// values and inconsistent combinations throw ConfigError before anything runs.
 Config ConfigFromJson(const nlohmann::json& j, const std::string& file);
 
-/// Reads a JSON file; an unreadable file or malformed JSON throws ConfigError naming it.
+/// Reads a JSON config file strictly (engine/json_input.h: size, depth, duplicate keys, number
+/// range, no byte-order mark); a violation throws InputError naming the file and JSON pointer.
 nlohmann::json ReadConfigJson(const std::string& path);
 
 /// Reads and parses a config file (see ConfigFromJson); unreadable or malformed JSON also

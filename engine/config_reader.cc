@@ -52,7 +52,11 @@ std::string JoinPointer(const std::string& pointer, std::string_view key) {
 void FailAt(const std::string& file, const std::string& pointer, const nlohmann::json& value,
             const std::string& rule) {
   std::string where = file + ": " + (pointer.empty() ? "/" : pointer);
-  if (!value.is_discarded()) where += " = " + value.dump();
+  if (!value.is_discarded()) {
+    std::string v = value.dump();
+    if (v.size() > 80) v = v.substr(0, 72) + " ... " + (value.is_array() ? "]" : value.is_object() ? "}" : "");
+    where += " = " + v;
+  }
   throw ConfigError(where + ": " + rule);
 }
 

@@ -13,7 +13,8 @@
 
 #include "avoiders/avoider.h"
 #include "engine/simulation.h"
-#include "reports/atomic_file.h"
+#include "reports/journal.h"
+#include "reports/output_file.h"
 #include "reports/replay.h"
 #include "reports/statistics.h"
 
@@ -204,66 +205,6 @@ std::string CampaignHash(const sampler::CampaignConfig& c) {
   return buf;
 }
 
-namespace {
-
-// The journal: a header line, then one line per finished block with its records.
-class Journal {
- public:
-  Journal(const std::string& path, const sampler::CampaignConfig& c, bool resume,
-          std::vector<std::vector<EncounterRecord>>& done_blocks, std::uint64_t n_blocks)
-      : path_(path) {
-    const json header = {{"journal", "saa.campaign"}, {"version", 1}, {"campaign_hash", CampaignHash(c)},
-                         {"first", c.first}, {"block_size", c.block_size}};
-    if (resume) {
-      std::ifstream in(path);
-      if (!in) throw std::runtime_error(path + ": cannot read the journal to resume");
-      std::string line;
-      if (!std::getline(in, line) || nlohmann::json::parse(line, nullptr, false) != nlohmann::json::parse(header.dump())) {
-        throw std::runtime_error(path + ": journal belongs to a different campaign (config, seed, first or block size)");
-      }
-      std::streampos good = in.tellg();
-      while (std::getline(in, line)) {
-        const nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
-        if (j.is_discarded() || !j.contains("block")) break;  // a line cut by the interruption
-        const auto b = j["block"].get<std::uint64_t>();
-        if (b >= n_blocks) break;
-        std::vector<EncounterRecord> records;
-        for (const auto& r : j["records"]) records.push_back(RecordFromJson(r, c.avoiders));
-        done_blocks[b] = std::move(records);
-        good = in.tellg();
-      }
-      in.close();
-      if (good >= 0 && ::truncate(path.c_str(), static_cast<off_t>(good)) != 0) {
-        throw std::runtime_error(path + ": cannot drop the journal's cut-off last line");
-      }
-      file_ = std::fopen(path.c_str(), "a");
-    } else {
-      file_ = std::fopen(path.c_str(), "w");
-      if (file_) Write(header.dump());
-    }
-    if (!file_) throw std::runtime_error(path + ": cannot open the journal for writing");
-  }
-  ~Journal() {
-    if (file_) std::fclose(file_);
-  }
-  void Block(std::uint64_t b, const std::vector<EncounterRecord>& records, const std::vector<std::string>& avoiders) {
-    json line = {{"block", b}, {"records", json::array()}};
-    for (const EncounterRecord& r : records) line["records"].push_back(RecordToJson(r, avoiders));
-    Write(line.dump());
-  }
-
- private:
-  void Write(const std::string& line) {
-    std::fputs(line.c_str(), file_);
-    std::fputc('\n', file_);
-    if (std::fflush(file_) != 0 || ::fsync(::fileno(file_)) != 0) throw std::runtime_error(path_ + ": journal write failed");
-  }
-  std::string path_;
-  std::FILE* file_ = nullptr;
-};
-
-}  // namespace
-
 CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   const std::size_t n_avoiders = c.avoiders.size();
@@ -279,26 +220,35 @@ CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& o
   const auto none = std::find(c.avoiders.begin(), c.avoiders.end(), "none");
   const int none_index = none == c.avoiders.end() ? -1 : static_cast<int>(none - c.avoiders.begin());
 
-  std::vector<std::vector<EncounterRecord>> journaled(n_blocks);
+  // Every output is opened before any work: a destination that cannot be written fails now.
   std::unique_ptr<Journal> journal;
-  if (!options.journal.empty()) journal = std::make_unique<Journal>(options.journal, c, options.resume, journaled, n_blocks);
-  std::string records_text;
+  if (!options.journal.empty()) {
+    journal = std::make_unique<Journal>(options.journal, c, n_blocks, options.resume);
+    if (options.warn) {
+      for (const std::string& w : journal->warnings()) options.warn(w);
+    }
+  }
+  std::unique_ptr<OutputFile> records;
+  if (!options.records.empty()) records = std::make_unique<OutputFile>(options.records);
+  const auto cancelled = [&] { return options.cancel && options.cancel->load(std::memory_order_relaxed); };
 
   std::uint64_t ran_now = 0;
   std::vector<EncounterRecord> block;
   for (std::uint64_t b = 0; b < n_blocks; ++b) {
     const std::uint64_t k0 = c.first + b * block_size;
     const std::uint64_t count = std::min(block_size, c.first + c.encounters - k0);
-    if (!journaled[b].empty()) {
-      block = journaled[b];
+    if (journal && journal->Has(b)) {
+      block = journal->Read(b);
       result.resumed_encounters += count;
     } else {
       if (options.stop_after > 0 && ran_now >= options.stop_after) break;
+      if (cancelled()) break;
       block.assign(count * n_avoiders, EncounterRecord{});
       const auto tasks = static_cast<std::int64_t>(count * n_avoiders);
       // Each task is one (encounter, avoider): sampled, flown and recorded on its own.
 #pragma omp parallel for schedule(dynamic, 1) num_threads(result.threads)
       for (std::int64_t t = 0; t < tasks; ++t) {
+        if (cancelled()) continue;  // a stop was asked for: the block is dropped below
         const std::uint64_t i = static_cast<std::uint64_t>(t) / n_avoiders;
         const int a = static_cast<int>(static_cast<std::uint64_t>(t) % n_avoiders);
         try {
@@ -311,8 +261,9 @@ CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& o
           block[static_cast<std::size_t>(t)] = r;
         }
       }
+      if (cancelled()) break;  // runs already finished in this block are dropped with it
       ran_now += count;
-      if (journal) journal->Block(b, block, c.avoiders);
+      if (journal) journal->Append(b, block);
     }
     // Reduce in encounter order: identical for any thread count and any interruption.
     for (std::uint64_t i = 0; i < count; ++i) {
@@ -325,13 +276,14 @@ CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& o
           agg.induced += row[a].collision && !none_collided;
           agg.resolved += !row[a].collision && none_collided;
         }
-        if (!options.records.empty()) records_text += RecordToJson(row[a], c.avoiders).dump() + "\n";
+        if (records) records->Write(RecordToJson(row[a], c.avoiders).dump() + "\n");
       }
     }
     result.encounters_done += count;
     if (options.progress) options.progress(result.encounters_done, c.encounters);
   }
-  if (!options.records.empty()) WriteFileAtomically(options.records, records_text);
+  result.interrupted = cancelled();
+  if (records) records->Commit();
   result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }
@@ -397,6 +349,8 @@ json CampaignReportJson(const sampler::CampaignConfig& c, const CampaignResult& 
       {"encounters", r.encounters_done},
       {"encounters_requested", c.encounters},
       {"complete", r.encounters_done == c.encounters},
+      {"encounters_covered", {c.first, c.first + r.encounters_done}},
+      {"interrupted", r.interrupted},
       {"threads", r.threads},
       {"wall_time_s", r.wall_time_s},
       {"simulated_s", simulated},

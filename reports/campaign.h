@@ -1,5 +1,6 @@
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <limits>
@@ -82,6 +83,7 @@ struct CampaignResult {
   double wall_time_s = 0.0;
   int threads = 1;
   std::uint64_t resumed_encounters = 0;  ///< taken from the journal
+  bool interrupted = false;              ///< stopped early by RunOptions::cancel
 };
 
 struct RunOptions {
@@ -92,12 +94,19 @@ struct RunOptions {
   std::uint64_t stop_after = 0;  ///< run at most this many encounters now (0: all); resume later
   /// Called after each block from the calling thread: encounters done, total.
   std::function<void(std::uint64_t, std::uint64_t)> progress;
+  /// Called from the calling thread with what the journal's reader found worth telling.
+  std::function<void(const std::string&)> warn;
+  /// When set and it becomes true (e.g. from a signal handler), no new run starts, the block
+  /// in flight is dropped, and RunCampaign returns what is done: the encounters covered are
+  /// [first, first + encounters_done), every finished block is in the journal.
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 /// Flies every avoider through encounters [first, first + encounters). Blocks of block_size run
 /// in parallel (OpenMP) and are reduced in encounter order, so results are identical for any
 /// thread count. A throwing or diverging run is an outcome, never a crash. Throws
-/// std::runtime_error for journal problems (mismatched config, unreadable file).
+/// engine::InputError for a journal that is not this campaign's, OutputError for a journal or
+/// records file that cannot be written (both before any run when they can be told then).
 CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& options);
 
 /// Runs one avoider on one encounter config (the unit of a campaign).
@@ -106,7 +115,8 @@ EncounterRecord RunEncounter(const engine::Config& encounter, std::uint64_t k, i
 /// FNV-1a of the resolved campaign config: identifies a campaign in journals and reports.
 std::string CampaignHash(const sampler::CampaignConfig& c);
 
-/// The report document ("schema": "saa.report", "version": 1).
+/// The report document ("schema": "saa.report", "version": 1). "complete" is false for a
+/// partial run; "encounters_covered" [lo, hi) says which encounters it holds.
 nlohmann::ordered_json CampaignReportJson(const sampler::CampaignConfig& c, const CampaignResult& r);
 
 /// One row per avoider for a person.

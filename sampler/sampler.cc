@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "engine/angles.h"
@@ -75,8 +76,13 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
   const auto it = j.find("campaign");
   ObjectReader r(it != j.end() ? *it : kEmpty, file, "/campaign");
   r.Unsigned("encounters", c.encounters);
-  if (c.encounters == 0) r.Fail("encounters", 0, "must be >= 1");
+  if (c.encounters == 0 || c.encounters > kMaxEncounters) {
+    r.Fail("encounters", c.encounters, "must be in [1, " + std::to_string(kMaxEncounters) + "]");
+  }
   r.Unsigned("first", c.first);
+  if (c.first > std::numeric_limits<std::uint64_t>::max() - c.encounters) {
+    r.Fail("first", c.first, "first + encounters must not pass 2^64 - 1");
+  }
   r.Unsigned("seed", c.seed);
   if (const json* a = r.Find("avoiders")) {
     if (!a->is_array() || a->empty()) r.Fail("avoiders", *a, "must be a non-empty array of avoider names");
@@ -89,7 +95,7 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
       c.avoiders.push_back(name.get<std::string>());
     }
   }
-  r.Integer("block_size", c.block_size, Between(1, 1 << 20));
+  r.Integer("block_size", c.block_size, Between(1, kMaxBlockSize));
   if (const json* inj = r.Find("inject_divergence")) {
     if (!inj->is_array()) r.Fail("inject_divergence", *inj, "must be an array of encounter indices");
     for (const json& k : *inj) {
@@ -100,7 +106,7 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
   {
     ObjectReader d = r.Child("distribution");
     EncounterDistribution& x = c.distribution;
-    d.Number("duration_s", x.duration_s, Gt(0.0));
+    d.Number("duration_s", x.duration_s, {0.0, engine::kMaxDurationS, true, false});
     ReadRange(d, "uav_speed_mps", x.uav_speed_mps, Ge(0.0));
     ReadRange(d, "moving_objects", x.moving_objects, Between(0, 64), true);
     ReadRange(d, "time_to_cpa_s", x.time_to_cpa_s, Ge(0.0));

@@ -55,6 +55,10 @@ struct EncounterDistribution {
   bool operator==(const EncounterDistribution&) const = default;
 };
 
+/// Bounds on a campaign's size (engine/config.h bounds each encounter).
+inline constexpr std::uint64_t kMaxEncounters = 1'000'000'000;  ///< per run; split larger ones with --first
+inline constexpr int kMaxBlockSize = 65536;  ///< encounters per block: bounds one journal line
+
 /// A campaign: which encounters, which avoiders, on which base config.
 struct CampaignConfig {
   std::uint64_t encounters = 1000;

@@ -14,37 +14,15 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "testing/reports.h"
+#include "testing/saa_cli.h"
+
 namespace {
 
-struct Result {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr together
-};
-
-Result Saa(const std::string& args) {
-  const std::string cmd = std::string(SAA_BINARY) + " " + args + " 2>&1";
-  Result r;
-  FILE* pipe = popen(cmd.c_str(), "r");
-  if (!pipe) return r;
-  char buf[4096];
-  while (std::size_t n = std::fread(buf, 1, sizeof buf, pipe)) r.output.append(buf, n);
-  const int status = pclose(pipe);
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-std::string WriteTemp(const std::string& name, const std::string& content) {
-  const std::string path = ::testing::TempDir() + "/" + name;
-  std::ofstream(path) << content;
-  return path;
-}
-
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using saa::testing::Result;
+using saa::testing::Saa;
+using saa::testing::Slurp;
+using saa::testing::WriteTemp;
 
 TEST(SaaCli, ReplayOfPaperScenarioReportsTheCollisionAndWritesFiles) {
   const std::string trace = ::testing::TempDir() + "/trace.csv", summary = ::testing::TempDir() + "/summary.json";
@@ -143,13 +121,7 @@ TEST(SaaCli, CampaignGateAndCompareExitCodes) {
   EXPECT_EQ(Saa("gate " + report + " --avoider mpc --max-collision-rate 0.1").exit_code, 2);  // not flown
 }
 
-// The report without what legitimately differs between runs.
-nlohmann::json Comparable(nlohmann::json j) {
-  j.erase("wall_time_s");
-  j.erase("threads");
-  for (auto& [name, a] : j["avoiders"].items()) a.erase("solve_time_us");
-  return j;
-}
+using saa::testing::Comparable;
 
 TEST(SaaCli, CampaignKilledWithSigkillResumesToTheUninterruptedReport) {
   const std::string dir = ::testing::TempDir();

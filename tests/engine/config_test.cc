@@ -96,10 +96,10 @@ TEST(Config, MalformedFileNamesTheFile) {
   try {
     LoadConfig(path);
     FAIL() << "accepted malformed JSON";
-  } catch (const ConfigError& e) {
+  } catch (const InputError& e) {
     EXPECT_EQ(std::string(e.what()).rfind(path + ": invalid JSON", 0), 0u) << e.what();
   }
-  EXPECT_THROW(LoadConfig(::testing::TempDir() + "/does_not_exist.json"), ConfigError);
+  EXPECT_THROW(LoadConfig(::testing::TempDir() + "/does_not_exist.json"), InputError);
 }
 
 TEST(Config, EveryShippedConfigValidates) {

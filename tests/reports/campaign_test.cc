@@ -6,6 +6,9 @@
 
 #include <gtest/gtest.h>
 
+#include "testing/files.h"
+#include "testing/reports.h"
+
 namespace saa::reports {
 namespace {
 
@@ -18,21 +21,11 @@ sampler::CampaignConfig Small(std::uint64_t encounters = 24) {
   return c;
 }
 
-// The report without what legitimately differs between runs: wall time, threads, solve times.
+using saa::testing::Comparable;
 nlohmann::json Comparable(const sampler::CampaignConfig& c, const CampaignResult& r) {
-  nlohmann::json j = nlohmann::json::parse(CampaignReportJson(c, r).dump());
-  j.erase("wall_time_s");
-  j.erase("threads");
-  for (auto& [name, a] : j["avoiders"].items()) a.erase("solve_time_us");
-  return j;
+  return Comparable(nlohmann::json::parse(CampaignReportJson(c, r).dump()));
 }
-
-std::string Slurp(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using saa::testing::Slurp;
 
 std::vector<EncounterRecord> Records(const std::string& path, const sampler::CampaignConfig& c) {
   std::vector<EncounterRecord> out;
@@ -91,6 +84,7 @@ TEST(Campaign, ResumedCampaignEqualsAnUninterruptedOne) {
   const CampaignResult whole = RunCampaign(c, {});
   RunOptions first;
   first.journal = ::testing::TempDir() + "/journal.jsonl";
+  std::remove(first.journal.c_str());
   first.stop_after = 8;  // "killed" after the first block
   const CampaignResult partial = RunCampaign(c, first);
   EXPECT_EQ(partial.encounters_done, 8u);
@@ -115,7 +109,7 @@ TEST(Campaign, ResumedCampaignEqualsAnUninterruptedOne) {
   // Resuming another campaign from this journal is refused.
   sampler::CampaignConfig other = c;
   other.seed = 99;
-  EXPECT_THROW(RunCampaign(other, again), std::runtime_error);
+  EXPECT_THROW(RunCampaign(other, again), engine::InputError);
 }
 
 TEST(Campaign, InjectedDivergenceIsCountedAndTheCampaignFinishes) {

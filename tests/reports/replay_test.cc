@@ -8,27 +8,10 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "reports/atomic_file.h"
 #include "testing/flight.h"
 
 namespace saa::reports {
 namespace {
-
-TEST(AtomicFile, ReplacesContentAndLeavesNoTemporary) {
-  const std::string dir = ::testing::TempDir() + "/atomic";
-  std::filesystem::create_directories(dir);
-  const std::string path = dir + "/report.json";
-  WriteFileAtomically(path, "first");
-  WriteFileAtomically(path, "second");
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  EXPECT_EQ(s.str(), "second");
-  int files = 0;
-  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir)) ++files;
-  EXPECT_EQ(files, 1);
-  EXPECT_THROW(WriteFileAtomically(dir + "/missing/report.json", "x"), std::runtime_error);
-}
 
 TEST(Replay, TraceRowsMatchTheSimulationAtTheirTimes) {
   engine::Config c;

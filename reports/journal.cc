@@ -1,0 +1,277 @@
+#include "reports/journal.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <limits>
+
+#include "engine/json_input.h"
+#include "reports/output_file.h"
+
+namespace saa::reports {
+namespace {
+
+using engine::InputError;
+using nlohmann::json;
+
+constexpr int kJournalVersion = 1;
+
+std::uint64_t BlockCount(const sampler::CampaignConfig& c, std::uint64_t block) {
+  const auto size = static_cast<std::uint64_t>(c.block_size);
+  const std::uint64_t k0 = c.first + block * size;
+  return std::min(size, c.first + c.encounters - k0);
+}
+
+// Says how the header `h` differs from this campaign's, or "" when it is this campaign's.
+std::string HeaderMismatch(const json& h, const sampler::CampaignConfig& c) {
+  // A field as JSON (null when absent): never a type error, whatever the file holds.
+  const auto field = [&](const char* key) { return h.is_object() && h.contains(key) ? h.at(key) : json(nullptr); };
+  if (!h.is_object() || field("journal") != "saa.campaign") return "not a saa campaign journal (its first line is not a saa.campaign header)";
+  if (field("version") != kJournalVersion) {
+    return "journal version " + field("version").dump() + "; this saa reads version " + std::to_string(kJournalVersion);
+  }
+  const json mine = json::parse(JournalHeader(c));
+  if (field("first") != mine["first"]) {
+    return "journal starts at encounter " + field("first").dump() + ", this campaign at " + mine["first"].dump();
+  }
+  if (field("block_size") != mine["block_size"]) {
+    return "journal has block_size " + field("block_size").dump() + ", this campaign " + mine["block_size"].dump();
+  }
+  if (field("campaign_hash") != mine["campaign_hash"]) {
+    return "journal of another campaign: campaign_hash " + field("campaign_hash").dump() + ", this campaign's is " +
+           mine["campaign_hash"].dump() + " (the config, seed, avoiders or distribution differ)";
+  }
+  if (h != mine) return "its header has fields this saa does not write: " + h.dump();
+  return "";
+}
+
+// Reads lines from `fd` one at a time, each at most `max` bytes.
+class LineReader {
+ public:
+  LineReader(int fd, const std::string& path, std::size_t max) : fd_(fd), path_(path), max_(max) {}
+  /// The next line (without '\n'); false at the end. `complete`: it ended with '\n'.
+  bool Next(std::string& line, bool& complete, std::int64_t& offset) {
+    line.clear();
+    offset = consumed_;
+    for (;;) {
+      const auto nl = std::find(buf_.begin() + static_cast<std::ptrdiff_t>(pos_), buf_.end(), '\n');
+      line.append(buf_.begin() + static_cast<std::ptrdiff_t>(pos_), nl);
+      const std::size_t took = static_cast<std::size_t>(nl - buf_.begin()) - pos_;
+      consumed_ += static_cast<std::int64_t>(took);
+      if (line.size() > max_) {
+        throw InputError(path_ + ": line " + std::to_string(lines_ + 1) + " is longer than the " + std::to_string(max_ >> 20) +
+                         " MiB limit for a journal line");
+      }
+      if (nl != buf_.end()) {
+        pos_ += took + 1;
+        ++consumed_;
+        ++lines_;
+        complete = true;
+        return true;
+      }
+      buf_.resize(1 << 20);
+      pos_ = 0;
+      ssize_t n;
+      do n = ::read(fd_, buf_.data(), buf_.size());
+      while (n < 0 && errno == EINTR);
+      if (n < 0) throw OutputError(path_ + ": read failed: " + std::strerror(errno));
+      buf_.resize(static_cast<std::size_t>(n));
+      if (n == 0) {
+        complete = false;
+        if (line.empty()) return false;
+        ++lines_;
+        return true;
+      }
+    }
+  }
+  std::uint64_t lines() const { return lines_; }
+
+ private:
+  int fd_;
+  const std::string& path_;
+  std::size_t max_;
+  std::string buf_;
+  std::size_t pos_ = 0;
+  std::int64_t consumed_ = 0;
+  std::uint64_t lines_ = 0;
+};
+
+}  // namespace
+
+std::string JournalHeader(const sampler::CampaignConfig& c) {
+  return nlohmann::ordered_json{{"journal", "saa.campaign"}, {"version", kJournalVersion}, {"campaign_hash", CampaignHash(c)},
+                                {"first", c.first}, {"block_size", c.block_size}}
+      .dump();
+}
+
+namespace {
+
+std::vector<EncounterRecord> BlockFromJson(const json& j, std::uint64_t block, const std::string& where,
+                                           const sampler::CampaignConfig& c) {
+  const auto size = static_cast<std::uint64_t>(c.block_size);
+  const std::size_t n = c.avoiders.size();
+  if (!j.is_object() || !j.contains("block") || !j.contains("records") || !j["records"].is_array()) {
+    throw InputError(where + ": not a journal block (an object with \"block\" and \"records\")");
+  }
+  if (j["block"] != block) throw InputError(where + ": expected block " + std::to_string(block) + ", found " + j["block"].dump());
+  const json& records = j["records"];
+  if (records.empty() || records.size() % n != 0 || records.size() / n > size) {
+    throw InputError(where + ": holds " + std::to_string(records.size()) + " records; a block holds " +
+                     std::to_string(n) + " (one per avoider) for each of at most " + std::to_string(size) + " encounters");
+  }
+  std::vector<EncounterRecord> out;
+  out.reserve(records.size());
+  const std::uint64_t k0 = c.first + block * size;
+  for (std::size_t t = 0; t < records.size(); ++t) {
+    const std::string at = where + ": /records/" + std::to_string(t);
+    EncounterRecord r;
+    try {
+      r = RecordFromJson(records[t], c.avoiders);
+    } catch (const std::exception& e) {
+      throw InputError(at + ": not an encounter record: " + e.what());
+    }
+    if (r.encounter != k0 + t / n || r.avoider != static_cast<int>(t % n)) {
+      throw InputError(at + ": encounter " + std::to_string(r.encounter) + " of " + c.avoiders[static_cast<std::size_t>(r.avoider)] +
+                       " where block " + std::to_string(block) + " has encounter " + std::to_string(k0 + t / n) + " of " +
+                       c.avoiders[t % n]);
+    }
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<EncounterRecord> ParseJournalBlock(std::string_view line, std::uint64_t block, const std::string& where,
+                                               const sampler::CampaignConfig& c) {
+  return BlockFromJson(engine::ParseJsonStrictly(line, where, engine::kJournalLineLimits), block, where, c);
+}
+
+JournalIndex ScanJournal(int fd, const std::string& path, const sampler::CampaignConfig& c, std::uint64_t n_blocks) {
+  JournalIndex index;
+  index.blocks.assign(n_blocks, {});
+  LineReader lines(fd, path, engine::kJournalLineLimits.max_bytes);
+  std::string line;
+  bool complete = false;
+  std::int64_t offset = 0;
+  if (!lines.Next(line, complete, offset)) {
+    index.warnings.push_back(path + ": the journal is empty: starting the campaign from the beginning");
+    return index;
+  }
+  if (!complete) {
+    index.warnings.push_back(path + ": the journal holds only a torn header (" + std::to_string(line.size()) +
+                             " bytes): starting the campaign from the beginning");
+    return index;
+  }
+  json header;
+  try {
+    header = engine::ParseJsonStrictly(line, path + ": line 1", engine::kJournalLineLimits);
+  } catch (const InputError&) {
+    throw InputError(path + ": not a saa campaign journal (its first line is not JSON)");
+  }
+  if (const std::string why = HeaderMismatch(header, c); !why.empty()) throw InputError(path + ": " + why);
+  index.header_ok = true;
+  index.good_bytes = static_cast<std::int64_t>(line.size()) + 1;
+  while (lines.Next(line, complete, offset)) {
+    const std::string where = path + ": line " + std::to_string(lines.lines());
+    if (!complete) {
+      index.warnings.push_back(where + ": dropped a torn last line (" + std::to_string(line.size()) +
+                               " bytes, cut by an interruption); its block runs again");
+      break;
+    }
+    // The block number first, to check the line against the right encounters.
+    json peek;
+    try {
+      peek = engine::ParseJsonStrictly(line, where, engine::kJournalLineLimits);
+    } catch (const InputError& e) {
+      throw InputError(std::string(e.what()) + " (only a last line may be torn; this journal is damaged)");
+    }
+    if (!peek.is_object() || !peek.contains("block") || !peek["block"].is_number_unsigned()) {
+      throw InputError(where + ": not a journal block (an object with an unsigned \"block\" and \"records\")");
+    }
+    const auto b = peek["block"].get<std::uint64_t>();
+    const std::uint64_t max_block = (std::numeric_limits<std::uint64_t>::max() - c.first) / static_cast<std::uint64_t>(c.block_size);
+    if (b > max_block) throw InputError(where + ": block " + std::to_string(b) + " lies beyond the last encounter index");
+    const std::vector<EncounterRecord> records = BlockFromJson(peek, b, where, c);
+    index.good_bytes = offset + static_cast<std::int64_t>(line.size()) + 1;
+    // A block outside this run's range, or journaled by a run of another length: kept in the
+    // file for a later run, not used now.
+    if (b >= n_blocks || records.size() != BlockCount(c, b) * c.avoiders.size()) continue;
+    if (index.blocks[b].offset < 0) index.blocks[b] = {offset, static_cast<std::int64_t>(line.size())};
+  }
+  return index;
+}
+
+Journal::Journal(const std::string& path, const sampler::CampaignConfig& c, std::uint64_t n_blocks, bool resume)
+    : path_(path), c_(c) {
+  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_APPEND | O_CLOEXEC, 0666);
+  if (fd_ < 0) throw OutputError(path + ": cannot open the journal: " + std::strerror(errno));
+  struct stat st {};
+  if (::fstat(fd_, &st) != 0) throw OutputError(path + ": cannot inspect the journal: " + std::strerror(errno));
+  if (!S_ISREG(st.st_mode)) {
+    ::close(fd_);
+    fd_ = -1;
+    throw InputError(path + ": a journal must be a regular file");
+  }
+  if (!resume && st.st_size > 0) {
+    ::close(fd_);
+    fd_ = -1;
+    throw InputError(path + ": a journal is already there (" + std::to_string(st.st_size) +
+                     " bytes): add --resume to continue it, or remove it to start over");
+  }
+  if (resume && st.st_size > 0) {
+    try {
+      index_ = ScanJournal(fd_, path, c, n_blocks);
+    } catch (...) {
+      ::close(fd_);
+      fd_ = -1;
+      throw;
+    }
+  } else {
+    index_.blocks.assign(n_blocks, {});
+    if (resume) index_.warnings.push_back(path + ": no journal yet: starting the campaign from the beginning");
+  }
+  // Drop a torn tail (or a torn header) before appending.
+  if (index_.good_bytes != st.st_size && ::ftruncate(fd_, index_.good_bytes) != 0) {
+    const int e = errno;
+    ::close(fd_);
+    fd_ = -1;
+    throw OutputError(path + ": cannot drop the journal's torn last line: " + std::strerror(e));
+  }
+  if (!index_.header_ok) AppendLine(JournalHeader(c));
+}
+
+Journal::~Journal() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+std::vector<EncounterRecord> Journal::Read(std::uint64_t block) const {
+  const JournalIndex::Line& l = index_.blocks[block];
+  std::string line(static_cast<std::size_t>(l.length), '\0');
+  std::size_t done = 0;
+  while (done < line.size()) {
+    const ssize_t n = ::pread(fd_, line.data() + done, line.size() - done, l.offset + static_cast<off_t>(done));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw OutputError(path_ + ": cannot read back block " + std::to_string(block) + ": " + std::strerror(n < 0 ? errno : EIO));
+    done += static_cast<std::size_t>(n);
+  }
+  return ParseJournalBlock(line, block, path_ + ": block " + std::to_string(block), c_);
+}
+
+void Journal::Append(std::uint64_t block, const std::vector<EncounterRecord>& records) {
+  nlohmann::ordered_json line = {{"block", block}, {"records", nlohmann::ordered_json::array()}};
+  for (const EncounterRecord& r : records) line["records"].push_back(RecordToJson(r, c_.avoiders));
+  AppendLine(line.dump());
+}
+
+void Journal::AppendLine(const std::string& line) {
+  const std::string text = line + "\n";
+  WriteAll(fd_, text, path_);  // one write(2) unless the disk is full: a kill tears at most this line
+  if (::fdatasync(fd_) != 0) throw OutputError(path_ + ": journal sync failed: " + std::strerror(errno));
+}
+
+}  // namespace saa::reports

@@ -1,0 +1,186 @@
+#include "reports/journal.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "engine/json_input.h"
+#include "testing/files.h"
+#include "testing/reports.h"
+
+namespace saa::reports {
+namespace {
+
+sampler::CampaignConfig Small(std::uint64_t encounters = 12) {
+  sampler::CampaignConfig c;
+  c.encounters = encounters;
+  c.avoiders = {"none", "field"};
+  c.block_size = 4;
+  c.distribution.duration_s = 6.0;
+  c.base.perception.mode = engine::PerceptionMode::kGroundTruth;
+  return c;
+}
+
+using saa::testing::Comparable;
+nlohmann::json Comparable(const sampler::CampaignConfig& c, const CampaignResult& r) {
+  return Comparable(nlohmann::json::parse(CampaignReportJson(c, r).dump()));
+}
+using saa::testing::Slurp;
+
+std::vector<std::string> Lines(const std::string& path) {
+  std::vector<std::string> out;
+  std::istringstream in(Slurp(path));
+  for (std::string line; std::getline(in, line);) out.push_back(line);
+  return out;
+}
+
+void WriteLines(const std::string& path, const std::vector<std::string>& lines, const std::string& tail = "") {
+  std::ofstream out(path, std::ios::trunc);
+  for (const std::string& l : lines) out << l << '\n';
+  out << tail;
+}
+
+// A journal of the first `blocks` blocks of `c`, made by a real (stopped) run.
+std::string MakeJournal(const sampler::CampaignConfig& c, const std::string& name, std::uint64_t blocks) {
+  const std::string path = ::testing::TempDir() + "/" + name;
+  std::remove(path.c_str());
+  RunOptions o;
+  o.journal = path;
+  o.stop_after = blocks * static_cast<std::uint64_t>(c.block_size);
+  RunCampaign(c, o);
+  return path;
+}
+
+std::string ErrorResuming(const sampler::CampaignConfig& c, const std::string& path) {
+  RunOptions o;
+  o.journal = path;
+  o.resume = true;
+  try {
+    RunCampaign(c, o);
+  } catch (const engine::InputError& e) {
+    return e.what();
+  }
+  return "resumed";
+}
+
+TEST(Journal, ATornLastLineIsDroppedWithAWarningAndTheResultIsExact) {
+  const sampler::CampaignConfig c = Small();
+  const CampaignResult whole = RunCampaign(c, {});
+  const std::string path = MakeJournal(c, "torn.journal", 2);
+  std::vector<std::string> lines = Lines(path);
+  ASSERT_EQ(lines.size(), 3u);
+  // The kill cut the last block's line: half of it, no newline.
+  const std::string torn = lines[2].substr(0, lines[2].size() / 2);
+  lines.pop_back();
+  WriteLines(path, lines, torn);
+  RunOptions o;
+  o.journal = path;
+  o.resume = true;
+  std::vector<std::string> warnings;
+  o.warn = [&](const std::string& w) { warnings.push_back(w); };
+  const CampaignResult resumed = RunCampaign(c, o);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_EQ(warnings[0], path + ": line 3: dropped a torn last line (" + std::to_string(torn.size()) +
+                             " bytes, cut by an interruption); its block runs again");
+  EXPECT_EQ(resumed.resumed_encounters, 4u);
+  EXPECT_EQ(Comparable(c, resumed), Comparable(c, whole));
+  const std::vector<std::string> after = Lines(path);
+  ASSERT_EQ(after.size(), 4u) << "header and three whole blocks";
+  for (const std::string& l : after) EXPECT_FALSE(nlohmann::json::parse(l, nullptr, false).is_discarded()) << l;
+}
+
+TEST(Journal, DamageBeforeTheLastLineIsAnErrorAndTheJournalIsKept) {
+  const sampler::CampaignConfig c = Small();
+  const std::string path = MakeJournal(c, "damaged.journal", 2);
+  std::vector<std::string> lines = Lines(path);
+  lines[1] = "garbage";
+  WriteLines(path, lines);
+  const std::string before = Slurp(path);
+  const std::string e = ErrorResuming(c, path);
+  EXPECT_EQ(e.rfind(path + ": line 2: invalid JSON", 0), 0u) << e;
+  EXPECT_NE(e.find("only a last line may be torn"), std::string::npos) << e;
+  EXPECT_EQ(Slurp(path), before) << "a refused journal must not be touched";
+
+  // A record of the wrong encounter in an otherwise well-formed line.
+  lines = Lines(MakeJournal(c, "damaged.journal", 2));
+  nlohmann::json block = nlohmann::json::parse(lines[2]);
+  block["records"][2]["encounter"] = 7;
+  lines[2] = block.dump();
+  WriteLines(path, lines);
+  EXPECT_EQ(ErrorResuming(c, path),
+            path + ": line 3: /records/2: encounter 7 of none where block 1 has encounter 5 of none");
+}
+
+TEST(Journal, AForeignFileOrAnotherCampaignsJournalIsRefusedWithTheReason) {
+  const sampler::CampaignConfig c = Small();
+  const std::string path = ::testing::TempDir() + "/foreign.journal";
+  WriteLines(path, {"this is not json", "{}"});
+  EXPECT_EQ(ErrorResuming(c, path), path + ": not a saa campaign journal (its first line is not JSON)");
+  WriteLines(path, {R"({"report": 1})"});
+  EXPECT_EQ(ErrorResuming(c, path), path + ": not a saa campaign journal (its first line is not a saa.campaign header)");
+  MakeJournal(c, "foreign.journal", 1);
+  sampler::CampaignConfig other = c;
+  other.seed = 99;
+  EXPECT_NE(ErrorResuming(other, path).find("journal of another campaign: campaign_hash"), std::string::npos);
+  other = c;
+  other.first = 4;
+  EXPECT_EQ(ErrorResuming(other, path), path + ": journal starts at encounter 0, this campaign at 4");
+}
+
+TEST(Journal, AnExistingJournalIsNeverOverwrittenWithoutResume) {
+  const sampler::CampaignConfig c = Small();
+  const std::string path = MakeJournal(c, "kept.journal", 1);
+  const std::string before = Slurp(path);
+  RunOptions o;
+  o.journal = path;
+  try {
+    RunCampaign(c, o);
+    FAIL() << "overwrote a journal";
+  } catch (const engine::InputError& e) {
+    EXPECT_EQ(std::string(e.what()), path + ": a journal is already there (" + std::to_string(before.size()) +
+                                         " bytes): add --resume to continue it, or remove it to start over");
+  }
+  EXPECT_EQ(Slurp(path), before);
+}
+
+TEST(Journal, ResumingWithAnotherCountKeepsBlocksBeyondTheRangeAndRerunsShortOnes) {
+  // 12 encounters in blocks of 4; resume as 6 encounters (block 1 is then 2 long), then as 12.
+  const sampler::CampaignConfig c = Small(12);
+  const CampaignResult whole = RunCampaign(c, {});
+  const std::string path = MakeJournal(c, "count.journal", 3);
+  sampler::CampaignConfig shorter = c;
+  shorter.encounters = 6;
+  RunOptions o;
+  o.journal = path;
+  o.resume = true;
+  const CampaignResult six = RunCampaign(shorter, o);
+  EXPECT_EQ(six.encounters_done, 6u);
+  EXPECT_EQ(six.resumed_encounters, 4u) << "block 0 from the journal; block 1 is shorter now and runs again";
+  EXPECT_EQ(Comparable(shorter, six), Comparable(shorter, RunCampaign(shorter, {})));
+  const CampaignResult twelve = RunCampaign(c, o);
+  EXPECT_EQ(twelve.resumed_encounters, 12u) << "every full block was kept, though the shorter run did not use them";
+  EXPECT_EQ(Comparable(c, twelve), Comparable(c, whole));
+}
+
+TEST(Journal, ResumingWithoutAJournalStartsAfreshWithAWarning) {
+  const sampler::CampaignConfig c = Small(4);
+  const std::string path = ::testing::TempDir() + "/absent.journal";
+  std::remove(path.c_str());
+  RunOptions o;
+  o.journal = path;
+  o.resume = true;
+  std::vector<std::string> warnings;
+  o.warn = [&](const std::string& w) { warnings.push_back(w); };
+  EXPECT_EQ(RunCampaign(c, o).encounters_done, 4u);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_EQ(warnings[0], path + ": no journal yet: starting the campaign from the beginning");
+  EXPECT_EQ(Lines(path).size(), 2u);
+}
+
+}  // namespace
+}  // namespace saa::reports
