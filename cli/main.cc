@@ -13,6 +13,7 @@
 #include <cstdarg>
 #include <csignal>
 #include <cstdio>
+#include <filesystem>
 #include <sstream>
 #include <string>
 
@@ -123,8 +124,29 @@ saa::engine::Config Load(const std::string& path, const Overrides& o) {
   return c;
 }
 
+// Two outputs naming one file would overwrite each other (a report renamed over its journal
+// loses the journal): refused before any work.
+void CheckDistinctOutputs(const std::vector<std::pair<std::string, std::string>>& outputs) {
+  namespace fs = std::filesystem;
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    for (std::size_t j = i + 1; j < outputs.size(); ++j) {
+      if (outputs[i].second.empty() || outputs[j].second.empty()) continue;
+      std::error_code e1, e2;
+      // A device or FIFO may take several outputs (e.g. /dev/null): nothing is renamed over it.
+      const fs::file_status st = fs::status(outputs[i].second, e1);
+      if (!e1 && fs::exists(st) && !fs::is_regular_file(st)) continue;
+      const fs::path p1 = fs::weakly_canonical(outputs[i].second, e1), p2 = fs::weakly_canonical(outputs[j].second, e2);
+      if (!e1 && !e2 && p1 == p2) {
+        throw saa::engine::InputError(outputs[i].first + " and " + outputs[j].first + " name the same file, " + outputs[i].second +
+                                      ": give each its own");
+      }
+    }
+  }
+}
+
 int Replay(const std::string& config_path, const Overrides& overrides, const std::string& trace_path,
            const std::string& json_path) {
+  CheckDistinctOutputs({{"--trace", trace_path}, {"--json", json_path}});
   const saa::engine::Config config = Load(config_path, overrides);
   // Outputs are opened before the flight: an unwritable destination fails first.
   std::unique_ptr<saa::reports::OutputFile> trace_file, json_file;
@@ -196,6 +218,7 @@ saa::sampler::CampaignConfig LoadCampaign(const CampaignArgs& a) {
 }
 
 int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
+  CheckDistinctOutputs({{"--out", a.out}, {"--records", a.records}, {"--journal", a.journal}});
   const saa::sampler::CampaignConfig c = LoadCampaign(a);
   saa::reports::OutputFile report(a.out);  // before any work: an unwritable report fails now
   saa::reports::RunOptions options;
@@ -367,7 +390,7 @@ int main(int argc, char** argv) {
                                                "Campaign seed");
   campaign->add_option("--avoiders", ca.avoiders, "Comma-separated avoiders (" + avoider_names + ")");
   campaign->add_option("--perception", ca.perception, "lidar or ground_truth")->check(CLI::IsMember({"lidar", "ground_truth"}));
-  campaign->add_option("--threads", ca.threads, "Worker threads (default: all cores)")->check(CLI::PositiveNumber);
+  campaign->add_option("--threads", ca.threads, "Worker threads (default: all cores)")->check(CLI::Range(1, 1024));
   campaign->add_option("--out", ca.out, "Report file (JSON, written atomically)");
   campaign->add_option("--records", ca.records, "Per-encounter records (JSON lines)");
   campaign->add_option("--journal", ca.journal, "Append finished blocks here, for --resume");

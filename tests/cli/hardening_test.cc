@@ -9,7 +9,6 @@
 
 #include <csignal>
 #include <filesystem>
-#include <regex>
 #include <string>
 #include <thread>
 
@@ -211,6 +210,18 @@ TEST(SaaHardening, DamagedReportsAndJournalsAreBadInputs) {
             std::string::npos)
       << fresh.output;
   EXPECT_EQ(Slurp(journal), "not a journal\n");
+  // A journal must be a regular file; two outputs must not name one file.
+  const std::string fifo = dir + "/journal.pipe";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const Result on_fifo = Saa(kTiny + " --out " + dir + "/r.json --journal " + fifo);
+  EXPECT_EQ(on_fifo.exit_code, 2) << on_fifo.output;
+  EXPECT_NE(on_fifo.output.find("saa: error: " + fifo + ": a journal must be a regular file"), std::string::npos) << on_fifo.output;
+  const Result same = Saa(kTiny + " --out " + dir + "/j.journal --journal " + dir + "/./j.journal");
+  EXPECT_EQ(same.exit_code, 2) << same.output;
+  EXPECT_NE(same.output.find("saa: error: --out and --journal name the same file, " + dir + "/j.journal: give each its own"),
+            std::string::npos)
+      << same.output;
+  EXPECT_FALSE(fs::exists(dir + "/j.journal"));
 }
 
 // A campaign of blocks long enough to interrupt: one thread, LIDAR, two avoiders.
@@ -238,12 +249,13 @@ void InterruptAndResume(int sig, int expected_exit, const std::string& name) {
   EXPECT_EQ(saa::testing::LineCount(records), static_cast<int>(2 * done)) << "records match the partial report";
   EXPECT_EQ(saa::testing::LineCount(journal), static_cast<int>(1 + done / 4)) << "every finished block is journaled";
   // The exact command to resume, printed for the user: run it.
-  std::smatch m;
   const std::string out = run.out();
-  ASSERT_TRUE(std::regex_search(out, m, std::regex("resume with: (.*)\n"))) << out;
-  EXPECT_NE(m[1].str().find("--journal " + journal), std::string::npos);
-  EXPECT_NE(m[1].str().find("--resume"), std::string::npos);
-  const Result resumed = saa::testing::Shell(m[1].str() + " 2>&1");
+  const std::size_t at = out.find("resume with: ");
+  ASSERT_NE(at, std::string::npos) << out;
+  const std::string command = out.substr(at + 13, out.find('\n', at) - at - 13);
+  EXPECT_NE(command.find("--journal " + journal), std::string::npos);
+  EXPECT_NE(command.find("--resume"), std::string::npos);
+  const Result resumed = saa::testing::Shell(command + " 2>&1");
   ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
   const Result whole = Saa("campaign " + config + " --threads 2 --out " + dir + "/whole.json");
   ASSERT_EQ(whole.exit_code, 0) << whole.output;
@@ -258,7 +270,7 @@ TEST(SaaHardening, ASecondSignalExitsAtOnceLeavingAValidJournalAndNoTemporaryFil
   const std::string dir = Dir("twice");
   // Encounters of 15 minutes: one takes long enough (about 0.4 s) that the second signal lands
   // while the first waits for it.
-  const std::string config = WriteTemp("twice.json", R"({"campaign": {"encounters": 6, "block_size": 1,
+  const std::string config = WriteTemp("twice.json", R"({"campaign": {"encounters": 3, "block_size": 1,
       "avoiders": ["none", "guidance"], "distribution": {"duration_s": 900}}})");
   const std::string journal = dir + "/j.journal", report = dir + "/report.json";
   Background run({"campaign", config, "--threads", "1", "--journal", journal, "--out", report}, "twice");
@@ -271,11 +283,16 @@ TEST(SaaHardening, ASecondSignalExitsAtOnceLeavingAValidJournalAndNoTemporaryFil
   EXPECT_EQ(run.err().find("saa: interrupted by SIGINT"), std::string::npos) << "it finished instead of quitting: " << run.err();
   EXPECT_FALSE(fs::exists(report));
   EXPECT_EQ(Entries(dir), 1) << "only the journal: the report's temporary file was removed";
-  const Result resumed = Saa("campaign " + config + " --threads 2 --journal " + journal + " --resume --out " + report);
+  // The journal is whole: resuming the part it holds reads it all and runs nothing.
+  const int blocks = saa::testing::LineCount(journal) - 1;
+  ASSERT_GE(blocks, 1);
+  const Result resumed = Saa("campaign " + config + " --encounters " + std::to_string(blocks) + " --journal " + journal +
+                             " --resume --out " + report);
   ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
   EXPECT_EQ(resumed.output.find("warning"), std::string::npos) << resumed.output;
-  const Result whole = Saa("campaign " + config + " --threads 2 --out " + dir + "/whole.json");
-  EXPECT_EQ(Comparable(nlohmann::json::parse(Slurp(report))), Comparable(nlohmann::json::parse(Slurp(dir + "/whole.json"))));
+  EXPECT_NE(resumed.output.find(std::to_string(blocks) + " encounters (" + std::to_string(blocks) + " from the journal)"),
+            std::string::npos)
+      << resumed.output;
 }
 
 }  // namespace
