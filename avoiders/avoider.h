@@ -5,6 +5,7 @@
 #include <memory>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -30,6 +31,16 @@ void ValidateAvoiderConfig(const engine::Config& config, const std::string& file
 /// where absent). An unknown name throws ConfigError listing the valid ones.
 std::unique_ptr<Avoider> MakeAvoider(std::string_view name, const engine::Config& config,
                                      const std::string& file = "config");
+
+/// Each avoider's name and one-line summary, in registry order.
+std::vector<std::pair<std::string, std::string>> AvoiderSummaries();
+
+/// Reads every avoider's section with defaults under the thread's engine::config_internal::
+/// KeyRecorder (if any), so that the config reference documents them.
+void DocumentAvoiders();
+
+/// The solver libraries the avoiders were built with, one per line ("  NLopt 2.7.1\n  Ipopt …").
+std::string SolverVersions();
 
 /// The complete default settings of every avoider that has any: {"guidance": {...}, ...}.
 nlohmann::ordered_json AvoiderDefaults();

@@ -10,11 +10,11 @@ using engine::config_internal::Gt;
 
 FieldConfig FieldFromJson(engine::config_internal::ObjectReader r) {
   FieldConfig c;
-  r.Number("gain", c.gain, Ge(0.0));
-  r.Number("influence_m", c.influence_m, Gt(0.0));
-  r.Number("closing_gain", c.closing_gain, Ge(0.0));
-  r.Number("min_separation_m", c.min_separation_m, Gt(0.0));
-  r.Number("tangential_ratio", c.tangential_ratio, Ge(0.0));
+  r.Number("gain", c.gain, Ge(0.0), "Khatib's repulsive gain η, on each track's periphery distance");
+  r.Number("influence_m", c.influence_m, Gt(0.0), "influence distance ρ₀: farther objects do not push");
+  r.Number("closing_gain", c.closing_gain, Ge(0.0), "extra push k_c · max(0, −Ṙ) / R_d from objects that close");
+  r.Number("min_separation_m", c.min_separation_m, Gt(0.0), "floor on the distance, so the field stays finite inside Ω");
+  r.Number("tangential_ratio", c.tangential_ratio, Ge(0.0), "sideways share of each push, widening the miss on the side the UAV passes");
   r.Finish();
   return c;
 }

@@ -24,17 +24,17 @@ constexpr double kInfinity = 2e19;  // beyond Ipopt's nlp_{lower,upper}_bound_in
 
 MpcConfig MpcFromJson(engine::config_internal::ObjectReader r) {
   MpcConfig c;
-  r.Integer("horizon_steps", c.horizon_steps, Between(1, 200));
-  r.Number("step_s", c.step_s, Gt(0.0));
-  r.Number("response_time_s", c.response_time_s, Gt(0.0));
-  r.Number("max_accel_mps2", c.max_accel_mps2, Ge(0.0));
-  r.Number("margin_m", c.margin_m, Ge(0.0));
-  r.Number("smoothness_weight", c.smoothness_weight, Ge(0.0));
-  r.Integer("max_iterations", c.max_iterations, Between(1, 10000));
-  r.Number("tolerance", c.tolerance, Gt(0.0));
-  r.Bool("warm_start", c.warm_start);
-  r.Enum("hessian", c.hessian, {{"exact", MpcConfig::Hessian::kExact}, {"limited_memory", MpcConfig::Hessian::kLimitedMemory}});
-  r.Integer("fallback_headings", c.fallback_headings, Between(1, 3600));
+  r.Integer("horizon_steps", c.horizon_steps, Between(1, 200), "N: steps in the horizon");
+  r.Number("step_s", c.step_s, Gt(0.0), "h: length of one step (horizon N h)");
+  r.Number("response_time_s", c.response_time_s, Gt(0.0), "τ_v of the predicted velocity response v̇ = (u − v)/τ_v");
+  r.Number("max_accel_mps2", c.max_accel_mps2, Ge(0.0), "‖v_{k+1} − v_k‖ ≤ a_max h (the tilt limit g tan 25°); 0 disables");
+  r.Number("margin_m", c.margin_m, Ge(0.0), "required separation from threat i: γ4 + λ_i + margin");
+  r.Number("smoothness_weight", c.smoothness_weight, Ge(0.0), "w_s on ‖u_k − u_{k−1}‖², against 1 on ‖u_k − v_pilot‖²");
+  r.Integer("max_iterations", c.max_iterations, Between(1, 10000), "Ipopt's max_iter: the effort bound per solve");
+  r.Number("tolerance", c.tolerance, Gt(0.0), "Ipopt's tol");
+  r.Bool("warm_start", c.warm_start, "start from the previous primal-dual solution shifted by the time elapsed");
+  r.Enum("hessian", c.hessian, {{"exact", MpcConfig::Hessian::kExact}, {"limited_memory", MpcConfig::Hessian::kLimitedMemory}}, "\"exact\" Hessian or \"limited_memory\" (Ipopt's L-BFGS)");
+  r.Integer("fallback_headings", c.fallback_headings, Between(1, 3600), "fallback candidates: hover, and r_max at this many headings");
   r.Finish();
   return c;
 }

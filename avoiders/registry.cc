@@ -1,5 +1,8 @@
 #include <functional>
 
+#include <IpoptConfig.h>
+#include <nlopt.h>
+
 #include "avoiders/avoider.h"
 #include "avoiders/field.h"
 #include "avoiders/guidance.h"
@@ -18,22 +21,23 @@ using engine::config_internal::ObjectReader;
 // builds from its own section of the config: /avoider/<name>.
 struct Entry {
   std::string_view name;
+  std::string_view summary;  // one line, for the config reference
   std::function<std::unique_ptr<Avoider>(ObjectReader)> make;
   std::function<nlohmann::ordered_json()> defaults;  // empty: no settings
 };
 
 const std::vector<Entry>& Registry() {
   static const std::vector<Entry> kRegistry = {
-      {"none", [](ObjectReader r) { r.Finish(); return std::make_unique<NoneAvoider>(); }, nullptr},
-      {"guidance", [](ObjectReader r) { return std::make_unique<GuidanceAvoider>(GuidanceFromJson(r)); },
+      {"none", "the pilot alone: the stack raises alarms, but the pilot's command keeps flowing", [](ObjectReader r) { r.Finish(); return std::make_unique<NoneAvoider>(); }, nullptr},
+      {"guidance", "the paper's guidance law (Eq. 26–27), solved globally with NLopt", [](ObjectReader r) { return std::make_unique<GuidanceAvoider>(GuidanceFromJson(r)); },
        [] { return GuidanceToJson(GuidanceConfig{}); }},
-      {"mpc", [](ObjectReader r) { return std::make_unique<MpcAvoider>(MpcFromJson(r)); }, [] { return MpcToJson(MpcConfig{}); }},
-      {"field", [](ObjectReader r) { return std::make_unique<FieldAvoider>(FieldFromJson(r)); },
+      {"mpc", "model-predictive control on Ipopt: deviation from the pilot plus smoothness, separation constraints", [](ObjectReader r) { return std::make_unique<MpcAvoider>(MpcFromJson(r)); }, [] { return MpcToJson(MpcConfig{}); }},
+      {"field", "a Khatib-style repulsive potential field with a closing-speed term", [](ObjectReader r) { return std::make_unique<FieldAvoider>(FieldFromJson(r)); },
        [] { return FieldToJson(FieldConfig{}); }},
-      {"velocity_limit",
+      {"velocity_limit", "autopilot-style velocity limiting from raw LIDAR returns (PX4, ArduPilot)",
        [](ObjectReader r) { return std::make_unique<VelocityLimitAvoider>(VelocityLimitFromJson(r)); },
        [] { return VelocityLimitToJson(VelocityLimitConfig{}); }},
-      {"vo", [](ObjectReader r) { return std::make_unique<VoAvoider>(VoFromJson(r)); }, [] { return VoToJson(VoConfig{}); }},
+      {"vo", "velocity obstacles: ORCA half-planes and a 2-D linear program", [](ObjectReader r) { return std::make_unique<VoAvoider>(VoFromJson(r)); }, [] { return VoToJson(VoConfig{}); }},
   };
   return kRegistry;
 }
@@ -90,6 +94,29 @@ std::unique_ptr<Avoider> MakeAvoider(std::string_view name, const engine::Config
     throw engine::ConfigError(file + ": /avoider/name = \"" + std::string(name) + "\": unknown avoider; valid: " + ValidNames());
   }
   return e->make(SectionReader(config, name, file));
+}
+
+void DocumentAvoiders() {
+  if (!engine::config_internal::KeyRecorder::Current()) return;
+  static const nlohmann::json kEmpty = nlohmann::json::object();
+  ObjectReader avoider(kEmpty, "defaults", "/avoider");
+  for (const Entry& e : Registry()) {
+    avoider.Document(e.name, "object", nlohmann::json(nlohmann::json::value_t::discarded), e.summary);
+    e.make(ObjectReader(kEmpty, "defaults", "/avoider/" + std::string(e.name)));
+  }
+}
+
+std::vector<std::pair<std::string, std::string>> AvoiderSummaries() {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const Entry& e : Registry()) out.emplace_back(e.name, e.summary);
+  return out;
+}
+
+std::string SolverVersions() {
+  int major = 0, minor = 0, bugfix = 0;
+  nlopt_version(&major, &minor, &bugfix);
+  return "  NLopt " + std::to_string(major) + "." + std::to_string(minor) + "." + std::to_string(bugfix) + " (" +
+         "runtime)\n  Ipopt " IPOPT_VERSION " (headers)\n";
 }
 
 nlohmann::ordered_json AvoiderDefaults() {

@@ -99,9 +99,9 @@ void LeastViolation(std::span<const Line> lines, std::size_t begin, double radiu
 
 VoConfig VoFromJson(engine::config_internal::ObjectReader r) {
   VoConfig c;
-  r.Number("time_horizon_s", c.time_horizon_s, Gt(0.0));
-  r.Number("margin_m", c.margin_m, Ge(0.0));
-  r.Number("recovery_time_s", c.recovery_time_s, Gt(0.0));
+  r.Number("time_horizon_s", c.time_horizon_s, Gt(0.0), "τ: velocities that collide within τ are excluded");
+  r.Number("margin_m", c.margin_m, Ge(0.0), "added to γ4 + λ_i");
+  r.Number("recovery_time_s", c.recovery_time_s, Gt(0.0), "already inside γ4 + λ_i + margin: the half-plane asks to leave within this time");
   r.Finish();
   return c;
 }

@@ -26,8 +26,10 @@
 #include "reports/output_file.h"
 #include "reports/report_reader.h"
 #include "reports/campaign.h"
+#include "reports/config_doc.h"
 #include "reports/replay.h"
 #include "reports/statistics.h"
+#include "reports/versions.h"
 #include "sampler/sampler.h"
 
 namespace {
@@ -358,7 +360,9 @@ int main(int argc, char** argv) {
   CLI::App app{"saa " + saa::reports::ToolVersion() +
                ": how safe is a sense-and-avoid system? Simulates a piloted quadrotor's encounters."};
   app.require_subcommand(1);
-  app.set_version_flag("--version", saa::reports::ToolVersion());
+  std::string version = saa::reports::VersionText();
+  version.pop_back();  // CLI11 adds the newline
+  app.set_version_flag("--version", version);
 
   std::string config_path, trace_path, json_path;
   CLI::App* replay = app.add_subcommand("replay", "Simulate one scenario and summarise it");
@@ -378,6 +382,10 @@ int main(int argc, char** argv) {
   validate->add_option("FILE", validate_path, "Config to check")->required();
 
   CLI::App* defaults = app.add_subcommand("defaults", "Print the complete default config as JSON");
+  bool defaults_markdown = false, defaults_schema = false;
+  defaults->add_flag("--markdown", defaults_markdown, "Print the config reference (docs/config.md) instead");
+  defaults->add_flag("--schema", defaults_schema, "Print the config's JSON Schema (docs/schemas/config.schema.json) instead")
+      ->excludes("--markdown");
 
   CampaignArgs ca;
   CLI::App* campaign = app.add_subcommand("campaign", "Fly every avoider through many sampled encounters; report");
@@ -467,6 +475,14 @@ int main(int argc, char** argv) {
     }
     if (*gate) return Gate(gate_path, gate_avoider, gate_max, gate_confidence);
     if (*compare) return Compare(cmp_base, cmp_new, cmp_avoider, cmp_base_avoider, cmp_alpha, cmp_better);
+    if (*defaults && defaults_markdown) {
+      Out(saa::reports::ConfigReferenceMarkdown());
+      return 0;
+    }
+    if (*defaults && defaults_schema) {
+      Out(saa::reports::ConfigSchema().dump(2) + "\n");
+      return 0;
+    }
     if (*defaults) {
       nlohmann::ordered_json j = saa::engine::ConfigToJson(saa::engine::Config{});
       const nlohmann::ordered_json sections = saa::avoiders::AvoiderDefaults();  // outlives the loop

@@ -60,6 +60,42 @@ void FailAt(const std::string& file, const std::string& pointer, const nlohmann:
   throw ConfigError(where + ": " + rule);
 }
 
+namespace {
+thread_local KeyRecorder* g_recorder = nullptr;
+
+// Array indices become "*": the reference documents an element, not element 0.
+std::string Generic(const std::string& pointer) {
+  std::string out;
+  std::size_t i = 0;
+  while (i < pointer.size()) {
+    const std::size_t next = pointer.find('/', i + 1);
+    const std::string part = pointer.substr(i + 1, next == std::string::npos ? std::string::npos : next - i - 1);
+    const bool index = !part.empty() && part.find_first_not_of("0123456789") == std::string::npos;
+    out += "/" + (index ? std::string("*") : part);
+    i = next == std::string::npos ? pointer.size() : next;
+  }
+  return out;
+}
+}  // namespace
+
+KeyRecorder::KeyRecorder() : previous_(g_recorder) { g_recorder = this; }
+KeyRecorder::~KeyRecorder() { g_recorder = previous_; }
+KeyRecorder* KeyRecorder::Current() { return g_recorder; }
+
+void KeyRecorder::Add(KeyInfo info) {
+  for (const KeyInfo& k : keys_) {
+    if (k.pointer == info.pointer) return;
+  }
+  keys_.push_back(std::move(info));
+}
+
+void ObjectReader::Document(std::string_view key, std::string type, nlohmann::json default_value, std::string_view doc,
+                            Rule rule, std::string items, std::vector<std::string> choices) const {
+  if (!g_recorder) return;
+  g_recorder->Add({Generic(Pointer(key)), std::move(type), std::move(default_value), rule, std::move(choices),
+                   std::string(doc), std::move(items)});
+}
+
 ObjectReader::ObjectReader(const nlohmann::json& j, const std::string& file, std::string pointer)
     : j_(j), file_(file), pointer_(std::move(pointer)) {
   if (!j_.is_object()) FailAt(file_, pointer_, j_, "must be an object");
@@ -77,7 +113,8 @@ void ObjectReader::Fail(std::string_view key, const nlohmann::json& value, const
   FailAt(file_, Pointer(key), it != j_.end() ? *it : value, rule);
 }
 
-void ObjectReader::Number(std::string_view key, double& v, Rule rule) {
+void ObjectReader::Number(std::string_view key, double& v, Rule rule, std::string_view doc) {
+  Document(key, "number", v, doc, rule);
   const nlohmann::json* x = Find(key);
   if (!x) return;
   if (!x->is_number()) Fail(key, *x, "must be a number");
@@ -86,14 +123,16 @@ void ObjectReader::Number(std::string_view key, double& v, Rule rule) {
   v = d;
 }
 
-void ObjectReader::Bool(std::string_view key, bool& v) {
+void ObjectReader::Bool(std::string_view key, bool& v, std::string_view doc) {
+  Document(key, "boolean", v, doc);
   const nlohmann::json* x = Find(key);
   if (!x) return;
   if (!x->is_boolean()) Fail(key, *x, "must be true or false");
   v = x->get<bool>();
 }
 
-void ObjectReader::Integer(std::string_view key, int& v, Rule rule) {
+void ObjectReader::Integer(std::string_view key, int& v, Rule rule, std::string_view doc) {
+  Document(key, "integer", v, doc, rule);
   const nlohmann::json* x = Find(key);
   if (!x) return;
   if (!x->is_number_integer()) Fail(key, *x, "must be an integer");
@@ -104,14 +143,17 @@ void ObjectReader::Integer(std::string_view key, int& v, Rule rule) {
   v = static_cast<int>(d);
 }
 
-void ObjectReader::Unsigned(std::string_view key, std::uint64_t& v) {
+void ObjectReader::Unsigned(std::string_view key, std::uint64_t& v, std::string_view doc, Rule rule) {
+  Document(key, "unsigned", v, doc, rule);
   const nlohmann::json* x = Find(key);
   if (!x) return;
   if (!x->is_number_unsigned()) Fail(key, *x, "must be an integer >= 0");
+  if (!rule.Holds(x->get<double>())) Fail(key, *x, rule.Describe());
   v = x->get<std::uint64_t>();
 }
 
-void ObjectReader::OptionalNumber(std::string_view key, std::optional<double>& v, Rule rule) {
+void ObjectReader::OptionalNumber(std::string_view key, std::optional<double>& v, Rule rule, std::string_view doc) {
+  Document(key, "number_or_null", v ? nlohmann::json(*v) : nlohmann::json(nullptr), doc, rule);
   const nlohmann::json* x = Find(key);
   if (!x) return;
   if (x->is_null()) {
@@ -124,7 +166,8 @@ void ObjectReader::OptionalNumber(std::string_view key, std::optional<double>& v
   v = d;
 }
 
-void ObjectReader::Vec2(std::string_view key, Eigen::Vector2d& v) {
+void ObjectReader::Vec2(std::string_view key, Eigen::Vector2d& v, std::string_view doc) {
+  Document(key, "vec2", nlohmann::json::array({v.x(), v.y()}), doc);
   const nlohmann::json* x = Find(key);
   if (!x) return;
   if (!x->is_array() || x->size() != 2 || !(*x)[0].is_number() || !(*x)[1].is_number()) {
@@ -135,7 +178,8 @@ void ObjectReader::Vec2(std::string_view key, Eigen::Vector2d& v) {
   v = d;
 }
 
-ObjectReader ObjectReader::Child(std::string_view key) {
+ObjectReader ObjectReader::Child(std::string_view key, std::string_view doc) {
+  Document(key, "object", nlohmann::json(nlohmann::json::value_t::discarded), doc);
   const nlohmann::json* x = Find(key);
   return ObjectReader(x ? *x : EmptyObject(), file_, Pointer(key));
 }

@@ -37,26 +37,61 @@ inline Rule OpenBetween(double lo, double hi) { return {lo, hi, true, true}; }
 
 std::string JoinPointer(const std::string& pointer, std::string_view key);
 
+/// One key as its reader declares it: the source of the generated config reference
+/// (docs/config.md) and schema (docs/schemas/config.schema.json).
+struct KeyInfo {
+  std::string pointer;  ///< "/sim/dt_s"; array elements as "/scenario/objects/*/radius_m"
+  std::string type;     ///< number, integer, unsigned, boolean, string, enum, vec2, range, array, object, number_or_null
+  nlohmann::json default_value;
+  Rule rule;                         ///< numbers, integers and both ends of a range
+  std::vector<std::string> choices;  ///< enums
+  std::string doc;                   ///< one line: what the key means
+  std::string items;                 ///< arrays: "object" (elements documented as /KEY/*/...), "string", "unsigned"
+};
+
+/// While one is alive on a thread, every ObjectReader on that thread records each key it
+/// reads, with the value it holds before reading (the default). Nests.
+class KeyRecorder {
+ public:
+  KeyRecorder();
+  ~KeyRecorder();
+  KeyRecorder(const KeyRecorder&) = delete;
+  KeyRecorder& operator=(const KeyRecorder&) = delete;
+  const std::vector<KeyInfo>& keys() const { return keys_; }
+  /// Records `info` (a pointer seen before keeps its first record).
+  void Add(KeyInfo info);
+  static KeyRecorder* Current();
+
+ private:
+  std::vector<KeyInfo> keys_;
+  KeyRecorder* previous_;
+};
+
 class ObjectReader {
  public:
   /// `j` must be an object, else ConfigError at `pointer`.
   ObjectReader(const nlohmann::json& j, const std::string& file, std::string pointer);
 
-  void Number(std::string_view key, double& v, Rule rule = Any());
-  void Bool(std::string_view key, bool& v);
+  // Each reads `key` into `v` when the file has it; `doc` is the key's one-line meaning.
+  void Number(std::string_view key, double& v, Rule rule, std::string_view doc);
+  void Bool(std::string_view key, bool& v, std::string_view doc);
   /// An integer (a JSON number without fraction) that satisfies `rule`.
-  void Integer(std::string_view key, int& v, Rule rule = Any());
+  void Integer(std::string_view key, int& v, Rule rule, std::string_view doc);
   /// A non-negative integer up to 2^64 − 1 (seeds, indices).
-  void Unsigned(std::string_view key, std::uint64_t& v);
-  void OptionalNumber(std::string_view key, std::optional<double>& v, Rule rule = Any());
-  void Vec2(std::string_view key, Eigen::Vector2d& v);
+  void Unsigned(std::string_view key, std::uint64_t& v, std::string_view doc, Rule rule = Any());
+  void OptionalNumber(std::string_view key, std::optional<double>& v, Rule rule, std::string_view doc);
+  void Vec2(std::string_view key, Eigen::Vector2d& v, std::string_view doc);
   /// A string naming one of `names`; an unknown name lists the valid ones.
   template <class E>
-  void Enum(std::string_view key, E& v, std::initializer_list<std::pair<std::string_view, E>> names);
-  /// Registers `key` and returns its value, or nullptr when absent.
+  void Enum(std::string_view key, E& v, std::initializer_list<std::pair<std::string_view, E>> names, std::string_view doc);
+  /// Registers `key` and returns its value, or nullptr when absent (for keys read by hand;
+  /// document them with Document).
   const nlohmann::json* Find(std::string_view key);
+  /// Records a key read by hand (see KeyRecorder); no effect without a recorder.
+  void Document(std::string_view key, std::string type, nlohmann::json default_value, std::string_view doc,
+                Rule rule = Any(), std::string items = {}, std::vector<std::string> choices = {}) const;
   /// A sub-object reader for `key` (absent: reads an empty object, so defaults stay).
-  ObjectReader Child(std::string_view key);
+  ObjectReader Child(std::string_view key, std::string_view doc);
   /// Rejects every key not asked about, suggesting the nearest known one.
   void Finish() const;
 
@@ -76,7 +111,17 @@ class ObjectReader {
                          const std::string& rule);
 
 template <class E>
-void ObjectReader::Enum(std::string_view key, E& v, std::initializer_list<std::pair<std::string_view, E>> names) {
+void ObjectReader::Enum(std::string_view key, E& v, std::initializer_list<std::pair<std::string_view, E>> names,
+                        std::string_view doc) {
+  if (KeyRecorder::Current()) {
+    std::vector<std::string> choices;
+    std::string current;
+    for (const auto& [name, value] : names) {
+      choices.emplace_back(name);
+      if (value == v) current = name;
+    }
+    Document(key, "enum", current, doc, Any(), {}, choices);
+  }
   const nlohmann::json* x = Find(key);
   if (!x) return;
   std::string valid;

@@ -17,6 +17,7 @@
 #include "reports/output_file.h"
 #include "reports/replay.h"
 #include "reports/statistics.h"
+#include "reports/versions.h"
 
 namespace saa::reports {
 
@@ -343,6 +344,7 @@ json CampaignReportJson(const sampler::CampaignConfig& c, const CampaignResult& 
       {"schema", "saa.report"},
       {"version", 1},
       {"tool_version", ToolVersion()},
+      {"tool_commit", ToolCommit()},
       {"campaign_hash", CampaignHash(c)},
       {"seed", c.seed},
       {"first_encounter", c.first},

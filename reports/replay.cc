@@ -8,6 +8,7 @@
 
 #include "avoiders/avoider.h"
 #include "engine/angles.h"
+#include "reports/versions.h"
 
 namespace saa::reports {
 
@@ -172,6 +173,7 @@ json ReplaySummaryJson(const engine::Config& config, const RunMetrics& m) {
       {"schema", "saa.replay"},
       {"version", 1},
       {"tool_version", ToolVersion()},
+      {"tool_commit", ToolCommit()},
       {"avoider", config.avoider.name},
       {"perception", std::string(engine::ToString(config.perception.mode))},
       {"collision", m.collision()},

@@ -12,6 +12,7 @@
 namespace saa::sampler {
 
 using engine::ConfigError;
+using engine::config_internal::Any;
 using engine::config_internal::Between;
 using engine::config_internal::FailAt;
 using engine::config_internal::Ge;
@@ -25,7 +26,8 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-void ReadRange(ObjectReader& r, std::string_view key, Range& v, Rule rule, bool integer = false) {
+void ReadRange(ObjectReader& r, std::string_view key, Range& v, Rule rule, std::string_view doc, bool integer = false) {
+  r.Document(key, integer ? "count_range" : "range", json::array({v.lo, v.hi}), doc, rule);
   const json* x = r.Find(key);
   if (!x) return;
   const bool shape = x->is_array() && x->size() == 2 && (*x)[0].is_number() && (*x)[1].is_number();
@@ -74,16 +76,23 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
   c.base = engine::ConfigFromJson(base, file);
   static const json kEmpty = json::object();
   const auto it = j.find("campaign");
+  ObjectReader(j, file, "").Document("campaign", "object", json(json::value_t::discarded),
+                                     "a campaign file: which encounters to fly, which avoiders, drawn from which distribution");
   ObjectReader r(it != j.end() ? *it : kEmpty, file, "/campaign");
-  r.Unsigned("encounters", c.encounters);
-  if (c.encounters == 0 || c.encounters > kMaxEncounters) {
-    r.Fail("encounters", c.encounters, "must be in [1, " + std::to_string(kMaxEncounters) + "]");
-  }
-  r.Unsigned("first", c.first);
+  r.Unsigned("encounters", c.encounters, "encounters in this run: first … first + encounters − 1",
+             Between(1, static_cast<double>(kMaxEncounters)));
+  r.Unsigned("first", c.first, "first encounter index: any range runs alone");
   if (c.first > std::numeric_limits<std::uint64_t>::max() - c.encounters) {
     r.Fail("first", c.first, "first + encounters must not pass 2^64 - 1");
   }
-  r.Unsigned("seed", c.seed);
+  r.Unsigned("seed", c.seed, "campaign seed: encounter k depends only on (seed, k)");
+  {
+    json names = json::array();
+    for (const std::string& n : c.avoiders) names.push_back(n);
+    r.Document("avoiders", "array", names, "avoiders flown on the same encounters with the same noise (paired)", Any(), "string");
+    r.Document("inject_divergence", "array", json::array(), "encounter indices forced to diverge: tests the accounting", Any(),
+               "unsigned");
+  }
   if (const json* a = r.Find("avoiders")) {
     if (!a->is_array() || a->empty()) r.Fail("avoiders", *a, "must be a non-empty array of avoider names");
     c.avoiders.clear();
@@ -95,7 +104,7 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
       c.avoiders.push_back(name.get<std::string>());
     }
   }
-  r.Integer("block_size", c.block_size, Between(1, kMaxBlockSize));
+  r.Integer("block_size", c.block_size, Between(1, kMaxBlockSize), "encounters per parallel block and journal line");
   if (const json* inj = r.Find("inject_divergence")) {
     if (!inj->is_array()) r.Fail("inject_divergence", *inj, "must be an array of encounter indices");
     for (const json& k : *inj) {
@@ -104,39 +113,39 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
     }
   }
   {
-    ObjectReader d = r.Child("distribution");
+    ObjectReader d = r.Child("distribution", "the encounter distribution");
     EncounterDistribution& x = c.distribution;
-    d.Number("duration_s", x.duration_s, {0.0, engine::kMaxDurationS, true, false});
-    ReadRange(d, "uav_speed_mps", x.uav_speed_mps, Ge(0.0));
-    ReadRange(d, "moving_objects", x.moving_objects, Between(0, 64), true);
-    ReadRange(d, "time_to_cpa_s", x.time_to_cpa_s, Ge(0.0));
-    ReadRange(d, "miss_distance_m", x.miss_distance_m, Ge(0.0));
-    ReadRange(d, "approach_bearing_deg", x.approach_bearing_deg, Between(-180.0, 180.0));
-    ReadRange(d, "object_speed_mps", x.object_speed_mps, Ge(0.0));
-    ReadRange(d, "radius_m", x.radius_m, Gt(0.0));
-    d.Number("non_threatening_share", x.non_threatening_share, Between(0.0, 1.0));
-    ReadRange(d, "non_threatening_miss_m", x.non_threatening_miss_m, Ge(0.0));
-    d.Number("maneuvering_share", x.maneuvering_share, Between(0.0, 1.0));
-    ReadRange(d, "turn_rate_deg_s", x.turn_rate_deg_s, Between(-360.0, 360.0));
-    ReadRange(d, "acceleration_mps2", x.acceleration_mps2, Between(-20.0, 20.0));
-    ReadRange(d, "static_obstacles", x.static_obstacles, Between(0, 64), true);
-    ReadRange(d, "static_radius_m", x.static_radius_m, Gt(0.0));
-    d.Number("static_corridor_length_m", x.static_corridor_length_m, Gt(0.0));
-    d.Number("static_corridor_half_width_m", x.static_corridor_half_width_m, Ge(0.0));
-    d.Number("clear_start_m", x.clear_start_m, Ge(0.0));
+    d.Number("duration_s", x.duration_s, {0.0, engine::kMaxDurationS, true, false}, "simulated time of every encounter");
+    ReadRange(d, "uav_speed_mps", x.uav_speed_mps, Ge(0.0), "the pilot's speed; the UAV starts at the origin heading north");
+    ReadRange(d, "moving_objects", x.moving_objects, Between(0, 64), "how many moving objects (whole numbers)", true);
+    ReadRange(d, "time_to_cpa_s", x.time_to_cpa_s, Ge(0.0), "when a threatening object reaches its closest point of approach (CPA) to the pilot's intended path");
+    ReadRange(d, "miss_distance_m", x.miss_distance_m, Ge(0.0), "centre-to-centre distance at CPA, for threatening objects");
+    ReadRange(d, "approach_bearing_deg", x.approach_bearing_deg, Between(-180.0, 180.0), "where an object comes from (0: dead ahead)");
+    ReadRange(d, "object_speed_mps", x.object_speed_mps, Ge(0.0), "moving objects' speed");
+    ReadRange(d, "radius_m", x.radius_m, Gt(0.0), "moving objects' radius");
+    d.Number("non_threatening_share", x.non_threatening_share, Between(0.0, 1.0), "share of objects that pass clear, with a miss drawn from non_threatening_miss_m");
+    ReadRange(d, "non_threatening_miss_m", x.non_threatening_miss_m, Ge(0.0), "the miss distance of objects that pass clear");
+    d.Number("maneuvering_share", x.maneuvering_share, Between(0.0, 1.0), "share of moving objects that turn and change speed (their CPA is then nominal)");
+    ReadRange(d, "turn_rate_deg_s", x.turn_rate_deg_s, Between(-360.0, 360.0), "turn rate of manoeuvring objects");
+    ReadRange(d, "acceleration_mps2", x.acceleration_mps2, Between(-20.0, 20.0), "along-track acceleration of manoeuvring objects");
+    ReadRange(d, "static_obstacles", x.static_obstacles, Between(0, 64), "how many static obstacles (poles) ahead along the path (whole numbers)", true);
+    ReadRange(d, "static_radius_m", x.static_radius_m, Gt(0.0), "static obstacles' radius");
+    d.Number("static_corridor_length_m", x.static_corridor_length_m, Gt(0.0), "static obstacles lie within this distance ahead along the path …");
+    d.Number("static_corridor_half_width_m", x.static_corridor_half_width_m, Ge(0.0), "… and within this distance of it");
+    d.Number("clear_start_m", x.clear_start_m, Ge(0.0), "… and no closer than this to the start");
     {
-      ObjectReader p = d.Child("pilot");
-      p.Number("constant", x.pilot.constant, Ge(0.0));
-      p.Number("heading_changes", x.pilot.heading_changes, Ge(0.0));
-      p.Number("careless", x.pilot.careless, Ge(0.0));
+      ObjectReader p = d.Child("pilot", "pilot-model weights (normalised when drawn)");
+      p.Number("constant", x.pilot.constant, Ge(0.0), "one command for the whole flight");
+      p.Number("heading_changes", x.pilot.heading_changes, Ge(0.0), "turns by heading_change_deg every heading_change_interval_s");
+      p.Number("careless", x.pilot.careless, Ge(0.0), "steers straight at the first static obstacle (constant if none)");
       p.Finish();
       if (x.pilot.constant + x.pilot.heading_changes + x.pilot.careless <= 0.0) {
         p.Fail("constant", x.pilot.constant, "the pilot-model weights must not all be zero");
       }
     }
-    ReadRange(d, "heading_change_interval_s", x.heading_change_interval_s, Gt(0.0));
-    ReadRange(d, "heading_change_deg", x.heading_change_deg, Between(-180.0, 180.0));
-    ReadRange(d, "lidar_noise_scale", x.lidar_noise_scale, Ge(0.0));
+    ReadRange(d, "heading_change_interval_s", x.heading_change_interval_s, Gt(0.0), "time between a turning pilot's heading changes");
+    ReadRange(d, "heading_change_deg", x.heading_change_deg, Between(-180.0, 180.0), "a turning pilot's heading change");
+    ReadRange(d, "lidar_noise_scale", x.lidar_noise_scale, Ge(0.0), "multiplies the base config's LIDAR range σ");
     d.Finish();
     if (x.static_corridor_length_m <= x.clear_start_m && x.static_obstacles.hi > 0) {
       d.Fail("static_corridor_length_m", x.static_corridor_length_m, "must exceed clear_start_m");

@@ -26,7 +26,26 @@ saa_test(avoiders_test SOURCES avoiders/contract_test.cc avoiders/field_test.cc 
 saa_test(avoiders_allocation_test SOURCES avoiders/allocation_free_test.cc testing/counting_new.cc LIBS saa::avoiders)
 saa_test(sampler_test SOURCES sampler/sampler_test.cc LIBS saa::sampler)
 saa_test(reports_test SOURCES reports/replay_test.cc reports/statistics_test.cc reports/campaign_test.cc
-  reports/output_file_test.cc reports/journal_test.cc LIBS saa::reports)
+  reports/output_file_test.cc reports/journal_test.cc reports/config_doc_test.cc LIBS saa::reports)
 saa_test(cli_test SOURCES cli/saa_cli_test.cc cli/hardening_test.cc LIBS nlohmann_json::nlohmann_json LABELS cli)
 target_compile_definitions(cli_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
 add_dependencies(cli_test saa)
+
+# Generated reference pages must match the code that generates them.
+foreach(page "config.md;defaults;--markdown" "schemas/config.schema.json;defaults;--schema")
+  list(GET page 0 file)
+  list(SUBLIST page 1 -1 args)
+  string(MAKE_C_IDENTIFIER "${file}" id)
+  add_test(NAME docs.${id}_is_generated
+    COMMAND ${CMAKE_COMMAND} -DSAA=$<TARGET_FILE:saa> "-DARGS=${args}" -DEXPECTED=${PROJECT_SOURCE_DIR}/docs/${file}
+            -DOUT=${CMAKE_CURRENT_BINARY_DIR}/${id}.generated -P ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_generated.cmake)
+  set_tests_properties(docs.${id}_is_generated PROPERTIES LABELS docs)
+endforeach()
+
+# Every document saa writes or reads validates against its schema in docs/schemas/, and the
+# schemas reject broken ones (Debian's python3-jsonschema, draft 2020-12).
+find_program(SAA_SYSTEM_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
+add_test(NAME docs.outputs_match_their_schemas
+  COMMAND ${SAA_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/docs/validate_outputs.py $<TARGET_FILE:saa> ${PROJECT_SOURCE_DIR}
+          ${CMAKE_CURRENT_BINARY_DIR}/schema_outputs)
+set_tests_properties(docs.outputs_match_their_schemas PROPERTIES LABELS docs)

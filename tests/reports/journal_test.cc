@@ -132,6 +132,19 @@ TEST(Journal, AForeignFileOrAnotherCampaignsJournalIsRefusedWithTheReason) {
   EXPECT_EQ(ErrorResuming(other, path), path + ": journal starts at encounter 0, this campaign at 4");
 }
 
+TEST(Journal, AHeaderWithFieldsOfTheWrongTypeIsRefusedNotAnException) {
+  // Found by fuzz_journal: a header whose "journal" field is a number made the reader throw a
+  // json type_error (exit 1, a raw parser message) instead of refusing the file.
+  const sampler::CampaignConfig c = Small();
+  const std::string path = ::testing::TempDir() + "/wrong_types.journal";
+  WriteLines(path, {R"({"journAal":"saa.campaign","journal":1,"campaign_hash":"659be3dd7f6190b3","first":0,"block_size":2})"});
+  EXPECT_EQ(ErrorResuming(c, path), path + ": not a saa campaign journal (its first line is not a saa.campaign header)");
+  WriteLines(path, {R"({"journal":"saa.campaign","version":"one"})"});
+  EXPECT_EQ(ErrorResuming(c, path), path + ": journal version \"one\"; this saa reads version 1");
+  WriteLines(path, {nlohmann::json::parse(JournalHeader(c)).dump(), R"({"block":"zero","records":[]})"});
+  EXPECT_EQ(ErrorResuming(c, path), path + ": line 2: not a journal block (an object with an unsigned \"block\" and \"records\")");
+}
+
 TEST(Journal, AnExistingJournalIsNeverOverwrittenWithoutResume) {
   const sampler::CampaignConfig c = Small();
   const std::string path = MakeJournal(c, "kept.journal", 1);

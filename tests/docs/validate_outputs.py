@@ -1,0 +1,119 @@
+#!/usr/bin/python3
+"""Validates saa's documents against docs/schemas/*.schema.json with Debian's python3-jsonschema
+(draft 2020-12), and checks that the schemas reject broken documents.
+
+Usage: validate_outputs.py SAA_BINARY SOURCE_DIR WORK_DIR
+Fresh outputs are written by the binary into WORK_DIR: a campaign report, its records and
+journal, a replay summary, `saa defaults` and a sampled encounter; every shipped config is
+checked too. Exit 0 when every check holds; each failure is printed.
+"""
+import copy
+import glob
+import json
+import os
+import subprocess
+import sys
+
+import jsonschema
+
+saa, source, work = sys.argv[1:4]
+os.makedirs(work, exist_ok=True)
+failures = []
+
+
+def schema(name):
+    with open(os.path.join(source, "docs", "schemas", name + ".schema.json")) as f:
+        s = json.load(f)
+    jsonschema.Draft202012Validator.check_schema(s)
+    return jsonschema.Draft202012Validator(s)
+
+
+def check(validator, doc, what):
+    errors = sorted(validator.iter_errors(doc), key=lambda e: list(e.path))
+    for e in errors[:5]:
+        failures.append(f"{what}: {'/'.join(map(str, e.path))}: {e.message[:200]}")
+    return not errors
+
+
+def reject(validator, doc, what):
+    if validator.is_valid(doc):
+        failures.append(f"broken document accepted: {what}")
+
+
+def run(*args):
+    r = subprocess.run([saa, *args], capture_output=True, text=True)
+    if r.returncode != 0:
+        failures.append(f"saa {' '.join(args)} exited {r.returncode}: {r.stderr[-500:]}")
+    return r.stdout
+
+
+def load_lines(path):
+    with open(path) as f:
+        return [json.loads(line) for line in f if line.strip()]
+
+
+config, report, record, replay, journal = (schema(n) for n in ("config", "report", "record", "replay", "journal"))
+
+# Configs: the defaults, every shipped config, a sampled encounter.
+defaults = json.loads(run("defaults"))
+check(config, defaults, "saa defaults")
+for path in sorted(glob.glob(os.path.join(source, "configs", "*.json"))):
+    with open(path) as f:
+        check(config, json.load(f), path)
+check(config, json.loads(run("sample", "--encounter", "7")), "saa sample --encounter 7")
+
+# Outputs, written now.
+rep, rec, jou, sim = (os.path.join(work, n) for n in ("report.json", "records.jsonl", "journal.jsonl", "replay.json"))
+for p in (jou,):
+    if os.path.exists(p):
+        os.remove(p)
+run("campaign", "--encounters", "6", "--avoiders", "none,guidance,vo", "--perception", "ground_truth",
+    "--out", rep, "--records", rec, "--journal", jou, "--threads", "2")
+run("replay", os.path.join(source, "configs", "paper_two_objects.json"), "--avoider", "guidance", "--json", sim)
+with open(rep) as f:
+    report_doc = json.load(f)
+check(report, report_doc, "campaign report")
+check(config, report_doc["config"], "campaign report: config")
+records = load_lines(rec)
+if len(records) != 18:
+    failures.append(f"records: {len(records)} lines, expected 18")
+for i, r in enumerate(records):
+    check(record, r, f"records line {i + 1}")
+lines = load_lines(jou)
+for i, line in enumerate(lines):
+    check(journal, line, f"journal line {i + 1}")
+    for r in line.get("records", []):
+        check(record, r, f"journal line {i + 1} record")
+with open(sim) as f:
+    replay_doc = json.load(f)
+check(replay, replay_doc, "replay summary")
+check(config, replay_doc["config"], "replay summary: config")
+
+# The schemas must reject broken documents.
+def broken(doc, edit):
+    d = copy.deepcopy(doc)
+    edit(d)
+    return d
+
+reject(config, broken(defaults, lambda d: d["sim"].update(dt_s=-1)), "config with a negative step")
+reject(config, broken(defaults, lambda d: d["zones"].update(gamma_m=2)), "config with an unknown key")
+reject(config, broken(defaults, lambda d: d["perception"].update(mode="radar")), "config with an unknown perception mode")
+reject(config, broken(defaults, lambda d: d["scenario"]["objects"][0].update(position_m=[1])), "object with a 1-D position")
+reject(config, broken(defaults, lambda d: d["avoider"].update(name="guidnace")), "config naming an unknown avoider")
+reject(config, {"campaign": {"avoiders": ["none", "mpcc"]}}, "campaign with an unknown avoider")
+reject(config, {"campaign": {"distribution": {"moving_objects": [1]}}}, "campaign range with one end")
+reject(report, broken(report_doc, lambda d: d.pop("campaign_hash")), "report without its hash")
+reject(report, broken(report_doc, lambda d: d["avoiders"]["none"].update(collisions=-1)), "report with negative collisions")
+reject(report, broken(report_doc, lambda d: d.update(schema="saa.replay")), "report claiming another schema")
+reject(record, broken(records[0], lambda d: d.update(outcome="crashed")), "record with an unknown outcome")
+reject(record, broken(records[0], lambda d: d.pop("min_rd_m")), "record without min_rd_m")
+reject(journal, broken(lines[0], lambda d: d.update(block_size=0)), "journal header with block_size 0")
+reject(journal, {"block": 1}, "journal block without records")
+reject(replay, broken(replay_doc, lambda d: d["events"][0].update(type="explosion")), "replay with an unknown event type")
+reject(replay, broken(replay_doc, lambda d: d.update(perception="sonar")), "replay with an unknown perception")
+
+for f in failures:
+    print("FAIL:", f)
+checked = 6 + len(glob.glob(os.path.join(source, "configs", "*.json"))) + len(records) + len(lines)
+print(f"schemas: {checked} documents checked, 16 broken ones tried; {len(failures)} failure(s)")
+sys.exit(1 if failures else 0)
