@@ -49,3 +49,5 @@ add_test(NAME docs.outputs_match_their_schemas
   COMMAND ${SAA_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/docs/validate_outputs.py $<TARGET_FILE:saa> ${PROJECT_SOURCE_DIR}
           ${CMAKE_CURRENT_BINARY_DIR}/schema_outputs)
 set_tests_properties(docs.outputs_match_their_schemas PROPERTIES LABELS docs)
+add_test(NAME docs.relative_links_resolve COMMAND ${SAA_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_links.py ${PROJECT_SOURCE_DIR})
+set_tests_properties(docs.relative_links_resolve PROPERTIES LABELS docs)
