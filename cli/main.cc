@@ -69,9 +69,15 @@ extern "C" void OnStopSignal(int sig) {
   [[maybe_unused]] const ssize_t n = ::write(STDERR_FILENO, kMsg, sizeof kMsg - 1);
 }
 
-void InstallStopHandlers() {
+// Every other command quits at once on SIGINT or SIGTERM, leaving no temporary file behind.
+extern "C" void OnQuitSignal(int sig) {
+  saa::reports::RemoveTemporaryFilesFromSignalHandler();
+  _exit(128 + sig);
+}
+
+void InstallHandlers(void (*handler)(int)) {
   struct sigaction sa {};
-  sa.sa_handler = OnStopSignal;
+  sa.sa_handler = handler;
   sigemptyset(&sa.sa_mask);
   sa.sa_flags = SA_RESTART;
   sigaction(SIGINT, &sa, nullptr);
@@ -258,7 +264,7 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
                 return n;
               }().c_str() : a.avoiders.c_str(),
               std::string(saa::engine::ToString(c.base.perception.mode)).c_str(), options.threads));
-  InstallStopHandlers();
+  InstallHandlers(OnStopSignal);
   const saa::reports::CampaignResult r = saa::reports::RunCampaign(c, options);
   Out(saa::reports::CampaignSummaryTable(c, r));
   double simulated = 0.0;
@@ -356,6 +362,7 @@ int Compare(const std::string& base_path, const std::string& new_path, const std
 int main(int argc, char** argv) {
   // A closed pipe on stdout or a FIFO is a write error (EPIPE) reported like any other.
   std::signal(SIGPIPE, SIG_IGN);
+  InstallHandlers(OnQuitSignal);
   const std::vector<std::string> args(argv, argv + argc);
   CLI::App app{"saa " + saa::reports::ToolVersion() +
                ": how safe is a sense-and-avoid system? Simulates a piloted quadrotor's encounters."};

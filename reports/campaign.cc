@@ -66,6 +66,7 @@ json RecordToJson(const EncounterRecord& r, const std::vector<std::string>& avoi
 
 EncounterRecord RecordFromJson(const nlohmann::json& j, const std::vector<std::string>& avoiders) {
   EncounterRecord r;
+  if (!j.at("encounter").is_number_unsigned()) throw std::runtime_error("\"encounter\" must be an integer >= 0");
   r.encounter = j.at("encounter").get<std::uint64_t>();
   const auto it = std::find(avoiders.begin(), avoiders.end(), j.at("avoider").get<std::string>());
   if (it == avoiders.end()) throw std::runtime_error("record names an avoider not in the campaign");
@@ -283,7 +284,7 @@ CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& o
     result.encounters_done += count;
     if (options.progress) options.progress(result.encounters_done, c.encounters);
   }
-  result.interrupted = cancelled();
+  result.interrupted = cancelled() && result.encounters_done < c.encounters;  // a stop after the last block changes nothing
   if (records) records->Commit();
   result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;

@@ -296,3 +296,20 @@ TEST(SaaHardening, ASecondSignalExitsAtOnceLeavingAValidJournalAndNoTemporaryFil
 }
 
 }  // namespace
+
+namespace {
+
+TEST(SaaHardening, AnInterruptedReplayLeavesNoTemporaryFiles) {
+  const std::string dir = Dir("replay_signal");
+  // An hour of flight: seconds of work, so that the signal lands during the flight.
+  const std::string config = WriteTemp("replay_hour.json", R"({"scenario": {"duration_s": 3600}})");
+  Background run({"replay", config, "--trace", dir + "/trace.csv", "--json", dir + "/summary.json"}, "replay_signal");
+  // The outputs' temporary files exist from the start; wait for them, then interrupt.
+  for (int i = 0; i < 2000 && Entries(dir) < 2; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_EQ(Entries(dir), 2) << "the replay did not open its outputs";
+  run.Signal(SIGINT);
+  EXPECT_EQ(run.Wait(), 130);
+  EXPECT_EQ(Entries(dir), 0) << "temporary files were left behind";
+}
+
+}  // namespace
