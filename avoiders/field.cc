@@ -14,14 +14,18 @@ FieldConfig FieldFromJson(engine::config_internal::ObjectReader r) {
   r.Number("influence_m", c.influence_m, Gt(0.0), "influence distance ρ₀: farther objects do not push");
   r.Number("closing_gain", c.closing_gain, Ge(0.0), "extra push k_c · max(0, −Ṙ) / R_d from objects that close");
   r.Number("min_separation_m", c.min_separation_m, Gt(0.0), "floor on the distance, so the field stays finite inside Ω");
-  r.Number("tangential_ratio", c.tangential_ratio, Ge(0.0), "sideways share of each push, widening the miss on the side the UAV passes");
+  r.Number("tangential_ratio", c.tangential_ratio, Ge(0.0),
+           "sideways share of each push, widening the miss on the side the UAV passes");
   r.Finish();
   return c;
 }
 
 nlohmann::ordered_json FieldToJson(const FieldConfig& c) {
-  return {{"gain", c.gain}, {"influence_m", c.influence_m}, {"closing_gain", c.closing_gain},
-          {"min_separation_m", c.min_separation_m}, {"tangential_ratio", c.tangential_ratio}};
+  return {{"gain", c.gain},
+          {"influence_m", c.influence_m},
+          {"closing_gain", c.closing_gain},
+          {"min_separation_m", c.min_separation_m},
+          {"tangential_ratio", c.tangential_ratio}};
 }
 
 double FieldAvoider::Repulsion(double rd_m, double range_rate_mps) const {

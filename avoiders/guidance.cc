@@ -1,10 +1,10 @@
 #include "avoiders/guidance.h"
 
+#include <nlopt.h>
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
-
-#include <nlopt.h>
 
 #include "engine/angles.h"
 
@@ -23,10 +23,12 @@ GuidanceConfig GuidanceFromJson(ObjectReader r) {
   GuidanceConfig c;
   r.Number("zeta_over_eta", c.zeta_over_eta, Gt(0.0), "ζ/η of Eq. 26, calibrated on the paper's timeline");
   r.Number("eta", c.eta, Gt(0.0), "η of Eq. 26; ζ = η · ζ/η");
-  r.Enum("psi0", c.psi0, {{"current_yaw", GuidanceConfig::Psi0::kCurrentYaw}, {"onset_yaw", GuidanceConfig::Psi0::kOnsetYaw}}, "centre of the ψ box: the current yaw or the yaw when AVOID began");
-  r.Enum("urgency", c.urgency,
-         {{"none", GuidanceConfig::Urgency::kNone}, {"inverse_ttc", GuidanceConfig::Urgency::kInverseTtc}}, "\"inverse_ttc\" multiplies a threat's weights by τ/TTC, clamped to [1, 10]");
-  r.Enum("solver", c.solver, {{"nlopt", GuidanceConfig::Solver::kNlopt}, {"exact", GuidanceConfig::Solver::kExact}}, "\"nlopt\": SLSQP on each smooth piece; \"exact\": each piece's maximum in closed form");
+  r.Enum("psi0", c.psi0, {{"current_yaw", GuidanceConfig::Psi0::kCurrentYaw}, {"onset_yaw", GuidanceConfig::Psi0::kOnsetYaw}},
+         "centre of the ψ box: the current yaw or the yaw when AVOID began");
+  r.Enum("urgency", c.urgency, {{"none", GuidanceConfig::Urgency::kNone}, {"inverse_ttc", GuidanceConfig::Urgency::kInverseTtc}},
+         "\"inverse_ttc\" multiplies a threat's weights by τ/TTC, clamped to [1, 10]");
+  r.Enum("solver", c.solver, {{"nlopt", GuidanceConfig::Solver::kNlopt}, {"exact", GuidanceConfig::Solver::kExact}},
+         "\"nlopt\": SLSQP on each smooth piece; \"exact\": each piece's maximum in closed form");
   r.Number("xtol_rad", c.xtol_rad, Gt(0.0), "NLopt's tolerance on ψ");
   r.Integer("max_evaluations", c.max_evaluations, Between(1, 100000), "NLopt's evaluation limit per smooth piece");
   r.Finish();

@@ -1,15 +1,14 @@
 #include "avoiders/mpc.h"
 
+#include <IpIpoptApplication.hpp>
+#include <IpSolveStatistics.hpp>
+#include <IpTNLP.hpp>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <mutex>
 #include <numbers>
 #include <sstream>
-
-#include <IpIpoptApplication.hpp>
-#include <IpSolveStatistics.hpp>
-#include <IpTNLP.hpp>
 
 namespace saa::avoiders {
 
@@ -33,8 +32,10 @@ MpcConfig MpcFromJson(engine::config_internal::ObjectReader r) {
   r.Integer("max_iterations", c.max_iterations, Between(1, 10000), "Ipopt's max_iter: the effort bound per solve");
   r.Number("tolerance", c.tolerance, Gt(0.0), "Ipopt's tol");
   r.Bool("warm_start", c.warm_start, "start from the previous primal-dual solution shifted by the time elapsed");
-  r.Enum("hessian", c.hessian, {{"exact", MpcConfig::Hessian::kExact}, {"limited_memory", MpcConfig::Hessian::kLimitedMemory}}, "\"exact\" Hessian or \"limited_memory\" (Ipopt's L-BFGS)");
-  r.Integer("fallback_headings", c.fallback_headings, Between(1, 3600), "fallback candidates: hover, and r_max at this many headings");
+  r.Enum("hessian", c.hessian, {{"exact", MpcConfig::Hessian::kExact}, {"limited_memory", MpcConfig::Hessian::kLimitedMemory}},
+         "\"exact\" Hessian or \"limited_memory\" (Ipopt's L-BFGS)");
+  r.Integer("fallback_headings", c.fallback_headings, Between(1, 3600),
+            "fallback candidates: hover, and r_max at this many headings");
   r.Finish();
   return c;
 }
@@ -82,7 +83,8 @@ void MpcModel::Set(const AvoiderInput& in, const Eigen::Vector2d& applied_comman
     const double gap = (t.position_m - in.uav_position_m).norm() - t.radius_m;
     if (threats_ == kMaxThreats && gap >= best[kMaxThreats - 1].first) continue;
     int j = std::min(threats_, kMaxThreats - 1);
-    for (; j > 0 && best[static_cast<std::size_t>(j - 1)].first > gap; --j) best[static_cast<std::size_t>(j)] = best[static_cast<std::size_t>(j - 1)];
+    for (; j > 0 && best[static_cast<std::size_t>(j - 1)].first > gap; --j)
+      best[static_cast<std::size_t>(j)] = best[static_cast<std::size_t>(j - 1)];
     best[static_cast<std::size_t>(j)] = {gap, static_cast<int>(i)};
     threats_ = std::min(threats_ + 1, kMaxThreats);
   }
@@ -269,7 +271,8 @@ void MpcModel::HessianValues(double obj_factor, const double* lambda, double* va
   const double* accel = speed + n_;
   int e = 0;
   for (int k = 0; k < n_; ++k) {
-    const double diag = obj_factor * 2.0 * (1.0 + w_s_ * (k + 1 < n_ ? 2.0 : 1.0)) + 2.0 * speed[k] + (accel_ ? 2.0 * accel[k] : 0.0);
+    const double diag =
+        obj_factor * 2.0 * (1.0 + w_s_ * (k + 1 < n_ ? 2.0 : 1.0)) + 2.0 * speed[k] + (accel_ ? 2.0 * accel[k] : 0.0);
     for (int d = 0; d < 2; ++d) {
       values[e++] = diag;
       if (k > 0) values[e++] = -2.0 * obj_factor * w_s_;
@@ -364,8 +367,7 @@ struct Iterate {
 // The TNLP over MpcModel: Ipopt's view of one horizon problem.
 class MpcTnlp final : public Ipopt::TNLP {
  public:
-  MpcTnlp(const MpcModel& model, const Iterate& start, Iterate& solution)
-      : model_(model), start_(start), solution_(solution) {}
+  MpcTnlp(const MpcModel& model, const Iterate& start, Iterate& solution) : model_(model), start_(start), solution_(solution) {}
 
   bool get_nlp_info(Ipopt::Index& n, Ipopt::Index& m, Ipopt::Index& nnz_jac_g, Ipopt::Index& nnz_h_lag,
                     IndexStyleEnum& index_style) override {
@@ -381,8 +383,8 @@ class MpcTnlp final : public Ipopt::TNLP {
     model_.Bounds(x_l, x_u, g_l, g_u);
     return true;
   }
-  bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool init_z, Ipopt::Number* z_l,
-                          Ipopt::Number* z_u, Ipopt::Index m, bool init_lambda, Ipopt::Number* lambda) override {
+  bool get_starting_point(Ipopt::Index n, bool init_x, Ipopt::Number* x, bool init_z, Ipopt::Number* z_l, Ipopt::Number* z_u,
+                          Ipopt::Index m, bool init_lambda, Ipopt::Number* lambda) override {
     if (init_x) std::copy_n(start_.x.data(), n, x);
     if (init_z) std::copy_n(start_.z_l.data(), n, z_l), std::copy_n(start_.z_u.data(), n, z_u);
     if (init_lambda) std::copy_n(start_.lambda.data(), m, lambda);
@@ -400,16 +402,20 @@ class MpcTnlp final : public Ipopt::TNLP {
     model_.Constraints(x, g);
     return true;
   }
-  bool eval_jac_g(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Index, Ipopt::Index, Ipopt::Index* rows,
-                  Ipopt::Index* cols, Ipopt::Number* values) override {
-    if (values == nullptr) model_.JacobianStructure(rows, cols);
-    else model_.JacobianValues(x, values);
+  bool eval_jac_g(Ipopt::Index, const Ipopt::Number* x, bool, Ipopt::Index, Ipopt::Index, Ipopt::Index* rows, Ipopt::Index* cols,
+                  Ipopt::Number* values) override {
+    if (values == nullptr)
+      model_.JacobianStructure(rows, cols);
+    else
+      model_.JacobianValues(x, values);
     return true;
   }
-  bool eval_h(Ipopt::Index, const Ipopt::Number*, bool, Ipopt::Number obj_factor, Ipopt::Index, const Ipopt::Number* lambda,
-              bool, Ipopt::Index, Ipopt::Index* rows, Ipopt::Index* cols, Ipopt::Number* values) override {
-    if (values == nullptr) model_.HessianStructure(rows, cols);
-    else model_.HessianValues(obj_factor, lambda, values);
+  bool eval_h(Ipopt::Index, const Ipopt::Number*, bool, Ipopt::Number obj_factor, Ipopt::Index, const Ipopt::Number* lambda, bool,
+              Ipopt::Index, Ipopt::Index* rows, Ipopt::Index* cols, Ipopt::Number* values) override {
+    if (values == nullptr)
+      model_.HessianStructure(rows, cols);
+    else
+      model_.HessianValues(obj_factor, lambda, values);
     return true;
   }
   void finalize_solution(Ipopt::SolverReturn, Ipopt::Index n, const Ipopt::Number* x, const Ipopt::Number* z_l,
@@ -438,13 +444,15 @@ double Interpolated(const std::vector<double>& old, int base, int width, int r, 
   t = std::min(t, static_cast<double>(steps - 1));
   const int k0 = static_cast<int>(std::floor(t)), k1 = std::min(k0 + 1, steps - 1);
   const double f = t - k0;
-  return (1.0 - f) * old[static_cast<std::size_t>(base + k0 * width + r)] + f * old[static_cast<std::size_t>(base + k1 * width + r)];
+  return (1.0 - f) * old[static_cast<std::size_t>(base + k0 * width + r)] +
+         f * old[static_cast<std::size_t>(base + k1 * width + r)];
 }
 
 // Shifts every per-step family of `old` by `shift` steps into `out` (same layout).
 void ShiftFamily(const std::vector<double>& old, std::vector<double>& out, int base, int width, int steps, double shift) {
   for (int k = 0; k < steps; ++k) {
-    for (int r = 0; r < width; ++r) out[static_cast<std::size_t>(base + k * width + r)] = Interpolated(old, base, width, r, steps, k + shift);
+    for (int r = 0; r < width; ++r)
+      out[static_cast<std::size_t>(base + k * width + r)] = Interpolated(old, base, width, r, steps, k + shift);
   }
 }
 
@@ -454,11 +462,11 @@ struct MpcAvoider::Impl {
   MpcConfig c;
   MpcModel model;
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
-  Iterate start, solution, plan;  // plan: the last accepted solution, for warm starts
-  Ipopt::SmartPtr<MpcTnlp> tnlp;  // one object, so that Ipopt can re-optimise it
-  int structure = -1;             // threats in the problem Ipopt last built; −1: none
+  Iterate start, solution, plan;                                  // plan: the last accepted solution, for warm starts
+  Ipopt::SmartPtr<MpcTnlp> tnlp;                                  // one object, so that Ipopt can re-optimise it
+  int structure = -1;                                             // threats in the problem Ipopt last built; −1: none
   double plan_time_s = std::numeric_limits<double>::quiet_NaN();  // NaN: no plan to warm-start from
-  std::array<int, MpcModel::kMaxThreats> plan_ids{};  // the plan's threats, in constraint order
+  std::array<int, MpcModel::kMaxThreats> plan_ids{};              // the plan's threats, in constraint order
   int plan_threats = 0;
   Eigen::Vector2d applied = Eigen::Vector2d::Zero();
   bool applied_valid = false;  // false: nothing commanded yet this encounter
@@ -510,11 +518,12 @@ struct MpcAvoider::Impl {
   bool Start(const AvoiderInput& in) {
     const int n = c.horizon_steps, t = model.threats();
     start.Resize(static_cast<std::size_t>(model.variables()), static_cast<std::size_t>(model.constraints()));
-    const bool have_plan = c.warm_start && std::isfinite(plan_time_s) && in.t_s >= plan_time_s &&
-                           in.t_s - plan_time_s < n * c.step_s;
+    const bool have_plan =
+        c.warm_start && std::isfinite(plan_time_s) && in.t_s >= plan_time_s && in.t_s - plan_time_s < n * c.step_s;
     if (!have_plan) {
       const Eigen::Vector2d u = engine::ClipSpeed(in.pilot_velocity_mps, in.r_max_mps);
-      for (int k = 0; k < n; ++k) start.x[static_cast<std::size_t>(2 * k)] = u.x(), start.x[static_cast<std::size_t>(2 * k + 1)] = u.y();
+      for (int k = 0; k < n; ++k)
+        start.x[static_cast<std::size_t>(2 * k)] = u.x(), start.x[static_cast<std::size_t>(2 * k + 1)] = u.y();
       model.CompleteStates(start.x.data());
       return false;
     }
@@ -528,9 +537,9 @@ struct MpcAvoider::Impl {
     std::fill(start.z_u.begin(), start.z_u.end(), 0.0);
     ShiftFamily(plan.z_l, start.z_l, 0, 2, n, shift);  // only u has bounds
     ShiftFamily(plan.z_u, start.z_u, 0, 2, n, shift);
-    ShiftFamily(plan.lambda, start.lambda, 0, 4, n, shift);  // dynamics
+    ShiftFamily(plan.lambda, start.lambda, 0, 4, n, shift);                                          // dynamics
     for (int i = 0; i < t; ++i) ShiftFamily(plan.lambda, start.lambda, 4 * n + i * n, 1, n, shift);  // separation
-    ShiftFamily(plan.lambda, start.lambda, 4 * n + t * n, 1, n, shift);                          // speed
+    ShiftFamily(plan.lambda, start.lambda, 4 * n + t * n, 1, n, shift);                              // speed
     if (model.constraints() > 4 * n + t * n + n) ShiftFamily(plan.lambda, start.lambda, 4 * n + t * n + n, 1, n, shift);
     return true;
   }
@@ -613,8 +622,8 @@ AvoiderOutput MpcAvoider::Command(const AvoiderInput& in) {
 
   constexpr double kFeasibilityTol = 1e-3;  // m, m/s: what we accept from a stopped solve
   const bool feasible = finalized && s.model.MaxViolation(s.solution.x.data()) <= kFeasibilityTol;
-  const bool success = status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level ||
-                       status == Ipopt::Feasible_Point_Found;
+  const bool success =
+      status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level || status == Ipopt::Feasible_Point_Found;
   const bool stopped = status == Ipopt::Maximum_Iterations_Exceeded || status == Ipopt::Maximum_CpuTime_Exceeded ||
                        status == Ipopt::Search_Direction_Becomes_Too_Small || status == Ipopt::User_Requested_Stop;
   if (feasible && (success || stopped)) {
@@ -629,7 +638,8 @@ AvoiderOutput MpcAvoider::Command(const AvoiderInput& in) {
     Eigen::Vector2d best = Eigen::Vector2d::Zero();
     for (int h = -1; h < s.c.fallback_headings; ++h) {
       const double psi = 2.0 * std::numbers::pi * h / s.c.fallback_headings;
-      const Eigen::Vector2d u = h < 0 ? Eigen::Vector2d::Zero() : Eigen::Vector2d(in.r_max_mps * std::cos(psi), in.r_max_mps * std::sin(psi));
+      const Eigen::Vector2d u =
+          h < 0 ? Eigen::Vector2d::Zero() : Eigen::Vector2d(in.r_max_mps * std::cos(psi), in.r_max_mps * std::sin(psi));
       const double clear = std::min(s.model.HeldClearance(u), 0.0);  // all safe candidates tie on 0
       const double dev = (u - pilot).squaredNorm();
       if (clear > best_clear || (clear == best_clear && dev < best_dev)) best_clear = clear, best_dev = dev, best = u;

@@ -1,7 +1,7 @@
-#include <functional>
-
 #include <IpoptConfig.h>
 #include <nlopt.h>
+
+#include <functional>
 
 #include "avoiders/avoider.h"
 #include "avoiders/field.h"
@@ -28,16 +28,25 @@ struct Entry {
 
 const std::vector<Entry>& Registry() {
   static const std::vector<Entry> kRegistry = {
-      {"none", "the pilot alone: the stack raises alarms, but the pilot's command keeps flowing", [](ObjectReader r) { r.Finish(); return std::make_unique<NoneAvoider>(); }, nullptr},
-      {"guidance", "the paper's guidance law (Eq. 26–27), solved globally with NLopt", [](ObjectReader r) { return std::make_unique<GuidanceAvoider>(GuidanceFromJson(r)); },
+      {"none", "the pilot alone: the stack raises alarms, but the pilot's command keeps flowing",
+       [](ObjectReader r) {
+         r.Finish();
+         return std::make_unique<NoneAvoider>();
+       },
+       nullptr},
+      {"guidance", "the paper's guidance law (Eq. 26–27), solved globally with NLopt",
+       [](ObjectReader r) { return std::make_unique<GuidanceAvoider>(GuidanceFromJson(r)); },
        [] { return GuidanceToJson(GuidanceConfig{}); }},
-      {"mpc", "model-predictive control on Ipopt: deviation from the pilot plus smoothness, separation constraints", [](ObjectReader r) { return std::make_unique<MpcAvoider>(MpcFromJson(r)); }, [] { return MpcToJson(MpcConfig{}); }},
-      {"field", "a Khatib-style repulsive potential field with a closing-speed term", [](ObjectReader r) { return std::make_unique<FieldAvoider>(FieldFromJson(r)); },
+      {"mpc", "model-predictive control on Ipopt: deviation from the pilot plus smoothness, separation constraints",
+       [](ObjectReader r) { return std::make_unique<MpcAvoider>(MpcFromJson(r)); }, [] { return MpcToJson(MpcConfig{}); }},
+      {"field", "a Khatib-style repulsive potential field with a closing-speed term",
+       [](ObjectReader r) { return std::make_unique<FieldAvoider>(FieldFromJson(r)); },
        [] { return FieldToJson(FieldConfig{}); }},
       {"velocity_limit", "autopilot-style velocity limiting from raw LIDAR returns (PX4, ArduPilot)",
        [](ObjectReader r) { return std::make_unique<VelocityLimitAvoider>(VelocityLimitFromJson(r)); },
        [] { return VelocityLimitToJson(VelocityLimitConfig{}); }},
-      {"vo", "velocity obstacles: ORCA half-planes and a 2-D linear program", [](ObjectReader r) { return std::make_unique<VoAvoider>(VoFromJson(r)); }, [] { return VoToJson(VoConfig{}); }},
+      {"vo", "velocity obstacles: ORCA half-planes and a 2-D linear program",
+       [](ObjectReader r) { return std::make_unique<VoAvoider>(VoFromJson(r)); }, [] { return VoToJson(VoConfig{}); }},
   };
   return kRegistry;
 }
@@ -71,8 +80,7 @@ std::vector<std::string> AvoiderNames() {
 
 void ValidateAvoiderConfig(const engine::Config& config, const std::string& file) {
   if (!Find(config.avoider.name)) {
-    engine::config_internal::FailAt(file, "/avoider/name", config.avoider.name,
-                                    "unknown avoider; valid: " + ValidNames());
+    engine::config_internal::FailAt(file, "/avoider/name", config.avoider.name, "unknown avoider; valid: " + ValidNames());
   }
   for (const auto& [key, value] : config.avoider.sections.items()) {
     if (!Find(key)) {

@@ -20,7 +20,8 @@ constexpr double kNoData = std::numeric_limits<double>::quiet_NaN();
 VelocityLimitConfig VelocityLimitFromJson(engine::config_internal::ObjectReader r) {
   VelocityLimitConfig c;
   r.Enum("behavior", c.behavior,
-         {{"stop", VelocityLimitConfig::Behavior::kStop}, {"slide", VelocityLimitConfig::Behavior::kSlide}}, "\"stop\": PX4 Collision Prevention; \"slide\": ArduPilot simple avoidance");
+         {{"stop", VelocityLimitConfig::Behavior::kStop}, {"slide", VelocityLimitConfig::Behavior::kSlide}},
+         "\"stop\": PX4 Collision Prevention; \"slide\": ArduPilot simple avoidance");
   r.Number("margin_m", c.margin_m, Ge(0.0), "distance kept from the sensor to a return (CP_DIST, AVOID_MARGIN)");
   r.Number("delay_s", c.delay_s, Ge(0.0), "reaction delay (CP_DELAY)");
   r.Number("brake_decel_mps2", c.brake_decel_mps2, Gt(0.0), "assumed braking deceleration (MPC_ACC_HOR)");
@@ -29,7 +30,8 @@ VelocityLimitConfig VelocityLimitFromJson(engine::config_internal::ObjectReader 
   if (const double n = 360.0 / c.bin_deg; std::abs(n - std::round(n)) > 1e-9) {
     r.Fail("bin_deg", c.bin_deg, "must divide 360");
   }
-  r.Number("guide_angle_deg", c.guide_angle_deg, Between(0.0, 90.0), "stop: how far the command may turn towards freer bins (CP_GUIDE_ANG)");
+  r.Number("guide_angle_deg", c.guide_angle_deg, Between(0.0, 90.0),
+           "stop: how far the command may turn towards freer bins (CP_GUIDE_ANG)");
   r.Bool("move_without_data", c.move_without_data, "stop: allow commands into bins the LIDAR does not cover (CP_GO_NO_DATA)");
   r.Finish();
   return c;
@@ -102,13 +104,17 @@ void VelocityLimitAvoider::Bin(const AvoiderInput& in) {
       nearest = std::min(nearest, d);
       continue;
     }
-    if (current >= 0) distance_[static_cast<std::size_t>(current)] = std::min(distance_[static_cast<std::size_t>(current)], nearest);
+    if (current >= 0)
+      distance_[static_cast<std::size_t>(current)] = std::min(distance_[static_cast<std::size_t>(current)], nearest);
     current = b, nearest = d;
   }
-  if (current >= 0) distance_[static_cast<std::size_t>(current)] = std::min(distance_[static_cast<std::size_t>(current)], nearest);
+  if (current >= 0)
+    distance_[static_cast<std::size_t>(current)] = std::min(distance_[static_cast<std::size_t>(current)], nearest);
   for (double& d : distance_) {
-    if (d < free_sq) d = std::sqrt(d);
-    else if (d == free_sq) d = s.range_max_m;
+    if (d < free_sq)
+      d = std::sqrt(d);
+    else if (d == free_sq)
+      d = s.range_max_m;
   }
 }
 

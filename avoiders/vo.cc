@@ -36,13 +36,17 @@ bool OnLine(std::span<const Line> lines, std::size_t n, double radius, const Eig
       continue;
     }
     const double t = numerator / denominator;
-    if (denominator > 0.0) t_right = std::min(t_right, t);
-    else t_left = std::max(t_left, t);
+    if (denominator > 0.0)
+      t_right = std::min(t_right, t);
+    else
+      t_left = std::max(t_left, t);
     if (t_left > t_right) return false;
   }
   double t;
-  if (direction) t = opt.dot(l.direction) > 0.0 ? t_right : t_left;
-  else t = std::clamp(l.direction.dot(opt - l.point), t_left, t_right);
+  if (direction)
+    t = opt.dot(l.direction) > 0.0 ? t_right : t_left;
+  else
+    t = std::clamp(l.direction.dot(opt - l.point), t_left, t_right);
   result = l.point + t * l.direction;
   return true;
 }
@@ -51,9 +55,12 @@ bool OnLine(std::span<const Line> lines, std::size_t n, double radius, const Eig
 // satisfy (result then holds the optimum of the lines before it).
 std::size_t Incremental(std::span<const Line> lines, double radius, const Eigen::Vector2d& opt, bool direction,
                         Eigen::Vector2d& result) {
-  if (direction) result = opt * radius;
-  else if (opt.squaredNorm() > radius * radius) result = opt.normalized() * radius;
-  else result = opt;
+  if (direction)
+    result = opt * radius;
+  else if (opt.squaredNorm() > radius * radius)
+    result = opt.normalized() * radius;
+  else
+    result = opt;
   for (std::size_t i = 0; i < lines.size(); ++i) {
     if (Det(lines[i].direction, result - lines[i].point) < 0.0) {  // violated: the optimum moves onto line i
       const Eigen::Vector2d kept = result;
@@ -101,7 +108,8 @@ VoConfig VoFromJson(engine::config_internal::ObjectReader r) {
   VoConfig c;
   r.Number("time_horizon_s", c.time_horizon_s, Gt(0.0), "τ: velocities that collide within τ are excluded");
   r.Number("margin_m", c.margin_m, Ge(0.0), "added to γ4 + λ_i");
-  r.Number("recovery_time_s", c.recovery_time_s, Gt(0.0), "already inside γ4 + λ_i + margin: the half-plane asks to leave within this time");
+  r.Number("recovery_time_s", c.recovery_time_s, Gt(0.0),
+           "already inside γ4 + λ_i + margin: the half-plane asks to leave within this time");
   r.Finish();
   return c;
 }
@@ -150,8 +158,7 @@ VoAvoider::Line VoAvoider::OrcaLine(const Eigen::Vector2d& p, const Eigen::Vecto
   return line;
 }
 
-bool VoAvoider::Solve(std::span<const Line> lines, double radius, const Eigen::Vector2d& preferred,
-                      Eigen::Vector2d& result) {
+bool VoAvoider::Solve(std::span<const Line> lines, double radius, const Eigen::Vector2d& preferred, Eigen::Vector2d& result) {
   const std::size_t failed = Incremental(lines, radius, preferred, false, result);
   if (failed == lines.size()) return true;
   LeastViolation(lines, failed, radius, result);

@@ -7,27 +7,26 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
-#include <cstdarg>
 #include <csignal>
+#include <cstdarg>
 #include <cstdio>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 
-#include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
-
 #include "avoiders/avoider.h"
 #include "engine/config.h"
-#include "reports/journal.h"
-#include "reports/output_file.h"
-#include "reports/report_reader.h"
 #include "reports/campaign.h"
 #include "reports/config_doc.h"
+#include "reports/journal.h"
+#include "reports/output_file.h"
 #include "reports/replay.h"
+#include "reports/report_reader.h"
 #include "reports/statistics.h"
 #include "reports/versions.h"
 #include "sampler/sampler.h"
@@ -86,8 +85,8 @@ void InstallHandlers(void (*handler)(int)) {
 
 // The command line, quoted for a POSIX shell, to print the exact command that resumes.
 std::string ShellQuote(const std::string& arg) {
-  if (!arg.empty() && arg.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-./=:,+@%") ==
-                          std::string::npos) {
+  if (!arg.empty() &&
+      arg.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_-./=:,+@%") == std::string::npos) {
     return arg;
   }
   std::string out = "'";
@@ -110,10 +109,11 @@ std::string CostLine(const saa::engine::Config& c, const std::vector<std::string
     core_s += static_cast<double>(encounters) * c.scenario.duration_s * slowdown / real_time_factor;
   }
   const bool lidar = c.perception.mode == saa::engine::PerceptionMode::kLidar;
-  return Format("cost: %llu encounter(s) x %zu avoider(s) x %.0f steps of %g ms%s; roughly %.3g core-s (%.3g s on %d thread(s))\n",
-                static_cast<unsigned long long>(encounters), avoiders.size(), steps, c.sim.dt_s * 1e3,
-                lidar ? Format(", %.0f LIDAR scans of %.0f beams each", scans, beams).c_str() : ", ground-truth perception",
-                core_s, core_s / std::max(1, omp_get_max_threads()), std::max(1, omp_get_max_threads()));
+  return Format(
+      "cost: %llu encounter(s) x %zu avoider(s) x %.0f steps of %g ms%s; roughly %.3g core-s (%.3g s on %d thread(s))\n",
+      static_cast<unsigned long long>(encounters), avoiders.size(), steps, c.sim.dt_s * 1e3,
+      lidar ? Format(", %.0f LIDAR scans of %.0f beams each", scans, beams).c_str() : ", ground-truth perception", core_s,
+      core_s / std::max(1, omp_get_max_threads()), std::max(1, omp_get_max_threads()));
 }
 
 // The config as every command sees it: the file (or the built-in default), command-line
@@ -145,8 +145,8 @@ void CheckDistinctOutputs(const std::vector<std::pair<std::string, std::string>>
       if (!e1 && fs::exists(st) && !fs::is_regular_file(st)) continue;
       const fs::path p1 = fs::weakly_canonical(outputs[i].second, e1), p2 = fs::weakly_canonical(outputs[j].second, e2);
       if (!e1 && !e2 && p1 == p2) {
-        throw saa::engine::InputError(outputs[i].first + " and " + outputs[j].first + " name the same file, " + outputs[i].second +
-                                      ": give each its own");
+        throw saa::engine::InputError(outputs[i].first + " and " + outputs[j].first + " name the same file, " +
+                                      outputs[i].second + ": give each its own");
       }
     }
   }
@@ -195,8 +195,7 @@ std::vector<std::string> SplitCommas(const std::string& s) {
 
 // The campaign as it will run: file (or built-in default), overrides, every avoider validated.
 saa::sampler::CampaignConfig LoadCampaign(const CampaignArgs& a) {
-  saa::sampler::CampaignConfig c =
-      a.config.empty() ? saa::sampler::DefaultCampaign() : saa::sampler::LoadCampaign(a.config);
+  saa::sampler::CampaignConfig c = a.config.empty() ? saa::sampler::DefaultCampaign() : saa::sampler::LoadCampaign(a.config);
   const std::string source = a.config.empty() ? "built-in default campaign" : a.config;
   if (a.encounters > saa::sampler::kMaxEncounters) {
     throw saa::engine::ConfigError("--encounters " + std::to_string(a.encounters) + ": must be <= " +
@@ -250,7 +249,8 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
                    std::string(width - filled, ' ').c_str(), static_cast<unsigned long long>(done),
                    static_cast<unsigned long long>(total), rate, eta);
       if (done == total) std::fputc('\n', stderr);
-    } else if (const std::uint64_t decile = 10 * done / std::max<std::uint64_t>(total, 1); decile > last_decile || done == total) {
+    } else if (const std::uint64_t decile = 10 * done / std::max<std::uint64_t>(total, 1);
+               decile > last_decile || done == total) {
       last_decile = decile;
       std::fprintf(stderr, "campaign: %llu/%llu encounters, %.1f enc/s, ETA %.0f s\n", static_cast<unsigned long long>(done),
                    static_cast<unsigned long long>(total), rate, eta);
@@ -313,14 +313,14 @@ int Gate(const std::string& path, const std::string& avoider, double max_rate, d
   const auto k = a["collisions"].get<std::uint64_t>();
   const double upper = saa::reports::ClopperPearsonUpper(k, n, confidence);
   const bool pass = upper <= max_rate;
-  Out(Format("gate %s: %s: %llu collision(s) in %llu runs, one-sided %.0f%% upper bound %.5f %s %.5f\n",
-             pass ? "PASS" : "FAIL", avoider.c_str(), static_cast<unsigned long long>(k), static_cast<unsigned long long>(n),
-             100 * confidence, upper, pass ? "<=" : ">", max_rate));
+  Out(Format("gate %s: %s: %llu collision(s) in %llu runs, one-sided %.0f%% upper bound %.5f %s %.5f\n", pass ? "PASS" : "FAIL",
+             avoider.c_str(), static_cast<unsigned long long>(k), static_cast<unsigned long long>(n), 100 * confidence, upper,
+             pass ? "<=" : ">", max_rate));
   return pass ? 0 : 1;
 }
 
-int Compare(const std::string& base_path, const std::string& new_path, const std::string& avoider,
-            std::string base_avoider, double alpha, bool require_better) {
+int Compare(const std::string& base_path, const std::string& new_path, const std::string& avoider, std::string base_avoider,
+            double alpha, bool require_better) {
   if (base_avoider.empty()) base_avoider = avoider;
   const nlohmann::json base = saa::reports::ReadReport(base_path), fresh = saa::reports::ReadReport(new_path);
   const nlohmann::json& a0 = AvoiderOf(base, base_avoider, base_path);
@@ -346,8 +346,8 @@ int Compare(const std::string& base_path, const std::string& new_path, const std
     const auto k0 = a0["collisions"].get<std::uint64_t>(), k1 = a1["collisions"].get<std::uint64_t>();
     p_worse = saa::reports::TwoProportionOneSidedP(k0, n0, k1, n1);
     p_better = saa::reports::TwoProportionOneSidedP(k1, n1, k0, n0);
-    how = "unpaired, two-proportion z-test: " + std::to_string(k0) + "/" + std::to_string(n0) + " vs " +
-          std::to_string(k1) + "/" + std::to_string(n1);
+    how = "unpaired, two-proportion z-test: " + std::to_string(k0) + "/" + std::to_string(n0) + " vs " + std::to_string(k1) +
+          "/" + std::to_string(n1);
   }
   const bool worse = p_worse < alpha, better = p_better < alpha;
   const bool fail = worse || (require_better && !better);
@@ -396,13 +396,12 @@ int main(int argc, char** argv) {
 
   CampaignArgs ca;
   CLI::App* campaign = app.add_subcommand("campaign", "Fly every avoider through many sampled encounters; report");
-  campaign->add_option("CONFIG", ca.config, "Campaign config; default: the built-in default campaign")
-      ->check(CLI::ExistingFile);
+  campaign->add_option("CONFIG", ca.config, "Campaign config; default: the built-in default campaign")->check(CLI::ExistingFile);
   campaign->add_option("--encounters", ca.encounters, "Number of encounters")->check(CLI::PositiveNumber);
-  campaign->add_option_function<std::uint64_t>("--first", [&](std::uint64_t v) { ca.first = v, ca.has_first = true; },
-                                               "First encounter index (run any range alone)");
-  campaign->add_option_function<std::uint64_t>("--seed", [&](std::uint64_t v) { ca.seed = v, ca.has_seed = true; },
-                                               "Campaign seed");
+  campaign->add_option_function<std::uint64_t>(
+      "--first", [&](std::uint64_t v) { ca.first = v, ca.has_first = true; }, "First encounter index (run any range alone)");
+  campaign->add_option_function<std::uint64_t>(
+      "--seed", [&](std::uint64_t v) { ca.seed = v, ca.has_seed = true; }, "Campaign seed");
   campaign->add_option("--avoiders", ca.avoiders, "Comma-separated avoiders (" + avoider_names + ")");
   campaign->add_option("--perception", ca.perception, "lidar or ground_truth")->check(CLI::IsMember({"lidar", "ground_truth"}));
   campaign->add_option("--threads", ca.threads, "Worker threads (default: all cores)")->check(CLI::Range(1, 1024));
@@ -423,7 +422,9 @@ int main(int argc, char** argv) {
   CLI::App* gate = app.add_subcommand("gate", "Exit 1 unless an avoider's collision rate is provably low enough");
   gate->add_option("REPORT", gate_path, "Campaign report")->required()->check(CLI::ExistingFile);
   gate->add_option("--avoider", gate_avoider, "Avoider to gate")->required();
-  gate->add_option("--max-collision-rate", gate_max, "Largest acceptable collision rate")->required()->check(CLI::Range(0.0, 1.0));
+  gate->add_option("--max-collision-rate", gate_max, "Largest acceptable collision rate")
+      ->required()
+      ->check(CLI::Range(0.0, 1.0));
   gate->add_option("--confidence", gate_confidence, "One-sided confidence of the Clopper-Pearson bound")
       ->check(CLI::Range(0.5, 0.999999));
 

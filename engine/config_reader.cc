@@ -31,8 +31,7 @@ bool Rule::Holds(double v) const {
 std::string Rule::Describe() const {
   const bool has_lo = std::isfinite(lo), has_hi = std::isfinite(hi);
   if (has_lo && has_hi) {
-    return "must be in " + std::string(lo_open ? "(" : "[") + FormatNumber(lo) + ", " + FormatNumber(hi) +
-           (hi_open ? ")" : "]");
+    return "must be in " + std::string(lo_open ? "(" : "[") + FormatNumber(lo) + ", " + FormatNumber(hi) + (hi_open ? ")" : "]");
   }
   if (has_lo) return std::string("must be ") + (lo_open ? "> " : ">= ") + FormatNumber(lo);
   if (has_hi) return std::string("must be ") + (hi_open ? "< " : "<= ") + FormatNumber(hi);
@@ -42,15 +41,17 @@ std::string Rule::Describe() const {
 std::string JoinPointer(const std::string& pointer, std::string_view key) {
   std::string out = pointer + "/";
   for (char c : key) {  // RFC 6901 escaping
-    if (c == '~') out += "~0";
-    else if (c == '/') out += "~1";
-    else out += c;
+    if (c == '~')
+      out += "~0";
+    else if (c == '/')
+      out += "~1";
+    else
+      out += c;
   }
   return out;
 }
 
-void FailAt(const std::string& file, const std::string& pointer, const nlohmann::json& value,
-            const std::string& rule) {
+void FailAt(const std::string& file, const std::string& pointer, const nlohmann::json& value, const std::string& rule) {
   std::string where = file + ": " + (pointer.empty() ? "/" : pointer);
   if (!value.is_discarded()) {
     std::string v = value.dump();
@@ -89,11 +90,11 @@ void KeyRecorder::Add(KeyInfo info) {
   keys_.push_back(std::move(info));
 }
 
-void ObjectReader::Document(std::string_view key, std::string type, nlohmann::json default_value, std::string_view doc,
-                            Rule rule, std::string items, std::vector<std::string> choices) const {
+void ObjectReader::Document(std::string_view key, std::string type, nlohmann::json default_value, std::string_view doc, Rule rule,
+                            std::string items, std::vector<std::string> choices) const {
   if (!g_recorder) return;
-  g_recorder->Add({Generic(Pointer(key)), std::move(type), std::move(default_value), rule, std::move(choices),
-                   std::string(doc), std::move(items)});
+  g_recorder->Add({Generic(Pointer(key)), std::move(type), std::move(default_value), rule, std::move(choices), std::string(doc),
+                   std::move(items)});
 }
 
 ObjectReader::ObjectReader(const nlohmann::json& j, const std::string& file, std::string pointer)

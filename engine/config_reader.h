@@ -3,16 +3,15 @@
 // Internal helper of engine/config.cc: reads one JSON object into typed fields, remembering
 // every key it was asked about so that Finish() can reject the rest.
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
-#include <nlohmann/json.hpp>
 
 #include "engine/config.h"
 
@@ -88,8 +87,8 @@ class ObjectReader {
   /// document them with Document).
   const nlohmann::json* Find(std::string_view key);
   /// Records a key read by hand (see KeyRecorder); no effect without a recorder.
-  void Document(std::string_view key, std::string type, nlohmann::json default_value, std::string_view doc,
-                Rule rule = Any(), std::string items = {}, std::vector<std::string> choices = {}) const;
+  void Document(std::string_view key, std::string type, nlohmann::json default_value, std::string_view doc, Rule rule = Any(),
+                std::string items = {}, std::vector<std::string> choices = {}) const;
   /// A sub-object reader for `key` (absent: reads an empty object, so defaults stay).
   ObjectReader Child(std::string_view key, std::string_view doc);
   /// Rejects every key not asked about, suggesting the nearest known one.

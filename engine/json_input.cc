@@ -20,9 +20,12 @@ std::string Pointer(const std::vector<std::string>& parts) {
   for (const std::string& p : parts) {
     out += '/';
     for (char c : p) {  // RFC 6901 escaping
-      if (c == '~') out += "~0";
-      else if (c == '/') out += "~1";
-      else out += c;
+      if (c == '~')
+        out += "~0";
+      else if (c == '/')
+        out += "~1";
+      else
+        out += c;
     }
   }
   return out.empty() ? "/" : out;

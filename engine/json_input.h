@@ -4,11 +4,10 @@
 // here: bounded in size and nesting, and strict where nlohmann::json is lenient.
 
 #include <cstddef>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
 #include <string_view>
-
-#include <nlohmann/json.hpp>
 
 namespace saa::engine {
 

@@ -21,30 +21,37 @@ using nlohmann::ordered_json;
 // What a table cannot say: cross-key rules, sources, closed-loop poles. Keyed by section.
 const std::map<std::string, std::string>& SectionNotes() {
   static const std::map<std::string, std::string> kNotes = {
-      {"", "A config is a JSON object; every key is optional and defaults to the value shown. The defaults together "
-           "are the paper's Section VI scenario with the OS4 vehicle (`saa defaults` prints them all). Unknown keys "
-           "are errors, with the nearest known key suggested. Units are SI and in the key names; angles are radians "
-           "except keys ending in `_deg`. Frames are NED: x north, y east, z down. A campaign file is a config with a "
-           "`campaign` section: the rest is the base config of every encounter."},
-      {"/vehicle", "Bouabdallah & Siegwart, *Backstepping and Sliding-mode Techniques Applied to an Indoor Micro "
-                   "Quadrotor*, ICRA 2005 (SPEC §2). Hover speed √(mg/4b) = 225.7 rad/s; the rotor limits must "
-                   "bracket it."},
-      {"/control", "Closed-loop poles of the defaults with the OS4: roll and pitch s² + 80 s + 1600 (a double pole "
-                   "at −40 rad/s); yaw s² + 20 s + 100 (−10 rad/s, soft because the OS4's yaw torque saturates near "
-                   "0.15 N m); horizontal velocity −5 rad/s outside the acceleration limit; altitude s² + 6 s + 9. "
-                   "w = (K/2)² I/L places each attitude pair on a double pole: scale w with the inertia if you "
-                   "change the vehicle. Both loop rates must divide 1/`sim.dt_s` into whole steps."},
-      {"/zones", "Distances from the UAV's centre to an object's periphery; 0 < γ4 < γ3 < γ2 ≤ γ1. A track is a "
-                 "threat in Ω or A, or in C with TTC below `ttc_threshold_s`."},
-      {"/scenario/objects/*", "Each object is a vertical cylinder of infinite height, moving at constant velocity "
-                              "unless it turns or changes speed; a static obstacle has velocity [0, 0]."},
+      {"",
+       "A config is a JSON object; every key is optional and defaults to the value shown. The defaults together "
+       "are the paper's Section VI scenario with the OS4 vehicle (`saa defaults` prints them all). Unknown keys "
+       "are errors, with the nearest known key suggested. Units are SI and in the key names; angles are radians "
+       "except keys ending in `_deg`. Frames are NED: x north, y east, z down. A campaign file is a config with a "
+       "`campaign` section: the rest is the base config of every encounter."},
+      {"/vehicle",
+       "Bouabdallah & Siegwart, *Backstepping and Sliding-mode Techniques Applied to an Indoor Micro "
+       "Quadrotor*, ICRA 2005 (SPEC §2). Hover speed √(mg/4b) = 225.7 rad/s; the rotor limits must "
+       "bracket it."},
+      {"/control",
+       "Closed-loop poles of the defaults with the OS4: roll and pitch s² + 80 s + 1600 (a double pole "
+       "at −40 rad/s); yaw s² + 20 s + 100 (−10 rad/s, soft because the OS4's yaw torque saturates near "
+       "0.15 N m); horizontal velocity −5 rad/s outside the acceleration limit; altitude s² + 6 s + 9. "
+       "w = (K/2)² I/L places each attitude pair on a double pole: scale w with the inertia if you "
+       "change the vehicle. Both loop rates must divide 1/`sim.dt_s` into whole steps."},
+      {"/zones",
+       "Distances from the UAV's centre to an object's periphery; 0 < γ4 < γ3 < γ2 ≤ γ1. A track is a "
+       "threat in Ω or A, or in C with TTC below `ttc_threshold_s`."},
+      {"/scenario/objects/*",
+       "Each object is a vertical cylinder of infinite height, moving at constant velocity "
+       "unless it turns or changes speed; a static obstacle has velocity [0, 0]."},
       {"/perception/lidar", "`rate_hz` must divide 1/`sim.dt_s`; `range_max_m` must exceed `range_min_m`."},
       {"/perception/tracking", "`confirm_hits` must not exceed `confirm_window`."},
-      {"/avoider", "Each avoider's settings live in a section named after it; `saa validate` checks every section "
-                   "present, whichever avoider flies."},
-      {"/campaign", "Encounter k depends only on (seed, k): geometry and pilot draw from separate Philox streams "
-                    "keyed by (seed, k), LIDAR noise from a third keyed by (seed, k, scan, beam). Every avoider flies "
-                    "the same encounters with the same noise."},
+      {"/avoider",
+       "Each avoider's settings live in a section named after it; `saa validate` checks every section "
+       "present, whichever avoider flies."},
+      {"/campaign",
+       "Encounter k depends only on (seed, k): geometry and pilot draw from separate Philox streams "
+       "keyed by (seed, k), LIDAR noise from a third keyed by (seed, k, scan, beam). Every avoider flies "
+       "the same encounters with the same noise."},
   };
   return kNotes;
 }
@@ -81,7 +88,8 @@ std::string TypeName(const KeyInfo& k) {
   if (k.type == "range") return "[lo, hi]";
   if (k.type == "count_range") return "[lo, hi] whole";
   if (k.type == "number_or_null") return "number or null";
-  if (k.type == "array") return k.items == "object" ? "array of objects" : k.items == "string" ? "array of strings" : "array of integers ≥ 0";
+  if (k.type == "array")
+    return k.items == "object" ? "array of objects" : k.items == "string" ? "array of strings" : "array of integers ≥ 0";
   return k.type;
 }
 
@@ -93,7 +101,8 @@ std::string DefaultText(const KeyInfo& k) {
   if (k.default_value.is_number_float()) return Number(k.default_value.get<double>());
   if (k.default_value.is_array()) {
     std::string out;
-    for (const json& v : k.default_value) out += (out.empty() ? "" : ", ") + (v.is_number_float() ? Number(v.get<double>()) : v.dump());
+    for (const json& v : k.default_value)
+      out += (out.empty() ? "" : ", ") + (v.is_number_float() ? Number(v.get<double>()) : v.dump());
     return "[" + out + "]";
   }
   return k.default_value.dump();
@@ -114,24 +123,36 @@ ordered_json NumberSchema(const Rule& r, const char* type) {
 
 ordered_json LeafSchema(const KeyInfo& k) {
   ordered_json s;
-  if (k.type == "number") s = NumberSchema(k.rule, "number");
-  else if (k.type == "integer") s = NumberSchema(k.rule, "integer");
+  if (k.type == "number")
+    s = NumberSchema(k.rule, "number");
+  else if (k.type == "integer")
+    s = NumberSchema(k.rule, "integer");
   else if (k.type == "unsigned") {
     s = NumberSchema(k.rule, "integer");
     if (!s.contains("minimum") && !s.contains("exclusiveMinimum")) s["minimum"] = 0;
   } else if (k.type == "number_or_null") {
     s = NumberSchema(k.rule, "number");
     s["type"] = {"number", "null"};
-  } else if (k.type == "boolean") s = {{"type", "boolean"}};
-  else if (k.type == "string") s = {{"type", "string"}};
-  else if (k.type == "enum" || k.type == "avoider") s = {{"enum", k.choices}};
-  else if (k.type == "vec2") s = {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 2}, {"maxItems", 2}};
+  } else if (k.type == "boolean")
+    s = {{"type", "boolean"}};
+  else if (k.type == "string")
+    s = {{"type", "string"}};
+  else if (k.type == "enum" || k.type == "avoider")
+    s = {{"enum", k.choices}};
+  else if (k.type == "vec2")
+    s = {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 2}, {"maxItems", 2}};
   else if (k.type == "range" || k.type == "count_range") {
-    s = {{"type", "array"}, {"items", NumberSchema(k.rule, k.type == "range" ? "number" : "integer")}, {"minItems", 2}, {"maxItems", 2}};
+    s = {{"type", "array"},
+         {"items", NumberSchema(k.rule, k.type == "range" ? "number" : "integer")},
+         {"minItems", 2},
+         {"maxItems", 2}};
   } else if (k.type == "array") {
-    if (k.items == "string") s = {{"type", "array"}, {"items", {{"type", "string"}}}};
-    else if (k.items == "unsigned") s = {{"type", "array"}, {"items", {{"type", "integer"}, {"minimum", 0}}}};
-    else s = {{"type", "array"}, {"items", {{"type", "object"}}}};
+    if (k.items == "string")
+      s = {{"type", "array"}, {"items", {{"type", "string"}}}};
+    else if (k.items == "unsigned")
+      s = {{"type", "array"}, {"items", {{"type", "integer"}, {"minimum", 0}}}};
+    else
+      s = {{"type", "array"}, {"items", {{"type", "object"}}}};
   } else {
     s = {{"type", "object"}, {"additionalProperties", false}, {"properties", ordered_json::object()}};
   }
@@ -148,9 +169,9 @@ std::vector<KeyInfo> ConfigKeys() {
   // appears inside arrays and the schedule pilot; the recorder keeps each key's first record,
   // and each default is the value a key holds before it is read.
   engine::ConfigFromJson(json::object(), "defaults");
-  const json probe = {{"campaign", json::object()},
-                      {"scenario",
-                       {{"objects", {json::object()}}, {"pilot", {{"model", "schedule"}, {"steps", {{{"t_s", 0}}}}}}}}};
+  const json probe = {
+      {"campaign", json::object()},
+      {"scenario", {{"objects", {json::object()}}, {"pilot", {{"model", "schedule"}, {"steps", {{{"t_s", 0}}}}}}}}};
   sampler::CampaignFromJson(probe, "defaults");
   avoiders::DocumentAvoiders();
   std::vector<KeyInfo> keys = recorder.keys();
@@ -165,8 +186,8 @@ std::vector<KeyInfo> ConfigKeys() {
 std::string UnitOf(const std::string& key) {
   static const std::pair<const char*, const char*> kSuffixes[] = {
       {"_m2ps3", "m²/s³"}, {"_mps2", "m/s²"}, {"_mps", "m/s"}, {"_radps", "rad/s"}, {"_deg_s", "deg/s"},
-      {"_deg", "deg"},     {"_rad", "rad"},   {"_hz", "Hz"},   {"_kgm2", "kg m²"},   {"_kg", "kg"},
-      {"_nms2", "N m s²"}, {"_ns2", "N s²"},  {"_us", "µs"},   {"_s", "s"},          {"_m", "m"}};
+      {"_deg", "deg"},     {"_rad", "rad"},   {"_hz", "Hz"},   {"_kgm2", "kg m²"},  {"_kg", "kg"},
+      {"_nms2", "N m s²"}, {"_ns2", "N s²"},  {"_us", "µs"},   {"_s", "s"},         {"_m", "m"}};
   for (const auto& [suffix, unit] : kSuffixes) {
     const std::string s = suffix;
     if (key.size() > s.size() && key.compare(key.size() - s.size(), s.size(), s) == 0) return unit;
@@ -212,13 +233,15 @@ std::string ConfigReferenceMarkdown() {
     std::string title = section.empty() ? "top level" : section.substr(1);
     std::replace(title.begin(), title.end(), '/', '.');
     const auto info = section_info.find(section);
-    out += "## `" + title + "`" + (info != section_info.end() && !info->second->doc.empty() ? ": " + info->second->doc : "") + "\n\n";
+    out += "## `" + title + "`" + (info != section_info.end() && !info->second->doc.empty() ? ": " + info->second->doc : "") +
+           "\n\n";
     if (const auto note = SectionNotes().find(section); note != SectionNotes().end()) out += note->second + "\n\n";
     if (!rows.empty()) out += "| key | type | default | unit | allowed | meaning |\n|---|---|---|---|---|---|\n" + rows + "\n";
     // Sub-sections read as objects are named in the parent's table too.
     std::string subs;
     for (const std::string& name : ordered) {
-      if (!name.empty() && Parent(name) == section && name.back() != '*') subs += (subs.empty() ? "" : ", ") + std::string("`") + Leaf(name) + "`";
+      if (!name.empty() && Parent(name) == section && name.back() != '*')
+        subs += (subs.empty() ? "" : ", ") + std::string("`") + Leaf(name) + "`";
     }
     if (!subs.empty()) out += "Sections: " + subs + ".\n\n";
   }
@@ -230,8 +253,9 @@ ordered_json ConfigSchema() {
   ordered_json root = {{"$schema", "https://json-schema.org/draft/2020-12/schema"},
                        {"$id", "urn:saa:schema:config"},
                        {"title", "saa config or campaign file"},
-                       {"description", "Generated by saa defaults --schema from the config readers. Cross-key rules "
-                                       "(zone order, loop rates dividing the step, ...) are checked by saa validate."},
+                       {"description",
+                        "Generated by saa defaults --schema from the config readers. Cross-key rules "
+                        "(zone order, loop rates dividing the step, ...) are checked by saa validate."},
                        {"type", "object"},
                        {"additionalProperties", false},
                        {"properties", ordered_json::object()}};
@@ -244,7 +268,8 @@ ordered_json ConfigSchema() {
       const std::string part = pointer.substr(i + 1, next == std::string::npos ? std::string::npos : next - i - 1);
       if (part == "*") {
         ordered_json& items = (*at)["items"];
-        if (!items.contains("properties")) items = {{"type", "object"}, {"additionalProperties", false}, {"properties", ordered_json::object()}};
+        if (!items.contains("properties"))
+          items = {{"type", "object"}, {"additionalProperties", false}, {"properties", ordered_json::object()}};
         at = &items;
       } else {
         at = &(*at)["properties"][part];

@@ -3,10 +3,9 @@
 // The config reference and the config's JSON Schema, generated from the config readers
 // themselves (engine::config_internal::KeyRecorder), so that neither can drift from the code.
 
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "engine/config_reader.h"
 

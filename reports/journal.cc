@@ -30,7 +30,8 @@ std::uint64_t BlockCount(const sampler::CampaignConfig& c, std::uint64_t block) 
 std::string HeaderMismatch(const json& h, const sampler::CampaignConfig& c) {
   // A field as JSON (null when absent): never a type error, whatever the file holds.
   const auto field = [&](const char* key) { return h.is_object() && h.contains(key) ? h.at(key) : json(nullptr); };
-  if (!h.is_object() || field("journal") != "saa.campaign") return "not a saa campaign journal (its first line is not a saa.campaign header)";
+  if (!h.is_object() || field("journal") != "saa.campaign")
+    return "not a saa campaign journal (its first line is not a saa.campaign header)";
   if (field("version") != kJournalVersion) {
     return "journal version " + field("version").dump() + "; this saa reads version " + std::to_string(kJournalVersion);
   }
@@ -103,8 +104,11 @@ class LineReader {
 }  // namespace
 
 std::string JournalHeader(const sampler::CampaignConfig& c) {
-  return nlohmann::ordered_json{{"journal", "saa.campaign"}, {"version", kJournalVersion}, {"campaign_hash", CampaignHash(c)},
-                                {"first", c.first}, {"block_size", c.block_size}}
+  return nlohmann::ordered_json{{"journal", "saa.campaign"},
+                                {"version", kJournalVersion},
+                                {"campaign_hash", CampaignHash(c)},
+                                {"first", c.first},
+                                {"block_size", c.block_size}}
       .dump();
 }
 
@@ -120,8 +124,8 @@ std::vector<EncounterRecord> BlockFromJson(const json& j, std::uint64_t block, c
   if (j["block"] != block) throw InputError(where + ": expected block " + std::to_string(block) + ", found " + j["block"].dump());
   const json& records = j["records"];
   if (records.empty() || records.size() % n != 0 || records.size() / n > size) {
-    throw InputError(where + ": holds " + std::to_string(records.size()) + " records; a block holds " +
-                     std::to_string(n) + " (one per avoider) for each of at most " + std::to_string(size) + " encounters");
+    throw InputError(where + ": holds " + std::to_string(records.size()) + " records; a block holds " + std::to_string(n) +
+                     " (one per avoider) for each of at most " + std::to_string(size) + " encounters");
   }
   std::vector<EncounterRecord> out;
   out.reserve(records.size());
@@ -135,9 +139,9 @@ std::vector<EncounterRecord> BlockFromJson(const json& j, std::uint64_t block, c
       throw InputError(at + ": not an encounter record: " + e.what());
     }
     if (r.encounter != k0 + t / n || r.avoider != static_cast<int>(t % n)) {
-      throw InputError(at + ": encounter " + std::to_string(r.encounter) + " of " + c.avoiders[static_cast<std::size_t>(r.avoider)] +
-                       " where block " + std::to_string(block) + " has encounter " + std::to_string(k0 + t / n) + " of " +
-                       c.avoiders[t % n]);
+      throw InputError(at + ": encounter " + std::to_string(r.encounter) + " of " +
+                       c.avoiders[static_cast<std::size_t>(r.avoider)] + " where block " + std::to_string(block) +
+                       " has encounter " + std::to_string(k0 + t / n) + " of " + c.avoiders[t % n]);
     }
     out.push_back(std::move(r));
   }
@@ -194,7 +198,8 @@ JournalIndex ScanJournal(int fd, const std::string& path, const sampler::Campaig
       throw InputError(where + ": not a journal block (an object with an unsigned \"block\" and \"records\")");
     }
     const auto b = peek["block"].get<std::uint64_t>();
-    const std::uint64_t max_block = (std::numeric_limits<std::uint64_t>::max() - c.first) / static_cast<std::uint64_t>(c.block_size);
+    const std::uint64_t max_block =
+        (std::numeric_limits<std::uint64_t>::max() - c.first) / static_cast<std::uint64_t>(c.block_size);
     if (b > max_block) throw InputError(where + ": block " + std::to_string(b) + " lies beyond the last encounter index");
     const std::vector<EncounterRecord> records = BlockFromJson(peek, b, where, c);
     index.good_bytes = offset + static_cast<std::int64_t>(line.size()) + 1;
@@ -256,7 +261,8 @@ std::vector<EncounterRecord> Journal::Read(std::uint64_t block) const {
   while (done < line.size()) {
     const ssize_t n = ::pread(fd_, line.data() + done, line.size() - done, l.offset + static_cast<off_t>(done));
     if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) throw OutputError(path_ + ": cannot read back block " + std::to_string(block) + ": " + std::strerror(n < 0 ? errno : EIO));
+    if (n <= 0)
+      throw OutputError(path_ + ": cannot read back block " + std::to_string(block) + ": " + std::strerror(n < 0 ? errno : EIO));
     done += static_cast<std::size_t>(n);
   }
   return ParseJournalBlock(line, block, path_ + ": block " + std::to_string(block), c_);

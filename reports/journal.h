@@ -18,9 +18,9 @@ struct JournalIndex {
     std::int64_t offset = -1;  ///< byte offset of the block's line; -1: not journaled
     std::int64_t length = 0;
   };
-  std::vector<Line> blocks;      ///< one per block of this run's range
-  std::int64_t good_bytes = 0;   ///< length of the journal up to its last complete line
-  bool header_ok = false;        ///< false: empty, or only a torn header (start over)
+  std::vector<Line> blocks;     ///< one per block of this run's range
+  std::int64_t good_bytes = 0;  ///< length of the journal up to its last complete line
+  bool header_ok = false;       ///< false: empty, or only a torn header (start over)
   std::vector<std::string> warnings;
 };
 

@@ -28,7 +28,8 @@ void CheckReport(const json& report, const std::string& source) {
     throw InputError(source + ": not a saa.report file (its \"schema\" is not \"saa.report\")");
   }
   if (report.value("version", json()) != 1) Fail(source, "/version", "this saa reads report version 1");
-  if (!report.contains("campaign_hash") || !report["campaign_hash"].is_string()) Fail(source, "/campaign_hash", "must be a string");
+  if (!report.contains("campaign_hash") || !report["campaign_hash"].is_string())
+    Fail(source, "/campaign_hash", "must be a string");
   for (const char* key : {"seed", "first_encounter", "encounters"}) Unsigned(report, key, source, "");
   if (!report.contains("avoiders") || !report["avoiders"].is_object()) Fail(source, "/avoiders", "must be an object");
   for (const auto& [name, a] : report["avoiders"].items()) {
@@ -37,12 +38,13 @@ void CheckReport(const json& report, const std::string& source) {
     const std::uint64_t runs = Unsigned(a, "runs", source, at), errors = Unsigned(a, "errors", source, at);
     const std::uint64_t collisions = Unsigned(a, "collisions", source, at);
     if (errors > runs) Fail(source, at + "/errors", "must not exceed runs = " + std::to_string(runs));
-    if (collisions > runs - errors) Fail(source, at + "/collisions", "must not exceed runs - errors = " + std::to_string(runs - errors));
+    if (collisions > runs - errors)
+      Fail(source, at + "/collisions", "must not exceed runs - errors = " + std::to_string(runs - errors));
     const json* list = a.contains("collided_encounters") ? &a.at("collided_encounters") : nullptr;
     if (!list || !list->is_array()) Fail(source, at + "/collided_encounters", "must be an array");
     if (list->size() != collisions) {
-      Fail(source, at + "/collided_encounters", "lists " + std::to_string(list->size()) + " encounters for " +
-                                                    std::to_string(collisions) + " collisions");
+      Fail(source, at + "/collided_encounters",
+           "lists " + std::to_string(list->size()) + " encounters for " + std::to_string(collisions) + " collisions");
     }
     std::set<std::uint64_t> seen;
     std::size_t i = 0;

@@ -3,9 +3,8 @@
 // Reading campaign reports back (for gate and compare): strictly, and checked for the fields
 // the readers use, so a damaged or hand-edited report is a clear input error, not a crash.
 
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 namespace saa::reports {
 

@@ -76,8 +76,9 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
   c.base = engine::ConfigFromJson(base, file);
   static const json kEmpty = json::object();
   const auto it = j.find("campaign");
-  ObjectReader(j, file, "").Document("campaign", "object", json(json::value_t::discarded),
-                                     "a campaign file: which encounters to fly, which avoiders, drawn from which distribution");
+  ObjectReader(j, file, "")
+      .Document("campaign", "object", json(json::value_t::discarded),
+                "a campaign file: which encounters to fly, which avoiders, drawn from which distribution");
   ObjectReader r(it != j.end() ? *it : kEmpty, file, "/campaign");
   r.Unsigned("encounters", c.encounters, "encounters in this run: first … first + encounters − 1",
              Between(1, static_cast<double>(kMaxEncounters)));
@@ -118,32 +119,41 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
     d.Number("duration_s", x.duration_s, {0.0, engine::kMaxDurationS, true, false}, "simulated time of every encounter");
     ReadRange(d, "uav_speed_mps", x.uav_speed_mps, Ge(0.0), "the pilot's speed; the UAV starts at the origin heading north");
     ReadRange(d, "moving_objects", x.moving_objects, Between(0, 64), "how many moving objects (whole numbers)", true);
-    ReadRange(d, "time_to_cpa_s", x.time_to_cpa_s, Ge(0.0), "when a threatening object reaches its closest point of approach (CPA) to the pilot's intended path");
+    ReadRange(d, "time_to_cpa_s", x.time_to_cpa_s, Ge(0.0),
+              "when a threatening object reaches its closest point of approach (CPA) to the pilot's intended path");
     ReadRange(d, "miss_distance_m", x.miss_distance_m, Ge(0.0), "centre-to-centre distance at CPA, for threatening objects");
-    ReadRange(d, "approach_bearing_deg", x.approach_bearing_deg, Between(-180.0, 180.0), "where an object comes from (0: dead ahead)");
+    ReadRange(d, "approach_bearing_deg", x.approach_bearing_deg, Between(-180.0, 180.0),
+              "where an object comes from (0: dead ahead)");
     ReadRange(d, "object_speed_mps", x.object_speed_mps, Ge(0.0), "moving objects' speed");
     ReadRange(d, "radius_m", x.radius_m, Gt(0.0), "moving objects' radius");
-    d.Number("non_threatening_share", x.non_threatening_share, Between(0.0, 1.0), "share of objects that pass clear, with a miss drawn from non_threatening_miss_m");
+    d.Number("non_threatening_share", x.non_threatening_share, Between(0.0, 1.0),
+             "share of objects that pass clear, with a miss drawn from non_threatening_miss_m");
     ReadRange(d, "non_threatening_miss_m", x.non_threatening_miss_m, Ge(0.0), "the miss distance of objects that pass clear");
-    d.Number("maneuvering_share", x.maneuvering_share, Between(0.0, 1.0), "share of moving objects that turn and change speed (their CPA is then nominal)");
+    d.Number("maneuvering_share", x.maneuvering_share, Between(0.0, 1.0),
+             "share of moving objects that turn and change speed (their CPA is then nominal)");
     ReadRange(d, "turn_rate_deg_s", x.turn_rate_deg_s, Between(-360.0, 360.0), "turn rate of manoeuvring objects");
-    ReadRange(d, "acceleration_mps2", x.acceleration_mps2, Between(-20.0, 20.0), "along-track acceleration of manoeuvring objects");
-    ReadRange(d, "static_obstacles", x.static_obstacles, Between(0, 64), "how many static obstacles (poles) ahead along the path (whole numbers)", true);
+    ReadRange(d, "acceleration_mps2", x.acceleration_mps2, Between(-20.0, 20.0),
+              "along-track acceleration of manoeuvring objects");
+    ReadRange(d, "static_obstacles", x.static_obstacles, Between(0, 64),
+              "how many static obstacles (poles) ahead along the path (whole numbers)", true);
     ReadRange(d, "static_radius_m", x.static_radius_m, Gt(0.0), "static obstacles' radius");
-    d.Number("static_corridor_length_m", x.static_corridor_length_m, Gt(0.0), "static obstacles lie within this distance ahead along the path …");
+    d.Number("static_corridor_length_m", x.static_corridor_length_m, Gt(0.0),
+             "static obstacles lie within this distance ahead along the path …");
     d.Number("static_corridor_half_width_m", x.static_corridor_half_width_m, Ge(0.0), "… and within this distance of it");
     d.Number("clear_start_m", x.clear_start_m, Ge(0.0), "… and no closer than this to the start");
     {
       ObjectReader p = d.Child("pilot", "pilot-model weights (normalised when drawn)");
       p.Number("constant", x.pilot.constant, Ge(0.0), "one command for the whole flight");
-      p.Number("heading_changes", x.pilot.heading_changes, Ge(0.0), "turns by heading_change_deg every heading_change_interval_s");
+      p.Number("heading_changes", x.pilot.heading_changes, Ge(0.0),
+               "turns by heading_change_deg every heading_change_interval_s");
       p.Number("careless", x.pilot.careless, Ge(0.0), "steers straight at the first static obstacle (constant if none)");
       p.Finish();
       if (x.pilot.constant + x.pilot.heading_changes + x.pilot.careless <= 0.0) {
         p.Fail("constant", x.pilot.constant, "the pilot-model weights must not all be zero");
       }
     }
-    ReadRange(d, "heading_change_interval_s", x.heading_change_interval_s, Gt(0.0), "time between a turning pilot's heading changes");
+    ReadRange(d, "heading_change_interval_s", x.heading_change_interval_s, Gt(0.0),
+              "time between a turning pilot's heading changes");
     ReadRange(d, "heading_change_deg", x.heading_change_deg, Between(-180.0, 180.0), "a turning pilot's heading change");
     ReadRange(d, "lidar_noise_scale", x.lidar_noise_scale, Ge(0.0), "multiplies the base config's LIDAR range σ");
     d.Finish();

@@ -3,17 +3,16 @@
 // the system's own /dev.
 
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <sys/sysmacros.h>
 #include <unistd.h>
 
 #include <csignal>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <thread>
-
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
 
 #include "testing/reports.h"
 #include "testing/saa_cli.h"
@@ -39,9 +38,7 @@ bool IsCharDevice(const std::string& path) {
   return ::lstat(path.c_str(), &st) == 0 && S_ISCHR(st.st_mode);
 }
 
-bool MakeDevice(const std::string& path, unsigned minor) {
-  return ::mknod(path.c_str(), S_IFCHR | 0666, makedev(1, minor)) == 0;
-}
+bool MakeDevice(const std::string& path, unsigned minor) { return ::mknod(path.c_str(), S_IFCHR | 0666, makedev(1, minor)) == 0; }
 
 using saa::testing::Comparable;
 
@@ -101,7 +98,8 @@ TEST(SaaHardening, AnUnwritableReportFailsBeforeAnyWork) {
 TEST(SaaHardening, AFailedWriteToStdoutIsAnError) {
   const std::string dir = Dir("stdout");
   if (MakeDevice(dir + "/full", 7)) {
-    for (const std::string args : {"defaults", "sample --encounter 3", "validate " SAA_SOURCE_DIR "/configs/paper_two_objects.json"}) {
+    for (const std::string args :
+         {"defaults", "sample --encounter 3", "validate " SAA_SOURCE_DIR "/configs/paper_two_objects.json"}) {
       const Result r = saa::testing::Shell(std::string(SAA_BINARY) + " " + args + " 2>" + dir + "/err >" + dir + "/full");
       EXPECT_EQ(r.exit_code, 1) << args;
       EXPECT_EQ(Slurp(dir + "/err"), "saa: error: stdout: write failed: No space left on device\n") << args;
@@ -154,10 +152,12 @@ TEST(SaaHardening, QuantitiesThatDriveCostHaveLimitsNamedInTheMessage) {
       {R"({"sim": {"dt_s": 1e-12}})", "/sim/dt_s = 1e-12: must be in [1e-05, 0.1)"},
       {R"({"scenario": {"duration_s": 1e9}})", "/scenario/duration_s = 1000000000.0: must be in (0, 3600]"},
       {objects, "/scenario/objects: holds 200000 objects; at most 256 are allowed"},
-      {R"({"perception": {"lidar": {"resolution_deg": 1e-6}}})", "/perception/lidar/resolution_deg = 1e-06: must be in [0.01, 10)"},
+      {R"({"perception": {"lidar": {"resolution_deg": 1e-6}}})",
+       "/perception/lidar/resolution_deg = 1e-06: must be in [0.01, 10)"},
       {R"({"campaign": {"encounters": 5000000000}})", "/campaign/encounters = 5000000000: must be in [1, 1000000000]"},
       {R"({"campaign": {"block_size": 1000000}})", "/campaign/block_size = 1000000: must be in [1, 65536]"},
-      {R"({"campaign": {"distribution": {"duration_s": 1e6}}})", "/campaign/distribution/duration_s = 1000000.0: must be in (0, 3600]"},
+      {R"({"campaign": {"distribution": {"duration_s": 1e6}}})",
+       "/campaign/distribution/duration_s = 1000000.0: must be in (0, 3600]"},
       {R"({"avoider": {"mpc": {"max_iterations": 1000000}}})", "/avoider/mpc/max_iterations = 1000000: must be in [1, 10000]"},
   };
   int i = 0;
@@ -189,13 +189,15 @@ TEST(SaaHardening, DamagedReportsAndJournalsAreBadInputs) {
   const std::string bad = WriteTemp("bad_report.json", j.dump());
   const Result g = Saa("gate " + bad + " --avoider none --max-collision-rate 0.5");
   EXPECT_EQ(g.exit_code, 2) << g.output;
-  EXPECT_NE(g.output.find(bad + ": /avoiders/none/collisions: must be an integer >= 0, not \"many\""), std::string::npos) << g.output;
+  EXPECT_NE(g.output.find(bad + ": /avoiders/none/collisions: must be an integer >= 0, not \"many\""), std::string::npos)
+      << g.output;
   j = nlohmann::json::parse(Slurp(report));
   j["avoiders"]["none"]["collided_encounters"] = {1};
   const std::string inconsistent = WriteTemp("inconsistent_report.json", j.dump());
   const Result c = Saa("compare " + inconsistent + " " + report + " --avoider none");
   EXPECT_EQ(c.exit_code, 2) << c.output;
-  EXPECT_NE(c.output.find("/avoiders/none/collided_encounters: lists 1 encounters for 3 collisions"), std::string::npos) << c.output;
+  EXPECT_NE(c.output.find("/avoiders/none/collided_encounters: lists 1 encounters for 3 collisions"), std::string::npos)
+      << c.output;
 
   // A journal holding garbage is refused, and kept as it was.
   const std::string journal = WriteTemp("garbage.journal", "not a journal\n");
@@ -215,7 +217,8 @@ TEST(SaaHardening, DamagedReportsAndJournalsAreBadInputs) {
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   const Result on_fifo = Saa(kTiny + " --out " + dir + "/r.json --journal " + fifo);
   EXPECT_EQ(on_fifo.exit_code, 2) << on_fifo.output;
-  EXPECT_NE(on_fifo.output.find("saa: error: " + fifo + ": a journal must be a regular file"), std::string::npos) << on_fifo.output;
+  EXPECT_NE(on_fifo.output.find("saa: error: " + fifo + ": a journal must be a regular file"), std::string::npos)
+      << on_fifo.output;
   const Result same = Saa(kTiny + " --out " + dir + "/j.journal --journal " + dir + "/./j.journal");
   EXPECT_EQ(same.exit_code, 2) << same.output;
   EXPECT_NE(same.output.find("saa: error: --out and --journal name the same file, " + dir + "/j.journal: give each its own"),

@@ -1,9 +1,9 @@
 #include "engine/json_input.h"
 
+#include <gtest/gtest.h>
+
 #include <fstream>
 #include <string>
-
-#include <gtest/gtest.h>
 
 namespace saa::engine {
 namespace {
@@ -38,7 +38,8 @@ TEST(JsonInput, NestingBeyondTheLimitIsRejectedWithoutRecursion) {
 TEST(JsonInput, DuplicateKeysNameTheirPointer) {
   EXPECT_EQ(ErrorOf(R"({"sim": {"dt_s": 0.001, "dt_s": 0.002}})"),
             "in.json: /sim/dt_s: duplicate key (each key may appear once in an object)");
-  EXPECT_EQ(ErrorOf(R"({"a": [{"x": 1}, {"y": 1, "y": 2}]})"), "in.json: /a/1/y: duplicate key (each key may appear once in an object)");
+  EXPECT_EQ(ErrorOf(R"({"a": [{"x": 1}, {"y": 1, "y": 2}]})"),
+            "in.json: /a/1/y: duplicate key (each key may appear once in an object)");
   // The same key in sibling objects is not a duplicate.
   EXPECT_EQ(ErrorOf(R"({"a": {"x": 1}, "b": {"x": 1}})"), "accepted");
 }
@@ -53,8 +54,10 @@ TEST(JsonInput, NumberOverflowNamesThePointerAndTheLiteral) {
 }
 
 TEST(JsonInput, ByteOrderMarkSizeAndSyntaxAreClearErrors) {
-  EXPECT_EQ(ErrorOf("\xEF\xBB\xBF{}"), "in.json: starts with a UTF-8 byte-order mark; JSON (RFC 8259) must not: save it without one");
-  EXPECT_EQ(ErrorOf(std::string(100, ' ') + "{}", {64, 8, "a test"}), "in.json: 102 bytes, larger than the 0 MiB limit for a test");
+  EXPECT_EQ(ErrorOf("\xEF\xBB\xBF{}"),
+            "in.json: starts with a UTF-8 byte-order mark; JSON (RFC 8259) must not: save it without one");
+  EXPECT_EQ(ErrorOf(std::string(100, ' ') + "{}", {64, 8, "a test"}),
+            "in.json: 102 bytes, larger than the 0 MiB limit for a test");
   const std::string e = ErrorOf(R"({"zones": )");
   EXPECT_EQ(e.rfind("in.json: invalid JSON: ", 0), 0u) << e;
   EXPECT_NE(e.find("line 1, column 11"), std::string::npos) << e;

@@ -21,9 +21,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         probe.avoider.name = name;
         saa::avoiders::ValidateAvoiderConfig(probe, "fuzz.json");
       }
-      if (!(saa::sampler::CampaignFromJson(nlohmann::json::parse(saa::sampler::CampaignToJson(c).dump()), "again") == c)) std::abort();
+      if (!(saa::sampler::CampaignFromJson(nlohmann::json::parse(saa::sampler::CampaignToJson(c).dump()), "again") == c))
+        std::abort();
       const saa::engine::Config e = saa::sampler::SampleEncounter(c, c.first);
-      if (!(saa::engine::ConfigFromJson(nlohmann::json::parse(saa::engine::ConfigToJson(e).dump()), "sampled") == e)) std::abort();
+      if (!(saa::engine::ConfigFromJson(nlohmann::json::parse(saa::engine::ConfigToJson(e).dump()), "sampled") == e))
+        std::abort();
     } else {
       const saa::engine::Config c = saa::engine::ConfigFromJson(j, "fuzz.json");
       saa::avoiders::ValidateAvoiderConfig(c, "fuzz.json");

@@ -1,8 +1,8 @@
 #include "reports/config_doc.h"
 
-#include <set>
-
 #include <gtest/gtest.h>
+
+#include <set>
 
 #include "avoiders/avoider.h"
 #include "sampler/sampler.h"

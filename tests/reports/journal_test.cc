@@ -1,13 +1,12 @@
 #include "reports/journal.h"
 
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <cstdio>
 #include <fstream>
 #include <sstream>
-
-#include <gtest/gtest.h>
 
 #include "engine/json_input.h"
 #include "testing/files.h"
@@ -112,8 +111,7 @@ TEST(Journal, DamageBeforeTheLastLineIsAnErrorAndTheJournalIsKept) {
   block["records"][2]["encounter"] = 7;
   lines[2] = block.dump();
   WriteLines(path, lines);
-  EXPECT_EQ(ErrorResuming(c, path),
-            path + ": line 3: /records/2: encounter 7 of none where block 1 has encounter 5 of none");
+  EXPECT_EQ(ErrorResuming(c, path), path + ": line 3: /records/2: encounter 7 of none where block 1 has encounter 5 of none");
 }
 
 TEST(Journal, AForeignFileOrAnotherCampaignsJournalIsRefusedWithTheReason) {
@@ -142,7 +140,8 @@ TEST(Journal, AHeaderWithFieldsOfTheWrongTypeIsRefusedNotAnException) {
   WriteLines(path, {R"({"journal":"saa.campaign","version":"one"})"});
   EXPECT_EQ(ErrorResuming(c, path), path + ": journal version \"one\"; this saa reads version 1");
   WriteLines(path, {nlohmann::json::parse(JournalHeader(c)).dump(), R"({"block":"zero","records":[]})"});
-  EXPECT_EQ(ErrorResuming(c, path), path + ": line 2: not a journal block (an object with an unsigned \"block\" and \"records\")");
+  EXPECT_EQ(ErrorResuming(c, path),
+            path + ": line 2: not a journal block (an object with an unsigned \"block\" and \"records\")");
 }
 
 TEST(Journal, AnExistingJournalIsNeverOverwrittenWithoutResume) {

@@ -1,6 +1,7 @@
 #include "reports/output_file.h"
 
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
 #include <sys/sysmacros.h>
@@ -12,8 +13,6 @@
 #include <fstream>
 #include <sstream>
 #include <thread>
-
-#include <gtest/gtest.h>
 
 #include "testing/files.h"
 
@@ -95,7 +94,7 @@ TEST(OutputFile, SymbolicLinksAreFollowedAndStayLinks) {
   const std::string dir = Dir("symlink");
   fs::create_directories(dir + "/real");
   fs::create_symlink("real/report.json", dir + "/link.json");  // dangling until written
-  fs::create_symlink("link.json", dir + "/link2.json");         // a chain
+  fs::create_symlink("link.json", dir + "/link2.json");        // a chain
   WriteOutputFile(dir + "/link2.json", "through two links");
   EXPECT_TRUE(fs::is_symlink(dir + "/link.json"));
   EXPECT_TRUE(fs::is_symlink(dir + "/link2.json"));
@@ -142,9 +141,7 @@ TEST(OutputFile, AFifoWhoseReaderLeftIsABrokenPipeError) {
 
 // Character devices made in a temporary directory (needs CAP_MKNOD, as root in CI): never the
 // system's own /dev.
-bool MakeDevice(const std::string& path, unsigned minor) {
-  return ::mknod(path.c_str(), S_IFCHR | 0666, makedev(1, minor)) == 0;
-}
+bool MakeDevice(const std::string& path, unsigned minor) { return ::mknod(path.c_str(), S_IFCHR | 0666, makedev(1, minor)) == 0; }
 
 TEST(OutputFile, ACharacterDeviceIsWrittenInPlaceAndAFullOneIsAnError) {
   const std::string dir = Dir("device");

@@ -2,7 +2,6 @@
 
 #include <nlohmann/json.hpp>
 
-
 namespace saa::testing {
 
 /// A report without what legitimately differs between runs of one campaign: wall time,
