@@ -38,18 +38,7 @@ std::string Rule::Describe() const {
   return "must be a finite number";
 }
 
-std::string JoinPointer(const std::string& pointer, std::string_view key) {
-  std::string out = pointer + "/";
-  for (char c : key) {  // RFC 6901 escaping
-    if (c == '~')
-      out += "~0";
-    else if (c == '/')
-      out += "~1";
-    else
-      out += c;
-  }
-  return out;
-}
+std::string JoinPointer(const std::string& pointer, std::string_view key) { return AppendPointerToken(pointer, key); }
 
 void FailAt(const std::string& file, const std::string& pointer, const nlohmann::json& value, const std::string& rule) {
   std::string where = file + ": " + (pointer.empty() ? "/" : pointer);

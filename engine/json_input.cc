@@ -17,17 +17,7 @@ using nlohmann::json;
 
 std::string Pointer(const std::vector<std::string>& parts) {
   std::string out;
-  for (const std::string& p : parts) {
-    out += '/';
-    for (char c : p) {  // RFC 6901 escaping
-      if (c == '~')
-        out += "~0";
-      else if (c == '/')
-        out += "~1";
-      else
-        out += c;
-    }
-  }
+  for (const std::string& p : parts) out = AppendPointerToken(out, p);
   return out.empty() ? "/" : out;
 }
 
@@ -116,6 +106,20 @@ class StrictChecker final : public nlohmann::json_sax<json> {
 };
 
 }  // namespace
+
+std::string AppendPointerToken(const std::string& pointer, std::string_view token) {
+  std::string out = pointer + "/";
+  for (char c : token) {  // RFC 6901 escaping
+    if (c == '~') {
+      out += "~0";
+    } else if (c == '/') {
+      out += "~1";
+    } else {
+      out += c;
+    }
+  }
+  return out;
+}
 
 json ParseJsonStrictly(std::string_view text, const std::string& source, const JsonLimits& limits) {
   if (text.size() > limits.max_bytes) {

@@ -29,6 +29,9 @@ inline constexpr JsonLimits kReportLimits{std::size_t{256} << 20, 64, "a report"
 /// Limits for one journal line (one block of records).
 inline constexpr JsonLimits kJournalLineLimits{std::size_t{256} << 20, 16, "a journal line"};
 
+/// `pointer` extended by one reference token, escaped as RFC 6901 says ("~" → "~0", "/" → "~1").
+std::string AppendPointerToken(const std::string& pointer, std::string_view token);
+
 /// Parses `text` as one JSON document, stricter than RFC 8259 allows a parser to be: no UTF-8
 /// byte-order mark, no duplicate keys in an object, no number beyond a double's range, at most
 /// `limits.max_depth` levels of nesting and `limits.max_bytes` bytes. Throws InputError
