@@ -167,6 +167,11 @@ JournalIndex ScanJournal(int fd, const std::string& path, const sampler::Campaig
     return index;
   }
   if (!complete) {
+    // A kill while the header was written leaves a prefix of this campaign's header; anything
+    // else is some other file, and is left alone.
+    if (JournalHeader(c).rfind(line, 0) != 0) {
+      throw InputError(path + ": not a saa campaign journal (one unterminated line that is not a journal header)");
+    }
     index.warnings.push_back(path + ": the journal holds only a torn header (" + std::to_string(line.size()) +
                              " bytes): starting the campaign from the beginning");
     return index;

@@ -144,6 +144,25 @@ TEST(Journal, AHeaderWithFieldsOfTheWrongTypeIsRefusedNotAnException) {
             path + ": line 2: not a journal block (an object with an unsigned \"block\" and \"records\")");
 }
 
+TEST(Journal, ATornHeaderStartsAfreshButAnUnterminatedForeignLineIsRefused) {
+  const sampler::CampaignConfig c = Small(4);
+  const std::string path = ::testing::TempDir() + "/torn_header.journal";
+  const std::string header = JournalHeader(c);
+  WriteLines(path, {}, header.substr(0, header.size() / 2));  // killed while writing the header
+  RunOptions o;
+  o.journal = path;
+  o.resume = true;
+  std::vector<std::string> warnings;
+  o.warn = [&](const std::string& w) { warnings.push_back(w); };
+  EXPECT_EQ(RunCampaign(c, o).encounters_done, 4u);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_NE(warnings[0].find("only a torn header"), std::string::npos) << warnings[0];
+  EXPECT_EQ(Lines(path).size(), 2u);
+  WriteLines(path, {}, "my notes, no newline");
+  EXPECT_EQ(ErrorResuming(c, path), path + ": not a saa campaign journal (one unterminated line that is not a journal header)");
+  EXPECT_EQ(Slurp(path), "my notes, no newline");
+}
+
 TEST(Journal, AnExistingJournalIsNeverOverwrittenWithoutResume) {
   const sampler::CampaignConfig c = Small();
   const std::string path = MakeJournal(c, "kept.journal", 1);
