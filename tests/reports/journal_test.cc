@@ -67,6 +67,17 @@ std::string ErrorResuming(const sampler::CampaignConfig& c, const std::string& p
   return "resumed";
 }
 
+// Resumes `c` from the journal at `path`; the warnings it gave.
+std::vector<std::string> ResumeWarnings(const sampler::CampaignConfig& c, const std::string& path, CampaignResult* result) {
+  RunOptions o;
+  o.journal = path;
+  o.resume = true;
+  std::vector<std::string> warnings;
+  o.warn = [&](const std::string& w) { warnings.push_back(w); };
+  *result = RunCampaign(c, o);
+  return warnings;
+}
+
 TEST(Journal, ATornLastLineIsDroppedWithAWarningAndTheResultIsExact) {
   const sampler::CampaignConfig c = Small();
   const CampaignResult whole = RunCampaign(c, {});
@@ -77,12 +88,8 @@ TEST(Journal, ATornLastLineIsDroppedWithAWarningAndTheResultIsExact) {
   const std::string torn = lines[2].substr(0, lines[2].size() / 2);
   lines.pop_back();
   WriteLines(path, lines, torn);
-  RunOptions o;
-  o.journal = path;
-  o.resume = true;
-  std::vector<std::string> warnings;
-  o.warn = [&](const std::string& w) { warnings.push_back(w); };
-  const CampaignResult resumed = RunCampaign(c, o);
+  CampaignResult resumed;
+  const std::vector<std::string> warnings = ResumeWarnings(c, path, &resumed);
   ASSERT_EQ(warnings.size(), 1u);
   EXPECT_EQ(warnings[0], path + ": line 3: dropped a torn last line (" + std::to_string(torn.size()) +
                              " bytes, cut by an interruption); its block runs again");
@@ -149,12 +156,9 @@ TEST(Journal, ATornHeaderStartsAfreshButAnUnterminatedForeignLineIsRefused) {
   const std::string path = ::testing::TempDir() + "/torn_header.journal";
   const std::string header = JournalHeader(c);
   WriteLines(path, {}, header.substr(0, header.size() / 2));  // killed while writing the header
-  RunOptions o;
-  o.journal = path;
-  o.resume = true;
-  std::vector<std::string> warnings;
-  o.warn = [&](const std::string& w) { warnings.push_back(w); };
-  EXPECT_EQ(RunCampaign(c, o).encounters_done, 4u);
+  CampaignResult r;
+  const std::vector<std::string> warnings = ResumeWarnings(c, path, &r);
+  EXPECT_EQ(r.encounters_done, 4u);
   ASSERT_EQ(warnings.size(), 1u);
   EXPECT_NE(warnings[0].find("only a torn header"), std::string::npos) << warnings[0];
   EXPECT_EQ(Lines(path).size(), 2u);
@@ -202,12 +206,9 @@ TEST(Journal, ResumingWithoutAJournalStartsAfreshWithAWarning) {
   const sampler::CampaignConfig c = Small(4);
   const std::string path = ::testing::TempDir() + "/absent.journal";
   std::remove(path.c_str());
-  RunOptions o;
-  o.journal = path;
-  o.resume = true;
-  std::vector<std::string> warnings;
-  o.warn = [&](const std::string& w) { warnings.push_back(w); };
-  EXPECT_EQ(RunCampaign(c, o).encounters_done, 4u);
+  CampaignResult r;
+  const std::vector<std::string> warnings = ResumeWarnings(c, path, &r);
+  EXPECT_EQ(r.encounters_done, 4u);
   ASSERT_EQ(warnings.size(), 1u);
   EXPECT_EQ(warnings[0], path + ": no journal yet: starting the campaign from the beginning");
   EXPECT_EQ(Lines(path).size(), 2u);
