@@ -32,9 +32,6 @@ void ValidateAvoiderConfig(const engine::Config& config, const std::string& file
 std::unique_ptr<Avoider> MakeAvoider(std::string_view name, const engine::Config& config,
                                      const std::string& file = "config");
 
-/// Each avoider's name and one-line summary, in registry order.
-std::vector<std::pair<std::string, std::string>> AvoiderSummaries();
-
 /// Reads every avoider's section with defaults under the thread's engine::config_internal::
 /// KeyRecorder (if any), so that the config reference documents them.
 void DocumentAvoiders();

@@ -114,12 +114,6 @@ void DocumentAvoiders() {
   }
 }
 
-std::vector<std::pair<std::string, std::string>> AvoiderSummaries() {
-  std::vector<std::pair<std::string, std::string>> out;
-  for (const Entry& e : Registry()) out.emplace_back(e.name, e.summary);
-  return out;
-}
-
 std::string SolverVersions() {
   int major = 0, minor = 0, bugfix = 0;
   nlopt_version(&major, &minor, &bugfix);

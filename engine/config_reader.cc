@@ -38,8 +38,6 @@ std::string Rule::Describe() const {
   return "must be a finite number";
 }
 
-std::string JoinPointer(const std::string& pointer, std::string_view key) { return AppendPointerToken(pointer, key); }
-
 void FailAt(const std::string& file, const std::string& pointer, const nlohmann::json& value, const std::string& rule) {
   std::string where = file + ": " + (pointer.empty() ? "/" : pointer);
   if (!value.is_discarded()) {

@@ -34,7 +34,6 @@ inline Rule Lt(double hi) { return {-std::numeric_limits<double>::infinity(), hi
 inline Rule Between(double lo, double hi) { return {lo, hi, false, false}; }
 inline Rule OpenBetween(double lo, double hi) { return {lo, hi, true, true}; }
 
-std::string JoinPointer(const std::string& pointer, std::string_view key);
 
 /// One key as its reader declares it: the source of the generated config reference
 /// (docs/config.md) and schema (docs/schemas/config.schema.json).
@@ -94,7 +93,7 @@ class ObjectReader {
   /// Rejects every key not asked about, suggesting the nearest known one.
   void Finish() const;
 
-  std::string Pointer(std::string_view key) const { return JoinPointer(pointer_, key); }
+  std::string Pointer(std::string_view key) const { return AppendPointerToken(pointer_, key); }
   const std::string& file() const { return file_; }
   /// Throws ConfigError for `key`, quoting the file's value (else `value`) and the rule.
   [[noreturn]] void Fail(std::string_view key, const nlohmann::json& value, const std::string& rule) const;

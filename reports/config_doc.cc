@@ -147,7 +147,9 @@ ordered_json LeafSchema(const KeyInfo& k) {
          {"minItems", 2},
          {"maxItems", 2}};
   } else if (k.type == "array") {
-    if (k.items == "string")
+    if (k.items == "string" && !k.choices.empty())
+      s = {{"type", "array"}, {"items", {{"enum", k.choices}}}};
+    else if (k.items == "string")
       s = {{"type", "array"}, {"items", {{"type", "string"}}}};
     else if (k.items == "unsigned")
       s = {{"type", "array"}, {"items", {{"type", "integer"}, {"minimum", 0}}}};
@@ -290,7 +292,6 @@ ordered_json ConfigSchema() {
       n = leaf;
       if (nested.contains("items")) n["items"] = nested["items"];
     }
-    if (k.pointer == "/campaign/avoiders") n["items"] = {{"enum", k.choices}};
   }
   return root;
 }

@@ -44,6 +44,18 @@ std::string Directory(const std::string& path) {
   return slash == 0 ? "/" : path.substr(0, slash);
 }
 
+// Writes all of `data`, retrying short writes and EINTR; 0, or the errno of the failure.
+int WriteFully(int fd, std::string_view data) {
+  std::size_t done = 0;
+  while (done < data.size()) {
+    const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return n < 0 ? errno : EIO;
+    done += static_cast<std::size_t>(n);
+  }
+  return 0;
+}
+
 const char* KindOf(mode_t mode) {
   if (S_ISDIR(mode)) return "a directory";
   if (S_ISSOCK(mode)) return "a socket";
@@ -126,14 +138,7 @@ void OutputFile::Flush() {
     fd_ = ::open(target_.c_str(), O_WRONLY | O_NOCTTY | O_CLOEXEC);
     if (fd_ < 0) Fail("cannot open", errno);
   }
-  std::size_t done = 0;
-  while (done < buffer_.size()) {
-    const ssize_t n = ::write(fd_, buffer_.data() + done, buffer_.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n < 0) Fail("write failed", errno);
-    if (n == 0) Fail("write failed", EIO);
-    done += static_cast<std::size_t>(n);
-  }
+  if (const int error = WriteFully(fd_, buffer_)) Fail("write failed", error);
   buffer_.clear();
 }
 
@@ -171,13 +176,7 @@ void WriteOutputFile(const std::string& path, std::string_view content) {
 }
 
 void WriteAll(int fd, std::string_view data, const std::string& name) {
-  std::size_t done = 0;
-  while (done < data.size()) {
-    const ssize_t n = ::write(fd, data.data() + done, data.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) throw OutputError(name + ": write failed: " + std::strerror(n < 0 ? errno : EIO));
-    done += static_cast<std::size_t>(n);
-  }
+  if (const int error = WriteFully(fd, data)) throw OutputError(name + ": write failed: " + std::strerror(error));
 }
 
 void RemoveTemporaryFilesFromSignalHandler() noexcept {
