@@ -21,7 +21,7 @@ AttitudeSetpoint VelocityController::Update(const StateVector& x, const Velocity
   Eigen::Vector2d accel(c_.k_vx * (cmd.velocity_mps.x() - x[kVx]), c_.k_vy * (cmd.velocity_mps.y() - x[kVy]));
   const double accel_vertical = c_.k_z * (cmd.z_m - x[kZ]) - c_.k_vz * x[kVz];
   // SPEC §3: |ũ_1, ũ_2| ≤ g tan φ_max, direction kept.
-  const double accel_max = g * std::tan(max_tilt);
+  const double accel_max = g * tan_max_tilt_;
   if (const double n = accel.norm(); n > accel_max) {
     accel *= accel_max / n;
     flags_.accel_limited = true;
@@ -55,20 +55,36 @@ AttitudeSetpoint VelocityController::Update(const StateVector& x, const Velocity
   return {roll_d, pitch_d, yaw_d, thrust};
 }
 
-Inputs AttitudeControl(const ControlConfig& c, const VehicleParams& p, const StateVector& x,
-                       const AttitudeSetpoint& sp) {
+AttitudeController::AttitudeController(const ControlConfig& c, const VehicleParams& p)
+    : k_roll_(c.k_roll),
+      k_pitch_(c.k_pitch),
+      k_yaw_(c.k_yaw),
+      w_roll_(c.w_roll),
+      w_pitch_(c.w_pitch),
+      w_yaw_(c.w_yaw),
+      i1_((p.inertia_y_kgm2 - p.inertia_z_kgm2) / p.inertia_x_kgm2),
+      i2_((p.inertia_z_kgm2 - p.inertia_x_kgm2) / p.inertia_y_kgm2),
+      i3_((p.inertia_x_kgm2 - p.inertia_y_kgm2) / p.inertia_z_kgm2),
+      roll_gain_(p.inertia_x_kgm2 / p.arm_length_m),
+      pitch_gain_(p.inertia_y_kgm2 / p.arm_length_m),
+      iz_(p.inertia_z_kgm2) {}
+
+Inputs AttitudeController::Update(const StateVector& x, const AttitudeSetpoint& sp) const {
   using namespace state;
-  const double ix = p.inertia_x_kgm2, iy = p.inertia_y_kgm2, iz = p.inertia_z_kgm2;
-  const double i1 = (iy - iz) / ix, i2 = (iz - ix) / iy, i3 = (ix - iy) / iz;
   const double pr = x[kRollRate], qr = x[kPitchRate], rr = x[kYawRate];
   // Eq. 8, then Eq. 7 with u*_j = w_j (x_jd − x_j).
-  const double f2 = (ix / p.arm_length_m) * (c.k_roll * pr - qr * rr * i1);
-  const double f3 = (iy / p.arm_length_m) * (c.k_pitch * qr - pr * rr * i2);
-  const double f4 = iz * (c.k_yaw * rr - pr * qr * i3);
+  const double f2 = roll_gain_ * (k_roll_ * pr - qr * rr * i1_);
+  const double f3 = pitch_gain_ * (k_pitch_ * qr - pr * rr * i2_);
+  const double f4 = iz_ * (k_yaw_ * rr - pr * qr * i3_);
   return {sp.thrust_n,
-          f2 + c.w_roll * (sp.roll_rad - x[kRoll]),
-          f3 + c.w_pitch * (sp.pitch_rad - x[kPitch]),
-          f4 + c.w_yaw * WrapAngle(sp.yaw_rad - x[kYaw])};
+          f2 + w_roll_ * (sp.roll_rad - x[kRoll]),
+          f3 + w_pitch_ * (sp.pitch_rad - x[kPitch]),
+          f4 + w_yaw_ * WrapAngle(sp.yaw_rad - x[kYaw])};
+}
+
+Inputs AttitudeControl(const ControlConfig& c, const VehicleParams& p, const StateVector& x,
+                       const AttitudeSetpoint& sp) {
+  return AttitudeController(c, p).Update(x, sp);
 }
 
 }  // namespace saa::engine

@@ -1,7 +1,9 @@
 #pragma once
 
+#include <cmath>
 #include <string_view>
 
+#include "engine/angles.h"
 #include "engine/vehicle.h"
 
 namespace saa::engine {
@@ -68,7 +70,8 @@ struct VelocityLoopFlags {
 /// Holds one piece of state: the last desired yaw, kept while the commanded speed is small.
 class VelocityController {
  public:
-  VelocityController(const ControlConfig& c, const VehicleParams& p) : c_(c), p_(p) {}
+  VelocityController(const ControlConfig& c, const VehicleParams& p)
+      : c_(c), p_(p), tan_max_tilt_(std::tan(DegToRad(c.max_tilt_deg))) {}
   /// Starts holding `yaw_rad` until a command with speed above the hold threshold arrives.
   void Reset(double yaw_rad) { held_yaw_rad_ = yaw_rad; }
   AttitudeSetpoint Update(const StateVector& x, const VelocityCommand& cmd);
@@ -77,12 +80,27 @@ class VelocityController {
  private:
   ControlConfig c_;
   VehicleParams p_;
+  double tan_max_tilt_;  // tan φ_max, for the SPEC §3 acceleration limit
   double held_yaw_rad_ = 0.0;
   VelocityLoopFlags flags_;
 };
 
 /// Inner attitude loop: feedback linearisation Eq. 7–8 with u*_j = w_j (desired − actual);
-/// the yaw error is wrapped to (−π, π]. Returns the demanded u; the mixer saturates it.
+/// the yaw error is wrapped to (−π, π]. Update() returns the demanded u; the mixer saturates it.
+/// Construct once per vehicle: it divides out the inertia ratios the loop uses every step.
+class AttitudeController {
+ public:
+  AttitudeController(const ControlConfig& c, const VehicleParams& p);
+  Inputs Update(const StateVector& x, const AttitudeSetpoint& sp) const;
+
+ private:
+  double k_roll_, k_pitch_, k_yaw_, w_roll_, w_pitch_, w_yaw_;
+  double i1_, i2_, i3_;            // (I_y − I_z)/I_x, (I_z − I_x)/I_y, (I_x − I_y)/I_z
+  double roll_gain_, pitch_gain_;  // I_x / L, I_y / L
+  double iz_;
+};
+
+/// AttitudeController(c, p).Update(x, sp).
 Inputs AttitudeControl(const ControlConfig& c, const VehicleParams& p, const StateVector& x,
                        const AttitudeSetpoint& sp);
 

@@ -2,11 +2,31 @@
 
 #include <cmath>
 
-#include <Eigen/Dense>
+#include <Eigen/Core>
 
 #include "engine/angles.h"
 
 namespace saa::engine {
+namespace {
+
+// The inverse of the symmetric 3×3 matrix [[a, b, c], [b, d, e], [c, e, f]] by its cofactors.
+struct SymmetricInverse3 {
+  SymmetricInverse3() = default;
+  SymmetricInverse3(double a, double b, double c, double d, double e, double f) {
+    const double c00 = d * f - e * e, c01 = c * e - b * f, c02 = b * e - c * d;
+    const double inv_det = 1.0 / (a * c00 + b * c01 + c * c02);
+    m00 = c00 * inv_det, m01 = c01 * inv_det, m02 = c02 * inv_det;
+    m11 = (a * f - c * c) * inv_det, m12 = (b * c - a * e) * inv_det, m22 = (a * d - b * b) * inv_det;
+  }
+  Eigen::Vector3d Times(double x, double y, double z) const {
+    return {m00 * x + m01 * y + m02 * z, m01 * x + m11 * y + m12 * z, m02 * x + m12 * y + m22 * z};
+  }
+  Eigen::Matrix2d TopLeft() const { return (Eigen::Matrix2d() << m00, m01, m01, m11).finished(); }
+
+  double m00 = 0, m01 = 0, m02 = 0, m11 = 0, m12 = 0, m22 = 0;
+};
+
+}  // namespace
 
 bool FitCircle(const Eigen::Vector2d* pts, int n, double sigma_floor_m, CircleFit& fit) {
   if (n < 3) return false;
@@ -44,7 +64,10 @@ bool FitCircle(const Eigen::Vector2d* pts, int n, double sigma_floor_m, CircleFi
   // row of point i is (−u_x, −u_y, −1) with u the unit vector from the centre, so JᵀJ and Jᵀr
   // are six and three running sums. From Taubin's estimate two or three iterations reach the
   // micrometre.
-  Eigen::Matrix3d jtj = Eigen::Matrix3d::Zero();
+  // JᵀJ = [[sxx, sxy, sx], [sxy, syy, sy], [sx, sy, n]] is symmetric positive definite for
+  // points on an arc; its inverse by cofactors (the 3×3 closed form) gives the step and, at
+  // the end, the covariance.
+  SymmetricInverse3 inv;
   double sse = 0.0;
   for (int iter = 0; iter < 6; ++iter) {
     double sxx = 0, sxy = 0, syy = 0, sx = 0, sy = 0, rx = 0, ry = 0, rr = 0;
@@ -54,15 +77,15 @@ bool FitCircle(const Eigen::Vector2d* pts, int n, double sigma_floor_m, CircleFi
       const double dx = pts[i].x() - c.x(), dy = pts[i].y() - c.y();
       const double dist = std::sqrt(dx * dx + dy * dy);
       if (dist < 1e-12) continue;
-      const double ux = dx / dist, uy = dy / dist, e = dist - r;
+      const double inv_dist = 1.0 / dist, ux = dx * inv_dist, uy = dy * inv_dist, e = dist - r;
       sxx += ux * ux, sxy += ux * uy, syy += uy * uy, sx += ux, sy += uy;
       rx += ux * e, ry += uy * e, rr += e;
       sse += e * e;
       ++used;
     }
-    jtj << sxx, sxy, sx, sxy, syy, sy, sx, sy, used;
-    const Eigen::Vector3d jtr(-rx, -ry, -rr);
-    const Eigen::Vector3d step = jtj.ldlt().solve(-jtr);
+    inv = SymmetricInverse3(sxx, sxy, sx, syy, sy, used);
+    // Gauss–Newton: step = −(JᵀJ)⁻¹ Jᵀr with Jᵀr = −(rx, ry, rr).
+    const Eigen::Vector3d step = inv.Times(rx, ry, rr);
     if (!step.allFinite()) break;
     c += step.head<2>();
     r += step[2];
@@ -71,11 +94,11 @@ bool FitCircle(const Eigen::Vector2d* pts, int n, double sigma_floor_m, CircleFi
   if (!std::isfinite(r) || r <= 0.0 || !c.allFinite()) return false;
   const double rms = std::sqrt(sse / n);
   const double sigma = std::max(sigma_floor_m, n > 3 ? rms * std::sqrt(double(n) / (n - 3)) : sigma_floor_m);
-  const Eigen::Matrix3d cov = sigma * sigma * jtj.inverse();
+  const Eigen::Matrix2d cov = sigma * sigma * inv.TopLeft();
   if (!cov.allFinite()) return false;
   fit.center_m = c;
   fit.radius_m = r;
-  fit.center_covariance = cov.topLeftCorner<2, 2>();
+  fit.center_covariance = cov;
   fit.rms_residual_m = rms;
   return true;
 }

@@ -16,42 +16,56 @@ double LargestFeasibleScale(double base, double delta, double lo, double hi) {
 
 }  // namespace
 
-Allocation Allocate(const VehicleParams& p, const Inputs& demanded) {
+Mixer::Mixer(const VehicleParams& p)
+    : b_(p.thrust_factor_ns2),
+      d_(p.drag_factor_nms2),
+      s_min_(p.rotor_speed_min_radps * p.rotor_speed_min_radps),
+      s_max_(p.rotor_speed_max_radps * p.rotor_speed_max_radps),
+      inv_four_b_(1.0 / (4.0 * p.thrust_factor_ns2)),
+      inv_two_b_(1.0 / (2.0 * p.thrust_factor_ns2)),
+      inv_four_d_(1.0 / (4.0 * p.drag_factor_nms2)) {}
+
+Allocation Mixer::Allocate(const Inputs& demanded) const {
   Allocation out;
-  const double b = p.thrust_factor_ns2;
-  const double s_min = p.rotor_speed_min_radps * p.rotor_speed_min_radps;
-  const double s_max = p.rotor_speed_max_radps * p.rotor_speed_max_radps;
+  const double s_min = s_min_, s_max = s_max_;
 
   // Eq. 5 inverted in squared speeds s_i = ω_i²: s = T + a_i (roll/pitch) ± y (yaw).
-  double collective = demanded[0] / (4.0 * b);
-  Eigen::Vector4d roll_pitch(demanded[2] / (2.0 * b), demanded[1] / (2.0 * b),
-                             -demanded[2] / (2.0 * b), -demanded[1] / (2.0 * b));
-  const double yaw = demanded[3] / (4.0 * p.drag_factor_nms2);
-  const Eigen::Vector4d yaw_sign(1.0, -1.0, 1.0, -1.0);
+  double collective = demanded[0] * inv_four_b_;
+  const double roll_s = demanded[1] * inv_two_b_, pitch_s = demanded[2] * inv_two_b_;
+  double roll_pitch[4] = {pitch_s, roll_s, -pitch_s, -roll_s};
+  const double yaw = demanded[3] * inv_four_d_;
+  constexpr double kYawSign[4] = {1.0, -1.0, 1.0, -1.0};
 
   // Roll/pitch first: if the differential alone exceeds the rotor range, scale it down.
-  const double spread = roll_pitch.maxCoeff() - roll_pitch.minCoeff();
-  if (spread > s_max - s_min) {
-    roll_pitch *= (s_max - s_min) / spread;
+  double hi = std::max(std::max(roll_pitch[0], roll_pitch[1]), std::max(roll_pitch[2], roll_pitch[3]));
+  double lo = std::min(std::min(roll_pitch[0], roll_pitch[1]), std::min(roll_pitch[2], roll_pitch[3]));
+  if (const double spread = hi - lo; spread > s_max - s_min) {
+    const double k = (s_max - s_min) / spread;
+    for (double& v : roll_pitch) v *= k;
+    hi *= k, lo *= k;
     out.roll_pitch_reduced = true;
   }
   // Then thrust: the collective closest to the demand that keeps every rotor within limits.
-  const double t_lo = s_min - roll_pitch.minCoeff();
-  const double t_hi = s_max - roll_pitch.maxCoeff();
-  const double t = std::clamp(collective, t_lo, t_hi);
+  const double t = std::clamp(collective, s_min - lo, s_max - hi);
   if (t != collective) out.thrust_clipped = true;
   collective = t;
-  Eigen::Vector4d s = Eigen::Vector4d::Constant(collective) + roll_pitch;
+  double s[4];
+  for (int i = 0; i < 4; ++i) s[i] = collective + roll_pitch[i];
 
-  // Yaw last: the largest fraction of the demanded yaw that still fits on every rotor.
+  // Yaw last: the largest fraction of the demanded yaw that still fits on every rotor. A
+  // rotor that takes its full share within limits needs no division.
   double k = 1.0;
-  for (int i = 0; i < 4; ++i) k = std::min(k, LargestFeasibleScale(s[i], yaw * yaw_sign[i], s_min, s_max));
+  for (int i = 0; i < 4; ++i) {
+    const double delta = yaw * kYawSign[i], full = s[i] + delta;
+    if (full > s_max || full < s_min) k = std::min(k, LargestFeasibleScale(s[i], delta, s_min, s_max));
+  }
   if (k < 1.0) out.yaw_reduced = true;
-  s += (k * yaw) * yaw_sign;
-
-  for (int i = 0; i < 4; ++i) out.rotor_speeds_radps[i] = std::sqrt(std::clamp(s[i], s_min, s_max));
-  out.applied = InputsFromRotorSpeeds(p, out.rotor_speeds_radps);
+  const double y = k * yaw;
+  for (int i = 0; i < 4; ++i) out.rotor_speeds_radps[i] = std::sqrt(std::clamp(s[i] + y * kYawSign[i], s_min, s_max));
+  out.applied = InputsFromRotorSpeeds(b_, d_, out.rotor_speeds_radps);
   return out;
 }
+
+Allocation Allocate(const VehicleParams& p, const Inputs& demanded) { return Mixer(p).Allocate(demanded); }
 
 }  // namespace saa::engine

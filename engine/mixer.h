@@ -16,6 +16,19 @@ struct Allocation {
 /// Rotor speeds for the demanded inputs, saturating with an autopilot mixer's priorities
 /// (SPEC §2): roll/pitch torque first, then collective thrust, yaw torque last. Works in squared
 /// speeds, where Eq. 5 is linear; `applied` is what the clamped speeds really produce.
+/// Construct once per vehicle; Allocate() is the per-step call.
+class Mixer {
+ public:
+  explicit Mixer(const VehicleParams& p);
+  Allocation Allocate(const Inputs& demanded) const;
+
+ private:
+  double b_, d_;           // thrust and drag factors
+  double s_min_, s_max_;  // rotor limits in squared speed
+  double inv_four_b_, inv_two_b_, inv_four_d_;  // 1 / 4b, 1 / 2b, 1 / 4d
+};
+
+/// Mixer(p).Allocate(demanded).
 Allocation Allocate(const VehicleParams& p, const Inputs& demanded);
 
 }  // namespace saa::engine

@@ -101,12 +101,18 @@ Simulation::Simulation(const Config& config, Avoider* avoider)
       avoider_(avoider),
       supervisor_(config.supervisor),
       velocity_(config.control, config.vehicle),
+      attitude_(config.control, config.vehicle),
+      mixer_(config.vehicle),
+      dynamics_(config.vehicle),
       x_(InitialState(config.scenario)),
       rd_m_(config.scenario.objects.size(), 0.0),
       objects_(config.scenario.objects.size()),
+      max_attitude_rad_(DegToRad(config.sim.max_attitude_deg)),
       perception_(config.perception, config.scenario.objects.size(),
                   CounterRng(config.sim.seed, config.sim.encounter, Stream::kLidarNoise)) {
   velocity_.Reset(x_[state::kYaw]);
+  paths_.reserve(config.scenario.objects.size());
+  for (const ObjectConfig& o : config.scenario.objects) paths_.emplace_back(o);
   metrics_.objects.resize(config.scenario.objects.size());
   metrics_.events.reserve(kEventCapacity);
   const auto max_tracks = static_cast<std::size_t>(std::max<int>(config.perception.tracking.max_tracks,
@@ -118,7 +124,7 @@ Simulation::Simulation(const Config& config, Avoider* avoider)
   if (avoider_) avoider_->Reset();
   command_.z_m = -config.scenario.uav.altitude_m;
   // Start from the hover allocation so that the first trace row shows sensible rotor speeds.
-  allocation_ = Allocate(config_.vehicle, {config_.vehicle.mass_kg * config_.vehicle.gravity_mps2, 0, 0, 0});
+  allocation_ = mixer_.Allocate({config_.vehicle.mass_kg * config_.vehicle.gravity_mps2, 0, 0, 0});
   Observe();
 }
 
@@ -126,12 +132,19 @@ void Simulation::Step() {
   if (done_) return;
   const double t = time_s();
   SaturationCounts& sat = metrics_.saturation;
-  if (step_ % perception_period_ == 0) {
+  // Each loop runs when the step index reaches its next multiple of the loop's period: the same
+  // as step_ % period == 0 without four 64-bit divisions per step.
+  if (step_ == next_perception_) {
+    next_perception_ += perception_period_;
     perception_.Update(t, x_, objects_);  // objects_ holds the truth at t (Observe)
     ScorePerception(t);
   }
-  if (step_ % evaluation_period_ == 0) Evaluate(t);
-  if (step_ % velocity_period_ == 0) {
+  if (step_ == next_evaluation_) {
+    next_evaluation_ += evaluation_period_;
+    Evaluate(t);
+  }
+  if (step_ == next_velocity_) {
+    next_velocity_ += velocity_period_;
     switch (supervisor_.mode()) {
       case Mode::kPilot: command_.velocity_mps = PilotCommand(config_.scenario.pilot, t); break;
       case Mode::kAvoid: command_.velocity_mps = avoid_command_; break;
@@ -145,14 +158,15 @@ void Simulation::Step() {
     sat.tilt_limited += f.tilt_limited;
     sat.thrust_limited += f.thrust_limited;
   }
-  if (step_ % attitude_period_ == 0) {
-    allocation_ = Allocate(config_.vehicle, AttitudeControl(config_.control, config_.vehicle, x_, setpoint_));
+  if (step_ == next_attitude_) {
+    next_attitude_ += attitude_period_;
+    allocation_ = mixer_.Allocate(attitude_.Update(x_, setpoint_));
     ++sat.attitude_updates;
     sat.mixer_yaw_reduced += allocation_.yaw_reduced;
     sat.mixer_thrust_clipped += allocation_.thrust_clipped;
     sat.mixer_roll_pitch_reduced += allocation_.roll_pitch_reduced;
   }
-  x_ = Rk4Step(config_.vehicle, x_, allocation_.rotor_speeds_radps, config_.sim.dt_s);
+  x_ = dynamics_.Step(x_, allocation_.rotor_speeds_radps, config_.sim.dt_s);
   ++step_;
   Observe();
 }
@@ -294,7 +308,7 @@ void Simulation::Observe() {
   metrics_.end_time_s = t;
   const Eigen::Vector2d p(x_[kX], x_[kY]);
   for (std::size_t i = 0; i < rd_m_.size(); ++i) {
-    const ObjectState& o = objects_[i] = ObjectAt(config_.scenario.objects[i], t);
+    const ObjectState& o = objects_[i] = paths_[i].At(t);
     const double rd = SeparationRd(p, o.center_m, o.radius_m, config_.zones.gamma4_m);
     rd_m_[i] = rd;
     ObjectMetrics& m = metrics_.objects[i];
@@ -305,7 +319,7 @@ void Simulation::Observe() {
     }
     metrics_.min_rd_m = std::min(metrics_.min_rd_m, rd);
   }
-  const double speed = std::hypot(x_[kVx], x_[kVy]);
+  const double speed = std::sqrt(x_[kVx] * x_[kVx] + x_[kVy] * x_[kVy]);
   if (step_ > 0) {
     if (supervisor_.mode() == Mode::kAvoid) {
       metrics_.avoidance.time_in_avoid_s += config_.sim.dt_s;
@@ -320,8 +334,7 @@ void Simulation::Observe() {
 
   if (!x_.allFinite()) {
     metrics_.divergence = Divergence::kNonFiniteState;
-  } else if (const double lim = DegToRad(config_.sim.max_attitude_deg);
-             std::abs(x_[kRoll]) > lim || std::abs(x_[kPitch]) > lim) {
+  } else if (std::abs(x_[kRoll]) > max_attitude_rad_ || std::abs(x_[kPitch]) > max_attitude_rad_) {
     metrics_.divergence = Divergence::kAttitudeLimit;
   }
   done_ = metrics_.divergence != Divergence::kNone || step_ >= total_steps_;

@@ -15,6 +15,7 @@
 #include "engine/perception.h"
 #include "engine/supervisor.h"
 #include "engine/vehicle.h"
+#include "engine/world.h"
 
 namespace saa::engine {
 
@@ -173,15 +174,21 @@ class Simulation {
   Eigen::Vector2d avoid_command_ = Eigen::Vector2d::Zero();
   double yaw_at_onset_rad_ = 0.0;
   VelocityController velocity_;
+  AttitudeController attitude_;
+  Mixer mixer_;
+  Dynamics dynamics_;
   StateVector x_;
   Allocation allocation_;
   VelocityCommand command_;
   AttitudeSetpoint setpoint_;
   std::vector<double> rd_m_;
   std::vector<ObjectState> objects_;
+  std::vector<ObjectPath> paths_;  // config order, as objects_
+  double max_attitude_rad_;
   Perception perception_;
   RunMetrics metrics_;
   std::int64_t step_ = 0;
+  std::int64_t next_perception_ = 0, next_evaluation_ = 0, next_velocity_ = 0, next_attitude_ = 0;
   bool done_ = false;
 };
 

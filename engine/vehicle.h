@@ -37,8 +37,20 @@ inline constexpr int kX = 0, kY = 1, kZ = 2, kVx = 3, kVy = 4, kVz = 5;
 inline constexpr int kRoll = 6, kPitch = 7, kYaw = 8, kRollRate = 9, kPitchRate = 10, kYawRate = 11;
 }  // namespace state
 
-/// Eq. 5: generalised inputs produced by the given rotor speeds.
-Inputs InputsFromRotorSpeeds(const VehicleParams& p, const RotorSpeeds& w);
+/// Eq. 5: generalised inputs produced by the given rotor speeds, with thrust factor b and drag
+/// factor d.
+inline Inputs InputsFromRotorSpeeds(double b, double d, const RotorSpeeds& w) {
+  const double s0 = w[0] * w[0], s1 = w[1] * w[1], s2 = w[2] * w[2], s3 = w[3] * w[3];
+  return {b * (s0 + s1 + s2 + s3),  // u_1
+          b * (s1 - s3),            // u_2
+          b * (s0 - s2),            // u_3
+          d * (s0 + s2 - s1 - s3)}; // u_4
+}
+
+/// Eq. 5 with the vehicle's factors.
+inline Inputs InputsFromRotorSpeeds(const VehicleParams& p, const RotorSpeeds& w) {
+  return InputsFromRotorSpeeds(p.thrust_factor_ns2, p.drag_factor_nms2, w);
+}
 
 /// Rotor speed at which the four rotors together carry the weight: √(m g / 4b).
 double HoverRotorSpeed(const VehicleParams& p);
@@ -48,7 +60,28 @@ double HoverRotorSpeed(const VehicleParams& p);
 StateVector Derivative(const VehicleParams& p, const StateVector& x, const RotorSpeeds& w,
                        const Eigen::Vector3d& external_force_n = Eigen::Vector3d::Zero());
 
-/// One classical fourth-order Runge–Kutta step of length dt_s with rotor speeds held constant.
+/// Eq. 4 integrated by classical fourth-order Runge–Kutta with the rotor speeds held over the
+/// step: the vehicle model the simulation flies. Construct once per vehicle (it divides out the
+/// parameters); Step() does not allocate.
+class Dynamics {
+ public:
+  explicit Dynamics(const VehicleParams& p);
+
+  /// One RK4 step of length dt_s: the stages and weights of the textbook method on Derivative(),
+  /// with the stages' attitude sines and cosines from the step's own by angle addition
+  /// (SinCosOfSum) and the step's own from FastSinCos: both agree with libm to rounding.
+  StateVector Step(const StateVector& x, const RotorSpeeds& w, double dt_s,
+                   const Eigen::Vector3d& external_force_n = Eigen::Vector3d::Zero()) const;
+
+ private:
+  VehicleParams p_;
+  double i1_, i2_, i3_;          // Euler's cross-coupling ratios (I_y − I_z)/I_x, …
+  double gyro_x_, gyro_y_;       // I_R / I_x, I_R / I_y
+  double arm_x_, arm_y_;         // L / I_x, L / I_y
+};
+
+/// One classical fourth-order Runge–Kutta step of length dt_s with rotor speeds held constant
+/// (Dynamics(p).Step(...)).
 StateVector Rk4Step(const VehicleParams& p, const StateVector& x, const RotorSpeeds& w, double dt_s,
                     const Eigen::Vector3d& external_force_n = Eigen::Vector3d::Zero());
 

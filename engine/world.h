@@ -16,8 +16,25 @@ struct ObjectState {
   double radius_m = 1.0;
 };
 
-/// Ground-truth state of an object at time t_s, in closed form (no integration error).
+/// Ground-truth state of an object at time t_s, in closed form (no integration error):
+/// ObjectPath(o).At(t_s).
 ObjectState ObjectAt(const ObjectConfig& o, double t_s);
+
+/// An object's ground-truth path, with what the closed form needs from the config computed
+/// once: the per-step form the simulation evaluates (e^{iωt} of a turn comes from FastSinCos).
+class ObjectPath {
+ public:
+  explicit ObjectPath(const ObjectConfig& o);
+  ObjectState At(double t_s) const;
+
+ private:
+  ObjectConfig o_;
+  bool straight_;
+  double v0_ = 0.0, a_ = 0.0, w_ = 0.0;
+  double t_stop_ = 0.0;          // when a braking object comes to rest (∞ otherwise)
+  double hx_ = 1.0, hy_ = 0.0;   // initial heading, unit
+  double inv_w_ = 0.0, a_over_w2_ = 0.0;
+};
 
 /// Ground-truth centre of an object at time t_s.
 inline Eigen::Vector2d ObjectPosition(const ObjectConfig& o, double t_s) { return ObjectAt(o, t_s).center_m; }

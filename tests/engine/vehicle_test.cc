@@ -1,6 +1,8 @@
 #include "engine/vehicle.h"
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -93,6 +95,48 @@ TEST(Vehicle, Rk4ErrorFallsAtFourthOrderForFreeRotation) {
   const StateVector ref = run(1.0 / 4096);
   const double e1 = (run(1.0 / 64) - ref).norm(), e2 = (run(1.0 / 128) - ref).norm();
   EXPECT_NEAR(e1 / e2, 16.0, 2.0);
+}
+
+}  // namespace
+}  // namespace saa::engine
+
+namespace saa::engine {
+namespace {
+
+// The textbook method on Derivative(): what Dynamics::Step rearranges.
+StateVector TextbookRk4(const VehicleParams& p, const StateVector& x, const RotorSpeeds& w, double dt,
+                        const Eigen::Vector3d& f) {
+  const StateVector k1 = Derivative(p, x, w, f);
+  const StateVector k2 = Derivative(p, x + 0.5 * dt * k1, w, f);
+  const StateVector k3 = Derivative(p, x + 0.5 * dt * k2, w, f);
+  const StateVector k4 = Derivative(p, x + dt * k3, w, f);
+  return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+}
+
+TEST(Vehicle, DynamicsStepIsTheTextbookRk4ToRounding) {
+  // Random states over the whole flight envelope and beyond it: angles of many turns, body
+  // rates from hover to a tumble (which takes SinCosOfSum's libm fallback), rotor speeds
+  // anywhere in range, with and without an external force.
+  using namespace state;
+  const VehicleParams p;
+  const Dynamics dynamics(p);
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0), rotor(0.0, p.rotor_speed_max_radps);
+  double worst = 0.0;
+  for (int i = 0; i < 20000; ++i) {
+    StateVector x;
+    for (int j = 0; j < 6; ++j) x[j] = 30.0 * unit(rng);
+    x[kRoll] = 1.2 * unit(rng), x[kPitch] = 1.2 * unit(rng), x[kYaw] = 40.0 * unit(rng);
+    const double rate_scale = i % 4 == 0 ? 200.0 : 3.0;
+    for (int j = kRollRate; j <= kYawRate; ++j) x[j] = rate_scale * unit(rng);
+    const RotorSpeeds w(rotor(rng), rotor(rng), rotor(rng), rotor(rng));
+    const Eigen::Vector3d f = i % 2 ? Eigen::Vector3d(unit(rng), unit(rng), unit(rng)) : Eigen::Vector3d::Zero();
+    const StateVector fast = dynamics.Step(x, w, 1e-3, f), reference = TextbookRk4(p, x, w, 1e-3, f);
+    for (int j = 0; j < 12; ++j) worst = std::max(worst, std::abs(fast[j] - reference[j]) / std::max(1.0, std::abs(reference[j])));
+  }
+  // Each stage's trigonometry agrees with libm's to an ulp or two; a step moves the state by
+  // dt times derivatives of order one, so the steps agree to a few ulps of the state.
+  EXPECT_LT(worst, 1e-14);
 }
 
 }  // namespace

@@ -1,0 +1,49 @@
+// Campaign throughput per avoider: the first encounters of the built-in default campaign
+// (LIDAR perception), flown one after another on one thread exactly as a campaign flies them
+// (sample, build the avoider, simulate, reduce to a record). One iteration is the whole set,
+// so every avoider is timed on the same encounters; `real_time_factor` is simulated seconds per
+// wall second and `runs_per_s` encounter-runs per second, both per core.
+
+#include <string>
+
+#include <benchmark/benchmark.h>
+
+#include "avoiders/avoider.h"
+#include "reports/campaign.h"
+#include "sampler/sampler.h"
+
+namespace saa {
+namespace {
+
+void BM_Campaign(benchmark::State& state, const std::string& avoider) {
+  const sampler::CampaignConfig c = sampler::DefaultCampaign();
+  const auto encounters = static_cast<std::uint64_t>(state.range(0));
+  double simulated_s = 0.0;
+  for (auto _ : state) {
+    for (std::uint64_t k = 0; k < encounters; ++k) {
+      engine::Config e = sampler::SampleEncounter(c, k);
+      e.avoider.name = avoider;
+      const reports::EncounterRecord r = reports::RunEncounter(e, k, 0);
+      if (r.outcome != "ok") state.SkipWithError(("encounter " + std::to_string(k) + ": " + r.outcome).c_str());
+      simulated_s += r.simulated_s;
+    }
+  }
+  state.counters["real_time_factor"] = benchmark::Counter(simulated_s, benchmark::Counter::kIsRate);
+  state.counters["runs_per_s"] =
+      benchmark::Counter(static_cast<double>(encounters * state.iterations()), benchmark::Counter::kIsRate);
+}
+
+const bool kRegistered = [] {
+  for (const std::string& name : avoiders::AvoiderNames()) {
+    // mpc costs seconds per encounter: fewer of them, once.
+    auto* b = benchmark::RegisterBenchmark(("BM_Campaign/" + name).c_str(), BM_Campaign, name)->Unit(benchmark::kMillisecond);
+    if (name == "mpc") b->Arg(10)->Iterations(1);
+    else b->Arg(40);
+  }
+  return true;
+}();
+
+}  // namespace
+}  // namespace saa
+
+BENCHMARK_MAIN();

@@ -1,0 +1,141 @@
+// The fast trigonometry of engine/trig.h against long double (x87, 64-bit significand: about
+// 2 000 times finer than double), over each routine's whole input range, and WrapAngle's fast
+// path against the remainder() it skips.
+
+#include "engine/trig.h"
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numbers>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "engine/angles.h"
+
+namespace saa::engine {
+namespace {
+
+constexpr double kUlpOfOne = std::numeric_limits<double>::epsilon();  // 2.2e-16
+
+struct Worst {
+  double error = 0.0;
+  double at = 0.0;
+  void Add(double e, double x) {
+    if (e > error) error = e, at = x;
+  }
+};
+
+// Absolute errors of FastSinCos(x) against long double; the values lie in [−1, 1], where one
+// ulp is at most 2.2e-16.
+void Measure(double x, Worst& sin_err, Worst& cos_err) {
+  const SinCos f = FastSinCos(x);
+  const long double xl = x;
+  sin_err.Add(static_cast<double>(std::fabs(static_cast<long double>(f.sin) - std::sin(xl))), x);
+  cos_err.Add(static_cast<double>(std::fabs(static_cast<long double>(f.cos) - std::cos(xl))), x);
+}
+
+TEST(Trig, FastSinCosIsWithinAnUlpOfTheExactValuesOverItsWholeRange) {
+  std::mt19937_64 rng(7);
+  Worst sin_err, cos_err;
+  // The angles a simulation meets: uniform over a few turns.
+  std::uniform_real_distribution<double> turns(-20.0, 20.0);
+  for (int i = 0; i < 400000; ++i) Measure(turns(rng), sin_err, cos_err);
+  // Every magnitude up to the hand-over to libm, log-uniform, both signs.
+  std::uniform_real_distribution<double> exponent(-30.0, 19.0);
+  for (int i = 0; i < 400000; ++i) {
+    const double x = std::exp2(exponent(rng));
+    Measure(i % 2 ? x : -x, sin_err, cos_err);
+  }
+  // Near multiples of π/2 (where the reduction cancels) and at the quadrant boundaries ±π/4.
+  for (int k = -100000; k <= 100000; k += 7) {
+    const double m = k * (std::numbers::pi / 2);
+    for (double d : {0.0, 1e-12, -1e-12, 1e-6, std::numbers::pi / 4, -std::numbers::pi / 4}) Measure(m + d, sin_err, cos_err);
+    Measure(std::nextafter(m, 0.0), sin_err, cos_err);
+  }
+  Measure(kFastSinCosMaxRad, sin_err, cos_err);
+  Measure(-kFastSinCosMaxRad, sin_err, cos_err);
+  EXPECT_LE(sin_err.error, kUlpOfOne) << "at x = " << sin_err.at;
+  EXPECT_LE(cos_err.error, kUlpOfOne) << "at x = " << cos_err.at;
+}
+
+TEST(Trig, FastSinCosHandsLargeAndNonFiniteArgumentsToLibm) {
+  for (double x : {std::nextafter(kFastSinCosMaxRad, 1e300), 1e6, -3e9, 1e300}) {
+    EXPECT_EQ(FastSinCos(x).sin, std::sin(x)) << x;
+    EXPECT_EQ(FastSinCos(x).cos, std::cos(x)) << x;
+  }
+  for (double x : {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
+                   -std::numeric_limits<double>::infinity()}) {
+    EXPECT_TRUE(std::isnan(FastSinCos(x).sin)) << x;
+    EXPECT_TRUE(std::isnan(FastSinCos(x).cos)) << x;
+  }
+}
+
+TEST(Trig, SinCosOfSumAgreesWithTheExactSumToRoundingOverBothSeriesAndTheFallback) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> angle(-1000.0, 1000.0), unit(-1.0, 1.0);
+  Worst sin_err, cos_err;
+  for (int i = 0; i < 600000; ++i) {
+    const double a = angle(rng);
+    // d over each regime: the short series, the long one, and beyond (libm on a + d).
+    const double limit = i % 3 == 0 ? kShortSeriesMaxRad : i % 3 == 1 ? kMaxSmallAngleRad : 1.0;
+    const double d = limit * unit(rng);
+    const SinCos s = SinCosOfSum(SinCosOf(a), a, d);
+    // sin(a + d) = sin a cos d + cos a sin d, in long double: exact to ~1e-19 for any a.
+    const long double al = a, dl = d;
+    const long double sin_ref = std::sin(al) * std::cos(dl) + std::cos(al) * std::sin(dl);
+    const long double cos_ref = std::cos(al) * std::cos(dl) - std::sin(al) * std::sin(dl);
+    sin_err.Add(static_cast<double>(std::fabs(static_cast<long double>(s.sin) - sin_ref)), d);
+    cos_err.Add(static_cast<double>(std::fabs(static_cast<long double>(s.cos) - cos_ref)), d);
+  }
+  // libm's sin a and cos a carry up to half an ulp each, and the fallback rounds a + d (an ulp
+  // of 1000 is 1.1e-13: the ±1-range fallback is measured on a within ±1000, so allow that).
+  EXPECT_LE(sin_err.error, 1.2e-13) << "at d = " << sin_err.at;
+  EXPECT_LE(cos_err.error, 1.2e-13) << "at d = " << cos_err.at;
+}
+
+TEST(Trig, SinCosOfSumWithinTheSeriesRangeIsAsAccurateAsLibm) {
+  std::mt19937_64 rng(13);
+  std::uniform_real_distribution<double> angle(-50.0, 50.0), unit(-1.0, 1.0);
+  Worst sin_err, cos_err;
+  for (int i = 0; i < 600000; ++i) {
+    const double a = angle(rng), d = (i % 2 ? kShortSeriesMaxRad : kMaxSmallAngleRad) * unit(rng);
+    const SinCos s = SinCosOfSum(SinCosOf(a), a, d);
+    const long double al = a, dl = d;
+    sin_err.Add(static_cast<double>(std::fabs(static_cast<long double>(s.sin) -
+                                              (std::sin(al) * std::cos(dl) + std::cos(al) * std::sin(dl)))), d);
+    cos_err.Add(static_cast<double>(std::fabs(static_cast<long double>(s.cos) -
+                                              (std::cos(al) * std::cos(dl) - std::sin(al) * std::sin(dl)))), d);
+  }
+  // Two roundings on top of libm's inputs: within 1.5 ulp of one.
+  EXPECT_LE(sin_err.error, 1.5 * kUlpOfOne) << "at d = " << sin_err.at;
+  EXPECT_LE(cos_err.error, 1.5 * kUlpOfOne) << "at d = " << cos_err.at;
+}
+
+TEST(Trig, SinCosOfSumPropagatesNonFiniteIncrements) {
+  const SinCos a = SinCosOf(0.3);
+  EXPECT_TRUE(std::isnan(SinCosOfSum(a, 0.3, std::numeric_limits<double>::quiet_NaN()).sin));
+  EXPECT_TRUE(std::isnan(SinCosOfSum(a, 0.3, std::numeric_limits<double>::infinity()).cos));
+}
+
+TEST(Angles, WrapAngleFastPathIsBitIdenticalToRemainder) {
+  const auto reference = [](double x) {
+    double a = std::remainder(x, 2.0 * std::numbers::pi);
+    if (a <= -std::numbers::pi) a += 2.0 * std::numbers::pi;
+    return a;
+  };
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> in(-4.0, 4.0);
+  for (int i = 0; i < 200000; ++i) {
+    const double x = in(rng);
+    ASSERT_EQ(WrapAngle(x), reference(x)) << x;
+  }
+  for (double x : {std::numbers::pi, -std::numbers::pi, std::nextafter(std::numbers::pi, 4.0),
+                   std::nextafter(-std::numbers::pi, -4.0), std::nextafter(std::numbers::pi, 0.0), 0.0, -0.0, 7.0, -1e9}) {
+    EXPECT_EQ(WrapAngle(x), reference(x)) << x;
+  }
+}
+
+}  // namespace
+}  // namespace saa::engine
