@@ -1,8 +1,13 @@
-# saa_warnings: the project's warning flags, linked PRIVATE into every target we compile.
+# saa_warnings: the project's warning and code-generation flags, linked PRIVATE into every
+# target we compile.
 add_library(saa_warnings INTERFACE)
 target_compile_options(saa_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wnon-virtual-dtor
   -Wold-style-cast -Woverloaded-virtual -Wnull-dereference -Wimplicit-fallthrough)
+# Nothing reads errno after a math call, so sqrt and friends need not set it: sqrt becomes one
+# instruction instead of a call guarded by a branch. Results are unchanged (no -ffast-math:
+# no reassociation, no contraction, NaN and infinities as IEEE 754 has them).
+target_compile_options(saa_warnings INTERFACE -fno-math-errno)
 if(SAA_WERROR)
   target_compile_options(saa_warnings INTERFACE -Werror)
 endif()

@@ -28,7 +28,7 @@ inline constexpr double kFastSinCosMaxRad = 524288.0;  // 2¹⁹
 /// (Sun Microsystems, 1993: k_sin.c, k_cos.c, whose coefficients these are) on [−π/4, π/4].
 /// Inline and branch-light, so the three Euler angles of a step overlap; about 4 ns against
 /// libm's 9–12 on the development VM (bench/trig_bench.cc).
-inline SinCos FastSinCos(double x) {
+[[gnu::always_inline]] inline SinCos FastSinCos(double x) {
   if (!(std::abs(x) <= kFastSinCosMaxRad)) return SinCosOf(x);  // also NaN and ±∞
   constexpr double kTwoOverPi = 6.36619772367581382433e-01;
   constexpr double kPio2_1 = 1.57079632673412561417e+00;  // first 33 bits of π/2
