@@ -32,6 +32,8 @@ MpcConfig MpcFromJson(engine::config_internal::ObjectReader r) {
   r.Integer("max_iterations", c.max_iterations, Between(1, 10000), "Ipopt's max_iter: the effort bound per solve");
   r.Number("tolerance", c.tolerance, Gt(0.0), "Ipopt's tol");
   r.Bool("warm_start", c.warm_start, "start from the previous primal-dual solution shifted by the time elapsed");
+  r.Number("replan_period_s", c.replan_period_s, Ge(0.0),
+           "replan at most this often, holding the plan's first command in between while it stays feasible; 0: every call");
   r.Enum("hessian", c.hessian, {{"exact", MpcConfig::Hessian::kExact}, {"limited_memory", MpcConfig::Hessian::kLimitedMemory}},
          "\"exact\" Hessian or \"limited_memory\" (Ipopt's L-BFGS)");
   r.Integer("fallback_headings", c.fallback_headings, Between(1, 3600),
@@ -50,6 +52,7 @@ nlohmann::ordered_json MpcToJson(const MpcConfig& c) {
           {"max_iterations", c.max_iterations},
           {"tolerance", c.tolerance},
           {"warm_start", c.warm_start},
+          {"replan_period_s", c.replan_period_s},
           {"hessian", c.hessian == MpcConfig::Hessian::kExact ? "exact" : "limited_memory"},
           {"fallback_headings", c.fallback_headings}};
 }
@@ -458,6 +461,8 @@ void ShiftFamily(const std::vector<double>& old, std::vector<double>& out, int b
 
 }  // namespace
 
+constexpr double kFeasibilityTol = 1e-3;  // m, m/s: what we accept from a stopped solve or a held plan
+
 struct MpcAvoider::Impl {
   MpcConfig c;
   MpcModel model;
@@ -468,9 +473,10 @@ struct MpcAvoider::Impl {
   double plan_time_s = std::numeric_limits<double>::quiet_NaN();  // NaN: no plan to warm-start from
   std::array<int, MpcModel::kMaxThreats> plan_ids{};              // the plan's threats, in constraint order
   int plan_threats = 0;
+  std::vector<double> held;                                       // the plan shifted, 2N commands
   Eigen::Vector2d applied = Eigen::Vector2d::Zero();
   bool applied_valid = false;  // false: nothing commanded yet this encounter
-  std::array<engine::SolverStatusCount, kStatusNames.size() + 1> statuses{};
+  std::array<engine::SolverStatusCount, kStatusNames.size() + 2> statuses{};
   int iterations = 0;
   std::string_view status = "none";
 
@@ -481,9 +487,11 @@ struct MpcAvoider::Impl {
       it->x.reserve(n), it->z_l.reserve(n), it->z_u.reserve(n), it->lambda.reserve(m);
       it->Resize(n, 0);
     }
+    held.resize(2 * static_cast<std::size_t>(c.horizon_steps));
     tnlp = new MpcTnlp(model, start, solution);
     for (std::size_t i = 0; i < kStatusNames.size(); ++i) statuses[i].status = kStatusNames[i].second;
-    statuses.back().status = "no_threats";
+    statuses[kStatusNames.size()].status = "no_threats";
+    statuses.back().status = "held_plan";
     const std::lock_guard<std::mutex> lock(IpoptMutex());
     app = IpoptApplicationFactory();
     Ipopt::OptionsList& o = *app->Options();
@@ -502,6 +510,9 @@ struct MpcAvoider::Impl {
     // MUMPS's scalings cost more than they give on these small, well-scaled systems.
     o.SetIntegerValue("mumps_permuting_scaling", 0);
     o.SetIntegerValue("mumps_scaling", 0);
+    // Iterative refinement only when the residual asks for it (Ipopt still refines up to
+    // max_refinement_steps then): each refinement is a MUMPS back-solve, about 0.3 ms here.
+    o.SetIntegerValue("min_refinement_steps", 0);
     std::istringstream no_options_file;  // Initialize() would read ./ipopt.opt: results must not depend on the cwd
     if (app->Initialize(no_options_file) != Ipopt::Solve_Succeeded) throw std::runtime_error("mpc: Ipopt failed to initialise");
   }
@@ -541,6 +552,36 @@ struct MpcAvoider::Impl {
     for (int i = 0; i < t; ++i) ShiftFamily(plan.lambda, start.lambda, 4 * n + i * n, 1, n, shift);  // separation
     ShiftFamily(plan.lambda, start.lambda, 4 * n + t * n, 1, n, shift);                              // speed
     if (model.constraints() > 4 * n + t * n + n) ShiftFamily(plan.lambda, start.lambda, 4 * n + t * n + n, 1, n, shift);
+    return true;
+  }
+
+  /// Between replans: the plan held and shifted, i.e. its command for the step the time
+  /// elapsed falls in (each held for one step h, as the prediction assumes), if the same threats
+  /// are in view and the rest of the plan, from that step on with its last command held, still
+  /// keeps every constraint predicted from the current state.
+  bool HoldPlan(const AvoiderInput& in, AvoiderOutput& out) {
+    if (!(c.replan_period_s > 0.0) || !std::isfinite(plan_time_s)) return false;
+    const double age = in.t_s - plan_time_s;
+    if (!(age >= 0.0 && age < c.replan_period_s - 1e-9)) return false;
+    if (model.threats() != plan_threats) return false;
+    for (int i = 0; i < plan_threats; ++i) {
+      if (plan_ids[static_cast<std::size_t>(i)] != model.threat_id(i)) return false;
+    }
+    const int n = c.horizon_steps;
+    const int shift = static_cast<int>(std::floor(age / c.step_s + 1e-9));
+    if (shift >= n) return false;
+    for (int k = 0; k < n; ++k) {
+      const std::size_t from = static_cast<std::size_t>(2 * std::min(k + shift, n - 1));
+      held[static_cast<std::size_t>(2 * k)] = plan.x[from], held[static_cast<std::size_t>(2 * k + 1)] = plan.x[from + 1];
+    }
+    if (model.MaxViolation(held.data()) > kFeasibilityTol) return false;
+    out.velocity_mps = {held[0], held[1]};
+    out.status = SolveStatus::kOk;
+    out.solved = false;
+    status = "held_plan";
+    Count(status);
+    applied = out.velocity_mps;
+    applied_valid = true;
     return true;
   }
 
@@ -587,6 +628,7 @@ AvoiderOutput MpcAvoider::Command(const AvoiderInput& in) {
     s.Count(s.status);
     return out;
   }
+  if (s.HoldPlan(in, out)) return out;
   const bool dual_warm_start = s.Start(in);
 
   Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
@@ -620,7 +662,6 @@ AvoiderOutput MpcAvoider::Command(const AvoiderInput& in) {
   s.Count(s.status);
   out.evaluations = s.iterations;
 
-  constexpr double kFeasibilityTol = 1e-3;  // m, m/s: what we accept from a stopped solve
   const bool feasible = finalized && s.model.MaxViolation(s.solution.x.data()) <= kFeasibilityTol;
   const bool success =
       status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level || status == Ipopt::Feasible_Point_Found;

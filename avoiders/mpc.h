@@ -29,6 +29,11 @@ struct MpcConfig {
   int max_iterations = 15;
   double tolerance = 1e-6;         ///< Ipopt tol
   bool warm_start = true;          ///< start from the previous plan shifted by the time elapsed
+  /// Replan at most this often: in between, the plan's first command is held (its zero-order
+  /// hold over one step h, as the prediction assumes) while the same threats are in view and the
+  /// plan still keeps every constraint predicted from the current state; otherwise, replan at
+  /// once. 0: solve at every evaluation.
+  double replan_period_s = 0.3;
   enum class Hessian { kExact, kLimitedMemory } hessian = Hessian::kExact;
   int fallback_headings = 32;      ///< fallback candidates: r_max at this many headings, plus hover
 

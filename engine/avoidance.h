@@ -57,6 +57,9 @@ struct AvoiderOutput {
   double altitude_m = std::numeric_limits<double>::quiet_NaN();
   SolveStatus status = SolveStatus::kOk;
   int evaluations = 0;  ///< objective evaluations (or solver iterations) spent
+  /// False when no solver ran: the command comes from a plan held between replans. Such calls
+  /// are not counted as solves, so solve times stay the solver's.
+  bool solved = true;
 };
 
 /// How many solves ended in one raw solver status (e.g. Ipopt's "Solve_Succeeded").

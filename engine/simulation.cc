@@ -256,9 +256,13 @@ void Simulation::Evaluate(double t_s) {
       const auto start = std::chrono::steady_clock::now();
       const AvoiderOutput out = avoider_->Command(in);
       const double us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count();
-      ++am.solves;
-      am.solve_time_total_us += us;
-      am.solve_time_max_us = std::max(am.solve_time_max_us, us);
+      if (out.solved) {
+        ++am.solves;
+        am.solve_time_total_us += us;
+        am.solve_time_max_us = std::max(am.solve_time_max_us, us);
+      } else {
+        ++am.held_commands;
+      }
       am.solver_evaluations += out.evaluations;
       am.solver_stopped += out.status == SolveStatus::kStopped;
       am.solver_fallbacks += out.status == SolveStatus::kFallback;

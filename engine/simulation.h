@@ -68,7 +68,8 @@ struct AvoidanceMetrics {
   std::int64_t interventions = 0;  ///< PILOT → AVOID transitions
   double first_trigger_s = std::numeric_limits<double>::quiet_NaN();
   double max_speed_in_avoid_mps = 0.0;  ///< overshoot = this − r_max (only meaningful if AVOID occurred)
-  std::int64_t solves = 0;
+  std::int64_t solves = 0;          ///< avoider calls that ran its solver
+  std::int64_t held_commands = 0;   ///< avoider calls answered from a held plan (no solve)
   double solve_time_total_us = 0.0;
   double solve_time_max_us = 0.0;
   std::int64_t solver_stopped = 0;

@@ -161,6 +161,7 @@ json ReplaySummaryJson(const engine::Config& config, const RunMetrics& m) {
       {"max_speed_in_avoid_mps", avoided ? json(a.max_speed_in_avoid_mps) : json(nullptr)},
       {"velocity_overshoot_mps", avoided ? json(a.max_speed_in_avoid_mps - config.avoider.r_max_mps) : json(nullptr)},
       {"solves", a.solves},
+      {"held_commands", a.held_commands},
       {"solve_time_mean_us", a.solves > 0 ? json(a.solve_time_total_us / static_cast<double>(a.solves)) : json(nullptr)},
       {"solve_time_max_us", a.solves > 0 ? json(a.solve_time_max_us) : json(nullptr)},
       {"solver_evaluations", a.solver_evaluations},

@@ -216,9 +216,10 @@ TEST(Mpc, WarmStartReducesIterations) {
     engine::Simulation sim(c, a.get());
     sim.Run();
     EXPECT_FALSE(sim.metrics().collision());
-    std::int64_t counted = 0;
-    for (const auto& s : a->solver_statuses()) counted += s.count;
+    std::int64_t counted = 0, held = 0;
+    for (const auto& s : a->solver_statuses()) (s.status == "held_plan" ? held : counted) += s.count;
     EXPECT_EQ(counted, sim.metrics().avoidance.solves);  // every status counted
+    EXPECT_EQ(held, sim.metrics().avoidance.held_commands);
     return std::pair{sim.metrics().avoidance.solver_evaluations, sim.metrics().avoidance.solves};
   };
   const auto [warm, solves_warm] = iterations(true);
@@ -226,6 +227,54 @@ TEST(Mpc, WarmStartReducesIterations) {
   std::printf("  iterations per solve: warm %.2f, cold %.2f\n", static_cast<double>(warm) / static_cast<double>(solves_warm),
               static_cast<double>(cold) / static_cast<double>(solves_cold));
   EXPECT_LT(static_cast<double>(warm) / static_cast<double>(solves_warm), 0.6 * static_cast<double>(cold) / static_cast<double>(solves_cold));
+}
+
+TEST(Mpc, BetweenReplansThePlanIsHeldAndShifted) {
+  // One threat. The first call solves; calls within the replan period, with the UAV where the
+  // plan predicted it and the threat moved on at its velocity, return the plan's command for
+  // the step the time elapsed falls in, without a solve; at the period it solves again.
+  MpcConfig config;  // h = 0.1 s, replan period 0.3 s
+  MpcAvoider a{config};
+  Problem p = RandomProblem(1, 3);
+  p.in.t_s = 10.0;
+  const AvoiderOutput first = a.Command(p.in);
+  ASSERT_TRUE(first.solved);
+  ASSERT_EQ(first.status, engine::SolveStatus::kOk);
+  const std::vector<double> plan = a.last_plan();  // u_0 … u_{N−1}, p_1 … p_N, v_1 … v_N
+  const int n = config.horizon_steps;
+  const engine::Threat threat = p.threats[0];
+  for (const auto& [dt, step] : {std::pair{0.025, 0}, {0.1, 1}, {0.2, 2}, {0.275, 2}}) {
+    p.in.t_s = 10.0 + dt;
+    if (step > 0) {  // at the step: the predicted state; within it, the last one (a frozen world)
+      const auto k = static_cast<std::size_t>(2 * (step - 1));
+      p.in.uav_position_m = {plan[2 * n + k], plan[2 * n + k + 1]};
+      p.in.uav_velocity_mps = {plan[4 * n + k], plan[4 * n + k + 1]};
+      p.threats[0].position_m = threat.position_m + (0.1 * step) * threat.velocity_mps;
+      p.in.threats = p.threats;
+    }
+    const AvoiderOutput held = a.Command(p.in);
+    EXPECT_FALSE(held.solved) << dt;
+    EXPECT_EQ(a.last_status(), "held_plan") << dt;
+    EXPECT_EQ(held.velocity_mps, Eigen::Vector2d(plan[2 * step], plan[2 * step + 1])) << dt;
+  }
+  p.in.t_s = 10.3;
+  EXPECT_TRUE(a.Command(p.in).solved);
+
+  // A new threat in view forces a replan at once.
+  p.in.t_s = 10.35;
+  std::vector<engine::Threat> two = p.threats;
+  two.push_back(MakeThreat({6.0, 1.0}, {-1.0, 0.0}, 0.5, 9));
+  p.in.threats = two;
+  EXPECT_TRUE(a.Command(p.in).solved);
+
+  // Replan period 0: every call solves.
+  config.replan_period_s = 0.0;
+  MpcAvoider every{config};
+  p.in.threats = p.threats;
+  for (double t : {10.0, 10.025, 10.05}) {
+    p.in.t_s = t;
+    EXPECT_TRUE(every.Command(p.in).solved) << t;
+  }
 }
 
 TEST(Mpc, ConfigIsValidated) {

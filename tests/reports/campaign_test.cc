@@ -71,7 +71,9 @@ TEST(Campaign, EveryBaselineIsDeterministicAcrossThreadsAndCountsItsSolverStatus
   ASSERT_GT(mpc_solves, 0) << "no encounter made mpc solve";
   const AvoiderAggregate& mpc = r1.avoiders[1];
   std::uint64_t counted = 0;
-  for (const auto& [status, n] : mpc.solver_statuses) counted += n;
+  for (const auto& [status, n] : mpc.solver_statuses) {
+    if (status != "held_plan") counted += n;  // commands from a held plan are not solves
+  }
   EXPECT_EQ(counted, static_cast<std::uint64_t>(mpc_solves));  // every solve has a status
   EXPECT_GT(mpc.solver_statuses.count("Solve_Succeeded"), 0u);
   const nlohmann::json report = nlohmann::json::parse(CampaignReportJson(c, r1).dump());
