@@ -33,7 +33,7 @@ MpcConfig MpcFromJson(engine::config_internal::ObjectReader r) {
   r.Number("tolerance", c.tolerance, Gt(0.0), "Ipopt's tol");
   r.Bool("warm_start", c.warm_start, "start from the previous primal-dual solution shifted by the time elapsed");
   r.Number("replan_period_s", c.replan_period_s, Ge(0.0),
-           "replan at most this often, holding the plan's first command in between while it stays feasible; 0: every call");
+           "replan at most this often, holding the plan shifted by the time elapsed in between while it stays feasible; 0: every call");
   r.Enum("hessian", c.hessian, {{"exact", MpcConfig::Hessian::kExact}, {"limited_memory", MpcConfig::Hessian::kLimitedMemory}},
          "\"exact\" Hessian or \"limited_memory\" (Ipopt's L-BFGS)");
   r.Integer("fallback_headings", c.fallback_headings, Between(1, 3600),

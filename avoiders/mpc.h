@@ -29,10 +29,10 @@ struct MpcConfig {
   int max_iterations = 15;
   double tolerance = 1e-6;         ///< Ipopt tol
   bool warm_start = true;          ///< start from the previous plan shifted by the time elapsed
-  /// Replan at most this often: in between, the plan's first command is held (its zero-order
-  /// hold over one step h, as the prediction assumes) while the same threats are in view and the
-  /// plan still keeps every constraint predicted from the current state; otherwise, replan at
-  /// once. 0: solve at every evaluation.
+  /// Replan at most this often. In between, the plan is held and shifted (the command of the
+  /// step the time elapsed falls in, each held for h as the prediction assumes) while the same
+  /// threats are in view and the shifted plan still keeps every constraint predicted from the
+  /// current state; otherwise it replans at once. 0: solve at every evaluation.
   double replan_period_s = 0.3;
   enum class Hessian { kExact, kLimitedMemory } hessian = Hessian::kExact;
   int fallback_headings = 32;      ///< fallback candidates: r_max at this many headings, plus hover
@@ -125,8 +125,10 @@ class MpcModel {
 };
 
 /// A model-predictive avoider solved with Ipopt through its TNLP interface, in the spirit of the
-/// paper's reference [6] (see MpcModel for the problem). Each solve is warm-started from the
-/// previous plan shifted by the time elapsed (primal warm start) and bounded by max_iterations.
+/// paper's reference [6] (see MpcModel for the problem). It replans at most every
+/// replan_period_s and holds the shifted plan in between (see MpcConfig). Each solve is
+/// warm-started from the previous plan shifted by the time elapsed (primal warm start) and
+/// bounded by max_iterations.
 ///
 /// Outcomes: Ipopt's success (or acceptable level) → the plan's first command, status kOk.
 /// Iteration limit or a stalled search with a feasible point → that point, kStopped. Anything
