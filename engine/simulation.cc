@@ -264,8 +264,8 @@ void Simulation::Evaluate(double t_s) {
         ++am.held_commands;
       }
       am.solver_evaluations += out.evaluations;
-      am.solver_stopped += out.status == SolveStatus::kStopped;
-      am.solver_fallbacks += out.status == SolveStatus::kFallback;
+      am.solver_stopped += out.solved && out.status == SolveStatus::kStopped;
+      am.solver_fallbacks += out.solved && out.status == SolveStatus::kFallback;
       avoid_command_ = out.velocity_mps.allFinite() ? out.velocity_mps : Eigen::Vector2d::Zero();
       if (std::isfinite(out.altitude_m)) command_.z_m = -out.altitude_m;
     } else {

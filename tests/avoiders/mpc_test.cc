@@ -217,7 +217,7 @@ TEST(Mpc, WarmStartReducesIterations) {
     sim.Run();
     EXPECT_FALSE(sim.metrics().collision());
     std::int64_t counted = 0, held = 0;
-    for (const auto& s : a->solver_statuses()) (s.status == "held_plan" ? held : counted) += s.count;
+    for (const auto& s : a->solver_statuses()) (s.status.starts_with("held_") ? held : counted) += s.count;
     EXPECT_EQ(counted, sim.metrics().avoidance.solves);  // every status counted
     EXPECT_EQ(held, sim.metrics().avoidance.held_commands);
     return std::pair{sim.metrics().avoidance.solver_evaluations, sim.metrics().avoidance.solves};

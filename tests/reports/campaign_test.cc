@@ -72,7 +72,7 @@ TEST(Campaign, EveryBaselineIsDeterministicAcrossThreadsAndCountsItsSolverStatus
   const AvoiderAggregate& mpc = r1.avoiders[1];
   std::uint64_t counted = 0;
   for (const auto& [status, n] : mpc.solver_statuses) {
-    if (status != "held_plan") counted += n;  // commands from a held plan are not solves
+    if (!status.starts_with("held_")) counted += n;  // held plans and fallbacks are not solves
   }
   EXPECT_EQ(counted, static_cast<std::uint64_t>(mpc_solves));  // every solve has a status
   EXPECT_GT(mpc.solver_statuses.count("Solve_Succeeded"), 0u);
