@@ -1,6 +1,6 @@
 #pragma once
 
-// Trigonometry on the simulation's per-step path. libm's sincos costs 9–12 ns here and the
+// Trigonometry on the simulation's per-step path. libm's sincos costs about 10 ns here and the
 // integrator needs the attitude's sines and cosines at four RK4 stages of every 1 ms step; these
 // routines give the same values to within rounding (tests/engine/trig_test.cc measures them
 // against long double over their whole input range) at a fraction of the cost.
@@ -26,8 +26,8 @@ inline constexpr double kFastSinCosMaxRad = 524288.0;  // 2¹⁹
 /// sin and cos of x, within about one ulp of the exact values (and of libm), for any finite x.
 /// Cody–Waite reduction by π/2 in three 33-bit parts, then the minimax kernels of fdlibm
 /// (Sun Microsystems, 1993: k_sin.c, k_cos.c, whose coefficients these are) on [−π/4, π/4].
-/// Inline and branch-light, so the three Euler angles of a step overlap; about 4 ns against
-/// libm's 9–12 on the development VM (bench/trig_bench.cc).
+/// Inline and branch-light, so the three Euler angles of a step overlap: 7.2 ns against libm's
+/// 10.5 in bench/trig_bench.cc on the development VM, and less inside the step.
 [[gnu::always_inline]] inline SinCos FastSinCos(double x) {
   if (!(std::abs(x) <= kFastSinCosMaxRad)) return SinCosOf(x);  // also NaN and ±∞
   constexpr double kTwoOverPi = 6.36619772367581382433e-01;
@@ -61,10 +61,10 @@ inline constexpr double kFastSinCosMaxRad = 524288.0;  // 2¹⁹
 
 /// sin and cos of (a + d) from those of a: the angle-addition formulas, with sin d and
 /// cos d − 1 from their Taylor series. RK4's inner stages move each Euler angle by h·rate, a few
-/// milliradians, so this replaces a libm sincos (about 9 ns) by a dozen multiplies that overlap.
-/// For |d| ≤ kMaxSmallAngleRad the series' truncation error is below d⁹/9! ≈ 5e-18, under the
-/// rounding of the result (an ulp of 1 is 2.2e-16) (tests/engine/angles_test.cc measures it against long double); a
-/// larger or non-finite d falls back to libm on a + d.
+/// milliradians, so this replaces a libm sincos (about 10 ns) by a dozen multiplies that overlap.
+/// For |d| ≤ kMaxSmallAngleRad the series' truncation error is below d⁹/9! ≈ 5e-18, far under
+/// the rounding of the result (an ulp of 1 is 2.2e-16; tests/engine/trig_test.cc measures the
+/// whole against long double). A larger or non-finite d falls back to libm on a + d.
 inline constexpr double kMaxSmallAngleRad = 0.05;
 /// Up to here (2⁻⁹ rad: a rate of 3.9 rad/s over half a 1 ms step) shorter series suffice.
 inline constexpr double kShortSeriesMaxRad = 0.001953125;
