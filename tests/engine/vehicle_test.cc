@@ -97,12 +97,6 @@ TEST(Vehicle, Rk4ErrorFallsAtFourthOrderForFreeRotation) {
   EXPECT_NEAR(e1 / e2, 16.0, 2.0);
 }
 
-}  // namespace
-}  // namespace saa::engine
-
-namespace saa::engine {
-namespace {
-
 // The textbook method on Derivative(): what Dynamics::Step rearranges.
 StateVector TextbookRk4(const VehicleParams& p, const StateVector& x, const RotorSpeeds& w, double dt,
                         const Eigen::Vector3d& f) {
