@@ -541,9 +541,7 @@ struct MpcAvoider::Impl {
     const double shift = (in.t_s - plan_time_s) / c.step_s;
     ShiftFamily(plan.x, start.x, 0, 2, n, shift);
     model.CompleteStates(start.x.data());  // states consistent with the shifted commands
-    bool same = t == plan_threats;
-    for (int i = 0; same && i < t; ++i) same = plan_ids[static_cast<std::size_t>(i)] == model.threat_id(i);
-    if (!same) return false;
+    if (!SameThreatsAsPlan()) return false;
     std::fill(start.z_l.begin(), start.z_l.end(), 0.0);
     std::fill(start.z_u.begin(), start.z_u.end(), 0.0);
     ShiftFamily(plan.z_l, start.z_l, 0, 2, n, shift);  // only u has bounds
@@ -555,6 +553,15 @@ struct MpcAvoider::Impl {
     return true;
   }
 
+  /// The model holds the plan's threats, in the plan's constraint order.
+  bool SameThreatsAsPlan() const {
+    if (model.threats() != plan_threats) return false;
+    for (int i = 0; i < plan_threats; ++i) {
+      if (plan_ids[static_cast<std::size_t>(i)] != model.threat_id(i)) return false;
+    }
+    return true;
+  }
+
   /// Between replans: the plan held and shifted, i.e. its command for the step the time
   /// elapsed falls in (each held for one step h, as the prediction assumes), if the same threats
   /// are in view and the rest of the plan, from that step on with its last command held, still
@@ -563,10 +570,7 @@ struct MpcAvoider::Impl {
     if (!(c.replan_period_s > 0.0) || !std::isfinite(plan_time_s)) return false;
     const double age = in.t_s - plan_time_s;
     if (!(age >= 0.0 && age < c.replan_period_s - 1e-9)) return false;
-    if (model.threats() != plan_threats) return false;
-    for (int i = 0; i < plan_threats; ++i) {
-      if (plan_ids[static_cast<std::size_t>(i)] != model.threat_id(i)) return false;
-    }
+    if (!SameThreatsAsPlan()) return false;
     const int n = c.horizon_steps;
     const int shift = static_cast<int>(std::floor(age / c.step_s + 1e-9));
     if (shift >= n) return false;

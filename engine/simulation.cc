@@ -166,7 +166,7 @@ void Simulation::Step() {
     sat.mixer_thrust_clipped += allocation_.thrust_clipped;
     sat.mixer_roll_pitch_reduced += allocation_.roll_pitch_reduced;
   }
-  x_ = dynamics_.Step(x_, allocation_.rotor_speeds_radps, config_.sim.dt_s);
+  x_ = dynamics_.Step(x_, allocation_.rotor_speeds_radps, allocation_.applied, config_.sim.dt_s);
   ++step_;
   Observe();
 }

@@ -68,6 +68,11 @@ inline double Combine(double x0, double sixth, double k1, double k2, double k3, 
 
 StateVector Dynamics::Step(const StateVector& x, const RotorSpeeds& w, double dt_s,
                            const Eigen::Vector3d& external_force_n) const {
+  return Step(x, w, InputsFromRotorSpeeds(p_, w), dt_s, external_force_n);
+}
+
+StateVector Dynamics::Step(const StateVector& x, const RotorSpeeds& w, const Inputs& u, double dt_s,
+                           const Eigen::Vector3d& external_force_n) const {
   // The same expressions, in the same order, as Derivative(), arranged by what they depend on.
   // The body rates' derivatives (rows 10–12) do not involve the attitude, so the rates of all
   // four stages come first; they fix every stage's Euler angles, whose sines and cosines are
@@ -75,7 +80,6 @@ StateVector Dynamics::Step(const StateVector& x, const RotorSpeeds& w, double dt
   // stage so that it all stays in registers. Nothing is skipped or approximated except that
   // trigonometry, which agrees with libm to rounding.
   using namespace state;
-  const Inputs u = InputsFromRotorSpeeds(p_, w);
   const double g_u = w[0] - w[1] + w[2] - w[3];
   const double a = u[0] / p_.mass_kg;
   const double torque_x = arm_x_ * u[1], torque_y = arm_y_ * u[2], torque_z = u[3] / p_.inertia_z_kgm2;

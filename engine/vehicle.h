@@ -72,6 +72,9 @@ class Dynamics {
   /// (SinCosOfSum) and the step's own from FastSinCos: both agree with libm to rounding.
   StateVector Step(const StateVector& x, const RotorSpeeds& w, double dt_s,
                    const Eigen::Vector3d& external_force_n = Eigen::Vector3d::Zero()) const;
+  /// The same, with u = InputsFromRotorSpeeds(p, w) already at hand (the mixer's `applied`).
+  StateVector Step(const StateVector& x, const RotorSpeeds& w, const Inputs& u, double dt_s,
+                   const Eigen::Vector3d& external_force_n = Eigen::Vector3d::Zero()) const;
 
  private:
   VehicleParams p_;
