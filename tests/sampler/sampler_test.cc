@@ -1,6 +1,8 @@
 #include "sampler/sampler.h"
 
 #include <cmath>
+#include <cstdio>
+#include <string>
 #include <filesystem>
 #include <fstream>
 
@@ -132,6 +134,31 @@ TEST(Sampler, ShippedCampaignConfigsLoadAndTheDefaultMatches) {
   }
   EXPECT_GE(n, 1);
   EXPECT_EQ(LoadCampaign(SAA_SOURCE_DIR "/configs/campaign_default.json"), DefaultCampaign());
+}
+
+
+// The stress model's encounters, pinned: a fingerprint of the first 3000 encounters of the
+// default campaign (and of a variant with every pilot turning), taken before the encounter
+// model became a parameter vector. A change that moves any draw changes every campaign result.
+std::string Fingerprint(const CampaignConfig& c, std::uint64_t n) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (std::uint64_t k = 0; k < n; ++k) {
+    for (unsigned char ch : engine::ConfigToJson(SampleEncounter(c, k)).dump()) h = (h ^ ch) * 1099511628211ULL;
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+TEST(Sampler, StressModelEncountersAreUnchanged) {
+  CampaignConfig c;
+  EXPECT_EQ(Fingerprint(c, 3000), "1dec420f0685d75a");
+  c.distribution.pilot = {0.0, 1.0, 0.0};
+  c.distribution.heading_change_interval_s = {1.0, 3.0};
+  c.distribution.maneuvering_share = 0.7;
+  c.distribution.lidar_noise_scale = {0.5, 2.0};
+  c.seed = 99;
+  EXPECT_EQ(Fingerprint(c, 1000), "300e7acf6c49db38");
 }
 
 }  // namespace
