@@ -286,6 +286,10 @@ Config ConfigFromJson(const json& j, const std::string& file) {
   // Free text, allowed at the top level only.
   r.Document("description", "string", "", "free text, allowed at the top level only");
   if (const json* d = r.Find("description"); d && !d->is_string()) r.Fail("description", *d, "must be a string");
+  r.Document("encounter_model", "provenance", json(json::value_t::discarded),
+             "where a sampled encounter came from, as saa sample writes it (campaign hash, seed, encounter, log p(x), x); "
+             "a record only: the simulation does not read it");
+  if (const json* m = r.Find("encounter_model"); m && !m->is_object()) r.Fail("encounter_model", *m, "must be an object");
   c.sim = ReadSim(r.Child("sim", "simulation loop"));
   c.vehicle = ReadVehicle(r.Child("vehicle", "the quadrotor (Bouabdallah & Siegwart's OS4, ICRA 2005)"));
   c.control = ReadControl(r.Child("control", "the paper's Section IV controller with SPEC §3's limits"), c.sim);

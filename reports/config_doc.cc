@@ -77,7 +77,7 @@ std::string Allowed(const KeyInfo& k) {
   for (const auto& [from, to] : {std::pair<std::string, std::string>{">=", "≥"}, {"<=", "≤"}}) {
     if (const std::size_t at = rule.find(from); at != std::string::npos) rule.replace(at, from.size(), to);
   }
-  if (k.type == "range" || k.type == "count_range") return "lo ≤ hi" + (bounded ? ", both " + rule : "");
+  if (k.type == "distribution" || k.type == "count_distribution") return "lo ≤ hi" + (bounded ? ", both " + rule : "");
   return rule;
 }
 
@@ -85,8 +85,10 @@ std::string TypeName(const KeyInfo& k) {
   if (k.type == "unsigned") return "integer ≥ 0";
   if (k.type == "enum" || k.type == "avoider") return "string";
   if (k.type == "vec2") return "[x, y]";
-  if (k.type == "range") return "[lo, hi]";
-  if (k.type == "count_range") return "[lo, hi] whole";
+  if (k.type == "distribution") return "distribution";
+  if (k.type == "parameters") return "object {component: value}";
+  if (k.type == "provenance") return "object";
+  if (k.type == "count_distribution") return "count distribution";
   if (k.type == "number_or_null") return "number or null";
   if (k.type == "array")
     return k.items == "object" ? "array of objects" : k.items == "string" ? "array of strings" : "array of integers ≥ 0";
@@ -141,11 +143,35 @@ ordered_json LeafSchema(const KeyInfo& k) {
     s = {{"enum", k.choices}};
   else if (k.type == "vec2")
     s = {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 2}, {"maxItems", 2}};
-  else if (k.type == "range" || k.type == "count_range") {
-    s = {{"type", "array"},
-         {"items", NumberSchema(k.rule, k.type == "range" ? "number" : "integer")},
-         {"minItems", 2},
-         {"maxItems", 2}};
+  else if (k.type == "provenance")
+    s = {{"type", "object"}};
+  else if (k.type == "parameters")
+    s = {{"type", "object"}, {"additionalProperties", {{"type", {"number", "string", "boolean"}}}}};
+  else if (k.type == "distribution") {
+    // [lo, hi] (uniform), {"uniform": [lo, hi]}, or a normal or lognormal truncated to "within".
+    const ordered_json pair = {{"type", "array"}, {"items", NumberSchema(k.rule, "number")}, {"minItems", 2}, {"maxItems", 2}};
+    const ordered_json params = {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 2}, {"maxItems", 2}};
+    s = {{"oneOf",
+          {pair,
+           {{"type", "object"}, {"additionalProperties", false}, {"required", {"uniform"}}, {"properties", {{"uniform", pair}}}},
+           {{"type", "object"},
+            {"additionalProperties", false},
+            {"required", {"normal", "within"}},
+            {"properties", {{"normal", params}, {"within", pair}}}},
+           {{"type", "object"},
+            {"additionalProperties", false},
+            {"required", {"lognormal", "within"}},
+            {"properties", {{"lognormal", params}, {"within", pair}}}}}}};
+  } else if (k.type == "count_distribution") {
+    const ordered_json pair = {{"type", "array"}, {"items", NumberSchema(k.rule, "integer")}, {"minItems", 2}, {"maxItems", 2}};
+    s = {{"oneOf",
+          {pair,
+           {{"type", "object"},
+            {"additionalProperties", false},
+            {"required", {"from", "weights"}},
+            {"properties",
+             {{"from", NumberSchema(k.rule, "integer")},
+              {"weights", {{"type", "array"}, {"items", {{"type", "number"}, {"minimum", 0}}}, {"minItems", 1}}}}}}}}};
   } else if (k.type == "array") {
     if (k.items == "string" && !k.choices.empty())
       s = {{"type", "array"}, {"items", {{"enum", k.choices}}}};
@@ -172,7 +198,7 @@ std::vector<KeyInfo> ConfigKeys() {
   // and each default is the value a key holds before it is read.
   engine::ConfigFromJson(json::object(), "defaults");
   const json probe = {
-      {"campaign", json::object()},
+      {"campaign", {{"distribution", {{"object_classes", {json::object()}}}}}},
       {"scenario", {{"objects", {json::object()}}, {"pilot", {{"model", "schedule"}, {"steps", {{{"t_s", 0}}}}}}}}};
   sampler::CampaignFromJson(probe, "defaults");
   avoiders::DocumentAvoiders();
@@ -224,7 +250,12 @@ std::string ConfigReferenceMarkdown() {
       "# Config reference\n\n"
       "Generated from the config readers by `saa defaults --markdown`; a test fails when this page differs from "
       "its output. The same definitions give the JSON Schema, [schemas/config.schema.json](schemas/config.schema.json) "
-      "(`saa defaults --schema`).\n\n";
+      "(`saa defaults --schema`).\n\n"
+      "A **distribution** is `[lo, hi]` (uniform; lo = hi is a fixed value), `{\"uniform\": [lo, hi]}`, "
+      "`{\"normal\": [mean, sd], \"within\": [lo, hi]}` or `{\"lognormal\": [median, sigma], \"within\": [lo, hi]}` "
+      "(truncated to `within`; sigma is that of the logarithm). A **count distribution** is `[lo, hi]` (whole numbers, "
+      "uniform) or `{\"from\": lo, \"weights\": [w_lo, w_lo+1, …]}`. Each draw is a component of the encounter's "
+      "parameter vector x: see [estimate.md](estimate.md).\n\n";
   for (const std::string& section : ordered) {
     std::string rows;
     for (const KeyInfo& k : keys) {

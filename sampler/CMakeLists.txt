@@ -1,3 +1,3 @@
-add_library(saa_sampler sampler.cc)
+add_library(saa_sampler sampler.cc model.cc)
 add_library(saa::sampler ALIAS saa_sampler)
 target_link_libraries(saa_sampler PUBLIC saa::engine PRIVATE saa_warnings)

@@ -7,13 +7,17 @@
 #include <nlohmann/json.hpp>
 
 #include "engine/config.h"
+#include "sampler/model.h"
 
 namespace saa::sampler {
 
-/// A closed interval [lo, hi] to draw uniformly from (lo == hi: a fixed value).
-struct Range {
-  double lo = 0.0, hi = 0.0;
-  bool operator==(const Range&) const = default;
+/// A class of moving object (people, cyclists, drones …): its share and its speed and radius.
+struct ObjectClass {
+  std::string name;
+  double weight = 1.0;
+  Dist speed_mps{1.0, 1.0};
+  Dist radius_m{0.3, 0.3};
+  bool operator==(const ObjectClass&) const = default;
 };
 
 /// Weights of the pilot models (normalised when drawn).
@@ -27,30 +31,34 @@ struct PilotMix {
 /// The distribution encounters are drawn from (SPEC §8). The UAV starts at the origin flying
 /// north at its pilot's speed; moving objects are placed from their closest-point-of-approach
 /// geometry relative to the pilot's intended straight path, as aviation encounter models do.
+/// Every draw is a component of the parameter vector x (sampler/model.h); see ModelLayout.
 struct EncounterDistribution {
   double duration_s = 30.0;
-  Range uav_speed_mps{1.0, 1.5};
-  Range moving_objects{1, 3};           ///< count, integers
-  Range time_to_cpa_s{6.0, 14.0};
-  Range miss_distance_m{0.0, 3.0};      ///< centre-to-centre at CPA, for threatening objects
-  Range approach_bearing_deg{-150.0, 150.0};  ///< where the object comes from, 0 = dead ahead
-  Range object_speed_mps{0.5, 3.5};
-  Range radius_m{0.3, 2.0};
+  Dist uav_speed_mps{1.0, 1.5};
+  CountDist moving_objects{1, 3};           ///< count, integers
+  Dist time_to_cpa_s{6.0, 14.0};
+  Dist miss_distance_m{0.0, 3.0};      ///< centre-to-centre at CPA, for threatening objects
+  Dist approach_bearing_deg{-150.0, 150.0};  ///< where the object comes from, 0 = dead ahead
+  Dist object_speed_mps{0.5, 3.5};
+  Dist radius_m{0.3, 2.0};
+  /// When not empty, each moving object is first given a class, whose speed and radius replace
+  /// object_speed_mps and radius_m.
+  std::vector<ObjectClass> object_classes;
   double non_threatening_share = 0.2;   ///< objects whose miss distance is drawn from non_threatening_miss_m
-  Range non_threatening_miss_m{12.0, 30.0};
+  Dist non_threatening_miss_m{12.0, 30.0};
   double maneuvering_share = 0.2;       ///< moving objects that turn and change speed (their CPA
                                         ///< is then only where they would pass flying straight)
-  Range turn_rate_deg_s{-8.0, 8.0};
-  Range acceleration_mps2{-0.2, 0.2};
-  Range static_obstacles{0, 2};         ///< count, integers
-  Range static_radius_m{0.2, 1.0};
+  Dist turn_rate_deg_s{-8.0, 8.0};
+  Dist acceleration_mps2{-0.2, 0.2};
+  CountDist static_obstacles{0, 2};         ///< count, integers
+  Dist static_radius_m{0.2, 1.0};
   double static_corridor_length_m = 45.0;   ///< obstacles lie ahead along the intended path …
   double static_corridor_half_width_m = 6.0;  ///< … within this distance of it
   double clear_start_m = 8.0;               ///< and no closer than this to the start
   PilotMix pilot;
-  Range heading_change_interval_s{4.0, 10.0};
-  Range heading_change_deg{-60.0, 60.0};
-  Range lidar_noise_scale{1.0, 1.0};    ///< multiplies the base config's LIDAR σ
+  Dist heading_change_interval_s{4.0, 10.0};
+  Dist heading_change_deg{-60.0, 60.0};
+  Dist lidar_noise_scale{1.0, 1.0};    ///< multiplies the base config's LIDAR σ
 
   bool operator==(const EncounterDistribution&) const = default;
 };
@@ -69,6 +77,9 @@ struct CampaignConfig {
   int block_size = 64;           ///< encounters per block (journal and reduction unit)
   EncounterDistribution distribution;
   std::vector<std::uint64_t> inject_divergence;  ///< encounter indices forced to diverge (testing)
+  /// When not empty, every encounter is built from these parameter values (ModelLayout order)
+  /// instead of drawing them: replays a sampled or proposed encounter under any noise seed.
+  std::vector<double> x;
   engine::Config base;           ///< everything not drawn: vehicle, control, perception, zones, …
 
   bool operator==(const CampaignConfig&) const = default;
@@ -86,6 +97,27 @@ CampaignConfig DefaultCampaign();
 /// Encounter k as a complete, replayable engine config. A pure function of (config, k): the
 /// geometry comes from the stream (seed, k, kGeometry), the pilot from (seed, k, kPilot).
 engine::Config SampleEncounter(const CampaignConfig& c, std::uint64_t k);
+
+/// The most heading changes a turning pilot can make within duration_s (the pilot's slots in x).
+inline constexpr int kMaxHeadingChanges = 100000;
+int MaxHeadingChanges(const EncounterDistribution& d);
+
+/// The components of x for a distribution: its slots are sized by the largest counts.
+Layout ModelLayout(const EncounterDistribution& d);
+
+/// An encounter and the parameter vector it was built from.
+struct Encounter {
+  engine::Config config;
+  ParameterVector x;
+};
+/// Encounter k drawn from the model (or from c.x when given): SampleEncounter with its x.
+Encounter DrawEncounter(const CampaignConfig& c, std::uint64_t k);
+/// Encounter k built from given physical values of x (ModelLayout order). Throws
+/// engine::ConfigError, naming `file` and x/<component>, for a value outside its support.
+Encounter EncounterFromValues(const CampaignConfig& c, std::uint64_t k, const std::vector<double>& values,
+                              const std::string& file = "x");
+/// Encounter k at a point in standard coordinates (the estimators' space).
+Encounter EncounterAt(const CampaignConfig& c, std::uint64_t k, const StandardPoint& s);
 
 /// What the sampler intended for moving object i of an encounter (for tests of the geometry).
 struct IntendedCpa {
