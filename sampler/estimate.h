@@ -1,0 +1,104 @@
+#pragma once
+
+// Rare-event estimators of P(score < 0) for x ~ p, written for any black-box score over the
+// standard coordinates of sampler/model.h (n standard normals and some discrete coordinates
+// with prior probabilities): naive Monte Carlo, cross-entropy importance sampling and adaptive
+// multilevel splitting. Every random draw is keyed by (seed, run), runs are numbered in the
+// order the algorithm asks for them, and batches are scored by the caller (in parallel), so an
+// estimate is the same for any thread count.
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "sampler/model.h"
+
+namespace saa::sampler {
+
+/// The space searched: `continuous` standard-normal coordinates, then discrete ones.
+struct Space {
+  int continuous = 0;
+  std::vector<std::vector<double>> discrete;  ///< each discrete coordinate's prior probabilities
+};
+
+/// One scored run. `active` marks the coordinates (continuous first, then discrete) the score
+/// depended on; empty means all. A failure is score < 0; a run that could not be scored (a
+/// diverged simulation) has score −∞ and counts as a failure.
+struct Evaluation {
+  double score = 0.0;
+  std::vector<char> active;
+};
+
+struct Problem {
+  Space space;
+  /// Scores points[i] as run first_run + i.
+  std::function<std::vector<Evaluation>(const std::vector<StandardPoint>& points, std::uint64_t first_run)> score;
+  /// Optional, for mc: scores runs first_run … first_run + n − 1 drawn from p by the problem
+  /// itself (a campaign's own encounters). Without it mc draws standard points.
+  std::function<std::vector<Evaluation>(std::uint64_t first_run, std::uint64_t n)> score_prior;
+};
+
+struct EstimateOptions {
+  std::string method = "mc";  ///< "mc", "ce" or "ams"
+  double relative_error = 0.2;
+  std::uint64_t max_runs = 100000;
+  std::uint64_t seed = 1;
+  int batch = 500;  ///< mc and the final ce stage score this many runs between stopping checks
+  // Cross-entropy.
+  int ce_samples = 1000;      ///< runs per adaptive stage
+  double ce_rho = 0.1;        ///< elite fraction
+  double ce_smoothing = 0.7;  ///< weight of the new fit against the old proposal
+  int ce_max_stages = 12;
+  double ce_min_sd = 0.75;       ///< proposal sd floor: above 1/√2 keeps the weights' variance finite
+  double ce_min_prob_ratio = 0.1;  ///< discrete proposal ≥ this × prior: bounded weights
+  // Adaptive multilevel splitting.
+  int ams_particles = 200;
+  int ams_kill = 20;   ///< particles killed per level (more with ties)
+  int ams_moves = 5;   ///< Metropolis–Hastings moves per clone per level
+  int keep_worst = 10;
+  /// Called after each stage or batch with a line for a person.
+  std::function<void(const std::string&)> progress;
+};
+
+/// A scored run kept for the report: the point (absent for mc's own draws) and its run.
+struct ScoredRun {
+  std::uint64_t run = 0;
+  bool has_point = false;
+  StandardPoint point;
+  double score = 0.0;
+};
+
+struct EstimateStage {
+  std::string kind;  ///< "mc", "ce", "final", "ams_initial", "ams_level"
+  std::uint64_t runs = 0;
+  std::uint64_t failures = 0;
+  double threshold = 0.0;  ///< ce: the elite threshold; ams: the level
+  double fraction = 1.0;   ///< ams: the level's surviving fraction
+  double ess = -1.0;       ///< importance sampling: effective sample size of the failures' weights
+  double max_weight_share = -1.0;
+  double acceptance = -1.0;  ///< ams: MH acceptance rate at this level
+};
+
+struct Estimate {
+  std::string method;
+  double p = 0.0, std_error = 0.0, relative_error = 0.0;
+  double ci_lo = 0.0, ci_hi = 0.0;
+  std::string interval;  ///< which interval, and why it is valid
+  std::uint64_t runs = 0, failures = 0;
+  bool target_reached = false;
+  std::vector<EstimateStage> stages;
+  std::vector<ScoredRun> worst;  ///< lowest scores first
+  std::vector<std::string> warnings;  ///< an estimate that may be unreliable says why
+  /// Final importance-sampling stage (ce) or plain draws (mc): every run's weight and score, for
+  /// the weighted distributions of the nominal model. Empty for ams.
+  std::vector<double> weights, scores;
+};
+
+/// Throws std::invalid_argument for options that make no sense (checked before any run).
+Estimate RunEstimate(const Problem& problem, const EstimateOptions& options);
+
+/// log p of a point's active coordinates in standard coordinates (for tests and weights).
+double LogPriorDensity(const Space& space, const StandardPoint& s, const std::vector<char>& active);
+
+}  // namespace saa::sampler
