@@ -23,6 +23,7 @@
 #include "engine/config.h"
 #include "reports/campaign.h"
 #include "reports/config_doc.h"
+#include "reports/estimate.h"
 #include "reports/journal.h"
 #include "reports/output_file.h"
 #include "reports/replay.h"
@@ -306,7 +307,64 @@ const nlohmann::json& AvoiderOf(const nlohmann::json& report, const std::string&
   return report["avoiders"][name];
 }
 
+struct EstimateArgs {
+  CampaignArgs campaign;
+  std::string avoider, out = "saa_estimate.json";
+  saa::sampler::EstimateOptions options;
+};
+
+int Estimate(EstimateArgs a) {
+  if (a.campaign.avoiders.find(',') != std::string::npos) throw saa::engine::ConfigError("--avoider: one avoider per estimate");
+  a.campaign.avoiders = a.avoider;
+  const saa::sampler::CampaignConfig c = LoadCampaign(a.campaign);
+  a.options.seed = c.seed;  // one seed: the model's noise and the estimator's draws
+  saa::reports::OutputFile report(a.out);  // before any work: an unwritable report fails now
+  const int threads = a.campaign.threads > 0 ? a.campaign.threads : omp_get_max_threads();
+  a.options.progress = [](const std::string& line) { std::fprintf(stderr, "estimate: %s\n", line.c_str()); };
+  Out(Format("estimate: P(collision) for %s by %s, target relative error %.3g, at most %llu runs, seed %llu, %s perception, "
+             "%d thread(s)\n",
+             a.avoider.c_str(), a.options.method.c_str(), a.options.relative_error,
+             static_cast<unsigned long long>(a.options.max_runs), static_cast<unsigned long long>(c.seed),
+             std::string(saa::engine::ToString(c.base.perception.mode)).c_str(), threads));
+  const saa::reports::EncounterEstimate r = saa::reports::EstimateCollisionRate(c, a.avoider, a.options, threads);
+  const nlohmann::ordered_json j = saa::reports::EstimateReportJson(c, a.avoider, a.options, r);
+  for (const auto& w : j["warnings"]) std::fprintf(stderr, "saa: warning: %s\n", w.get<std::string>().c_str());
+  const saa::sampler::Estimate& e = r.estimate;
+  Out(Format("p = %.4g  95%% CI [%.4g, %.4g]  relative error %.3f%s  (%s, %llu runs, %llu failures)\n", e.p, e.ci_lo, e.ci_hi,
+             e.relative_error, e.target_reached ? "" : " (target not reached)", e.method.c_str(),
+             static_cast<unsigned long long>(e.runs), static_cast<unsigned long long>(e.failures)));
+  if (!e.worst.empty()) {
+    Out(Format("lowest score: %.3f m (run %llu)\n", e.worst.front().score, static_cast<unsigned long long>(e.worst.front().run)));
+  }
+  Out(Format("%llu runs in %.1f s wall: %.1f runs/s, %.0fx real time\n", static_cast<unsigned long long>(e.runs), r.wall_time_s,
+             static_cast<double>(e.runs) / r.wall_time_s, r.simulated_s / r.wall_time_s));
+  report.Write(j.dump(2) + "\n");
+  report.Commit();
+  Out(Format("report: %s\n", a.out.c_str()));
+  return 0;
+}
+
+int GateEstimate(const nlohmann::json& report, const std::string& path, const std::string& avoider, double max_rate) {
+  if (report.value("avoider", std::string()) != avoider) {
+    throw saa::engine::InputError(path + ": an estimate for \"" + report.value("avoider", std::string()) + "\", not \"" +
+                                  avoider + "\"");
+  }
+  const double upper = report["upper95"].get<double>();
+  const bool pass = upper <= max_rate && report["p"].is_number();
+  Out(Format("gate %s: %s: p = %.4g by %s in %llu runs, one-sided 95%% upper bound %.5g %s %.5g%s\n", pass ? "PASS" : "FAIL",
+             avoider.c_str(), report["p"].is_number() ? report["p"].get<double>() : NAN,
+             report["method"].get<std::string>().c_str(), static_cast<unsigned long long>(report["runs"].get<std::uint64_t>()),
+             upper, upper <= max_rate ? "<=" : ">", max_rate, report["reliable"].get<bool>() ? "" : " (the estimate warns: see it)"));
+  return pass ? 0 : 1;
+}
+
 int Gate(const std::string& path, const std::string& avoider, double max_rate, double confidence) {
+  const nlohmann::json any = saa::engine::ReadJsonFile(path, saa::engine::kReportLimits);
+  if (any.is_object() && any.value("schema", std::string()) == "saa.estimate") {
+    saa::reports::CheckEstimateReport(any, path);
+    if (confidence != 0.95) throw saa::engine::InputError("--confidence: an estimate report carries its 95 % bound only");
+    return GateEstimate(any, path, avoider, max_rate);
+  }
   const nlohmann::json report = saa::reports::ReadReport(path);
   const nlohmann::json& a = AvoiderOf(report, avoider, path);
   const auto n = a["runs"].get<std::uint64_t>() - a["errors"].get<std::uint64_t>();
@@ -417,10 +475,37 @@ int main(int argc, char** argv) {
   sample->add_option("CONFIG", sample_path, "Campaign config; default: the built-in default campaign")->check(CLI::ExistingFile);
   sample->add_option("--encounter", sample_k, "Encounter index")->required();
 
+  EstimateArgs ea;
+  CLI::App* estimate = app.add_subcommand("estimate", "Estimate an avoider's collision probability per encounter (rare events)");
+  estimate->add_option("CONFIG", ea.campaign.config, "Campaign config (its encounter model); default: the built-in default")
+      ->check(CLI::ExistingFile);
+  estimate->add_option("--avoider", ea.avoider, "Avoider (" + avoider_names + ")")->required();
+  estimate->add_option("--method", ea.options.method, "mc (naive Monte Carlo), ce (cross-entropy importance sampling) or ams "
+                                                      "(adaptive multilevel splitting)")
+      ->check(CLI::IsMember({"mc", "ce", "ams"}));
+  estimate->add_option("--relative-error", ea.options.relative_error, "Stop at this relative error (default 0.2)")
+      ->check(CLI::Range(1e-6, 10.0));
+  estimate->add_option("--max-runs", ea.options.max_runs, "Stop after this many runs in all (default 100000)")
+      ->check(CLI::Range(std::uint64_t{1}, saa::sampler::kMaxEncounters));
+  estimate->add_option_function<std::uint64_t>(
+      "--seed", [&](std::uint64_t v) { ea.campaign.seed = v, ea.campaign.has_seed = true; }, "Seed of the noise and the estimator");
+  estimate->add_option("--threads", ea.campaign.threads, "Worker threads (default: all cores)")->check(CLI::Range(1, 1024));
+  estimate->add_option("--perception", ea.campaign.perception, "lidar or ground_truth")
+      ->check(CLI::IsMember({"lidar", "ground_truth"}));
+  estimate->add_option("--out", ea.out, "Report file (JSON, written atomically; default saa_estimate.json)");
+  estimate->add_option("--keep", ea.options.keep_worst, "Keep this many lowest-scoring runs (default 10)")->check(CLI::Range(0, 10000));
+  estimate->add_option("--ce-samples", ea.options.ce_samples, "Runs per cross-entropy stage (default 1000)")
+      ->check(CLI::Range(10, 10000000));
+  estimate->add_option("--particles", ea.options.ams_particles, "Splitting particles (default 200)")->check(CLI::Range(2, 10000000));
+  estimate->add_option("--kill", ea.options.ams_kill, "Particles killed per splitting level (default 20)")
+      ->check(CLI::Range(1, 10000000));
+  estimate->add_option("--moves", ea.options.ams_moves, "Metropolis-Hastings moves per clone and level (default 5)")
+      ->check(CLI::Range(1, 1000));
+
   std::string gate_path, gate_avoider;
   double gate_max = 0.0, gate_confidence = 0.95;
   CLI::App* gate = app.add_subcommand("gate", "Exit 1 unless an avoider's collision rate is provably low enough");
-  gate->add_option("REPORT", gate_path, "Campaign report")->required()->check(CLI::ExistingFile);
+  gate->add_option("REPORT", gate_path, "Campaign report, or estimate report (gated on its 95% upper bound)")->required()->check(CLI::ExistingFile);
   gate->add_option("--avoider", gate_avoider, "Avoider to gate")->required();
   gate->add_option("--max-collision-rate", gate_max, "Largest acceptable collision rate")
       ->required()
@@ -489,6 +574,13 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*gate) return Gate(gate_path, gate_avoider, gate_max, gate_confidence);
+    if (*estimate) {
+      if (ea.options.ams_kill >= ea.options.ams_particles) {
+        throw saa::engine::ConfigError("--kill " + std::to_string(ea.options.ams_kill) + ": must be less than --particles " +
+                                       std::to_string(ea.options.ams_particles));
+      }
+      return Estimate(ea);
+    }
     if (*compare) return Compare(cmp_base, cmp_new, cmp_avoider, cmp_base_avoider, cmp_alpha, cmp_better);
     if (*defaults && defaults_markdown) {
       Out(saa::reports::ConfigReferenceMarkdown());

@@ -57,6 +57,25 @@ void CheckReport(const json& report, const std::string& source) {
   }
 }
 
+void CheckEstimateReport(const json& report, const std::string& source) {
+  if (!report.is_object() || report.value("schema", json()) != "saa.estimate") {
+    throw InputError(source + ": not a saa.estimate file (its \"schema\" is not \"saa.estimate\")");
+  }
+  if (report.value("version", json()) != 1) Fail(source, "/version", "this saa reads estimate version 1");
+  for (const char* key : {"avoider", "method"}) {
+    if (!report.contains(key) || !report[key].is_string()) Fail(source, std::string("/") + key, "must be a string");
+  }
+  if (!report.contains("p") || !(report["p"].is_number() || report["p"].is_null())) Fail(source, "/p", "must be a number or null");
+  if (report["p"].is_number() && !(report["p"].get<double>() >= 0.0 && report["p"].get<double>() <= 1.0)) {
+    Fail(source, "/p", "must lie in [0, 1]");
+  }
+  const auto upper = report.find("upper95");
+  if (upper == report.end() || !upper->is_number() || !(upper->get<double>() >= 0.0)) Fail(source, "/upper95", "must be a number >= 0");
+  if (report["p"].is_number() && upper->get<double>() < report["p"].get<double>()) Fail(source, "/upper95", "must not be below p");
+  Unsigned(report, "runs", source, "");
+  if (!report.contains("reliable") || !report["reliable"].is_boolean()) Fail(source, "/reliable", "must be true or false");
+}
+
 json ReadReport(const std::string& path) {
   json report = engine::ReadJsonFile(path, engine::kReportLimits);
   CheckReport(report, path);

@@ -14,6 +14,10 @@ namespace saa::reports {
 /// Throws engine::InputError "SOURCE: /json/pointer: rule".
 void CheckReport(const nlohmann::json& report, const std::string& source);
 
+/// Checks that `report` is a saa.estimate (version 1) with the fields gate reads: avoider,
+/// method, p in [0, 1] (or null), upper95 >= p, runs and reliable.
+void CheckEstimateReport(const nlohmann::json& report, const std::string& source);
+
 /// Reads a report file (engine::ReadJsonFile with the report limits) and checks it.
 nlohmann::json ReadReport(const std::string& path);
 

@@ -17,6 +17,7 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kZ95 = 1.959963984540054;
+constexpr double kZ95OneSided = 1.6448536269514722;
 const double kLogSqrt2Pi = 0.5 * std::log(2.0 * std::numbers::pi);
 
 // Which draw a random word is for: each (seed, run, purpose) is its own stream.
@@ -173,6 +174,7 @@ Estimate MonteCarlo(const Problem& problem, const EstimateOptions& o) {
       worst.Offer(r);
       est.weights.push_back(1.0);
       est.scores.push_back(e[i].score);
+      est.weighted_runs.push_back(n + i);
     }
     n += b;
     const double p = static_cast<double>(k) / static_cast<double>(n);
@@ -190,6 +192,7 @@ Estimate MonteCarlo(const Problem& problem, const EstimateOptions& o) {
   const double a = 0.025;
   est.ci_lo = k == 0 ? 0.0 : boost::math::ibeta_inv(static_cast<double>(k), static_cast<double>(n - k + 1), a);
   est.ci_hi = k == n ? 1.0 : boost::math::ibeta_inv(static_cast<double>(k + 1), static_cast<double>(n - k), 1.0 - a);
+  est.upper95 = k == n ? 1.0 : boost::math::ibeta_inv(static_cast<double>(k + 1), static_cast<double>(n - k), 0.95);
   est.interval =
       "Clopper-Pearson exact binomial interval: the runs are independent draws from p, so its coverage is at least "
       "95 % for any p and any number of runs";
@@ -325,6 +328,7 @@ Estimate CrossEntropy(const Problem& problem, const EstimateOptions& o) {
       worst.Offer({run + i, true, s[i].point, s[i].eval.score});
       est.weights.push_back(w);
       est.scores.push_back(s[i].eval.score);
+      est.weighted_runs.push_back(run + i);
       if (fail) sum += w, sum2 += w * w, ++fails, fail_w.push_back(w);
     }
     run += b, final_runs += b;
@@ -343,6 +347,7 @@ Estimate CrossEntropy(const Problem& problem, const EstimateOptions& o) {
   est.relative_error = est.p > 0.0 ? est.std_error / est.p : kInf;
   est.ci_lo = std::max(0.0, est.p - kZ95 * est.std_error);
   est.ci_hi = est.p + kZ95 * est.std_error;
+  est.upper95 = est.p + kZ95OneSided * est.std_error;
   est.interval =
       "normal (CLT) interval of the final stage's weighted mean: the runs are independent draws from the fixed "
       "proposal q, and q's sd floor (above 1/sqrt 2) and probability floor keep the weights' variance finite";
@@ -501,7 +506,7 @@ Estimate MultilevelSplitting(const Problem& problem, const EstimateOptions& o) {
   if (done.empty()) {
     est.p = std::numeric_limits<double>::quiet_NaN();
     est.std_error = est.relative_error = kInf;
-    est.ci_lo = 0.0, est.ci_hi = 1.0;
+    est.ci_lo = 0.0, est.ci_hi = 1.0, est.upper95 = 1.0;
     est.warnings.push_back("the run budget ended inside the first splitting replica: no estimate");
   } else {
     est.p = mean;
@@ -510,6 +515,7 @@ Estimate MultilevelSplitting(const Problem& problem, const EstimateOptions& o) {
     const double s = mean > 0.0 ? std::sqrt(std::log1p(var / (mean * mean))) : kInf;
     est.ci_lo = mean > 0.0 ? mean * std::exp(-kZ95 * s) : 0.0;
     est.ci_hi = mean > 0.0 && std::isfinite(s) ? mean * std::exp(kZ95 * s) : 1.0;
+    est.upper95 = mean > 0.0 && std::isfinite(s) ? mean * std::exp(kZ95OneSided * s) : 1.0;
     if (mean == 0.0) est.warnings.push_back("no replica ended with a failure: the estimate is 0");
   }
   est.interval =

@@ -84,6 +84,7 @@ struct Estimate {
   std::string method;
   double p = 0.0, std_error = 0.0, relative_error = 0.0;
   double ci_lo = 0.0, ci_hi = 0.0;
+  double upper95 = 1.0;  ///< one-sided 95 % upper bound, of the same kind as the interval (for gates)
   std::string interval;  ///< which interval, and why it is valid
   std::uint64_t runs = 0, failures = 0;
   bool target_reached = false;
@@ -93,6 +94,7 @@ struct Estimate {
   /// Final importance-sampling stage (ce) or plain draws (mc): every run's weight and score, for
   /// the weighted distributions of the nominal model. Empty for ams.
   std::vector<double> weights, scores;
+  std::vector<std::uint64_t> weighted_runs;  ///< the run of each weight
 };
 
 /// Throws std::invalid_argument for options that make no sense (checked before any run).

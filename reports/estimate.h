@@ -1,0 +1,50 @@
+#pragma once
+
+// saa estimate: a rare-event estimator (sampler/estimate.h) flying one avoider through the
+// encounters of a campaign's model. Run r is encounter r: a standard point of the model (ce,
+// ams) or the model's own draw (mc, the same encounters a campaign flies), with the sensor noise
+// of (seed, r). Batches run in parallel through RunEncounter, so a throwing or diverging run is
+// an outcome (counted, and scored as a failure), and the estimate is the same for any threads.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "sampler/estimate.h"
+#include "sampler/sampler.h"
+
+namespace saa::reports {
+
+/// What the report needs of each run besides its score.
+struct RunSummary {
+  double min_rd_m = 0.0;
+  double max_speed_in_avoid_mps = 0.0;  ///< NaN: never in AVOID
+  char outcome = 'o';                   ///< 'o' ok, 'd' diverged, 'e' error
+};
+
+struct EncounterEstimate {
+  sampler::Estimate estimate;
+  std::vector<RunSummary> runs;  ///< by run index
+  std::uint64_t diverged = 0, errors = 0;
+  int threads = 1;
+  double wall_time_s = 0.0, simulated_s = 0.0;
+};
+
+/// The score of a run: ground-truth min R_d over objects and time; −∞ when the run diverged
+/// or failed (a failure: never a silently dropped sample).
+double RunScore(double min_rd_m, const std::string& outcome);
+
+/// Runs the estimator for `avoider` (validated by the caller) on c's encounter model.
+EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const std::string& avoider,
+                                        const sampler::EstimateOptions& options, int threads);
+
+/// The encounter of run `run` as the estimator flew it (a kept worst run, replayable).
+sampler::Encounter EstimateRunEncounter(const sampler::CampaignConfig& c, const sampler::ScoredRun& run);
+
+/// The report document ("schema": "saa.estimate", "version": 1).
+nlohmann::ordered_json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avoider,
+                                          const sampler::EstimateOptions& options, const EncounterEstimate& r);
+
+}  // namespace saa::reports
