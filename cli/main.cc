@@ -314,7 +314,7 @@ struct EstimateArgs {
 };
 
 int Estimate(EstimateArgs a) {
-  if (a.campaign.avoiders.find(',') != std::string::npos) throw saa::engine::ConfigError("--avoider: one avoider per estimate");
+  if (a.avoider.find(',') != std::string::npos) throw saa::engine::ConfigError("--avoider " + a.avoider + ": one avoider per estimate");
   a.campaign.avoiders = a.avoider;
   const saa::sampler::CampaignConfig c = LoadCampaign(a.campaign);
   a.options.seed = c.seed;  // one seed: the model's noise and the estimator's draws

@@ -118,8 +118,11 @@ json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avo
   json stages = json::array();
   for (const sampler::EstimateStage& s : e.stages) {
     json st = {{"kind", s.kind}, {"runs", s.runs}, {"failures", s.failures}};
-    if (s.kind == "ce" || s.kind == "final") st["threshold_m"] = s.threshold;
-    if (s.kind == "ams_level") st["level_m"] = s.threshold, st["surviving_fraction"] = s.fraction, st["acceptance"] = s.acceptance;
+    // A level or threshold of +∞ (null) is that of encounters with nothing in them.
+    if (s.kind == "ce" || s.kind == "final") st["threshold_m"] = NumberOrNull(s.threshold);
+    if (s.kind == "ams_level") {
+      st["level_m"] = NumberOrNull(s.threshold), st["surviving_fraction"] = s.fraction, st["acceptance"] = s.acceptance;
+    }
     if (s.ess >= 0.0) st["effective_sample_size"] = s.ess, st["largest_weight_share"] = s.max_weight_share;
     stages.push_back(st);
   }

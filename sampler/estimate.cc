@@ -69,12 +69,14 @@ class RunDraws {
 struct Proposal {
   std::vector<double> mean, sd;
   std::vector<std::vector<double>> probs;
+  std::vector<char> adapted;  // coordinates the screening found to matter (they stay adapted)
 
   static Proposal Prior(const Space& s) {
     Proposal q;
     q.mean.assign(static_cast<std::size_t>(s.continuous), 0.0);
     q.sd.assign(static_cast<std::size_t>(s.continuous), 1.0);
     q.probs = s.discrete;
+    q.adapted.assign(q.mean.size() + q.probs.size(), 0);
     return q;
   }
   StandardPoint Draw(std::uint64_t seed, std::uint64_t run) const {
@@ -196,7 +198,7 @@ Estimate MonteCarlo(const Problem& problem, const EstimateOptions& o) {
   est.interval =
       "Clopper-Pearson exact binomial interval: the runs are independent draws from p, so its coverage is at least "
       "95 % for any p and any number of runs";
-  est.stages.push_back({"mc", n, k, 0.0, 1.0, static_cast<double>(k), k ? 1.0 / static_cast<double>(k) : -1.0, -1.0});
+  est.stages.push_back({"mc", n, k, 0.0, 1.0, -1.0, -1.0, -1.0});
   if (k == 0) est.warnings.push_back("no failure in " + std::to_string(n) + " runs: p is only bounded above");
   est.worst = worst.Take();
   return est;
@@ -231,6 +233,13 @@ void Refit(Proposal& q, const std::vector<const Weighted*>& elite, const Space& 
   std::vector<double> w;
   for (const Weighted* e : elite) w.push_back(std::exp(e->log_w - max_log_w));  // relative weights
   const double a = o.ce_smoothing;
+  // Screening: a coordinate stays at the prior until its elite mean or sd differs from the
+  // prior's by more than three standard errors at the elite's effective size; from then on it
+  // is fitted. In a model of many coordinates most do not matter, and fitting their noise
+  // would only make the weights degenerate.
+  double ws = 0.0, ws2 = 0.0;
+  for (double v : w) ws += v, ws2 += v * v;
+  const double n_eff = ws2 > 0.0 ? ws * ws / ws2 : 0.0;
   for (std::size_t i = 0; i < nc; ++i) {
     double sw = 0.0, sz = 0.0;
     int used = 0;
@@ -246,9 +255,14 @@ void Refit(Proposal& q, const std::vector<const Weighted*>& elite, const Space& 
       const double d = elite[e]->point.z[i] - mean;
       sv += w[e] * d * d;
     }
-    const double sd = std::max(std::sqrt(sv / sw), o.ce_min_sd);
-    q.mean[i] = a * mean + (1.0 - a) * q.mean[i];
-    q.sd[i] = std::max(a * sd + (1.0 - a) * q.sd[i], o.ce_min_sd);
+    const double fitted_sd = std::sqrt(sv / sw);
+    const double m_eff = n_eff * used / static_cast<double>(elite.size());
+    q.adapted[i] = q.adapted[i] || std::abs(mean) > 3.0 / std::sqrt(m_eff) ||
+                   std::abs(fitted_sd - 1.0) > 3.0 / std::sqrt(2.0 * m_eff);
+    const bool matters = q.adapted[i];
+    const double target_mean = matters ? mean : 0.0, target_sd = matters ? std::max(fitted_sd, o.ce_min_sd) : 1.0;
+    q.mean[i] = a * target_mean + (1.0 - a) * q.mean[i];
+    q.sd[i] = std::max(a * target_sd + (1.0 - a) * q.sd[i], o.ce_min_sd);
   }
   for (std::size_t j = 0; j < q.probs.size(); ++j) {
     const std::size_t at = nc + j;
@@ -261,9 +275,18 @@ void Refit(Proposal& q, const std::vector<const Weighted*>& elite, const Space& 
     }
     if (used < 5 || !(sw > 0.0)) continue;
     const std::vector<double>& prior = space.discrete[j];
+    // Screening as above: keep the prior unless some category's elite share is three standard
+    // errors away from its prior probability.
+    const double m_eff = n_eff * used / static_cast<double>(elite.size());
+    bool matters = q.adapted[at];
+    for (std::size_t c = 0; c < count.size(); ++c) {
+      const double se = std::sqrt(std::max(prior[c] * (1.0 - prior[c]), 1e-12) / m_eff);
+      matters = matters || std::abs(count[c] / sw - prior[c]) > 3.0 * se;
+    }
+    q.adapted[at] = matters;
     double total = 0.0;
     for (std::size_t c = 0; c < count.size(); ++c) {
-      double v = a * count[c] / sw + (1.0 - a) * q.probs[j][c];
+      double v = a * (matters ? count[c] / sw : prior[c]) + (1.0 - a) * q.probs[j][c];
       if (prior[c] > 0.0) v = std::max(v, o.ce_min_prob_ratio * prior[c]);  // support and bounded weights
       if (prior[c] == 0.0) v = 0.0;
       q.probs[j][c] = v, total += v;
@@ -378,6 +401,7 @@ struct Particle {
 struct Replica {
   bool complete = false;
   double p = 0.0, rel_var = 0.0;
+  std::uint64_t below = 0;  // final particles below 0
 };
 
 Replica Splitting(const Problem& problem, const EstimateOptions& o, std::uint64_t& run, Worst& worst, Estimate& est,
@@ -467,6 +491,7 @@ Replica Splitting(const Problem& problem, const EstimateOptions& o, std::uint64_
   for (const Particle& pt : particles) below += pt.eval.score < 0.0;
   const double r = static_cast<double>(below) / dn;
   out.complete = true;
+  out.below = below;
   out.p = std::exp(log_p) * r;
   out.rel_var = below > 0 ? rel_var + (1.0 - r) / (r * dn) : kInf;
   return out;
@@ -502,7 +527,7 @@ Estimate MultilevelSplitting(const Problem& problem, const EstimateOptions& o) {
     }
   }
   est.runs = run;
-  for (const EstimateStage& s : est.stages) est.failures += s.kind == "ams_initial" ? s.failures : 0;
+  for (const Replica& d : done) est.failures += d.below;
   if (done.empty()) {
     est.p = std::numeric_limits<double>::quiet_NaN();
     est.std_error = est.relative_error = kInf;

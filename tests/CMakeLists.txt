@@ -32,6 +32,9 @@ saa_test(reports_test SOURCES reports/replay_test.cc reports/statistics_test.cc 
 saa_test(cli_test SOURCES cli/saa_cli_test.cc cli/hardening_test.cc LIBS nlohmann_json::nlohmann_json LABELS cli)
 target_compile_definitions(cli_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
 add_dependencies(cli_test saa)
+saa_test(cli_estimate_test SOURCES cli/estimate_test.cc LIBS nlohmann_json::nlohmann_json LABELS cli statistical)
+target_compile_definitions(cli_estimate_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
+add_dependencies(cli_estimate_test saa)
 
 # Generated reference pages must match the code that generates them.
 foreach(page "config.md;defaults;--markdown" "schemas/config.schema.json;defaults;--schema")

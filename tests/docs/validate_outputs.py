@@ -52,7 +52,8 @@ def load_lines(path):
         return [json.loads(line) for line in f if line.strip()]
 
 
-config, report, record, replay, journal = (schema(n) for n in ("config", "report", "record", "replay", "journal"))
+config, report, record, replay, journal, estimate = (
+    schema(n) for n in ("config", "report", "record", "replay", "journal", "estimate"))
 
 # Configs: the defaults, every shipped config, a sampled encounter.
 defaults = json.loads(run("defaults"))
@@ -84,6 +85,18 @@ for i, line in enumerate(lines):
     check(journal, line, f"journal line {i + 1}")
     for r in line.get("records", []):
         check(record, r, f"journal line {i + 1} record")
+nominal = os.path.join(source, "configs", "campaign_nominal.json")
+estimates = {}
+for method, extra in (("mc", ["--max-runs", "40"]), ("ce", ["--ce-samples", "20", "--max-runs", "60"]),
+                      ("ams", ["--particles", "10", "--kill", "2", "--moves", "1", "--max-runs", "60"])):
+    out = os.path.join(work, f"estimate_{method}.json")
+    run("estimate", nominal, "--avoider", "guidance", "--method", method, "--keep", "2", "--out", out, *extra)
+    with open(out) as f:
+        estimates[method] = json.load(f)
+    check(estimate, estimates[method], f"estimate report ({method})")
+    check(config, estimates[method]["model"]["config"], f"estimate report ({method}): model")
+    for i, w in enumerate(estimates[method]["worst"]):
+        check(config, w["config"], f"estimate report ({method}): worst {i}")
 with open(sim) as f:
     replay_doc = json.load(f)
 check(replay, replay_doc, "replay summary")
@@ -111,9 +124,12 @@ reject(journal, broken(lines[0], lambda d: d.update(block_size=0)), "journal hea
 reject(journal, {"block": 1}, "journal block without records")
 reject(replay, broken(replay_doc, lambda d: d["events"][0].update(type="explosion")), "replay with an unknown event type")
 reject(replay, broken(replay_doc, lambda d: d.update(perception="sonar")), "replay with an unknown perception")
+reject(estimate, broken(estimates["ce"], lambda d: d.update(method="is")), "estimate by an unknown method")
+reject(estimate, broken(estimates["ce"], lambda d: d.update(p=1.5)), "estimate with p > 1")
+reject(estimate, broken(estimates["mc"], lambda d: d["worst"][0].pop("x")), "estimate whose worst run has no x")
 
 for f in failures:
     print("FAIL:", f)
-checked = 6 + len(glob.glob(os.path.join(source, "configs", "*.json"))) + len(records) + len(lines)
-print(f"schemas: {checked} documents checked, 16 broken ones tried; {len(failures)} failure(s)")
+checked = 6 + 3 + len(glob.glob(os.path.join(source, "configs", "*.json"))) + len(records) + len(lines)
+print(f"schemas: {checked} documents checked, 19 broken ones tried; {len(failures)} failure(s)")
 sys.exit(1 if failures else 0)
