@@ -92,16 +92,24 @@ EncounterRecord RecordFromJson(const nlohmann::json& j, const std::vector<std::s
   return r;
 }
 
-void Histogram::Add(double x) {
+void Histogram::Add(double x, double weight) {
   if (std::isnan(x)) return;
+  if (weight != 1.0 && !weighted) {
+    weighted = true;  // the mass so far is the count so far
+    mass.assign(counts.begin(), counts.end());
+    underflow_mass = static_cast<double>(underflow), overflow_mass = static_cast<double>(overflow);
+  }
   if (log10) x = x > 0.0 ? std::log10(x) : -std::numeric_limits<double>::infinity();
   const double pos = (x - lo) / width;
   if (pos < 0.0) {
     ++underflow;
+    if (weighted) underflow_mass += weight;
   } else if (pos >= static_cast<double>(counts.size())) {
     ++overflow;
+    if (weighted) overflow_mass += weight;
   } else {
     ++counts[static_cast<std::size_t>(pos)];
+    if (weighted) mass[static_cast<std::size_t>(pos)] += weight;
   }
 }
 
@@ -111,40 +119,59 @@ std::int64_t Histogram::total() const {
   return n;
 }
 
-double Histogram::Quantile(double q) const {
-  const std::int64_t n = total();
-  if (n == 0) return std::numeric_limits<double>::quiet_NaN();
-  const double target = q * static_cast<double>(n);
-  double seen = static_cast<double>(underflow);
+double Histogram::total_mass() const {
+  if (!weighted) return static_cast<double>(total());
+  double m = underflow_mass + overflow_mass;
+  for (double v : mass) m += v;
+  return m;
+}
+
+double Histogram::Quantile(double q, double normaliser) const {
+  const double n = normaliser > 0.0 ? normaliser : total_mass();
+  if (!(n > 0.0) || total() == 0) return std::numeric_limits<double>::quiet_NaN();
+  const double target = q * n;
+  double seen = weighted ? underflow_mass : static_cast<double>(underflow);
   const auto unlog = [&](double v) { return log10 ? std::pow(10.0, v) : v; };
   if (target <= seen) return unlog(lo);
   for (std::size_t i = 0; i < counts.size(); ++i) {
-    const double c = static_cast<double>(counts[i]);
+    const double c = weighted ? mass[i] : static_cast<double>(counts[i]);
     if (c > 0 && seen + c >= target) return unlog(lo + width * (static_cast<double>(i) + (target - seen) / c));
     seen += c;
+  }
+  if (normaliser > 0.0 && seen + (weighted ? overflow_mass : static_cast<double>(overflow)) < target) {
+    return std::numeric_limits<double>::quiet_NaN();  // the weights never reach q of the normaliser
   }
   return unlog(lo + width * static_cast<double>(counts.size()));
 }
 
 json Histogram::ToJson() const {
-  return {{"lo", lo}, {"width", width}, {"log10", log10}, {"counts", counts}, {"underflow", underflow}, {"overflow", overflow}};
+  json j = {{"lo", lo}, {"width", width}, {"log10", log10}, {"counts", counts}, {"underflow", underflow}, {"overflow", overflow}};
+  if (weighted) j["mass"] = mass, j["underflow_mass"] = underflow_mass, j["overflow_mass"] = overflow_mass;
+  return j;
 }
 
-void AvoiderAggregate::Add(const EncounterRecord& r, double r_max_mps) {
+void AvoiderAggregate::Add(const EncounterRecord& r, double r_max_mps, double weight) {
   ++runs;
+  weighted = weighted || weight != 1.0;
+  weight_sum += weight;
   if (r.outcome == "diverged") ++diverged;
   if (r.outcome == "error") {
     ++errors;
     return;  // no flight metrics
   }
-  if (r.collision) ++collisions, collided_encounters.push_back(r.encounter);
-  if (std::isfinite(r.min_rd_m)) min_rd_sum_m += r.min_rd_m, min_rd_m.Add(r.min_rd_m);
+  if (r.collision) ++collisions, collided_encounters.push_back(r.encounter), collision_weight += weight;
+  if (std::isfinite(r.min_rd_m)) {
+    min_rd_sum_m += r.min_rd_m, min_rd_weighted_sum_m += weight * r.min_rd_m;
+    min_rd_m.Add(r.min_rd_m, weight);
+  }
   if (std::isfinite(r.max_speed_in_avoid_mps)) {
     const double over = r.max_speed_in_avoid_mps - r_max_mps;
     ++avoid_runs;
+    avoid_weight += weight;
     overshoot_sum_mps += over;
+    overshoot_weighted_sum_mps += weight * over;
     overshoot_max_mps = std::max(overshoot_max_mps, over);
-    overshoot_mps.Add(over);
+    overshoot_mps.Add(over, weight);
   }
   time_in_avoid_sum_s += r.time_in_avoid_s;
   interventions_sum += static_cast<std::uint64_t>(r.interventions);
@@ -290,6 +317,59 @@ CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& o
   return result;
 }
 
+json AvoiderAggregateJson(const AvoiderAggregate& a) {
+  const std::uint64_t n = a.runs - a.errors;  // flights with metrics
+  const Interval wilson = WilsonInterval(a.collisions, n);
+  json entry = {
+      {"runs", a.runs},
+      {"collisions", a.collisions},
+      {"collision_rate", n ? json(static_cast<double>(a.collisions) / static_cast<double>(n)) : json(nullptr)},
+      {"collision_rate_ci95", {wilson.lo, wilson.hi}},
+      {"collision_rate_upper95", ClopperPearsonUpper(a.collisions, n, 0.95)},
+      {"min_rd_m",
+       {{"mean", a.min_rd_m.total() ? json(a.min_rd_sum_m / static_cast<double>(a.min_rd_m.total())) : json(nullptr)},
+        {"p01", NumberOrNull(a.min_rd_m.Quantile(0.01))},
+        {"p05", NumberOrNull(a.min_rd_m.Quantile(0.05))},
+        {"p50", NumberOrNull(a.min_rd_m.Quantile(0.50))},
+        {"p95", NumberOrNull(a.min_rd_m.Quantile(0.95))},
+        {"histogram", a.min_rd_m.ToJson()}}},
+      {"velocity_overshoot_mps",
+       {{"runs_with_avoid", a.avoid_runs},
+        {"mean", a.avoid_runs ? json(a.overshoot_sum_mps / static_cast<double>(a.avoid_runs)) : json(nullptr)},
+        {"p95", NumberOrNull(a.overshoot_mps.Quantile(0.95))},
+        {"max", a.avoid_runs ? json(a.overshoot_max_mps) : json(nullptr)}}},
+      {"time_in_avoid_s", {{"mean", n ? json(a.time_in_avoid_sum_s / static_cast<double>(n)) : json(nullptr)}}},
+      {"interventions", {{"mean", n ? json(static_cast<double>(a.interventions_sum) / static_cast<double>(n)) : json(nullptr)}}},
+      {"solve_time_us",
+       {{"p50", NumberOrNull(a.solve_time_us.Quantile(0.50))},
+        {"p99", NumberOrNull(a.solve_time_us.Quantile(0.99))},
+        {"max", a.solve_time_max_us}}},
+      {"solver_failures", a.solver_failures},
+      {"solver_stopped", a.solver_stopped},
+      {"solver_statuses", a.solver_statuses},
+      {"diverged", a.diverged},
+      {"errors", a.errors},
+      {"collided_encounters", a.collided_encounters},
+  };
+  if (a.weighted) {
+    // Each run counts weight / runs: sums estimate expectations under p (unbiasedly; the total
+    // weight is near 1, not exactly), and the percentiles are those of that distribution.
+    const double runs = static_cast<double>(a.runs);
+    json& w = entry["weighted"];
+    w["weight_total"] = a.weight_sum / runs;
+    w["collision_rate"] = a.collision_weight / runs;
+    w["min_rd_m"] = {{"mean", a.min_rd_weighted_sum_m / runs},
+                     {"p01", NumberOrNull(a.min_rd_m.Quantile(0.01, runs))},
+                     {"p05", NumberOrNull(a.min_rd_m.Quantile(0.05, runs))},
+                     {"p50", NumberOrNull(a.min_rd_m.Quantile(0.50, runs))}};
+    w["velocity_overshoot_mps"] = {
+        {"p_avoid", a.avoid_weight / runs},
+        {"mean_given_avoid", a.avoid_weight > 0.0 ? json(a.overshoot_weighted_sum_mps / a.avoid_weight) : json(nullptr)},
+        {"p95_given_avoid", NumberOrNull(a.overshoot_mps.Quantile(0.95))}};
+  }
+  return entry;
+}
+
 json CampaignReportJson(const sampler::CampaignConfig& c, const CampaignResult& r) {
   const AvoiderAggregate* none = nullptr;
   for (const AvoiderAggregate& a : r.avoiders) {
@@ -298,38 +378,7 @@ json CampaignReportJson(const sampler::CampaignConfig& c, const CampaignResult& 
   json avoiders = json::object();
   for (const AvoiderAggregate& a : r.avoiders) {
     const std::uint64_t n = a.runs - a.errors;  // flights with metrics
-    const Interval wilson = WilsonInterval(a.collisions, n);
-    json entry = {
-        {"runs", a.runs},
-        {"collisions", a.collisions},
-        {"collision_rate", n ? json(static_cast<double>(a.collisions) / static_cast<double>(n)) : json(nullptr)},
-        {"collision_rate_ci95", {wilson.lo, wilson.hi}},
-        {"collision_rate_upper95", ClopperPearsonUpper(a.collisions, n, 0.95)},
-        {"min_rd_m",
-         {{"mean", a.min_rd_m.total() ? json(a.min_rd_sum_m / static_cast<double>(a.min_rd_m.total())) : json(nullptr)},
-          {"p01", NumberOrNull(a.min_rd_m.Quantile(0.01))},
-          {"p05", NumberOrNull(a.min_rd_m.Quantile(0.05))},
-          {"p50", NumberOrNull(a.min_rd_m.Quantile(0.50))},
-          {"p95", NumberOrNull(a.min_rd_m.Quantile(0.95))},
-          {"histogram", a.min_rd_m.ToJson()}}},
-        {"velocity_overshoot_mps",
-         {{"runs_with_avoid", a.avoid_runs},
-          {"mean", a.avoid_runs ? json(a.overshoot_sum_mps / static_cast<double>(a.avoid_runs)) : json(nullptr)},
-          {"p95", NumberOrNull(a.overshoot_mps.Quantile(0.95))},
-          {"max", a.avoid_runs ? json(a.overshoot_max_mps) : json(nullptr)}}},
-        {"time_in_avoid_s", {{"mean", n ? json(a.time_in_avoid_sum_s / static_cast<double>(n)) : json(nullptr)}}},
-        {"interventions", {{"mean", n ? json(static_cast<double>(a.interventions_sum) / static_cast<double>(n)) : json(nullptr)}}},
-        {"solve_time_us",
-         {{"p50", NumberOrNull(a.solve_time_us.Quantile(0.50))},
-          {"p99", NumberOrNull(a.solve_time_us.Quantile(0.99))},
-          {"max", a.solve_time_max_us}}},
-        {"solver_failures", a.solver_failures},
-        {"solver_stopped", a.solver_stopped},
-        {"solver_statuses", a.solver_statuses},
-        {"diverged", a.diverged},
-        {"errors", a.errors},
-        {"collided_encounters", a.collided_encounters},
-    };
+    json entry = AvoiderAggregateJson(a);
     if (none && &a != none) {
       const RiskRatio rr = RiskRatioKatz(a.collisions, n, none->collisions, none->runs - none->errors);
       entry["risk_ratio_vs_none"] = {{"value", rr.value}, {"ci95", {rr.ci.lo, rr.ci.hi}}};

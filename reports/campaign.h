@@ -39,23 +39,33 @@ struct EncounterRecord {
 nlohmann::ordered_json RecordToJson(const EncounterRecord& r, const std::vector<std::string>& avoiders);
 EncounterRecord RecordFromJson(const nlohmann::json& j, const std::vector<std::string>& avoiders);
 
-/// Fixed-bin histogram with integer counts: merges exactly, quantiles to within a bin.
+/// Fixed-bin histogram with integer counts: merges exactly, quantiles to within a bin. Given a
+/// weight other than 1, it also sums each bin's weight (`mass`), and its quantiles are then
+/// those of the weighted distribution: an importance-sampled run's values under the nominal
+/// model.
 struct Histogram {
   double lo = 0.0, width = 1.0;
   bool log10 = false;  ///< bins in log10(x) (x > 0)
   std::vector<std::int64_t> counts;
   std::int64_t underflow = 0, overflow = 0;
+  bool weighted = false;
+  std::vector<double> mass;  ///< weighted: the sum of weights in each bin
+  double underflow_mass = 0.0, overflow_mass = 0.0;
 
   Histogram() = default;
   Histogram(double lo_, double width_, int bins, bool log = false) : lo(lo_), width(width_), log10(log), counts(bins, 0) {}
-  void Add(double x);
+  void Add(double x, double weight = 1.0);
   std::int64_t total() const;
-  /// The q-quantile, interpolated linearly within its bin; NaN when empty.
-  double Quantile(double q) const;
+  double total_mass() const;  ///< the sum of weights (the count when unweighted)
+  /// The q-quantile, interpolated linearly within its bin; NaN when empty. Weighted: of the
+  /// weighted distribution, normalised by `normaliser` (default: the total mass).
+  double Quantile(double q, double normaliser = 0.0) const;
   nlohmann::ordered_json ToJson() const;
 };
 
-/// Everything aggregated for one avoider over the encounters run.
+/// Everything aggregated for one avoider over the encounters run. Every statistic takes a
+/// weight per run (1 in a campaign; p/q in an importance-sampling stage): counts stay counts,
+/// and the weighted sums beside them give the rates, means and percentiles under p.
 struct AvoiderAggregate {
   std::string name;
   std::uint64_t runs = 0, collisions = 0, diverged = 0, errors = 0;
@@ -73,9 +83,17 @@ struct AvoiderAggregate {
   std::map<std::string, std::uint64_t> solver_statuses;  ///< summed over runs: merges exactly
   std::vector<std::uint64_t> collided_encounters;  ///< sparse: which encounters collided (for pairing)
   double simulated_s = 0.0;
+  // Weighted sums (equal to the counts and sums above when every weight is 1).
+  bool weighted = false;
+  double weight_sum = 0.0, collision_weight = 0.0, min_rd_weighted_sum_m = 0.0, avoid_weight = 0.0,
+         overshoot_weighted_sum_mps = 0.0;
 
-  void Add(const EncounterRecord& r, double r_max_mps);
+  void Add(const EncounterRecord& r, double r_max_mps, double weight = 1.0);
 };
+
+/// One avoider's entry of a report. Weighted aggregates carry, beside the counts, "weighted":
+/// the rates, means and percentiles under p, each run counting weight / runs.
+nlohmann::ordered_json AvoiderAggregateJson(const AvoiderAggregate& a);
 
 struct CampaignResult {
   std::vector<AvoiderAggregate> avoiders;

@@ -37,17 +37,6 @@ std::vector<char> ActiveInSpaceOrder(const sampler::Layout& layout, const std::v
   return out;
 }
 
-// Smallest value whose weighted CDF (Σ w 1{v ≤ a} / n) reaches q; NaN when it never does.
-double WeightedQuantile(std::vector<std::pair<double, double>> vw, double n, double q) {
-  std::sort(vw.begin(), vw.end());
-  double acc = 0.0;
-  for (const auto& [v, w] : vw) {
-    acc += w / n;
-    if (acc >= q) return v;
-  }
-  return std::numeric_limits<double>::quiet_NaN();
-}
-
 }  // namespace
 
 double RunScore(double min_rd_m, const std::string& outcome) {
@@ -66,11 +55,14 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
   result.threads = std::max(1, threads);
   const sampler::Layout layout = sampler::ModelLayout(c.distribution);
   // Flies a batch of runs in parallel; `make(i)` builds run first + i's encounter.
+  result.aggregate.name = avoider;
+  std::vector<EncounterRecord> batch;  // the batch scored last, for `weighted`
+  std::uint64_t batch_first = 0;
   const auto fly = [&](std::uint64_t first, std::uint64_t n, const auto& make) {
     std::vector<sampler::Evaluation> out(n);
     std::vector<RunSummary> summaries(n);
     std::vector<double> simulated(n, 0.0);
-    std::string failure;
+    std::vector<EncounterRecord> records(n);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(result.threads)
     for (std::int64_t t = 0; t < static_cast<std::int64_t>(n); ++t) {
       const auto i = static_cast<std::size_t>(t);
@@ -87,7 +79,9 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
       out[i] = {RunScore(r.min_rd_m, r.outcome), std::move(active)};
       summaries[i] = {r.min_rd_m, r.max_speed_in_avoid_mps, r.outcome == "ok" ? 'o' : r.outcome == "diverged" ? 'd' : 'e'};
       simulated[i] = r.simulated_s;
+      records[i] = std::move(r);
     }
+    batch = std::move(records), batch_first = first;
     // Runs are asked for in order: the summaries extend the run table.
     if (result.runs.size() != first) throw std::logic_error("estimator runs out of order");
     for (std::size_t i = 0; i < n; ++i) {
@@ -105,6 +99,9 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
   };
   problem.score_prior = [&](std::uint64_t first, std::uint64_t n) {
     return fly(first, n, [&](std::size_t i) { return sampler::DrawEncounter(c, first + i); });
+  };
+  problem.weighted = [&](std::uint64_t run, double weight) {
+    result.aggregate.Add(batch.at(run - batch_first), c.base.avoider.r_max_mps, weight);
   };
   result.estimate = sampler::RunEstimate(problem, options);
   result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -145,55 +142,8 @@ json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avo
                      {"x", sampler::ParametersToJson(layout, enc.x)},
                      {"config", config}});
   }
-  json weighted = nullptr;
-  if (!e.weights.empty()) {
-    // The nominal model's distributions from the weighted runs: each run counts w/n, so sums
-    // estimate probabilities under p (totals near 1; importance sampling is sharpest in the tail).
-    const double n = static_cast<double>(e.weights.size());
-    std::vector<std::pair<double, double>> rd, over;
-    double total = 0.0, avoid = 0.0;
-    Histogram bins{-5.0, 0.05, 1000};
-    std::vector<double> mass(bins.counts.size(), 0.0);
-    double under = 0.0, beyond = 0.0;
-    for (std::size_t i = 0; i < e.weights.size(); ++i) {
-      const double w = e.weights[i];
-      const RunSummary& s = r.runs.at(e.weighted_runs[i]);
-      total += w;
-      rd.emplace_back(e.scores[i], w);
-      const double pos = (e.scores[i] - bins.lo) / bins.width;
-      if (pos < 0.0) {
-        under += w / n;
-      } else if (pos >= static_cast<double>(mass.size())) {
-        beyond += w / n;
-      } else {
-        mass[static_cast<std::size_t>(pos)] += w / n;
-      }
-      if (std::isfinite(s.max_speed_in_avoid_mps)) {
-        avoid += w;
-        over.emplace_back(s.max_speed_in_avoid_mps - c.base.avoider.r_max_mps, w);
-      }
-    }
-    json below = json::object();
-    for (double a : {0.0, 0.25, 0.5, 1.0, 2.0}) {
-      double p = 0.0;
-      for (const auto& [v, w] : rd) p += v < a ? w / n : 0.0;
-      char key[32];
-      std::snprintf(key, sizeof key, "%g", a);
-      below[key] = p;
-    }
-    weighted = {{"runs", e.weights.size()},
-                {"weight_total", total / n},
-                {"min_rd_m",
-                 {{"p_below", below},
-                  {"p01", NumberOrNull(WeightedQuantile(rd, n, 0.01))},
-                  {"p05", NumberOrNull(WeightedQuantile(rd, n, 0.05))},
-                  {"p50", NumberOrNull(WeightedQuantile(rd, n, 0.50))},
-                  {"histogram", {{"lo", bins.lo}, {"width", bins.width}, {"mass", mass}, {"underflow", under}, {"overflow", beyond}}}}},
-                {"velocity_overshoot_mps",
-                 {{"runs_with_avoid", over.size()},
-                  {"p_avoid", avoid / n},
-                  {"p95_given_avoid", NumberOrNull(avoid > 0 ? WeightedQuantile(over, avoid, 0.95) : NAN)}}}};
-  }
+  // The runs that estimate p, as a campaign report aggregates an avoider (weighted for ce).
+  const json aggregate = r.aggregate.runs > 0 ? AvoiderAggregateJson(r.aggregate) : json(nullptr);
   json warnings = e.warnings;
   if (r.diverged + r.errors > 0) {
     warnings.push_back(std::to_string(r.diverged) + " diverged and " + std::to_string(r.errors) +
@@ -226,7 +176,7 @@ json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avo
           {"wall_time_s", r.wall_time_s},
           {"simulated_s", r.simulated_s},
           {"stages", stages},
-          {"weighted", weighted},
+          {"aggregate", aggregate},
           {"worst", worst},
           {"model", {{"hash", CampaignHash(c)}, {"components", layout.components.size()}, {"config", sampler::CampaignToJson(c)}}}};
 }

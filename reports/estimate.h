@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "reports/campaign.h"
 #include "sampler/estimate.h"
 #include "sampler/sampler.h"
 
@@ -27,6 +28,9 @@ struct RunSummary {
 struct EncounterEstimate {
   sampler::Estimate estimate;
   std::vector<RunSummary> runs;  ///< by run index
+  /// The runs that estimate p (mc: all; ce: the final stage, weighted by p/q), aggregated as a
+  /// campaign aggregates an avoider; empty (no runs) for ams, whose particles are not draws of p.
+  AvoiderAggregate aggregate;
   std::uint64_t diverged = 0, errors = 0;
   int threads = 1;
   double wall_time_s = 0.0, simulated_s = 0.0;

@@ -21,7 +21,7 @@ constexpr double kZ95OneSided = 1.6448536269514722;
 const double kLogSqrt2Pi = 0.5 * std::log(2.0 * std::numbers::pi);
 
 // Which draw a random word is for: each (seed, run, purpose) is its own stream.
-enum Purpose : std::uint64_t { kPoint = 0, kMove = 1, kParent = 2 };
+enum Purpose : std::uint64_t { kPoint = 0, kMove = 1, kParent = 2, kMixture = 3 };
 
 std::string Format(const char* fmt, double a, double b = 0.0, double c = 0.0) {
   char buf[256];
@@ -136,7 +136,8 @@ void Validate(const Problem& problem, const EstimateOptions& o) {
   if (!(o.relative_error > 0.0)) throw std::invalid_argument("relative error must be > 0");
   if (o.max_runs == 0) throw std::invalid_argument("the run budget must be > 0");
   if (o.batch < 1 || o.ce_samples < 10 || !(o.ce_rho > 0.0 && o.ce_rho < 1.0) ||
-      !(o.ce_smoothing > 0.0 && o.ce_smoothing <= 1.0) || o.ce_max_stages < 1) {
+      !(o.ce_smoothing > 0.0 && o.ce_smoothing <= 1.0) || o.ce_max_stages < 1 ||
+      !(o.ce_defensive >= 0.0 && o.ce_defensive < 1.0)) {
     throw std::invalid_argument("cross-entropy options out of range");
   }
   if (o.ams_particles < 2 || o.ams_kill < 1 || o.ams_kill >= o.ams_particles || o.ams_moves < 1) {
@@ -177,6 +178,7 @@ Estimate MonteCarlo(const Problem& problem, const EstimateOptions& o) {
       est.weights.push_back(1.0);
       est.scores.push_back(e[i].score);
       est.weighted_runs.push_back(n + i);
+      if (problem.weighted) problem.weighted(n + i, 1.0);
     }
     n += b;
     const double p = static_cast<double>(k) / static_cast<double>(n);
@@ -213,14 +215,22 @@ struct Weighted {
   double log_w = 0.0;  // log p/q over the active coordinates
 };
 
+// Draws n runs from q, or, with `defensive` = α > 0, from the mixture α p + (1 − α) q
+// (Hesterberg's defensive importance sampling): its weights p / (α p + (1 − α) q) are at most
+// 1/α, so a failure mode q missed is still sampled, at α's rate, with a bounded weight.
 std::vector<Weighted> DrawAndScore(const Problem& problem, const Proposal& q, const Proposal& prior, std::uint64_t seed,
-                                   std::uint64_t first, std::uint64_t n) {
+                                   std::uint64_t first, std::uint64_t n, double defensive = 0.0) {
   std::vector<StandardPoint> points;
-  for (std::uint64_t i = 0; i < n; ++i) points.push_back(q.Draw(seed, first + i));
+  for (std::uint64_t i = 0; i < n; ++i) {
+    const bool from_prior = defensive > 0.0 && RunDraws(seed, first + i, kMixture).Uniform() < defensive;
+    points.push_back((from_prior ? prior : q).Draw(seed, first + i));
+  }
   const std::vector<Evaluation> e = Score(problem, points, first);
   std::vector<Weighted> out;
   for (std::uint64_t i = 0; i < n; ++i) {
-    out.push_back({points[i], e[i], prior.LogDensity(points[i], e[i].active) - q.LogDensity(points[i], e[i].active)});
+    const double log_ratio = q.LogDensity(points[i], e[i].active) - prior.LogDensity(points[i], e[i].active);  // log q/p
+    const double log_w = defensive > 0.0 ? -std::log(defensive + (1.0 - defensive) * std::exp(log_ratio)) : -log_ratio;
+    out.push_back({points[i], e[i], log_w});
   }
   return out;
 }
@@ -310,8 +320,10 @@ Estimate CrossEntropy(const Problem& problem, const EstimateOptions& o) {
   Proposal q = prior;
   std::uint64_t run = 0;
   bool reached = false;
+  double best_gamma = kInf;
+  int stalled = 0;  // stages in a row that did not lower the threshold
   const auto n = static_cast<std::uint64_t>(o.ce_samples);
-  for (int stage = 0; stage < o.ce_max_stages && !reached && run + n <= o.max_runs / 2; ++stage) {
+  for (int stage = 0; stage < o.ce_max_stages && !reached && stalled < 2 && run + n <= o.max_runs / 2; ++stage) {
     const std::vector<Weighted> s = DrawAndScore(problem, q, prior, o.seed, run, n);
     std::vector<double> scores;
     std::uint64_t fails = 0;
@@ -335,8 +347,16 @@ Estimate CrossEntropy(const Problem& problem, const EstimateOptions& o) {
     if (o.progress) o.progress(Format("ce stage: threshold %.3f m, %.0f failures, elite ESS %.1f", gamma, static_cast<double>(fails), ess));
     Refit(q, elite, problem.space, o);
     run += n;
+    // A threshold that stops falling means the family cannot get closer (failures of several
+    // kinds that no one product proposal covers): further stages would only spend runs.
+    stalled = gamma < best_gamma - 0.01 * std::max(1.0, std::abs(best_gamma)) ? 0 : stalled + 1;
+    best_gamma = std::min(best_gamma, gamma);
   }
-  if (!reached) est.warnings.push_back("the cross-entropy stages did not reach score 0: the proposal may miss failures");
+  if (!reached) {
+    est.warnings.push_back(stalled >= 2 ? "the cross-entropy threshold stopped falling above score 0: the proposal covers the "
+                                          "failures only in part, and the estimate leans on the defensive mixture"
+                                        : "the cross-entropy stages did not reach score 0: the proposal may miss failures");
+  }
 
   // The final stage: q fixed, weights p/q, until the target relative error or the budget.
   double sum = 0.0, sum2 = 0.0;
@@ -344,7 +364,7 @@ Estimate CrossEntropy(const Problem& problem, const EstimateOptions& o) {
   std::vector<double> fail_w;
   while (run < o.max_runs) {
     const std::uint64_t b = std::min<std::uint64_t>(static_cast<std::uint64_t>(o.batch), o.max_runs - run);
-    const std::vector<Weighted> s = DrawAndScore(problem, q, prior, o.seed, run, b);
+    const std::vector<Weighted> s = DrawAndScore(problem, q, prior, o.seed, run, b, o.ce_defensive);
     for (std::size_t i = 0; i < s.size(); ++i) {
       const double w = std::exp(s[i].log_w);
       const bool fail = s[i].eval.score < 0.0;
@@ -352,6 +372,7 @@ Estimate CrossEntropy(const Problem& problem, const EstimateOptions& o) {
       est.weights.push_back(w);
       est.scores.push_back(s[i].eval.score);
       est.weighted_runs.push_back(run + i);
+      if (problem.weighted) problem.weighted(run + i, w);
       if (fail) sum += w, sum2 += w * w, ++fails, fail_w.push_back(w);
     }
     run += b, final_runs += b;
@@ -373,7 +394,7 @@ Estimate CrossEntropy(const Problem& problem, const EstimateOptions& o) {
   est.upper95 = est.p + kZ95OneSided * est.std_error;
   est.interval =
       "normal (CLT) interval of the final stage's weighted mean: the runs are independent draws from the fixed "
-      "proposal q, and q's sd floor (above 1/sqrt 2) and probability floor keep the weights' variance finite";
+      "defensive mixture of p and q, whose weights are bounded (at most 1/alpha), so their variance is finite";
   const auto [ess, share] = EffectiveSize(fail_w);
   est.stages.push_back({"final", final_runs, fails, 0.0, 1.0, ess, share, -1.0});
   est.runs = run, est.failures = fails;

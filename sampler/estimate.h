@@ -37,6 +37,9 @@ struct Problem {
   /// Optional, for mc: scores runs first_run … first_run + n − 1 drawn from p by the problem
   /// itself (a campaign's own encounters). Without it mc draws standard points.
   std::function<std::vector<Evaluation>(std::uint64_t first_run, std::uint64_t n)> score_prior;
+  /// Optional: told, right after each batch of the runs that estimate p is scored (mc's runs,
+  /// ce's final stage), each run's importance weight p/q (1 for mc).
+  std::function<void(std::uint64_t run, double weight)> weighted;
 };
 
 struct EstimateOptions {
@@ -52,6 +55,9 @@ struct EstimateOptions {
   int ce_max_stages = 12;
   double ce_min_sd = 0.75;       ///< proposal sd floor: above 1/√2 keeps the weights' variance finite
   double ce_min_prob_ratio = 0.1;  ///< discrete proposal ≥ this × prior: bounded weights
+  /// The final stage draws from α p + (1 − α) q: weights at most 1/α, and failure modes q
+  /// missed are still sampled (defensive importance sampling, Hesterberg 1995).
+  double ce_defensive = 0.1;
   // Adaptive multilevel splitting.
   int ams_particles = 200;
   int ams_kill = 20;   ///< particles killed per level (more with ties)

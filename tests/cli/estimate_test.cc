@@ -49,9 +49,13 @@ TEST(SaaEstimateStatistical, TheThreeMethodsAgreeOnThePilotAloneUnderTheNominalM
     EXPECT_EQ(staged, (*e)["runs"].get<std::uint64_t>());
     EXPECT_LT((*e)["worst"][0]["score"].get<double>(), 0.0);
   }
-  // The weighted distributions are the nominal model's: the weighted share of runs below 0 is p.
-  EXPECT_NEAR(ce["weighted"]["min_rd_m"]["p_below"]["0"].get<double>(), ce["p"].get<double>(), 1e-12);
-  EXPECT_NEAR(mc["weighted"]["min_rd_m"]["p_below"]["0"].get<double>(), p, 1e-12);
+  // The aggregates are the nominal model's: ce's, weighted by p/q, has collision rate p; mc's,
+  // unweighted, is a campaign's.
+  EXPECT_NEAR(ce["aggregate"]["weighted"]["collision_rate"].get<double>(), ce["p"].get<double>(), 1e-12);
+  EXPECT_NEAR(ce["aggregate"]["weighted"]["weight_total"].get<double>(), 1.0, 0.3);
+  EXPECT_FALSE(mc["aggregate"].contains("weighted"));
+  EXPECT_EQ(mc["aggregate"]["collision_rate"].get<double>(), p);
+  EXPECT_TRUE(ams["aggregate"].is_null());
 }
 
 TEST(SaaEstimate, AKeptEncounterReplaysToItsScoreExactly) {
@@ -83,7 +87,10 @@ TEST(SaaEstimate, TheSameSeedGivesTheSameReportForOneOrTwoThreads) {
     const std::string common = std::string("--avoider guidance --method ") + method + " --max-runs 240 --seed 11";
     json one = Estimate("threads1", common + " --threads 1"), two = Estimate("threads2", common + " --threads 2");
     ASSERT_FALSE(one.is_null() || two.is_null());
-    for (json* j : {&one, &two}) j->erase("threads"), j->erase("wall_time_s");
+    for (json* j : {&one, &two}) {
+      j->erase("threads"), j->erase("wall_time_s");
+      if ((*j)["aggregate"].is_object()) (*j)["aggregate"].erase("solve_time_us");  // wall-clock measurements
+    }
     EXPECT_EQ(one, two) << method;
   }
 }

@@ -95,6 +95,14 @@ for method, extra in (("mc", ["--max-runs", "40"]), ("ce", ["--ce-samples", "20"
         estimates[method] = json.load(f)
     check(estimate, estimates[method], f"estimate report ({method})")
     check(config, estimates[method]["model"]["config"], f"estimate report ({method}): model")
+    if estimates[method]["aggregate"] is not None:
+        # The aggregate is a report's avoider entry: validate it against that definition.
+        with open(os.path.join(source, "docs", "schemas", "report.schema.json")) as f:
+            avoider_schema = json.load(f)
+        avoider_schema = dict(avoider_schema, **{"$ref": "#/$defs/avoider"})
+        for key in ("required", "properties", "additionalProperties", "type", "title", "description"):
+            avoider_schema.pop(key, None)
+        check(jsonschema.Draft202012Validator(avoider_schema), estimates[method]["aggregate"], f"estimate report ({method}): aggregate")
     for i, w in enumerate(estimates[method]["worst"]):
         check(config, w["config"], f"estimate report ({method}): worst {i}")
 with open(sim) as f:

@@ -102,6 +102,38 @@ TEST(Estimate, SplittingIsCalibratedAndUnbiasedAt1em4) { ExpectCalibratedAndUnbi
 TEST(Estimate, SplittingIsCalibratedAndUnbiasedAt1em6) { ExpectCalibratedAndUnbiased("ams", 1e-6, 40); }
 TEST(Estimate, MonteCarloIsCalibratedAt1em2) { ExpectCalibratedAndUnbiased("mc", 1e-2, 40); }
 
+// Two failure modes and 40 coordinates that do not matter, as in an encounter where any of
+// several objects can cause the collision: failure when z₁ > t or z₂ > t, so
+// p = 1 − (1 − P(N > t))². The product proposal must move both coordinates, and the
+// screening keeps the 40 others at the prior, and the estimate unbiased and its interval honest.
+TEST(Estimate, EstimatesStayCalibratedWithTwoFailureModesAndIrrelevantCoordinates) {
+  const double t = 3.1, q = UpperTail(t), exact = 1.0 - (1.0 - q) * (1.0 - q);
+  Problem problem;
+  problem.space.continuous = 42;
+  problem.score = [t](const std::vector<StandardPoint>& points, std::uint64_t) {
+    std::vector<Evaluation> out;
+    for (const StandardPoint& s : points) out.push_back({t - std::max(s.z[0], s.z[1]), {}});
+    return out;
+  };
+  for (const char* method : {"ce", "ams"}) {
+    int covered = 0;
+    double mean = 0.0;
+    const int seeds = 30;
+    for (int seed = 0; seed < seeds; ++seed) {
+      EstimateOptions o;
+      o.method = method;
+      o.seed = 500 + static_cast<std::uint64_t>(seed);
+      o.max_runs = 100000;
+      const Estimate e = RunEstimate(problem, o);
+      covered += e.ci_lo <= exact && exact <= e.ci_hi;
+      mean += e.p / seeds;
+    }
+    std::printf("%s, two modes, p=%.3g: %d of %d covered, mean %.4g\n", method, exact, covered, seeds, mean);
+    EXPECT_GE(covered, 24) << method;
+    EXPECT_NEAR(mean, exact, 0.15 * exact) << method;
+  }
+}
+
 TEST(Estimate, MonteCarloStopsAtTheTargetRelativeError) {
   const Toy toy = AtLevel(1e-2);
   EstimateOptions o;
