@@ -169,7 +169,7 @@ json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avo
           {"failures", e.failures},
           {"diverged", r.diverged},
           {"errors", r.errors},
-          {"reliable", e.warnings.empty()},
+          {"reliable", warnings.empty()},
           {"warnings", warnings},
           {"seed", options.seed},
           {"threads", r.threads},

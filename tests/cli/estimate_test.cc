@@ -112,6 +112,26 @@ TEST(SaaEstimate, GateReadsTheUpperBoundOfAnEstimate) {
   EXPECT_NE(r.output.find("/p: must lie in [0, 1]"), std::string::npos) << r.output;
 }
 
+TEST(SaaEstimate, ADivergingRunIsACountedCollisionNeverADroppedSample) {
+  json campaign = json::parse(Slurp(kNominal));
+  campaign["campaign"]["inject_divergence"] = {1, 4};
+  const std::string config = saa::testing::WriteTemp("diverging_nominal.json", campaign.dump());
+  const std::string out = ::testing::TempDir() + "/diverging.json";
+  const auto r = Saa("estimate " + config + " --avoider none --method mc --max-runs 8 --out " + out);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("2 diverged and 0 failed run(s), each counted as a collision"), std::string::npos) << r.output;
+  const json e = json::parse(Slurp(out));
+  EXPECT_EQ(e["diverged"], 2);
+  EXPECT_EQ(e["runs"], 8);
+  EXPECT_GE(e["failures"].get<int>(), 2);
+  EXPECT_FALSE(e["reliable"].get<bool>());
+  EXPECT_EQ(e["aggregate"]["diverged"], 2);
+  // The two diverged runs are the worst kept, with no score and their outcome.
+  EXPECT_TRUE(e["worst"][0]["score"].is_null());
+  EXPECT_EQ(e["worst"][0]["outcome"], "diverged");
+  EXPECT_EQ(e["worst"][1]["outcome"], "diverged");
+}
+
 TEST(SaaEstimate, BadArgumentsAreRefusedBeforeAnyRun) {
   const std::string out = ::testing::TempDir() + "/never.json";
   std::filesystem::remove(out);
