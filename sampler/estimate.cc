@@ -31,14 +31,18 @@ std::string Format(const char* fmt, double a, double b = 0.0, double c = 0.0) {
 
 bool Active(const std::vector<char>& active, std::size_t i) { return active.empty() || active[i]; }
 
-// A discrete draw from probabilities `p` with uniform u.
+// A discrete draw from probabilities `p` with uniform u; never a category of probability 0
+// (rounding in the running sum could otherwise land on a trailing one).
 int Categorical(const std::vector<double>& p, double u) {
   double acc = 0.0;
-  for (std::size_t c = 0; c + 1 < p.size(); ++c) {
+  int last = 0;
+  for (std::size_t c = 0; c < p.size(); ++c) {
+    if (p[c] <= 0.0) continue;
+    last = static_cast<int>(c);
     acc += p[c];
-    if (u < acc) return static_cast<int>(c);
+    if (u < acc) return last;
   }
-  return static_cast<int>(p.size()) - 1;
+  return last;
 }
 
 // Uniforms and standard normals for (seed, run, purpose), in sequence.
