@@ -27,6 +27,7 @@ saa_test(avoiders_allocation_test SOURCES avoiders/allocation_free_test.cc testi
 saa_test(sampler_test SOURCES sampler/sampler_test.cc LIBS saa::sampler)
 saa_test(model_test SOURCES sampler/model_test.cc LIBS saa::sampler)
 saa_test(estimate_test SOURCES sampler/estimate_test.cc LIBS saa::sampler)
+saa_test(falsify_test SOURCES sampler/falsify_test.cc LIBS saa::sampler)
 saa_test(reports_test SOURCES reports/replay_test.cc reports/statistics_test.cc reports/campaign_test.cc
   reports/output_file_test.cc reports/journal_test.cc reports/config_doc_test.cc LIBS saa::reports)
 saa_test(cli_test SOURCES cli/saa_cli_test.cc cli/hardening_test.cc LIBS nlohmann_json::nlohmann_json LABELS cli)
