@@ -24,6 +24,7 @@
 #include "reports/campaign.h"
 #include "reports/config_doc.h"
 #include "reports/estimate.h"
+#include "reports/falsify.h"
 #include "reports/journal.h"
 #include "reports/output_file.h"
 #include "reports/replay.h"
@@ -344,6 +345,56 @@ int Estimate(EstimateArgs a) {
   return 0;
 }
 
+struct FalsifyArgs {
+  CampaignArgs campaign;
+  std::string avoider, differential, out = "saa_falsify.json";
+  saa::reports::FalsifySearch search;
+};
+
+int Falsify(FalsifyArgs a) {
+  if (a.avoider.empty() == a.differential.empty()) {
+    throw saa::engine::ConfigError("give --avoider NAME or --differential A,B (one of them)");
+  }
+  a.search.differential = !a.differential.empty();
+  a.search.avoiders = a.search.differential ? SplitCommas(a.differential) : std::vector<std::string>{a.avoider};
+  if (a.search.differential && (a.search.avoiders.size() != 2 || a.search.avoiders[0] == a.search.avoiders[1])) {
+    throw saa::engine::ConfigError("--differential " + a.differential + ": must name two different avoiders, A,B");
+  }
+  if (!a.search.differential && a.avoider.find(',') != std::string::npos) {
+    throw saa::engine::ConfigError("--avoider " + a.avoider + ": one avoider (compare two with --differential A,B)");
+  }
+  std::string joined;
+  for (const std::string& n : a.search.avoiders) joined += (joined.empty() ? "" : ",") + n;
+  a.campaign.avoiders = joined;
+  const saa::sampler::CampaignConfig c = LoadCampaign(a.campaign);  // validates every avoider
+  a.search.options.seed = c.seed;
+  a.search.threads = a.campaign.threads > 0 ? a.campaign.threads : omp_get_max_threads();
+  saa::reports::OutputFile report(a.out);  // before any work
+  Out(Format("falsify: %s %s by %s, %llu evaluations in %d instance(s), seed %llu, %d thread(s)\n",
+             a.search.differential ? "differential" : "avoider", joined.c_str(), a.search.options.method.c_str(),
+             static_cast<unsigned long long>(a.search.options.budget), a.search.options.starts,
+             static_cast<unsigned long long>(c.seed), a.search.threads));
+  const saa::reports::EncounterFalsification r = saa::reports::FalsifyEncounters(c, a.search);
+  const nlohmann::ordered_json j = saa::reports::FalsifyReportJson(c, a.search, r);
+  int shown = 0;
+  for (const auto& w : j["worst"]) {
+    if (shown++ == 5) break;
+    std::string scores;
+    for (const auto& [name, v] : w["scores"].items()) {
+      scores += Format("%s%s %s", scores.empty() ? "" : ", ", name.c_str(),
+                       v.is_number() ? Format("%+.3f m", v.get<double>()).c_str() : "diverged");
+    }
+    Out(Format("  #%d  evaluation %llu: %s, log p %.1f\n", w["rank"].get<int>(),
+               static_cast<unsigned long long>(w["run"].get<std::uint64_t>()), scores.c_str(), w["log_p"].get<double>()));
+  }
+  Out(Format("%llu evaluations in %.1f s wall (%.0fx real time)\n", static_cast<unsigned long long>(r.result.runs),
+             r.wall_time_s, r.simulated_s / r.wall_time_s));
+  report.Write(j.dump(2) + "\n");
+  report.Commit();
+  Out(Format("report: %s\n", a.out.c_str()));
+  return 0;
+}
+
 int GateEstimate(const nlohmann::json& report, const std::string& path, const std::string& avoider, double max_rate) {
   if (report.value("avoider", std::string()) != avoider) {
     throw saa::engine::InputError(path + ": an estimate for \"" + report.value("avoider", std::string()) + "\", not \"" +
@@ -502,6 +553,30 @@ int main(int argc, char** argv) {
   estimate->add_option("--moves", ea.options.ams_moves, "Metropolis-Hastings moves per clone and level (default 5)")
       ->check(CLI::Range(1, 1000));
 
+  FalsifyArgs fa;
+  CLI::App* falsify = app.add_subcommand("falsify", "Search the encounter model for the worst encounters of an avoider");
+  falsify->add_option("CONFIG", fa.campaign.config, "Campaign config (its encounter model); default: the built-in default")
+      ->check(CLI::ExistingFile);
+  falsify->add_option("--avoider", fa.avoider, "Avoider whose lowest min R_d to find (" + avoider_names + ")");
+  falsify->add_option("--differential", fa.differential, "A,B: encounters where A collides and B passes clearest");
+  falsify->add_option("--method", fa.search.options.method, "crs2, isres, mlsl, direct (NLopt) or random (draws from p)")
+      ->check(CLI::IsMember({"crs2", "isres", "mlsl", "direct", "random"}));
+  falsify->add_option("--budget", fa.search.options.budget, "Evaluations in all (default 2000)")
+      ->check(CLI::Range(std::uint64_t{1}, saa::sampler::kMaxEncounters));
+  falsify->add_option("--starts", fa.search.options.starts, "Independent search instances, run in parallel (default 4)")
+      ->check(CLI::Range(1, 4096));
+  falsify->add_option_function<std::uint64_t>(
+      "--seed", [&](std::uint64_t v) { fa.campaign.seed = v, fa.campaign.has_seed = true; }, "Seed of the search");
+  falsify->add_option("--threads", fa.campaign.threads, "Worker threads (default: all cores)")->check(CLI::Range(1, 1024));
+  falsify->add_option("--perception", fa.campaign.perception, "lidar or ground_truth")
+      ->check(CLI::IsMember({"lidar", "ground_truth"}));
+  falsify->add_option("--out", fa.out, "Report file (JSON, written atomically; default saa_falsify.json)");
+  falsify->add_option("--keep", fa.search.options.keep, "Keep this many worst encounters (default 10)")->check(CLI::Range(0, 10000));
+  falsify->add_option("--min-log-density", fa.search.options.min_log_density,
+                      "Penalise encounters below this log p(x), to stay among plausible ones");
+  falsify->add_option("--density-penalty", fa.search.options.density_penalty, "Metres of score per nat below it (default 0.5)")
+      ->check(CLI::Range(0.0, 1e6));
+
   std::string gate_path, gate_avoider;
   double gate_max = 0.0, gate_confidence = 0.95;
   CLI::App* gate = app.add_subcommand("gate", "Exit 1 unless an avoider's collision rate is provably low enough");
@@ -574,6 +649,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*gate) return Gate(gate_path, gate_avoider, gate_max, gate_confidence);
+    if (*falsify) return Falsify(fa);
     if (*estimate) {
       if (ea.options.ams_kill >= ea.options.ams_particles) {
         throw saa::engine::ConfigError("--kill " + std::to_string(ea.options.ams_kill) + ": must be less than --particles " +

@@ -4,7 +4,7 @@ add_custom_target(saa_git_commit
           -P ${PROJECT_SOURCE_DIR}/cmake/GitCommit.cmake
   BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/git_commit.cc
   COMMENT "Reading the git commit")
-add_library(saa_reports output_file.cc journal.cc report_reader.cc config_doc.cc campaign.cc estimate.cc replay.cc statistics.cc
+add_library(saa_reports output_file.cc journal.cc report_reader.cc config_doc.cc campaign.cc estimate.cc falsify.cc replay.cc statistics.cc
   versions.cc ${CMAKE_CURRENT_BINARY_DIR}/git_commit.cc)
 add_dependencies(saa_reports saa_git_commit)
 add_library(saa::reports ALIAS saa_reports)

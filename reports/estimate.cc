@@ -22,20 +22,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 
 json NumberOrNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
-// The model's coordinates in the estimator's order: continuous first, then discrete.
-sampler::Space SpaceOf(const sampler::Layout& layout) {
-  sampler::Space s;
-  s.continuous = static_cast<int>(layout.continuous.size());
-  for (int i : layout.discrete) s.discrete.push_back(layout.components[static_cast<std::size_t>(i)].prior);
-  return s;
-}
 
-std::vector<char> ActiveInSpaceOrder(const sampler::Layout& layout, const std::vector<char>& active) {
-  std::vector<char> out;
-  for (int i : layout.continuous) out.push_back(active[static_cast<std::size_t>(i)]);
-  for (int i : layout.discrete) out.push_back(active[static_cast<std::size_t>(i)]);
-  return out;
-}
 
 }  // namespace
 
@@ -71,7 +58,7 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
       try {
         sampler::Encounter e = make(i);
         e.config.avoider.name = avoider;
-        active = ActiveInSpaceOrder(layout, e.x.active);
+        active = sampler::ActiveInSpaceOrder(layout, e.x.active);
         r = RunEncounter(e.config, first + i, 0);
       } catch (const std::exception& ex) {  // building the encounter failed: still an outcome
         r.outcome = "error", r.reason = ex.what();
@@ -93,7 +80,7 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
     return out;
   };
   sampler::Problem problem;
-  problem.space = SpaceOf(layout);
+  problem.space = sampler::ModelSpace(layout);
   problem.score = [&](const std::vector<sampler::StandardPoint>& points, std::uint64_t first) {
     return fly(first, points.size(), [&](std::size_t i) { return sampler::EncounterAt(c, first + i, points[i]); });
   };

@@ -578,6 +578,20 @@ Estimate MultilevelSplitting(const Problem& problem, const EstimateOptions& o) {
 
 }  // namespace
 
+Space ModelSpace(const Layout& layout) {
+  Space s;
+  s.continuous = static_cast<int>(layout.continuous.size());
+  for (int i : layout.discrete) s.discrete.push_back(layout.components[static_cast<std::size_t>(i)].prior);
+  return s;
+}
+
+std::vector<char> ActiveInSpaceOrder(const Layout& layout, const std::vector<char>& active) {
+  std::vector<char> out;
+  for (int i : layout.continuous) out.push_back(active[static_cast<std::size_t>(i)]);
+  for (int i : layout.discrete) out.push_back(active[static_cast<std::size_t>(i)]);
+  return out;
+}
+
 double LogPriorDensity(const Space& space, const StandardPoint& s, const std::vector<char>& active) {
   return Proposal::Prior(space).LogDensity(s, active);
 }

@@ -22,6 +22,12 @@ struct Space {
   std::vector<std::vector<double>> discrete;  ///< each discrete coordinate's prior probabilities
 };
 
+/// The estimators' space for a model: its continuous components, then its discrete ones with
+/// their priors (Layout order within each).
+Space ModelSpace(const Layout& layout);
+/// A parameter vector's used components (ParameterVector::active) in that space's order.
+std::vector<char> ActiveInSpaceOrder(const Layout& layout, const std::vector<char>& active);
+
 /// One scored run. `active` marks the coordinates (continuous first, then discrete) the score
 /// depended on; empty means all. A failure is score < 0; a run that could not be scored (a
 /// diverged simulation) has score −∞ and counts as a failure.

@@ -36,6 +36,9 @@ add_dependencies(cli_test saa)
 saa_test(cli_estimate_test SOURCES cli/estimate_test.cc LIBS nlohmann_json::nlohmann_json LABELS cli statistical)
 target_compile_definitions(cli_estimate_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
 add_dependencies(cli_estimate_test saa)
+saa_test(cli_falsify_test SOURCES cli/falsify_test.cc LIBS nlohmann_json::nlohmann_json LABELS cli statistical)
+target_compile_definitions(cli_falsify_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
+add_dependencies(cli_falsify_test saa)
 
 # Generated reference pages must match the code that generates them.
 foreach(page "config.md;defaults;--markdown" "schemas/config.schema.json;defaults;--schema")

@@ -52,8 +52,8 @@ def load_lines(path):
         return [json.loads(line) for line in f if line.strip()]
 
 
-config, report, record, replay, journal, estimate = (
-    schema(n) for n in ("config", "report", "record", "replay", "journal", "estimate"))
+config, report, record, replay, journal, estimate, falsify = (
+    schema(n) for n in ("config", "report", "record", "replay", "journal", "estimate", "falsify"))
 
 # Configs: the defaults, every shipped config, a sampled encounter.
 defaults = json.loads(run("defaults"))
@@ -105,6 +105,14 @@ for method, extra in (("mc", ["--max-runs", "40"]), ("ce", ["--ce-samples", "20"
         check(jsonschema.Draft202012Validator(avoider_schema), estimates[method]["aggregate"], f"estimate report ({method}): aggregate")
     for i, w in enumerate(estimates[method]["worst"]):
         check(config, w["config"], f"estimate report ({method}): worst {i}")
+fal = os.path.join(work, "falsify.json")
+run("falsify", nominal, "--differential", "none,guidance", "--budget", "12", "--starts", "2", "--keep", "2", "--out", fal)
+with open(fal) as f:
+    falsify_doc = json.load(f)
+check(falsify, falsify_doc, "falsify report")
+check(config, falsify_doc["model"]["config"], "falsify report: model")
+for i, w in enumerate(falsify_doc["worst"]):
+    check(config, w["config"], f"falsify report: worst {i}")
 with open(sim) as f:
     replay_doc = json.load(f)
 check(replay, replay_doc, "replay summary")
@@ -135,9 +143,11 @@ reject(replay, broken(replay_doc, lambda d: d.update(perception="sonar")), "repl
 reject(estimate, broken(estimates["ce"], lambda d: d.update(method="is")), "estimate by an unknown method")
 reject(estimate, broken(estimates["ce"], lambda d: d.update(p=1.5)), "estimate with p > 1")
 reject(estimate, broken(estimates["mc"], lambda d: d["worst"][0].pop("x")), "estimate whose worst run has no x")
+reject(falsify, broken(falsify_doc, lambda d: d.update(method="annealing")), "falsify by an unknown method")
+reject(falsify, broken(falsify_doc, lambda d: d["worst"][0].pop("config")), "falsify whose worst has no config")
 
 for f in failures:
     print("FAIL:", f)
-checked = 6 + 3 + len(glob.glob(os.path.join(source, "configs", "*.json"))) + len(records) + len(lines)
-print(f"schemas: {checked} documents checked, 19 broken ones tried; {len(failures)} failure(s)")
+checked = 6 + 4 + len(glob.glob(os.path.join(source, "configs", "*.json"))) + len(records) + len(lines)
+print(f"schemas: {checked} documents checked, 21 broken ones tried; {len(failures)} failure(s)")
 sys.exit(1 if failures else 0)

@@ -1,0 +1,134 @@
+#include "reports/falsify.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "engine/config.h"
+#include "reports/campaign.h"
+#include "reports/estimate.h"
+#include "reports/replay.h"
+#include "reports/versions.h"
+
+namespace saa::reports {
+
+using json = nlohmann::ordered_json;
+
+namespace {
+
+constexpr std::uint64_t kNoiseEncounter = 0;  // every evaluation flies under encounter 0's noise
+
+json NumberOrNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+
+}  // namespace
+
+double FalsifyObjectiveValue(const FalsifySearch& search, const std::vector<double>& scores, double log_p) {
+  double v = scores.at(0);
+  if (search.differential) {
+    // First drive A into a collision; among A's collisions, the larger B's margin the better.
+    v = scores[0] >= 0.0 ? scores[0] : scores[0] - scores.at(1);
+  }
+  const double floor = search.options.min_log_density;
+  if (std::isfinite(floor) && log_p < floor) v += search.options.density_penalty * (floor - log_p);
+  return v;
+}
+
+EncounterFalsification FalsifyEncounters(const sampler::CampaignConfig& c, const FalsifySearch& search) {
+  const auto start = std::chrono::steady_clock::now();
+  EncounterFalsification out;
+  const sampler::Layout layout = sampler::ModelLayout(c.distribution);
+  std::atomic<double> simulated{0.0};
+  const sampler::FalsifyObjective objective = [&](const sampler::StandardPoint& s, std::uint64_t) {
+    sampler::FalsifyValue v;
+    double flown = 0.0;
+    sampler::Encounter e;
+    try {
+      e = sampler::EncounterAt(c, kNoiseEncounter, s);
+      v.log_p = e.x.log_p;
+      for (const std::string& name : search.avoiders) {
+        engine::Config config = e.config;
+        config.avoider.name = name;
+        const EncounterRecord r = RunEncounter(config, kNoiseEncounter, 0);
+        v.scores.push_back(RunScore(r.min_rd_m, r.outcome));
+        flown += r.simulated_s;
+      }
+    } catch (const std::exception&) {  // building the encounter failed: the worst outcome
+      v.scores.assign(search.avoiders.size(), -std::numeric_limits<double>::infinity());
+    }
+    double now = simulated.load();
+    while (!simulated.compare_exchange_weak(now, now + flown)) {
+    }
+    v.score = v.scores.at(0);
+    v.objective = FalsifyObjectiveValue(search, v.scores, v.log_p);
+    return v;
+  };
+  out.result = sampler::Falsify(sampler::ModelSpace(layout), objective, search.options, search.threads);
+  out.simulated_s = simulated.load();
+  out.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+json FalsifyReportJson(const sampler::CampaignConfig& c, const FalsifySearch& search, const EncounterFalsification& r) {
+  const sampler::Layout layout = sampler::ModelLayout(c.distribution);
+  json worst = json::array();
+  int rank = 0;
+  for (const sampler::FalsifyEvaluation& w : r.result.worst) {
+    const sampler::Encounter enc = sampler::EncounterAt(c, kNoiseEncounter, w.point);
+    json config = {{"description", "falsify rank " + std::to_string(++rank) + " (" + r.result.method + ", evaluation " +
+                                       std::to_string(w.run) + "); replay with saa replay FILE" +
+                                       (search.differential ? " --avoider " + search.avoiders[1] + " for the other" : "")}};
+    config["encounter_model"] = {{"campaign_hash", CampaignHash(c)}, {"seed", c.seed}, {"encounter", kNoiseEncounter},
+                                 {"log_p", enc.x.log_p}, {"x", sampler::ParametersToJson(layout, enc.x)}};
+    engine::Config flown = enc.config;
+    flown.avoider.name = search.avoiders[0];
+    const json sections = engine::ConfigToJson(flown);  // outlives the loop
+    for (const auto& [key, value] : sections.items()) config[key] = value;
+    json scores = json::object();
+    for (std::size_t i = 0; i < search.avoiders.size(); ++i) scores[search.avoiders[i]] = NumberOrNull(w.value.scores.at(i));
+    worst.push_back({{"rank", rank},
+                     {"run", w.run},
+                     {"instance", w.instance},
+                     {"objective", NumberOrNull(w.value.objective)},
+                     {"score", NumberOrNull(w.value.score)},
+                     {"scores", scores},
+                     {"log_p", enc.x.log_p},
+                     {"x", sampler::ParametersToJson(layout, enc.x)},
+                     {"config", config}});
+  }
+  json curve = json::array();
+  for (double v : r.result.curve) curve.push_back(NumberOrNull(v));
+  const sampler::FalsifyOptions& o = search.options;
+  const double best = r.result.worst.empty() ? NAN : r.result.worst.front().value.objective;
+  return {{"schema", "saa.falsify"},
+          {"version", 1},
+          {"tool_version", ToolVersion()},
+          {"tool_commit", ToolCommit()},
+          {"method", r.result.method},
+          {"avoiders", search.avoiders},
+          {"differential", search.differential},
+          {"objective", search.differential ? "score(A) if A passes, else score(A) - score(B): lowest where A collides and B passes "
+                                              "clearest"
+                                            : "score: ground-truth min R_d over objects and time (m)"},
+          {"perception", std::string(engine::ToString(c.base.perception.mode))},
+          {"budget", o.budget},
+          {"runs", r.result.runs},
+          {"starts", r.result.starts},
+          {"seed", o.seed},
+          {"min_log_density", NumberOrNull(o.min_log_density)},
+          {"density_penalty", o.density_penalty},
+          {"noise_encounter", kNoiseEncounter},
+          {"best_objective", NumberOrNull(best)},
+          {"failures_kept", std::count_if(r.result.worst.begin(), r.result.worst.end(),
+                                          [](const sampler::FalsifyEvaluation& w) { return w.value.objective < 0.0; })},
+          {"threads", search.threads},
+          {"wall_time_s", r.wall_time_s},
+          {"simulated_s", r.simulated_s},
+          {"curve", {{"every", r.result.curve_step}, {"best_objective", curve}}},
+          {"worst", worst},
+          {"model", {{"hash", CampaignHash(c)}, {"components", layout.components.size()}, {"config", sampler::CampaignToJson(c)}}}};
+}
+
+}  // namespace saa::reports
