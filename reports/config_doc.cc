@@ -198,7 +198,7 @@ std::vector<KeyInfo> ConfigKeys() {
   // and each default is the value a key holds before it is read.
   engine::ConfigFromJson(json::object(), "defaults");
   const json probe = {
-      {"campaign", {{"distribution", {{"object_classes", {json::object()}}}}}},
+      {"campaign", {{"distribution", {{"object_classes", {json::object()}}, {"family", {{{"object", 0}}}}}}}},
       {"scenario", {{"objects", {json::object()}}, {"pilot", {{"model", "schedule"}, {"steps", {{{"t_s", 0}}}}}}}}};
   sampler::CampaignFromJson(probe, "defaults");
   avoiders::DocumentAvoiders();

@@ -244,6 +244,30 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
               "time between a turning pilot's heading changes");
     ReadDist(d, "heading_change_deg", x.heading_change_deg, Between(-180.0, 180.0), "a turning pilot's heading change");
     ReadDist(d, "lidar_noise_scale", x.lidar_noise_scale, Ge(0.0), "multiplies the base config's LIDAR range σ");
+    d.Document("family", "array", json::array(),
+               "a scenario family instead of the encounter geometry above: the base config's scenario with only these objects' "
+               "speed and heading drawn, each {object, speed_mps, heading_deg}",
+               Any(), "object");
+    if (const json* family = d.Find("family")) {
+      if (!family->is_array()) d.Fail("family", *family, "must be an array of objects");
+      for (std::size_t i = 0; i < family->size(); ++i) {
+        ObjectReader o((*family)[i], d.file(), d.Pointer("family") + "/" + std::to_string(i));
+        ObjectVariation v;
+        o.Integer("object", v.object, Between(0, 1e6), "the varied object's index in the base scenario's objects");
+        ReadDist(o, "speed_mps", v.speed_mps, Ge(0.0), "its speed");
+        ReadDist(o, "heading_deg", v.heading_deg, Between(-360.0, 360.0),
+                 "its direction of travel, counter-clockwise from +x");
+        o.Finish();
+        if (v.object >= static_cast<int>(c.base.scenario.objects.size())) {
+          o.Fail("object", v.object, "must index one of the base scenario's " + std::to_string(c.base.scenario.objects.size()) +
+                                         " object(s)");
+        }
+        for (const ObjectVariation& other : x.family) {
+          if (other.object == v.object) o.Fail("object", v.object, "must not vary an object twice");
+        }
+        x.family.push_back(v);
+      }
+    }
     d.Finish();
     if (x.static_corridor_length_m <= x.clear_start_m + x.static_radius_m.hi && x.static_obstacles.hi > 0) {
       d.Fail("static_corridor_length_m", x.static_corridor_length_m,
@@ -300,6 +324,13 @@ ordered_json CampaignToJson(const CampaignConfig& c) {
         {"heading_change_deg", DistJson(x.heading_change_deg)},
         {"lidar_noise_scale", DistJson(x.lidar_noise_scale)}}}};
   // Written only when used, so the identity (CampaignHash) of older campaigns stays.
+  if (!x.family.empty()) {
+    ordered_json family = ordered_json::array();
+    for (const ObjectVariation& v : x.family) {
+      family.push_back({{"object", v.object}, {"speed_mps", DistJson(v.speed_mps)}, {"heading_deg", DistJson(v.heading_deg)}});
+    }
+    campaign["distribution"]["family"] = family;
+  }
   if (!x.object_classes.empty()) {
     ordered_json classes = ordered_json::array();
     for (const ObjectClass& oc : x.object_classes) {
@@ -342,6 +373,7 @@ struct Slots {
   std::vector<std::array<int, 3>> statics;  // radius, along, lateral
   std::vector<int> interval, turn;
   std::vector<MovingSlots> moving;
+  std::vector<std::array<int, 2>> family;  // speed, heading
 };
 
 std::vector<double> CountPrior(const CountDist& d) {
@@ -403,6 +435,15 @@ class LayoutBuilder {
 Slots MakeSlots(const EncounterDistribution& x, Layout* layout) {
   LayoutBuilder b;
   Slots s;
+  if (!x.family.empty()) {
+    for (const ObjectVariation& v : x.family) {
+      const std::string at = "objects[" + std::to_string(v.object) + "].";
+      s.family.push_back({b.Continuous(at + "speed_mps"), b.Continuous(at + "heading_deg")});
+    }
+    for (std::size_t i = 0; i < b.layout.components.size(); ++i) b.layout.continuous.push_back(static_cast<int>(i));
+    if (layout) *layout = std::move(b.layout);
+    return s;
+  }
   s.uav_speed = b.Continuous("uav_speed_mps");
   s.n_static = b.Count("static_obstacles", x.static_obstacles);
   for (int i = 0; i < static_cast<int>(x.static_obstacles.hi); ++i) {
@@ -589,8 +630,23 @@ Eigen::Vector2d Heading(double rad) { return {std::cos(rad), std::sin(rad)}; }
 
 // Builds encounter k from what `w` gives. With `all`, every component is visited (every slot,
 // both branches of every choice): the fill pass that completes x.
+// A scenario family: the base scenario with the varied objects' velocities drawn.
+engine::Config WalkFamily(const CampaignConfig& c, std::uint64_t k, const Slots& sl, Walker& w) {
+  engine::Config e = c.base;
+  e.sim.seed = c.seed;
+  e.sim.encounter = k;
+  for (std::size_t i = 0; i < c.distribution.family.size(); ++i) {
+    const ObjectVariation& v = c.distribution.family[i];
+    const double speed = w.Continuous(sl.family[i][0], v.speed_mps, kGeo);
+    const double heading = engine::DegToRad(w.Continuous(sl.family[i][1], v.heading_deg, kGeo));
+    e.scenario.objects[static_cast<std::size_t>(v.object)].velocity_mps = speed * Heading(heading);
+  }
+  return e;
+}
+
 engine::Config Walk(const CampaignConfig& c, std::uint64_t k, const Slots& sl, Walker& w, bool all,
                     std::vector<IntendedCpa>* intended) {
+  if (!c.distribution.family.empty()) return WalkFamily(c, k, sl, w);
   const EncounterDistribution& x = c.distribution;
   engine::Config e = c.base;
   e.sim.seed = c.seed;

@@ -20,6 +20,15 @@ struct ObjectClass {
   bool operator==(const ObjectClass&) const = default;
 };
 
+/// A scenario family's varied object: its speed and direction of travel, drawn; the rest of
+/// the base scenario stays as it is.
+struct ObjectVariation {
+  int object = 0;  ///< index into the base scenario's objects
+  Dist speed_mps{1.0, 1.0};
+  Dist heading_deg{0.0, 0.0};  ///< direction of travel, counter-clockwise from +x
+  bool operator==(const ObjectVariation&) const = default;
+};
+
 /// Weights of the pilot models (normalised when drawn).
 struct PilotMix {
   double constant = 0.5;         ///< one command for the whole flight
@@ -59,6 +68,9 @@ struct EncounterDistribution {
   Dist heading_change_interval_s{4.0, 10.0};
   Dist heading_change_deg{-60.0, 60.0};
   Dist lidar_noise_scale{1.0, 1.0};    ///< multiplies the base config's LIDAR σ
+  /// When not empty, the model is a scenario family instead: the base config's scenario with
+  /// only these objects' speeds and headings drawn (every other key here is then unused).
+  std::vector<ObjectVariation> family;
 
   bool operator==(const EncounterDistribution&) const = default;
 };

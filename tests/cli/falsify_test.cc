@@ -97,6 +97,29 @@ TEST(SaaFalsify, ADensityFloorPenalisesImplausibleEncounters) {
   }
 }
 
+TEST(SaaFalsify, OnThePaperScenarioFamilyItFindsThePilotsCollisionAndGuidancesLowestMargin) {
+  // The paper's scenario with object 2's speed (0.5–4 m/s) and heading (any) varied.
+  const std::string family = std::string(SAA_SOURCE_DIR) + "/configs/family_paper_object2.json";
+  const std::string out = ::testing::TempDir() + "/family.json";
+  for (const char* avoider : {"none", "guidance"}) {
+    const auto r = Saa("falsify " + family + " --avoider " + avoider + " --budget 100 --starts 2 --keep 3 --out " + out);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const json f = json::parse(Slurp(out));
+    ASSERT_EQ(f["model"]["components"], 2);
+    if (std::string(avoider) == "none") {
+      EXPECT_LT(f["worst"][0]["score"].get<double>(), 0.0);
+    }
+    for (const json& w : f["worst"]) {
+      EXPECT_EQ(Replay(w["config"], avoider), w["score"].get<double>()) << avoider;
+      EXPECT_GE(w["x"]["objects[1].speed_mps"].get<double>(), 0.5);
+      EXPECT_LE(w["x"]["objects[1].speed_mps"].get<double>(), 4.0);
+      // Only object 2's velocity differs from the paper's.
+      EXPECT_EQ(w["config"]["scenario"]["objects"][0]["velocity_mps"], json::array({-3.0, 1.0}));
+      EXPECT_EQ(w["config"]["scenario"]["objects"][1]["position_m"], json::array({30.0, 30.0}));
+    }
+  }
+}
+
 TEST(SaaFalsify, TheSameSeedGivesTheSameReportForOneOrTwoThreads) {
   json one = Falsify("threads1", "--avoider guidance --budget 48 --starts 3 --seed 9 --threads 1");
   json two = Falsify("threads2", "--avoider guidance --budget 48 --starts 3 --seed 9 --threads 2");

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <numbers>
 
 #include <gtest/gtest.h>
 
@@ -217,6 +218,33 @@ TEST(Model, ACampaignGivenXBuildsThatEncounterForEveryIndex) {
     ADD_FAILURE() << "a value outside the support was accepted";
   } catch (const engine::ConfigError& err) {
     EXPECT_NE(std::string(err.what()).find("[0.5, 2.5]"), std::string::npos) << err.what();
+  }
+}
+
+TEST(Model, AScenarioFamilyVariesOnlyItsObjectsVelocities) {
+  CampaignConfig c;
+  c.base.scenario.objects = {{{30.0, -10.0}, {-3.0, 1.0}, 1.0}, {{30.0, 30.0}, {-2.0, -1.0}, 2.0}};
+  c.distribution.family = {{1, {0.5, 4.0}, {-180.0, 180.0}}};
+  const Layout layout = ModelLayout(c.distribution);
+  ASSERT_EQ(layout.components.size(), 2u);
+  EXPECT_EQ(layout.components[0].name, "objects[1].speed_mps");
+  for (std::uint64_t k = 0; k < 50; ++k) {
+    const Encounter e = DrawEncounter(c, k);
+    const double speed = e.x.values[0], heading = e.x.values[1] * std::numbers::pi / 180.0;
+    EXPECT_EQ(e.config.scenario.objects[0], c.base.scenario.objects[0]);
+    EXPECT_NEAR(e.config.scenario.objects[1].velocity_mps.x(), speed * std::cos(heading), 1e-12);
+    EXPECT_NEAR(e.config.scenario.objects[1].velocity_mps.y(), speed * std::sin(heading), 1e-12);
+    EXPECT_NEAR(e.x.log_p, -std::log(3.5) - std::log(360.0), 1e-12);
+    EXPECT_EQ(EncounterFromValues(c, k, e.x.values).config, e.config);
+  }
+  // An object the base scenario does not have is a config error naming it.
+  nlohmann::json file = nlohmann::json::parse(CampaignToJson(c).dump());
+  file["campaign"]["distribution"]["family"][0]["object"] = 2;
+  try {
+    CampaignFromJson(file, "family.json");
+    ADD_FAILURE() << "object 2 of 2 accepted";
+  } catch (const engine::ConfigError& err) {
+    EXPECT_NE(std::string(err.what()).find("/campaign/distribution/family/0/object"), std::string::npos) << err.what();
   }
 }
 
