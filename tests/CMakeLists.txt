@@ -1,17 +1,21 @@
 include(GoogleTest)
 
-# saa_test(NAME SOURCES... [LIBS ...] [LABELS ...]): one gtest binary, its tests discovered.
+# saa_test(NAME SOURCES... [LIBS ...] [LABEL label]): one gtest binary, its tests discovered
+# with that label (default unit). Tests named *Statistical.* get the label "statistical"
+# instead: slow statistical checks that `ctest -L statistical` runs apart (CI runs them all).
 function(saa_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "LABEL" "SOURCES;LIBS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main saa_warnings)
   target_compile_definitions(${name} PRIVATE SAA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  set(labels ${ARG_LABELS})
-  if(NOT labels)
-    set(labels unit)
+  set(label ${ARG_LABEL})
+  if(NOT label)
+    set(label unit)
   endif()
-  gtest_discover_tests(${name} PROPERTIES LABELS "${labels}" DISCOVERY_TIMEOUT 60)
+  # One label per discovery: a list of labels does not survive gtest_discover_tests.
+  gtest_discover_tests(${name} TEST_FILTER "-*Statistical.*" PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} TEST_FILTER "*Statistical.*" PROPERTIES LABELS statistical DISCOVERY_TIMEOUT 60)
 endfunction()
 
 saa_test(engine_test
@@ -30,13 +34,13 @@ saa_test(estimate_test SOURCES sampler/estimate_test.cc LIBS saa::sampler)
 saa_test(falsify_test SOURCES sampler/falsify_test.cc LIBS saa::sampler)
 saa_test(reports_test SOURCES reports/replay_test.cc reports/statistics_test.cc reports/campaign_test.cc
   reports/output_file_test.cc reports/journal_test.cc reports/config_doc_test.cc LIBS saa::reports)
-saa_test(cli_test SOURCES cli/saa_cli_test.cc cli/hardening_test.cc LIBS nlohmann_json::nlohmann_json LABELS cli)
+saa_test(cli_test SOURCES cli/saa_cli_test.cc cli/hardening_test.cc LIBS nlohmann_json::nlohmann_json LABEL cli)
 target_compile_definitions(cli_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
 add_dependencies(cli_test saa)
-saa_test(cli_estimate_test SOURCES cli/estimate_test.cc LIBS nlohmann_json::nlohmann_json LABELS cli statistical)
+saa_test(cli_estimate_test SOURCES cli/estimate_test.cc LIBS nlohmann_json::nlohmann_json LABEL cli)
 target_compile_definitions(cli_estimate_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
 add_dependencies(cli_estimate_test saa)
-saa_test(cli_falsify_test SOURCES cli/falsify_test.cc LIBS nlohmann_json::nlohmann_json LABELS cli statistical)
+saa_test(cli_falsify_test SOURCES cli/falsify_test.cc LIBS nlohmann_json::nlohmann_json LABEL cli)
 target_compile_definitions(cli_falsify_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
 add_dependencies(cli_falsify_test saa)
 
