@@ -25,10 +25,14 @@ json Falsify(const std::string& name, const std::string& args) {
   return r.exit_code == 0 ? json::parse(Slurp(out)) : json();
 }
 
-// Replays a kept encounter with `avoider` and returns its min R_d.
+// Replays a kept encounter with `avoider` and returns its min R_d. Files are named after the
+// test and a counter: ctest runs the tests of this binary in parallel, in one TempDir.
 double Replay(const json& config, const std::string& avoider) {
-  const std::string file = saa::testing::WriteTemp("falsified.json", config.dump());
-  const std::string summary = ::testing::TempDir() + "/falsified_summary.json";
+  static int calls = 0;
+  const std::string stem = std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "_" +
+                           std::to_string(++calls);
+  const std::string file = saa::testing::WriteTemp(stem + ".json", config.dump());
+  const std::string summary = ::testing::TempDir() + "/" + stem + "_summary.json";
   const auto r = Saa("replay " + file + " --avoider " + avoider + " --json " + summary);
   EXPECT_EQ(r.exit_code, 0) << r.output;
   const json s = json::parse(Slurp(summary));
@@ -36,7 +40,7 @@ double Replay(const json& config, const std::string& avoider) {
 }
 
 TEST(SaaFalsify, FindsACollisionOfThePilotAloneAndReplaysEveryKeptEncounterToItsScore) {
-  const json f = Falsify("none", "--avoider none --budget 160 --keep 4 --seed 3");
+  const json f = Falsify("falsify_none", "--avoider none --budget 160 --keep 4 --seed 3");
   ASSERT_FALSE(f.is_null());
   EXPECT_EQ(f["schema"], "saa.falsify");
   EXPECT_EQ(f["runs"], 160);
@@ -121,8 +125,8 @@ TEST(SaaFalsify, OnThePaperScenarioFamilyItFindsThePilotsCollisionAndGuidancesLo
 }
 
 TEST(SaaFalsify, TheSameSeedGivesTheSameReportForOneOrTwoThreads) {
-  json one = Falsify("threads1", "--avoider guidance --budget 48 --starts 3 --seed 9 --threads 1");
-  json two = Falsify("threads2", "--avoider guidance --budget 48 --starts 3 --seed 9 --threads 2");
+  json one = Falsify("falsify_threads1", "--avoider guidance --budget 48 --starts 3 --seed 9 --threads 1");
+  json two = Falsify("falsify_threads2", "--avoider guidance --budget 48 --starts 3 --seed 9 --threads 2");
   ASSERT_FALSE(one.is_null() || two.is_null());
   for (json* j : {&one, &two}) j->erase("threads"), j->erase("wall_time_s");
   EXPECT_EQ(one, two);
