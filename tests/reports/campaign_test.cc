@@ -157,5 +157,36 @@ TEST(Campaign, HistogramQuantilesAndExactMerge) {
   EXPECT_NEAR(log.Quantile(0.5), 3.0, 3.0 * 0.05);
 }
 
+TEST(Campaign, WeightedHistogramsAndAggregatesGiveTheWeightedDistribution) {
+  // Uniform on [0, 10), the upper half weighing 2: the weighted median is where a third of the
+  // mass lies below 5 and the rest above, 5 + (750 − 500)/1000 × 5 = 6.25; counts stay counts.
+  Histogram h(0.0, 0.1, 100);
+  for (int i = 0; i < 1000; ++i) h.Add(i / 100.0, i < 500 ? 1.0 : 2.0);
+  EXPECT_TRUE(h.weighted);
+  EXPECT_EQ(h.total(), 1000);
+  EXPECT_DOUBLE_EQ(h.total_mass(), 1500.0);
+  EXPECT_NEAR(h.Quantile(0.5), 6.25, 0.1);
+  // Normalised by the run count instead (importance weights averaging below 1), a quantile the
+  // mass never reaches is NaN rather than the top of the range.
+  EXPECT_TRUE(std::isnan(h.Quantile(0.9, 2000.0)));
+  EXPECT_NEAR(h.Quantile(0.25, 2000.0), 5.0, 0.1);  // a mass of 500 of 2000 lies below 5
+
+  AvoiderAggregate plain, weighted;
+  EncounterRecord hit, miss;
+  hit.collision = true, hit.min_rd_m = -0.5;
+  miss.min_rd_m = 3.0;
+  for (int i = 0; i < 10; ++i) {
+    plain.Add(i < 2 ? hit : miss, 1.5);
+    weighted.Add(i < 2 ? hit : miss, 1.5, i < 2 ? 0.1 : 1.0);
+  }
+  EXPECT_FALSE(plain.weighted);
+  EXPECT_FALSE(AvoiderAggregateJson(plain).contains("weighted"));
+  const nlohmann::ordered_json w = AvoiderAggregateJson(weighted);
+  EXPECT_EQ(w["collisions"], 2);  // counts are counts
+  EXPECT_DOUBLE_EQ(w["weighted"]["collision_rate"].get<double>(), 0.2 / 10.0);
+  EXPECT_DOUBLE_EQ(w["weighted"]["weight_total"].get<double>(), 8.2 / 10.0);
+  EXPECT_DOUBLE_EQ(w["weighted"]["min_rd_m"]["mean"].get<double>(), (0.2 * -0.5 + 8.0 * 3.0) / 10.0);
+}
+
 }  // namespace
 }  // namespace saa::reports
