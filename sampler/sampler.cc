@@ -517,14 +517,15 @@ class StreamSource final : public Source {
     double total = 0.0;
     std::vector<double> cumulative;
     for (std::size_t i = 0; i + 1 < d.weights.size(); ++i) cumulative.push_back(total += d.weights[i]);
-    return Choice(0, cumulative, total + d.weights.back(), u);
+    return Pick(cumulative, total + d.weights.back(), u);
   }
   int Choice(int, const std::vector<double>& cumulative, double total, std::uint64_t stream) override {
-    return Choice(0, cumulative, total, Of(stream).Uniform());
+    return Pick(cumulative, total, Of(stream).Uniform());
   }
 
  private:
-  static int Choice(int, const std::vector<double>& cumulative, double total, double u) {
+  // The number of thresholds at or below u·total: the draw the sampler has always made.
+  static int Pick(const std::vector<double>& cumulative, double total, double u) {
     const double pick = u * total;
     int category = 0;
     while (category < static_cast<int>(cumulative.size()) && pick >= cumulative[static_cast<std::size_t>(category)]) ++category;
