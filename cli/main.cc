@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdarg>
 #include <cstdio>
@@ -335,7 +336,9 @@ int Estimate(EstimateArgs a) {
              e.relative_error, e.target_reached ? "" : " (target not reached)", e.method.c_str(),
              static_cast<unsigned long long>(e.runs), static_cast<unsigned long long>(e.failures)));
   if (!e.worst.empty()) {
-    Out(Format("lowest score: %.3f m (run %llu)\n", e.worst.front().score, static_cast<unsigned long long>(e.worst.front().run)));
+    const double low = e.worst.front().score;
+    Out(Format("lowest score: %s (run %llu)\n", std::isfinite(low) ? Format("%.3f m", low).c_str() : "a run that diverged or failed",
+               static_cast<unsigned long long>(e.worst.front().run)));
   }
   Out(Format("%llu runs in %.1f s wall: %.1f runs/s, %.0fx real time\n", static_cast<unsigned long long>(e.runs), r.wall_time_s,
              static_cast<double>(e.runs) / r.wall_time_s, r.simulated_s / r.wall_time_s));
