@@ -33,6 +33,17 @@ void BM_Campaign(benchmark::State& state, const std::string& avoider) {
       benchmark::Counter(static_cast<double>(encounters * state.iterations()), benchmark::Counter::kIsRate);
 }
 
+// Drawing one encounter: every component of x, the used ones and the unused slots, and log p.
+// Against a flight of about 9 ms this is the sampler's whole share of a campaign.
+void BM_SampleEncounter(benchmark::State& state, const std::string& config) {
+  const sampler::CampaignConfig c =
+      config.empty() ? sampler::DefaultCampaign() : sampler::LoadCampaign(std::string(SAA_SOURCE_DIR) + "/" + config);
+  std::uint64_t k = 0;
+  for (auto _ : state) benchmark::DoNotOptimize(sampler::DrawEncounter(c, k++));
+}
+BENCHMARK_CAPTURE(BM_SampleEncounter, default_campaign, std::string())->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_SampleEncounter, nominal, std::string("configs/campaign_nominal.json"))->Unit(benchmark::kMicrosecond);
+
 const bool kRegistered = [] {
   for (const std::string& name : avoiders::AvoiderNames()) {
     // mpc costs seconds per encounter: fewer of them, once.
