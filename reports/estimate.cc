@@ -41,10 +41,10 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
   EncounterEstimate result;
   result.threads = std::max(1, threads);
   const sampler::Layout layout = sampler::ModelLayout(c.distribution);
-  // Flies a batch of runs in parallel; `make(i)` builds run first + i's encounter.
   result.aggregate.name = avoider;
   std::vector<EncounterRecord> batch;  // the batch scored last, for `weighted`
   std::uint64_t batch_first = 0;
+  // Flies a batch of runs in parallel; `make(i)` builds run first + i's encounter.
   const auto fly = [&](std::uint64_t first, std::uint64_t n, const auto& make) {
     std::vector<sampler::Evaluation> out(n);
     std::vector<RunSummary> summaries(n);
