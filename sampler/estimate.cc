@@ -181,7 +181,6 @@ Estimate MonteCarlo(const Problem& problem, const EstimateOptions& o) {
       worst.Offer(r);
       est.weights.push_back(1.0);
       est.scores.push_back(e[i].score);
-      est.weighted_runs.push_back(n + i);
       if (problem.weighted) problem.weighted(n + i, 1.0);
     }
     n += b;
@@ -375,7 +374,6 @@ Estimate CrossEntropy(const Problem& problem, const EstimateOptions& o) {
       worst.Offer({run + i, true, s[i].point, s[i].eval.score});
       est.weights.push_back(w);
       est.scores.push_back(s[i].eval.score);
-      est.weighted_runs.push_back(run + i);
       if (problem.weighted) problem.weighted(run + i, w);
       if (fail) sum += w, sum2 += w * w, ++fails, fail_w.push_back(w);
     }
@@ -590,10 +588,6 @@ std::vector<char> ActiveInSpaceOrder(const Layout& layout, const std::vector<cha
   for (int i : layout.continuous) out.push_back(active[static_cast<std::size_t>(i)]);
   for (int i : layout.discrete) out.push_back(active[static_cast<std::size_t>(i)]);
   return out;
-}
-
-double LogPriorDensity(const Space& space, const StandardPoint& s, const std::vector<char>& active) {
-  return Proposal::Prior(space).LogDensity(s, active);
 }
 
 Estimate RunEstimate(const Problem& problem, const EstimateOptions& options) {

@@ -106,13 +106,9 @@ struct Estimate {
   /// Final importance-sampling stage (ce) or plain draws (mc): every run's weight and score, for
   /// the weighted distributions of the nominal model. Empty for ams.
   std::vector<double> weights, scores;
-  std::vector<std::uint64_t> weighted_runs;  ///< the run of each weight
 };
 
 /// Throws std::invalid_argument for options that make no sense (checked before any run).
 Estimate RunEstimate(const Problem& problem, const EstimateOptions& options);
-
-/// log p of a point's active coordinates in standard coordinates (for tests and weights).
-double LogPriorDensity(const Space& space, const StandardPoint& s, const std::vector<char>& active);
 
 }  // namespace saa::sampler

@@ -74,13 +74,6 @@ double Dist::LogPdf(double x) const {
   return lp;
 }
 
-Dist Dist::Shifted(double shift) const {
-  Dist d = *this;
-  d.lo += shift, d.hi += shift;
-  if (kind == Kind::kNormal) d.a += shift;
-  return d;  // a lognormal is only shifted in its support: callers shift uniform supports
-}
-
 int Layout::Index(const std::string& name) const {
   for (std::size_t i = 0; i < components.size(); ++i) {
     if (components[i].name == name) return static_cast<int>(i);

@@ -29,8 +29,6 @@ struct Dist {
   double Cdf(double x) const;
   /// log f(x); −∞ outside [lo, hi]. 0 for a fixed value at x == lo.
   double LogPdf(double x) const;
-  /// The same distribution moved by `shift` (support and location).
-  Dist Shifted(double shift) const;
   bool operator==(const Dist&) const = default;
 };
 
