@@ -37,11 +37,34 @@ class CounterRng {
   std::uint64_t stream_;
 };
 
+/// Uniforms in sequence from one (seed, encounter, stream, i): the words of counters
+/// (i, 0), (i, 1), … four at a time. For consumers that draw a variable number of values (the
+/// sampler's geometry, the estimators' proposals), where a per-draw counter would be awkward.
+class UniformSequence {
+ public:
+  UniformSequence(std::uint64_t seed, std::uint64_t encounter, Stream stream, std::uint64_t i = 0)
+      : rng_(seed, encounter, stream), i_(i) {}
+  std::uint64_t Word() {
+    if (used_ == 4) words_ = rng_.Words(i_, block_++), used_ = 0;
+    return words_[used_++];
+  }
+  double Uniform();  // defined below UniformOpen01
+
+ private:
+  CounterRng rng_;
+  std::uint64_t i_;
+  r123::Philox4x64::ctr_type words_{};
+  int used_ = 4;
+  std::uint64_t block_ = 0;
+};
+
 /// Uniform on the open interval (0, 1) from the top 52 bits: (n + ½) 2⁻⁵², never 0 (log() is
 /// safe) and never 1 (with 53 bits the largest value would round up to exactly 1).
 inline double UniformOpen01(std::uint64_t word) {
   return (static_cast<double>(word >> 12) + 0.5) * 0x1.0p-52;
 }
+
+inline double UniformSequence::Uniform() { return UniformOpen01(Word()); }
 
 /// Two independent standard normals from two words (Box–Muller, both branches). Our own
 /// transform, so results do not depend on the standard library's distributions.

@@ -48,24 +48,15 @@ int Categorical(const std::vector<double>& p, double u) {
 // Uniforms and standard normals for (seed, run, purpose), in sequence.
 class RunDraws {
  public:
-  RunDraws(std::uint64_t seed, std::uint64_t run, Purpose purpose)
-      : rng_(seed, run, engine::Stream::kEstimator), purpose_(purpose) {}
-  std::uint64_t Word() {
-    if (used_ == 4) words_ = rng_.Words(purpose_, block_++), used_ = 0;
-    return words_[used_++];
-  }
-  double Uniform() { return engine::UniformOpen01(Word()); }
+  RunDraws(std::uint64_t seed, std::uint64_t run, Purpose purpose) : words_(seed, run, engine::Stream::kEstimator, purpose) {}
+  double Uniform() { return words_.Uniform(); }
   double Normal() {
-    const std::uint64_t a = Word(), b = Word();
+    const std::uint64_t a = words_.Word(), b = words_.Word();
     return engine::StandardNormal(a, b);
   }
 
  private:
-  engine::CounterRng rng_;
-  std::uint64_t purpose_;
-  r123::Philox4x64::ctr_type words_{};
-  int used_ = 4;
-  std::uint64_t block_ = 0;
+  engine::UniformSequence words_;
 };
 
 // A product proposal: independent normals N(mean, sd²) on the continuous coordinates and

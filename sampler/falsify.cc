@@ -12,23 +12,9 @@ namespace saa::sampler {
 
 namespace {
 
-// Draws for instance i: its starting point and, for random, its points.
-class InstanceDraws {
- public:
-  InstanceDraws(std::uint64_t seed, int instance)
-      : rng_(seed, static_cast<std::uint64_t>(instance), engine::Stream::kEstimator) {}
-  double Uniform() {
-    if (used_ == 4) words_ = rng_.Words(kFalsify, block_++), used_ = 0;
-    return engine::UniformOpen01(words_[used_++]);
-  }
-
- private:
-  static constexpr std::uint64_t kFalsify = 16;  // apart from the estimators' purposes
-  engine::CounterRng rng_;
-  r123::Philox4x64::ctr_type words_{};
-  int used_ = 4;
-  std::uint64_t block_ = 0;
-};
+// Draws for instance i (its starting point and, for random, its points), apart from the
+// estimators' purposes (0 … 3) of the same stream.
+constexpr std::uint64_t kFalsifyPurpose = 16;
 
 bool Before(const FalsifyEvaluation& a, const FalsifyEvaluation& b) {
   return a.value.objective < b.value.objective || (a.value.objective == b.value.objective && a.run < b.run);
@@ -72,7 +58,7 @@ nlopt_algorithm Algorithm(const std::string& method) {
 
 void RunInstance(Instance& in, const FalsifyOptions& o) {
   const unsigned d = static_cast<unsigned>(in.space->continuous + static_cast<int>(in.space->discrete.size()));
-  InstanceDraws draws(o.seed, in.index);
+  engine::UniformSequence draws(o.seed, static_cast<std::uint64_t>(in.index), engine::Stream::kEstimator, kFalsifyPurpose);
   std::vector<double> u(d);
   for (double& v : u) v = draws.Uniform();
   if (o.method == "random" || d == 0) {

@@ -486,27 +486,13 @@ Slots MakeSlots(const EncounterDistribution& x, Layout* layout) {
   return s;
 }
 
-// Sequential uniform draws from one stream of encounter k.
-class Draws {
- public:
-  Draws(std::uint64_t seed, std::uint64_t k, std::uint64_t s) : rng_(seed, k, static_cast<engine::Stream>(s)) {}
-  double Uniform() {
-    if (used_ == 4) words_ = rng_.Words(0, block_++), used_ = 0;
-    return engine::UniformOpen01(words_[used_++]);
-  }
-
- private:
-  engine::CounterRng rng_;
-  r123::Philox4x64::ctr_type words_{};
-  int used_ = 4;
-  std::uint64_t block_ = 0;
-};
 
 // Draws x from the model for encounter k: the used components from the geometry and pilot
 // streams in the order the sampler has always drawn them, the unused slots from their own.
 class StreamSource final : public Source {
  public:
-  StreamSource(std::uint64_t seed, std::uint64_t k) : geo_(seed, k, kGeo), pilot_(seed, k, kPil), spare_(seed, k, kSpare) {}
+  StreamSource(std::uint64_t seed, std::uint64_t k)
+      : geo_(seed, k, engine::Stream::kGeometry), pilot_(seed, k, engine::Stream::kPilot), spare_(seed, k, engine::Stream::kModelSpare) {}
   double Continuous(int, const Dist& d, std::uint64_t stream) override { return d.Quantile(Of(stream).Uniform()); }
   int Count(int, const CountDist& d, std::uint64_t stream) override {
     const double u = Of(stream).Uniform();
@@ -531,8 +517,8 @@ class StreamSource final : public Source {
     while (category < static_cast<int>(cumulative.size()) && pick >= cumulative[static_cast<std::size_t>(category)]) ++category;
     return category;
   }
-  Draws& Of(std::uint64_t stream) { return stream == kGeo ? geo_ : stream == kPil ? pilot_ : spare_; }
-  Draws geo_, pilot_, spare_;
+  engine::UniformSequence& Of(std::uint64_t stream) { return stream == kGeo ? geo_ : stream == kPil ? pilot_ : spare_; }
+  engine::UniformSequence geo_, pilot_, spare_;
 };
 
 // Given physical values (x as saa sample prints it).
