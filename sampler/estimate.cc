@@ -31,20 +31,6 @@ std::string Format(const char* fmt, double a, double b = 0.0, double c = 0.0) {
 
 bool Active(const std::vector<char>& active, std::size_t i) { return active.empty() || active[i]; }
 
-// A discrete draw from probabilities `p` with uniform u; never a category of probability 0
-// (rounding in the running sum could otherwise land on a trailing one).
-int Categorical(const std::vector<double>& p, double u) {
-  double acc = 0.0;
-  int last = 0;
-  for (std::size_t c = 0; c < p.size(); ++c) {
-    if (p[c] <= 0.0) continue;
-    last = static_cast<int>(c);
-    acc += p[c];
-    if (u < acc) return last;
-  }
-  return last;
-}
-
 // Uniforms and standard normals for (seed, run, purpose), in sequence.
 class RunDraws {
  public:
@@ -78,7 +64,7 @@ struct Proposal {
     RunDraws r(seed, run, kPoint);
     StandardPoint p;
     for (std::size_t i = 0; i < mean.size(); ++i) p.z.push_back(mean[i] + sd[i] * r.Normal());
-    for (const std::vector<double>& pr : probs) p.d.push_back(Categorical(pr, r.Uniform()));
+    for (const std::vector<double>& pr : probs) p.d.push_back(CategoryAt(pr, r.Uniform()));
     return p;
   }
   double LogDensity(const StandardPoint& p, const std::vector<char>& active) const {
@@ -478,7 +464,7 @@ Replica Splitting(const Problem& problem, const EstimateOptions& o, std::uint64_
         for (int i = 0; i < nc; ++i) s.z[static_cast<std::size_t>(i)] = rho * s.z[static_cast<std::size_t>(i)] + step * r.Normal();
         for (std::size_t d = 0; d < s.d.size(); ++d) {
           const double u = r.Uniform(), v = r.Uniform();
-          if (u < 1.0 - rho) s.d[d] = Categorical(problem.space.discrete[d], v);
+          if (u < 1.0 - rho) s.d[d] = CategoryAt(problem.space.discrete[d], v);
         }
         proposals.push_back(std::move(s));
       }
@@ -566,6 +552,18 @@ Estimate MultilevelSplitting(const Problem& problem, const EstimateOptions& o) {
 }
 
 }  // namespace
+
+int CategoryAt(const std::vector<double>& p, double u) {
+  double acc = 0.0;
+  int last = 0;
+  for (std::size_t c = 0; c < p.size(); ++c) {
+    if (p[c] <= 0.0) continue;
+    last = static_cast<int>(c);
+    acc += p[c];
+    if (u < acc) return last;
+  }
+  return last;
+}
 
 Space ModelSpace(const Layout& layout) {
   Space s;

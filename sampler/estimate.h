@@ -22,6 +22,10 @@ struct Space {
   std::vector<std::vector<double>> discrete;  ///< each discrete coordinate's prior probabilities
 };
 
+/// The category of `probabilities` a uniform u falls in by their running sum; never one of
+/// probability 0 (rounding could otherwise land on a trailing one).
+int CategoryAt(const std::vector<double>& probabilities, double u);
+
 /// The estimators' space for a model: its continuous components, then its discrete ones with
 /// their priors (Layout order within each).
 Space ModelSpace(const Layout& layout);

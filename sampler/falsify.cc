@@ -109,16 +109,14 @@ StandardPoint FromUnitBox(const Space& space, const std::vector<double>& u, bool
   for (std::size_t j = 0; j < space.discrete.size(); ++j) {
     const double v = u[static_cast<std::size_t>(space.continuous) + j];
     const std::vector<double>& p = space.discrete[j];
-    const double positive = static_cast<double>(std::count_if(p.begin(), p.end(), [](double q) { return q > 0.0; }));
-    double acc = 0.0;
-    int category = 0;
-    for (std::size_t c = 0; c < p.size(); ++c) {
-      if (p[c] <= 0.0) continue;
-      category = static_cast<int>(c);
-      acc += by_prior ? p[c] : 1.0 / positive;
-      if (v < acc) break;
+    if (by_prior) {
+      s.d.push_back(CategoryAt(p, v));
+      continue;
     }
-    s.d.push_back(category);
+    std::vector<double> equal(p.size(), 0.0);
+    const double positive = static_cast<double>(std::count_if(p.begin(), p.end(), [](double q) { return q > 0.0; }));
+    for (std::size_t c = 0; c < p.size(); ++c) equal[c] = p[c] > 0.0 ? 1.0 / positive : 0.0;
+    s.d.push_back(CategoryAt(equal, v));
   }
   return s;
 }

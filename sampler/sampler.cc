@@ -728,26 +728,31 @@ engine::Config Walk(const CampaignConfig& c, std::uint64_t k, const Slots& sl, W
   return e;
 }
 
-Encounter Build(const CampaignConfig& c, std::uint64_t k, Source& source, std::vector<IntendedCpa>* intended) {
+// A model's layout and where each component sits in it, made once per encounter built.
+struct Model {
+  explicit Model(const EncounterDistribution& d) : slots(MakeSlots(d, &layout)) {}
   Layout layout;
-  const Slots slots = MakeSlots(c.distribution, &layout);
-  Walker w(layout, source);
+  Slots slots;
+};
+
+Encounter Build(const CampaignConfig& c, std::uint64_t k, const Model& m, Source& source, std::vector<IntendedCpa>* intended) {
+  Walker w(m.layout, source);
   Encounter out;
-  out.config = Walk(c, k, slots, w, false, intended);
+  out.config = Walk(c, k, m.slots, w, false, intended);
   w.filling = true;
-  (void)Walk(c, k, slots, w, true, nullptr);
+  (void)Walk(c, k, m.slots, w, true, nullptr);
   out.x = std::move(w.x);
   return out;
 }
 
 Encounter Draw(const CampaignConfig& c, std::uint64_t k, std::vector<IntendedCpa>* intended) {
+  const Model m(c.distribution);
   if (!c.x.empty()) {
-    const Layout layout = ModelLayout(c.distribution);
-    ValueSource source(layout, c.x, "x");
-    return Build(c, k, source, intended);
+    ValueSource source(m.layout, c.x, "x");
+    return Build(c, k, m, source, intended);
   }
   StreamSource source(c.seed, k);
-  return Build(c, k, source, intended);
+  return Build(c, k, m, source, intended);
 }
 
 }  // namespace
@@ -771,19 +776,19 @@ Encounter DrawEncounter(const CampaignConfig& c, std::uint64_t k) { return Draw(
 
 Encounter EncounterFromValues(const CampaignConfig& c, std::uint64_t k, const std::vector<double>& values,
                               const std::string& file) {
-  const Layout layout = ModelLayout(c.distribution);
-  if (values.size() != layout.components.size()) {
+  const Model m(c.distribution);
+  if (values.size() != m.layout.components.size()) {
     throw engine::ConfigError(file + ": x has " + std::to_string(values.size()) + " components; this model has " +
-                              std::to_string(layout.components.size()));
+                              std::to_string(m.layout.components.size()));
   }
-  ValueSource source(layout, values, file);
-  return Build(c, k, source, nullptr);
+  ValueSource source(m.layout, values, file);
+  return Build(c, k, m, source, nullptr);
 }
 
 Encounter EncounterAt(const CampaignConfig& c, std::uint64_t k, const StandardPoint& s) {
-  const Layout layout = ModelLayout(c.distribution);
-  StandardSource source(layout, s);
-  return Build(c, k, source, nullptr);
+  const Model m(c.distribution);
+  StandardSource source(m.layout, s);
+  return Build(c, k, m, source, nullptr);
 }
 
 engine::Config SampleEncounter(const CampaignConfig& c, std::uint64_t k) { return Draw(c, k, nullptr).config; }
