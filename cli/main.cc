@@ -636,18 +636,10 @@ int main(int argc, char** argv) {
       CampaignArgs sa;
       sa.config = sample_path;
       const saa::sampler::CampaignConfig c = LoadCampaign(sa);
-      nlohmann::ordered_json j = {{"description", "encounter " + std::to_string(sample_k) + " of campaign " +
-                                                      saa::reports::CampaignHash(c) + " (seed " + std::to_string(c.seed) +
-                                                      "); replay with saa replay FILE --avoider NAME"}};
-      const saa::sampler::Encounter e = saa::sampler::DrawEncounter(c, sample_k);
-      // Where it came from, and x: a campaign file's "x" takes it back (docs/estimate.md).
-      j["encounter_model"] = {{"campaign_hash", saa::reports::CampaignHash(c)},
-                              {"seed", c.seed},
-                              {"encounter", sample_k},
-                              {"log_p", e.x.log_p},
-                              {"x", saa::sampler::ParametersToJson(saa::sampler::ModelLayout(c.distribution), e.x)}};
-      const nlohmann::ordered_json encounter = saa::engine::ConfigToJson(e.config);
-      for (const auto& [key, value] : encounter.items()) j[key] = value;
+      const nlohmann::ordered_json j = saa::reports::EncounterConfigJson(
+          c, saa::sampler::DrawEncounter(c, sample_k), sample_k,
+          "encounter " + std::to_string(sample_k) + " of campaign " + saa::reports::CampaignHash(c) + " (seed " +
+              std::to_string(c.seed) + "); replay with saa replay FILE --avoider NAME");
       Out(j.dump(2) + "\n");
       return 0;
     }

@@ -23,8 +23,9 @@ namespace saa::reports {
 
 using json = nlohmann::ordered_json;
 
-namespace {
 json NumberOrNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+namespace {
 double NumberOrNan(const nlohmann::json& j) {
   return j.is_number() ? j.get<double>() : std::numeric_limits<double>::quiet_NaN();
 }
@@ -232,6 +233,21 @@ std::string CampaignHash(const sampler::CampaignConfig& c) {
   char buf[17];
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
   return buf;
+}
+
+json EncounterConfigJson(const sampler::CampaignConfig& c, const sampler::Encounter& e, std::uint64_t k,
+                         const std::string& description, const std::string& avoider) {
+  json j = {{"description", description}};
+  j["encounter_model"] = {{"campaign_hash", CampaignHash(c)},
+                          {"seed", c.seed},
+                          {"encounter", k},
+                          {"log_p", e.x.log_p},
+                          {"x", sampler::ParametersToJson(sampler::ModelLayout(c.distribution), e.x)}};
+  engine::Config flown = e.config;
+  if (!avoider.empty()) flown.avoider.name = avoider;
+  const json sections = engine::ConfigToJson(flown);  // outlives the loop
+  for (const auto& [key, value] : sections.items()) j[key] = value;
+  return j;
 }
 
 CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& options) {

@@ -133,6 +133,15 @@ EncounterRecord RunEncounter(const engine::Config& encounter, std::uint64_t k, i
 /// FNV-1a of the resolved campaign config: identifies a campaign in journals and reports.
 std::string CampaignHash(const sampler::CampaignConfig& c);
 
+/// A report number: null when not finite (JSON has no NaN or infinity).
+nlohmann::ordered_json NumberOrNull(double v);
+
+/// Encounter k of campaign c as a replayable scenario config: `description`, the
+/// `encounter_model` record (campaign hash, seed, k, log p, x: where it came from, and what a
+/// campaign's "x" takes back), then the engine sections; flown by `avoider` when one is named.
+nlohmann::ordered_json EncounterConfigJson(const sampler::CampaignConfig& c, const sampler::Encounter& e, std::uint64_t k,
+                                           const std::string& description, const std::string& avoider = {});
+
 /// The report document ("schema": "saa.report", "version": 1). "complete" is false for a
 /// partial run; "encounters_covered" [lo, hi) says which encounters it holds.
 nlohmann::ordered_json CampaignReportJson(const sampler::CampaignConfig& c, const CampaignResult& r);

@@ -20,8 +20,6 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-json NumberOrNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
 
 
 }  // namespace
@@ -47,8 +45,6 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
   // Flies a batch of runs in parallel; `make(i)` builds run first + i's encounter.
   const auto fly = [&](std::uint64_t first, std::uint64_t n, const auto& make) {
     std::vector<sampler::Evaluation> out(n);
-    std::vector<RunSummary> summaries(n);
-    std::vector<double> simulated(n, 0.0);
     std::vector<EncounterRecord> records(n);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(result.threads)
     for (std::int64_t t = 0; t < static_cast<std::int64_t>(n); ++t) {
@@ -64,19 +60,17 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
         r.outcome = "error", r.reason = ex.what();
       }
       out[i] = {RunScore(r.min_rd_m, r.outcome), std::move(active)};
-      summaries[i] = {r.min_rd_m, r.max_speed_in_avoid_mps, r.outcome == "ok" ? 'o' : r.outcome == "diverged" ? 'd' : 'e'};
-      simulated[i] = r.simulated_s;
       records[i] = std::move(r);
     }
-    batch = std::move(records), batch_first = first;
-    // Runs are asked for in order: the summaries extend the run table.
-    if (result.runs.size() != first) throw std::logic_error("estimator runs out of order");
-    for (std::size_t i = 0; i < n; ++i) {
-      result.runs.push_back(summaries[i]);
-      result.diverged += summaries[i].outcome == 'd';
-      result.errors += summaries[i].outcome == 'e';
-      result.simulated_s += simulated[i];
+    // Runs are asked for in order: their outcomes extend the run table.
+    if (result.outcomes.size() != first) throw std::logic_error("estimator runs out of order");
+    for (const EncounterRecord& r : records) {
+      result.outcomes.push_back(r.outcome);
+      result.diverged += r.outcome == "diverged";
+      result.errors += r.outcome == "error";
+      result.simulated_s += r.simulated_s;
     }
+    batch = std::move(records), batch_first = first;
     return out;
   };
   sampler::Problem problem;
@@ -113,18 +107,12 @@ json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avo
   json worst = json::array();
   for (const sampler::ScoredRun& w : e.worst) {
     const sampler::Encounter enc = EstimateRunEncounter(c, w);
-    const RunSummary& s = r.runs.at(w.run);
-    json config = {{"description", "run " + std::to_string(w.run) + " of saa estimate (" + e.method + ", " + avoider +
-                                       "); replay with saa replay FILE"}};
-    config["encounter_model"] = {{"campaign_hash", CampaignHash(c)}, {"seed", c.seed}, {"encounter", w.run},
-                                 {"log_p", enc.x.log_p}, {"x", sampler::ParametersToJson(layout, enc.x)}};
-    engine::Config flown = enc.config;
-    flown.avoider.name = avoider;
-    const json sections = engine::ConfigToJson(flown);  // outlives the loop
-    for (const auto& [key, value] : sections.items()) config[key] = value;
+    const json config = EncounterConfigJson(
+        c, enc, w.run, "run " + std::to_string(w.run) + " of saa estimate (" + e.method + ", " + avoider + "); replay with saa replay FILE",
+        avoider);
     worst.push_back({{"run", w.run},
                      {"score", NumberOrNull(w.score)},
-                     {"outcome", s.outcome == 'o' ? "ok" : s.outcome == 'd' ? "diverged" : "error"},
+                     {"outcome", r.outcomes.at(w.run)},
                      {"log_p", enc.x.log_p},
                      {"x", sampler::ParametersToJson(layout, enc.x)},
                      {"config", config}});

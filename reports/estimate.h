@@ -18,16 +18,9 @@
 
 namespace saa::reports {
 
-/// What the report needs of each run besides its score.
-struct RunSummary {
-  double min_rd_m = 0.0;
-  double max_speed_in_avoid_mps = 0.0;  ///< NaN: never in AVOID
-  char outcome = 'o';                   ///< 'o' ok, 'd' diverged, 'e' error
-};
-
 struct EncounterEstimate {
   sampler::Estimate estimate;
-  std::vector<RunSummary> runs;  ///< by run index
+  std::vector<std::string> outcomes;  ///< each run's outcome ("ok", "diverged", "error"), by run index
   /// The runs that estimate p (mc: all; ce: the final stage, weighted by p/q), aggregated as a
   /// campaign aggregates an avoider; empty (no runs) for ams, whose particles are not draws of p.
   AvoiderAggregate aggregate;

@@ -20,8 +20,6 @@ namespace {
 
 constexpr std::uint64_t kNoiseEncounter = 0;  // every evaluation flies under encounter 0's noise
 
-json NumberOrNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
 
 }  // namespace
 
@@ -77,15 +75,11 @@ json FalsifyReportJson(const sampler::CampaignConfig& c, const FalsifySearch& se
   int rank = 0;
   for (const sampler::FalsifyEvaluation& w : r.result.worst) {
     const sampler::Encounter enc = sampler::EncounterAt(c, kNoiseEncounter, w.point);
-    json config = {{"description", "falsify rank " + std::to_string(++rank) + " (" + r.result.method + ", evaluation " +
-                                       std::to_string(w.run) + "); replay with saa replay FILE" +
-                                       (search.differential ? " --avoider " + search.avoiders[1] + " for the other" : "")}};
-    config["encounter_model"] = {{"campaign_hash", CampaignHash(c)}, {"seed", c.seed}, {"encounter", kNoiseEncounter},
-                                 {"log_p", enc.x.log_p}, {"x", sampler::ParametersToJson(layout, enc.x)}};
-    engine::Config flown = enc.config;
-    flown.avoider.name = search.avoiders[0];
-    const json sections = engine::ConfigToJson(flown);  // outlives the loop
-    for (const auto& [key, value] : sections.items()) config[key] = value;
+    const json config = EncounterConfigJson(
+        c, enc, kNoiseEncounter,
+        "falsify rank " + std::to_string(++rank) + " (" + r.result.method + ", evaluation " + std::to_string(w.run) +
+            "); replay with saa replay FILE" + (search.differential ? " --avoider " + search.avoiders[1] + " for the other" : ""),
+        search.avoiders[0]);
     json scores = json::object();
     for (std::size_t i = 0; i < search.avoiders.size(); ++i) scores[search.avoiders[i]] = NumberOrNull(w.value.scores.at(i));
     worst.push_back({{"rank", rank},
