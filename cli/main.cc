@@ -469,6 +469,16 @@ int Compare(const std::string& base_path, const std::string& new_path, const std
   return fail ? 1 : 0;
 }
 
+// The options saa estimate and saa falsify share: the model's config, the seed, the threads and
+// the perception.
+void AddModelOptions(CLI::App* app, CampaignArgs& a, const std::string& seed_doc) {
+  app->add_option("CONFIG", a.config, "Campaign config (its encounter model); default: the built-in default")
+      ->check(CLI::ExistingFile);
+  app->add_option_function<std::uint64_t>("--seed", [&a](std::uint64_t v) { a.seed = v, a.has_seed = true; }, seed_doc);
+  app->add_option("--threads", a.threads, "Worker threads (default: all cores)")->check(CLI::Range(1, 1024));
+  app->add_option("--perception", a.perception, "lidar or ground_truth")->check(CLI::IsMember({"lidar", "ground_truth"}));
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -531,8 +541,7 @@ int main(int argc, char** argv) {
 
   EstimateArgs ea;
   CLI::App* estimate = app.add_subcommand("estimate", "Estimate an avoider's collision probability per encounter (rare events)");
-  estimate->add_option("CONFIG", ea.campaign.config, "Campaign config (its encounter model); default: the built-in default")
-      ->check(CLI::ExistingFile);
+  AddModelOptions(estimate, ea.campaign, "Seed of the noise and the estimator");
   estimate->add_option("--avoider", ea.avoider, "Avoider (" + avoider_names + ")")->required();
   estimate->add_option("--method", ea.options.method, "mc (naive Monte Carlo), ce (cross-entropy importance sampling) or ams "
                                                       "(adaptive multilevel splitting)")
@@ -541,11 +550,6 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1e-6, 10.0));
   estimate->add_option("--max-runs", ea.options.max_runs, "Stop after this many runs in all (default 100000)")
       ->check(CLI::Range(std::uint64_t{1}, saa::sampler::kMaxEncounters));
-  estimate->add_option_function<std::uint64_t>(
-      "--seed", [&](std::uint64_t v) { ea.campaign.seed = v, ea.campaign.has_seed = true; }, "Seed of the noise and the estimator");
-  estimate->add_option("--threads", ea.campaign.threads, "Worker threads (default: all cores)")->check(CLI::Range(1, 1024));
-  estimate->add_option("--perception", ea.campaign.perception, "lidar or ground_truth")
-      ->check(CLI::IsMember({"lidar", "ground_truth"}));
   estimate->add_option("--out", ea.out, "Report file (JSON, written atomically; default saa_estimate.json)");
   estimate->add_option("--keep", ea.options.keep_worst, "Keep this many lowest-scoring runs (default 10)")->check(CLI::Range(0, 10000));
   estimate->add_option("--ce-samples", ea.options.ce_samples, "Runs per cross-entropy stage (default 1000)")
@@ -558,8 +562,7 @@ int main(int argc, char** argv) {
 
   FalsifyArgs fa;
   CLI::App* falsify = app.add_subcommand("falsify", "Search the encounter model for the worst encounters of an avoider");
-  falsify->add_option("CONFIG", fa.campaign.config, "Campaign config (its encounter model); default: the built-in default")
-      ->check(CLI::ExistingFile);
+  AddModelOptions(falsify, fa.campaign, "Seed of the search");
   falsify->add_option("--avoider", fa.avoider, "Avoider whose lowest min R_d to find (" + avoider_names + ")");
   falsify->add_option("--differential", fa.differential, "A,B: encounters where A collides and B passes clearest");
   falsify->add_option("--method", fa.search.options.method, "crs2, isres, mlsl, direct (NLopt) or random (draws from p)")
@@ -568,11 +571,6 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(std::uint64_t{1}, saa::sampler::kMaxEncounters));
   falsify->add_option("--starts", fa.search.options.starts, "Independent search instances, run in parallel (default 4)")
       ->check(CLI::Range(1, 4096));
-  falsify->add_option_function<std::uint64_t>(
-      "--seed", [&](std::uint64_t v) { fa.campaign.seed = v, fa.campaign.has_seed = true; }, "Seed of the search");
-  falsify->add_option("--threads", fa.campaign.threads, "Worker threads (default: all cores)")->check(CLI::Range(1, 1024));
-  falsify->add_option("--perception", fa.campaign.perception, "lidar or ground_truth")
-      ->check(CLI::IsMember({"lidar", "ground_truth"}));
   falsify->add_option("--out", fa.out, "Report file (JSON, written atomically; default saa_falsify.json)");
   falsify->add_option("--keep", fa.search.options.keep, "Keep this many worst encounters (default 10)")->check(CLI::Range(0, 10000));
   falsify->add_option("--min-log-density", fa.search.options.min_log_density,
