@@ -29,16 +29,23 @@ find_package(nlohmann_json 3.11 REQUIRED CONFIG)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(CLI11 2.1 REQUIRED CONFIG)
 find_package(Boost 1.74 REQUIRED)  # Boost.Math: beta and binomial quantiles for the statistics
+find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)  # SHA-256 of plugin files, as sha256sum prints it
 # Random123 (librandom123-dev) is header-only and ships no CMake config.
 find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 add_library(Random123::Random123 INTERFACE IMPORTED)
 target_include_directories(Random123::Random123 SYSTEM INTERFACE ${RANDOM123_INCLUDE_DIR})
+
+include(GNUInstallDirs)
+# The headers of this saa version, for plugins to check against (installed as engine/version.h).
+configure_file(cmake/version.h.in ${PROJECT_BINARY_DIR}/include/engine/version.h @ONLY)
+include(cmake/saaPlugin.cmake)
 
 add_subdirectory(engine)
 add_subdirectory(avoiders)
 add_subdirectory(sampler)
 add_subdirectory(reports)
 add_subdirectory(cli)
+include(cmake/SaaInstall.cmake)
 
 if(SAA_BUILD_TESTS)
   find_package(GTest REQUIRED CONFIG)

@@ -2,3 +2,6 @@ add_executable(saa main.cc)
 target_link_libraries(saa PRIVATE saa::reports saa::sampler saa::avoiders saa::engine CLI11::CLI11 OpenMP::OpenMP_CXX saa_warnings)
 # The executable lives at build/saa, as the README says.
 set_target_properties(saa PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+# Plugins (--plugin LIB.so) resolve their references to saa's engine and registry against this
+# executable: it exports its symbols (-rdynamic). Code generation is unchanged.
+set_target_properties(saa PROPERTIES ENABLE_EXPORTS ON)

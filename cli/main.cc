@@ -21,6 +21,8 @@
 #include <string>
 
 #include "avoiders/avoider.h"
+#include "avoiders/conformance.h"
+#include "avoiders/plugins.h"
 #include "engine/config.h"
 #include "reports/campaign.h"
 #include "reports/config_doc.h"
@@ -469,6 +471,44 @@ int Compare(const std::string& base_path, const std::string& new_path, const std
   return fail ? 1 : 0;
 }
 
+// saa check-avoider: the contract, one line per property; exit 1 on any failure.
+int CheckAvoider(const std::string& name, const std::string& config_path, const std::string& json_path) {
+  const saa::engine::Config config = config_path.empty() ? saa::engine::Config{} : saa::engine::LoadConfig(config_path);
+  if (!saa::avoiders::FindAvoider(name)) {
+    std::string valid;
+    for (const std::string& n : saa::avoiders::AvoiderNames()) valid += (valid.empty() ? "" : ", ") + n;
+    throw saa::engine::ConfigError("check-avoider " + name + ": unknown avoider; registered: " + valid +
+                                   " (load a plugin's with --plugin LIB.so)");
+  }
+  std::unique_ptr<saa::reports::OutputFile> json_file;
+  if (!json_path.empty()) json_file = std::make_unique<saa::reports::OutputFile>(json_path);  // before any work
+  const saa::avoiders::PluginInfo* plugin = saa::avoiders::PluginOfAvoider(name);
+  Out(Format("check-avoider: %s (%s)\n", name.c_str(),
+             plugin ? Format("plugin \"%s\", %s, sha256 %s", plugin->name.c_str(), plugin->path.c_str(), plugin->sha256.c_str()).c_str()
+                    : "built in"));
+  const saa::avoiders::Conformance c = saa::avoiders::CheckAvoider(name, config);
+  int failed = 0;
+  nlohmann::ordered_json properties = nlohmann::ordered_json::array();
+  for (const saa::avoiders::PropertyVerdict& p : c.properties) {
+    failed += !p.pass;
+    Out(Format("  %s  %-15s %s: %s\n", p.pass ? "PASS" : "FAIL", p.property.c_str(), p.claim.c_str(), p.detail.c_str()));
+    properties.push_back({{"property", p.property}, {"claim", p.claim}, {"pass", p.pass}, {"detail", p.detail}});
+  }
+  if (failed == 0) {
+    Out(Format("check-avoider: %s passes all %zu properties\n", name.c_str(), c.properties.size()));
+  } else {
+    Out(Format("check-avoider: %s FAILS %d of %zu properties\n", name.c_str(), failed, c.properties.size()));
+  }
+  if (json_file) {
+    nlohmann::ordered_json j = {{"schema", "saa.check_avoider"}, {"version", 1}, {"tool_version", saa::reports::ToolVersion()},
+                                {"avoider", name}, {"passed", failed == 0}, {"properties", properties}};
+    j["plugins"] = saa::reports::PluginsJson({name});
+    json_file->Write(j.dump(2) + "\n");
+    json_file->Commit();
+  }
+  return failed == 0 ? 0 : 1;
+}
+
 // The options saa estimate and saa falsify share: the model's config, the seed, the threads and
 // the perception.
 void AddModelOptions(CLI::App* app, CampaignArgs& a, const std::string& seed_doc) {
@@ -578,6 +618,19 @@ int main(int argc, char** argv) {
   falsify->add_option("--density-penalty", fa.search.options.density_penalty, "Metres of score per nat below it (default 0.5)")
       ->check(CLI::Range(0.0, 1e6));
 
+  std::string check_name, check_config, check_json;
+  CLI::App* check = app.add_subcommand("check-avoider", "Check an avoider against the avoider contract; exit 1 on any failure");
+  check->add_option("NAME", check_name, "Registered avoider (a plugin's: with --plugin LIB.so)")->required();
+  check->add_option("CONFIG", check_config, "Config whose /avoider/NAME section sets it up; default: its defaults")
+      ->check(CLI::ExistingFile);
+  check->add_option("--json", check_json, "Also write the verdicts here (JSON, written atomically)");
+
+  // Avoider plugins: loaded after parsing, before anything else runs.
+  std::vector<std::string> plugins;
+  for (CLI::App* sub : {replay, validate, defaults, campaign, sample, estimate, falsify, check}) {
+    sub->add_option("--plugin", plugins, "Load avoiders from this plugin (LIB.so; repeatable)")->take_all()->allow_extra_args(false);
+  }
+
   std::string gate_path, gate_avoider;
   double gate_max = 0.0, gate_confidence = 0.95;
   CLI::App* gate = app.add_subcommand("gate", "Exit 1 unless an avoider's collision rate is provably low enough");
@@ -608,6 +661,8 @@ int main(int argc, char** argv) {
   }
 
   try {
+    for (const std::string& p : plugins) saa::avoiders::LoadPlugin(p);
+    if (*check) return CheckAvoider(check_name, check_config, check_json);
     if (*replay) return Replay(config_path, overrides, trace_path, json_path);
     if (*validate) {
       // A campaign file has a "campaign" section; anything else is a scenario config.

@@ -9,5 +9,8 @@ add_library(saa_reports output_file.cc journal.cc report_reader.cc config_doc.cc
 add_dependencies(saa_reports saa_git_commit)
 add_library(saa::reports ALIAS saa_reports)
 target_link_libraries(saa_reports PUBLIC saa::engine saa::avoiders saa::sampler nlohmann_json::nlohmann_json
-  PRIVATE Boost::headers OpenMP::OpenMP_CXX saa_warnings)
+  PRIVATE Boost::headers OpenMP::OpenMP_CXX $<BUILD_INTERFACE:saa_warnings>)
+target_sources(saa_reports PUBLIC FILE_SET HEADERS BASE_DIRS ${PROJECT_SOURCE_DIR}
+  FILES campaign.h config_doc.h estimate.h falsify.h journal.h output_file.h replay.h report_reader.h statistics.h versions.h)
+set_target_properties(saa_reports PROPERTIES EXPORT_NAME reports)
 target_compile_definitions(saa_reports PRIVATE SAA_VERSION="${PROJECT_VERSION}")

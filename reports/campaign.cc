@@ -12,6 +12,7 @@
 #include <stdexcept>
 
 #include "avoiders/avoider.h"
+#include "avoiders/plugins.h"
 #include "engine/simulation.h"
 #include "reports/journal.h"
 #include "reports/output_file.h"
@@ -235,6 +236,17 @@ std::string CampaignHash(const sampler::CampaignConfig& c) {
   return buf;
 }
 
+json PluginsJson(const std::vector<std::string>& avoiders) {
+  json out = json::array();
+  for (const avoiders::PluginInfo& p : avoiders::LoadedPlugins()) {
+    const bool used = std::any_of(p.avoiders.begin(), p.avoiders.end(), [&](const std::string& a) {
+      return std::find(avoiders.begin(), avoiders.end(), a) != avoiders.end();
+    });
+    if (used) out.push_back({{"name", p.name}, {"path", p.path}, {"sha256", p.sha256}, {"avoiders", p.avoiders}});
+  }
+  return out;
+}
+
 json EncounterConfigJson(const sampler::CampaignConfig& c, const sampler::Encounter& e, std::uint64_t k,
                          const std::string& description, const std::string& avoider) {
   json j = {{"description", description}};
@@ -423,6 +435,7 @@ json CampaignReportJson(const sampler::CampaignConfig& c, const CampaignResult& 
       {"wall_time_s", r.wall_time_s},
       {"simulated_s", simulated},
       {"avoiders", avoiders},
+      {"plugins", PluginsJson(c.avoiders)},
       {"config", sampler::CampaignToJson(c)},
   };
 }

@@ -133,6 +133,10 @@ EncounterRecord RunEncounter(const engine::Config& encounter, std::uint64_t k, i
 /// FNV-1a of the resolved campaign config: identifies a campaign in journals and reports.
 std::string CampaignHash(const sampler::CampaignConfig& c);
 
+/// The plugins that provide any of `avoiders`, in load order, as reports and journals record
+/// them: [{"name", "path", "sha256", "avoiders"}]. Empty when every avoider is built in.
+nlohmann::ordered_json PluginsJson(const std::vector<std::string>& avoiders);
+
 /// A report number: null when not finite (JSON has no NaN or infinity).
 nlohmann::ordered_json NumberOrNull(double v);
 

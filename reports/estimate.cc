@@ -153,6 +153,7 @@ json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avo
           {"stages", stages},
           {"aggregate", aggregate},
           {"worst", worst},
+          {"plugins", PluginsJson({avoider})},
           {"model", {{"hash", CampaignHash(c)}, {"components", layout.components.size()}, {"config", sampler::CampaignToJson(c)}}}};
 }
 

@@ -122,6 +122,7 @@ json FalsifyReportJson(const sampler::CampaignConfig& c, const FalsifySearch& se
           {"simulated_s", r.simulated_s},
           {"curve", {{"every", r.result.curve_step}, {"best_objective", curve}}},
           {"worst", worst},
+          {"plugins", PluginsJson(search.avoiders)},
           {"model", {{"hash", CampaignHash(c)}, {"components", layout.components.size()}, {"config", sampler::CampaignToJson(c)}}}};
 }
 

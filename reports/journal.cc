@@ -46,7 +46,42 @@ std::string HeaderMismatch(const json& h, const sampler::CampaignConfig& c) {
     return "journal of another campaign: campaign_hash " + field("campaign_hash").dump() + ", this campaign's is " +
            mine["campaign_hash"].dump() + " (the config, seed, avoiders or distribution differ)";
   }
-  if (h != mine) return "its header has fields this saa does not write: " + h.dump();
+  // Plugins: the same code must fly the rest of the campaign. A plugin is known by its name and
+  // the SHA-256 of its file; the path may change (a moved file is the same plugin).
+  const json theirs_plugins = field("plugins").is_array() ? field("plugins") : json::array();
+  const json mine_plugins = mine.contains("plugins") ? mine.at("plugins") : json::array();
+  const auto text = [](const json& j, const char* key) -> std::string {
+    if (!j.is_object() || !j.contains(key)) return "?";
+    const json& v = j.at(key);
+    return v.is_string() ? v.get<std::string>() : "?";
+  };
+  auto describe = [&](const json& p) {
+    return "plugin \"" + text(p, "name") + "\" (sha256 " + text(p, "sha256") + ", " + text(p, "path") + ")";
+  };
+  for (const json& p : mine_plugins) {
+    const json* same = nullptr;
+    for (const json& q : theirs_plugins) {
+      if (text(q, "name") == text(p, "name")) same = &q;
+    }
+    if (!same) {
+      return "the journal was written without " + describe(p) + ": a campaign resumes only with the plugins it began with";
+    }
+    if (text(*same, "sha256") != text(p, "sha256") || !same->contains("avoiders") || same->at("avoiders") != p.at("avoiders")) {
+      return "the journal was written with " + describe(*same) + ", and this run loads " + describe(p) +
+             ": a changed plugin would mix two avoiders' results; start a new journal";
+    }
+  }
+  for (const json& q : theirs_plugins) {
+    const bool loaded = std::any_of(mine_plugins.begin(), mine_plugins.end(),
+                                    [&](const json& p) { return text(q, "name") == text(p, "name"); });
+    if (!loaded) return "the journal was written with " + describe(q) + ", which this run does not load (add --plugin)";
+  }
+  json h_rest = h, mine_rest = mine;
+  h_rest.erase("plugins");
+  mine_rest.erase("plugins");
+  if (h_rest != mine_rest || (h.contains("plugins") && !h.at("plugins").is_array())) {
+    return "its header has fields this saa does not write: " + h.dump();
+  }
   return "";
 }
 
@@ -104,12 +139,14 @@ class LineReader {
 }  // namespace
 
 std::string JournalHeader(const sampler::CampaignConfig& c) {
-  return nlohmann::ordered_json{{"journal", "saa.campaign"},
-                                {"version", kJournalVersion},
-                                {"campaign_hash", CampaignHash(c)},
-                                {"first", c.first},
-                                {"block_size", c.block_size}}
-      .dump();
+  nlohmann::ordered_json h{{"journal", "saa.campaign"},
+                           {"version", kJournalVersion},
+                           {"campaign_hash", CampaignHash(c)},
+                           {"first", c.first},
+                           {"block_size", c.block_size}};
+  // Only with plugins: the header of a campaign of built-in avoiders is what it always was.
+  if (nlohmann::ordered_json plugins = PluginsJson(c.avoiders); !plugins.empty()) h["plugins"] = std::move(plugins);
+  return h.dump();
 }
 
 namespace {

@@ -23,7 +23,7 @@ saa_test(engine_test
           engine/config_test.cc engine/json_input_test.cc engine/rng_test.cc engine/world_test.cc engine/evaluation_test.cc engine/lidar_test.cc engine/detection_test.cc engine/tracking_test.cc engine/trig_test.cc
   LIBS saa::engine)
 saa_test(engine_allocation_test SOURCES engine/allocation_free_test.cc testing/counting_new.cc LIBS saa::engine)
-saa_test(avoiders_test SOURCES avoiders/contract_test.cc avoiders/field_test.cc avoiders/guidance_test.cc
+saa_test(avoiders_test SOURCES avoiders/contract_test.cc avoiders/conformance_test.cc avoiders/registry_test.cc avoiders/field_test.cc avoiders/guidance_test.cc
   avoiders/mpc_test.cc avoiders/paper_flight_test.cc avoiders/scenarios_test.cc avoiders/velocity_limit_test.cc
   avoiders/vo_test.cc
   LIBS saa::avoiders)
@@ -60,7 +60,38 @@ endforeach()
 find_program(SAA_SYSTEM_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH REQUIRED)
 add_test(NAME docs.outputs_match_their_schemas
   COMMAND ${SAA_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/docs/validate_outputs.py $<TARGET_FILE:saa> ${PROJECT_SOURCE_DIR}
-          ${CMAKE_CURRENT_BINARY_DIR}/schema_outputs)
+          ${CMAKE_CURRENT_BINARY_DIR}/schema_outputs $<TARGET_FILE:brake_and_turn>)
 set_tests_properties(docs.outputs_match_their_schemas PROPERTIES LABELS docs)
 add_test(NAME docs.relative_links_resolve COMMAND ${SAA_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_links.py ${PROJECT_SOURCE_DIR})
 set_tests_properties(docs.relative_links_resolve PROPERTIES LABELS docs)
+
+# Avoider plugins, built as a user builds one (saa_add_avoider_plugin): the example of
+# examples/avoider_plugin, avoiders that each break one property of the contract, and
+# libraries the loader must refuse. The CLI tests load them into saa with --plugin.
+saa_test(cli_plugin_test SOURCES cli/plugin_test.cc LIBS nlohmann_json::nlohmann_json LABEL cli)
+target_compile_definitions(cli_plugin_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
+add_dependencies(cli_plugin_test saa)
+set(saa_example_plugin_dir ${PROJECT_SOURCE_DIR}/examples/avoider_plugin)
+function(saa_test_plugin name source)
+  saa_add_avoider_plugin(${name} ${source})
+  target_include_directories(${name} PRIVATE ${saa_example_plugin_dir})
+  target_compile_definitions(${name} PRIVATE ${ARGN})
+  target_link_libraries(${name} PRIVATE saa_warnings)
+  set_target_properties(${name} PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/plugins)
+  add_dependencies(cli_plugin_test ${name})
+endfunction()
+saa_test_plugin(brake_and_turn ${saa_example_plugin_dir}/plugin.cc)
+saa_test_plugin(broken_nan plugins/broken_avoiders.cc SAA_BROKEN_NAN SAA_BROKEN_NAME="broken_nan")
+saa_test_plugin(broken_throws plugins/broken_avoiders.cc SAA_BROKEN_THROWS SAA_BROKEN_NAME="broken_throws")
+saa_test_plugin(broken_reset plugins/broken_avoiders.cc SAA_BROKEN_RESET SAA_BROKEN_NAME="broken_reset")
+foreach(bad NO_ENTRY ABI VERSION CLASH DEFAULTS)
+  string(TOLOWER ${bad} lower)
+  saa_test_plugin(bad_${lower} plugins/bad_plugins.cc SAA_BAD_${bad})
+endforeach()
+target_compile_definitions(cli_plugin_test PRIVATE SAA_PLUGIN_DIR="${CMAKE_CURRENT_BINARY_DIR}/plugins")
+
+# The installed CMake package, used from outside the tree (label install; builds two small
+# projects, so it needs the whole build first).
+add_test(NAME install.package_builds_and_runs_the_example_plugin
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install/check_install.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(install.package_builds_and_runs_the_example_plugin PROPERTIES LABELS install TIMEOUT 600)

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "avoiders/avoider.h"
+#include "avoiders/conformance.h"
 #include "engine/simulation.h"
 
 namespace saa::avoiders {
@@ -22,24 +23,13 @@ Flown Fly(engine::Config c, const std::string& avoider) {
   return {sim.metrics().collision(), sim.metrics().min_rd_m, sim.metrics()};
 }
 
-// One object flying straight at the UAV, exactly and offset; ground-truth perception, evaluated
-// at the LIDAR's 40 Hz.
-engine::Config HeadOn(double offset_m) {
-  engine::Config c;
-  c.perception.mode = engine::PerceptionMode::kGroundTruth;
-  c.evaluation.rate_hz = 40.0;
-  c.scenario.duration_s = 25.0;
-  c.scenario.objects = {{{25.0, offset_m}, {-1.5, 0.0}, 0.5}};
-  return c;
-}
-
 class HeadOnResolved : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(HeadOnResolved, SingleHeadOnObjectIsMissed) {
   for (double offset : {0.0, 0.3, -1.0}) {
-    const Flown alone = Fly(HeadOn(offset), "none");
+    const Flown alone = Fly(HeadOnScenario(offset), "none");
     ASSERT_TRUE(alone.collided) << offset;  // the pilot alone would hit it
-    const Flown f = Fly(HeadOn(offset), GetParam());
+    const Flown f = Fly(HeadOnScenario(offset), GetParam());
     EXPECT_FALSE(f.collided) << GetParam() << " offset " << offset;
     EXPECT_GT(f.min_rd_m, 0.1) << GetParam() << " offset " << offset;
     EXPECT_EQ(f.metrics.divergence, engine::Divergence::kNone);
@@ -52,9 +42,7 @@ INSTANTIATE_TEST_SUITE_P(Avoiders, HeadOnResolved, ::testing::Values("guidance",
 class PaperScenarioResolved : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(PaperScenarioResolved, GroundTruthPerception) {
-  engine::Config c;  // the paper's Section VI scenario
-  c.perception.mode = engine::PerceptionMode::kGroundTruth;
-  c.evaluation.rate_hz = 40.0;
+  const engine::Config c = PaperScenario();  // ground truth, evaluated at 40 Hz
   ASSERT_TRUE(Fly(c, "none").collided);
   const Flown f = Fly(c, GetParam());
   EXPECT_FALSE(f.collided) << GetParam();

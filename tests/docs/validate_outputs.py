@@ -2,10 +2,11 @@
 """Validates saa's documents against docs/schemas/*.schema.json with Debian's python3-jsonschema
 (draft 2020-12), and checks that the schemas reject broken documents.
 
-Usage: validate_outputs.py SAA_BINARY SOURCE_DIR WORK_DIR
+Usage: validate_outputs.py SAA_BINARY SOURCE_DIR WORK_DIR PLUGIN
 Fresh outputs are written by the binary into WORK_DIR: a campaign report, its records and
 journal, a replay summary, `saa defaults` and a sampled encounter; every shipped config is
-checked too. Exit 0 when every check holds; each failure is printed.
+checked too, and a campaign and check-avoider verdicts with the avoider plugin PLUGIN (the
+example's brake_and_turn). Exit 0 when every check holds; each failure is printed.
 """
 import copy
 import glob
@@ -16,7 +17,7 @@ import sys
 
 import jsonschema
 
-saa, source, work = sys.argv[1:4]
+saa, source, work, plugin = sys.argv[1:5]
 os.makedirs(work, exist_ok=True)
 failures = []
 
@@ -52,8 +53,8 @@ def load_lines(path):
         return [json.loads(line) for line in f if line.strip()]
 
 
-config, report, record, replay, journal, estimate, falsify = (
-    schema(n) for n in ("config", "report", "record", "replay", "journal", "estimate", "falsify"))
+config, report, record, replay, journal, estimate, falsify, check_avoider = (
+    schema(n) for n in ("config", "report", "record", "replay", "journal", "estimate", "falsify", "check_avoider"))
 
 # Configs: the defaults, every shipped config, a sampled encounter.
 defaults = json.loads(run("defaults"))
@@ -68,19 +69,31 @@ rep, rec, jou, sim = (os.path.join(work, n) for n in ("report.json", "records.js
 for p in (jou,):
     if os.path.exists(p):
         os.remove(p)
-run("campaign", "--encounters", "6", "--avoiders", "none,guidance,vo", "--perception", "ground_truth",
-    "--out", rep, "--records", rec, "--journal", jou, "--threads", "2")
+run("campaign", "--encounters", "6", "--avoiders", "none,guidance,vo,brake_and_turn", "--perception", "ground_truth",
+    "--out", rep, "--records", rec, "--journal", jou, "--threads", "2", "--plugin", plugin)
+checks = {}
+for name, extra in (("guidance", []), ("brake_and_turn", ["--plugin", plugin])):
+    out = os.path.join(work, f"check_{name}.json")
+    run("check-avoider", name, "--json", out, *extra)
+    with open(out) as f:
+        checks[name] = json.load(f)
+    check(check_avoider, checks[name], f"check-avoider {name}")
 run("replay", os.path.join(source, "configs", "paper_two_objects.json"), "--avoider", "guidance", "--json", sim)
 with open(rep) as f:
     report_doc = json.load(f)
 check(report, report_doc, "campaign report")
-check(config, report_doc["config"], "campaign report: config")
+# Its config names a plugin avoider: the schema saa generates with the plugin loaded knows it.
+config_with_plugin = jsonschema.Draft202012Validator(json.loads(run("defaults", "--schema", "--plugin", plugin)))
+check(config_with_plugin, report_doc["config"], "campaign report: config")
+reject(config, report_doc["config"], "a config naming a plugin avoider, against the schema without the plugin")
 records = load_lines(rec)
-if len(records) != 18:
-    failures.append(f"records: {len(records)} lines, expected 18")
+if len(records) != 24:
+    failures.append(f"records: {len(records)} lines, expected 24")
 for i, r in enumerate(records):
     check(record, r, f"records line {i + 1}")
 lines = load_lines(jou)
+if [p["name"] for p in report_doc["plugins"]] != ["brake_and_turn"] or "plugins" not in lines[0]:
+    failures.append("the report and the journal header do not record the plugin")
 for i, line in enumerate(lines):
     check(journal, line, f"journal line {i + 1}")
     for r in line.get("records", []):
@@ -138,6 +151,9 @@ reject(record, broken(records[0], lambda d: d.update(outcome="crashed")), "recor
 reject(record, broken(records[0], lambda d: d.pop("min_rd_m")), "record without min_rd_m")
 reject(journal, broken(lines[0], lambda d: d.update(block_size=0)), "journal header with block_size 0")
 reject(journal, {"block": 1}, "journal block without records")
+reject(journal, broken(lines[0], lambda d: d["plugins"][0].update(sha256="abc")), "journal header with a short plugin hash")
+reject(report, broken(report_doc, lambda d: d["plugins"][0].pop("path")), "report whose plugin has no path")
+reject(check_avoider, broken(checks["guidance"], lambda d: d["properties"][0].update(property="speed")), "check of an unknown property")
 reject(replay, broken(replay_doc, lambda d: d["events"][0].update(type="explosion")), "replay with an unknown event type")
 reject(replay, broken(replay_doc, lambda d: d.update(perception="sonar")), "replay with an unknown perception")
 reject(estimate, broken(estimates["ce"], lambda d: d.update(method="is")), "estimate by an unknown method")
@@ -148,6 +164,6 @@ reject(falsify, broken(falsify_doc, lambda d: d["worst"][0].pop("config")), "fal
 
 for f in failures:
     print("FAIL:", f)
-checked = 6 + 4 + len(glob.glob(os.path.join(source, "configs", "*.json"))) + len(records) + len(lines)
-print(f"schemas: {checked} documents checked, 21 broken ones tried; {len(failures)} failure(s)")
+checked = 8 + 4 + len(glob.glob(os.path.join(source, "configs", "*.json"))) + len(records) + len(lines)
+print(f"schemas: {checked} documents checked, 25 broken ones tried; {len(failures)} failure(s)")
 sys.exit(1 if failures else 0)
