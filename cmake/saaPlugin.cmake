@@ -10,6 +10,11 @@ function(saa_add_avoider_plugin name)
   if(NOT ARGN)
     message(FATAL_ERROR "saa_add_avoider_plugin(${name}): no sources")
   endif()
+  if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    message(WARNING "saa_add_avoider_plugin(${name}): no CMAKE_BUILD_TYPE, so the plugin is built without optimisation "
+                    "and its avoider runs many times slower (its solve times in reports show it): configure with "
+                    "-DCMAKE_BUILD_TYPE=Release")
+  endif()
   add_library(${name} MODULE ${ARGN})
   target_link_libraries(${name} PRIVATE saa::plugin)
   set_target_properties(${name} PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON)

@@ -7,6 +7,12 @@
 cmake_minimum_required(VERSION 3.25)
 project(brake_and_turn_plugin LANGUAGES CXX)
 
+# Optimised unless asked otherwise: an avoider runs tens of thousands of times per campaign, and
+# Eigen without optimisation is some 30 times slower.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
 # saa's CMake package finds saa's own dependencies (Eigen, nlohmann-json, …) and defines
 # saa_add_avoider_plugin(), which builds a shared library against saa's headers (saa::plugin).
 find_package(saa 0.1 CONFIG REQUIRED)
