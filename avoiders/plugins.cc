@@ -54,7 +54,7 @@ std::string FileSha256(const std::string& path) {
   return hex;
 }
 
-const PluginInfo& LoadPlugin(const std::string& path) {
+PluginInfo LoadPlugin(const std::string& path) {
   namespace fs = std::filesystem;
   std::error_code ec;
   const fs::file_status st = fs::status(path, ec);

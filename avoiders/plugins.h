@@ -23,12 +23,13 @@ struct PluginInfo {
 /// clashes with a registered one; an avoider does not build from its defaults; or its
 /// registration function throws. Loading the same file twice is an error too. A loaded
 /// plugin stays loaded for the life of the process. Call before any work (not thread-safe).
-const PluginInfo& LoadPlugin(const std::string& path);
+PluginInfo LoadPlugin(const std::string& path);
 
 /// Every plugin loaded so far, in load order.
 const std::vector<PluginInfo>& LoadedPlugins();
 
-/// The plugin that registered avoider `name`, or nullptr for a built-in or in-process one.
+/// The plugin that registered avoider `name`, or nullptr for a built-in or in-process one
+/// (valid until the next LoadPlugin).
 const PluginInfo* PluginOfAvoider(const std::string& name);
 
 /// SHA-256 of a file's bytes in lowercase hex. Throws engine::InputError if it cannot be read.

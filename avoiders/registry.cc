@@ -74,6 +74,8 @@ ObjectReader SectionReader(const engine::Config& config, std::string_view name, 
   return ObjectReader(it != config.avoider.sections.end() ? *it : EmptySection(), file, "/avoider/" + std::string(name));
 }
 
+constexpr const char* kPluginHint = " (a plugin's avoiders need --plugin LIB.so)";
+
 bool WellFormedName(std::string_view name) {
   if (name.empty() || name.size() > 64 || name[0] < 'a' || name[0] > 'z') return false;
   return std::all_of(name.begin(), name.end(), [](char c) { return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_'; });
@@ -129,7 +131,7 @@ std::vector<std::string> AvoiderNames() {
 
 void ValidateAvoiderConfig(const engine::Config& config, const std::string& file) {
   if (!FindAvoider(config.avoider.name)) {
-    engine::config_internal::FailAt(file, "/avoider/name", config.avoider.name, "unknown avoider; valid: " + ValidNames());
+    engine::config_internal::FailAt(file, "/avoider/name", config.avoider.name, "unknown avoider; valid: " + ValidNames() + kPluginHint);
   }
   for (const auto& [key, value] : config.avoider.sections.items()) {
     if (!FindAvoider(key)) {
@@ -148,7 +150,7 @@ void ValidateAvoiderConfig(const engine::Config& config, const std::string& file
 std::unique_ptr<Avoider> MakeAvoider(std::string_view name, const engine::Config& config, const std::string& file) {
   const AvoiderRegistration* e = FindAvoider(name);
   if (!e) {
-    throw engine::ConfigError(file + ": /avoider/name = \"" + std::string(name) + "\": unknown avoider; valid: " + ValidNames());
+    throw engine::ConfigError(file + ": /avoider/name = \"" + std::string(name) + "\": unknown avoider; valid: " + ValidNames() + kPluginHint);
   }
   return e->parse(SectionReader(config, name, file)).make();
 }

@@ -220,7 +220,8 @@ saa::sampler::CampaignConfig LoadCampaign(const CampaignArgs& a) {
     if (std::find(known.begin(), known.end(), name) == known.end()) {
       std::string valid;
       for (const std::string& k : known) valid += (valid.empty() ? "" : ", ") + k;
-      throw saa::engine::ConfigError(source + ": /campaign/avoiders: \"" + name + "\" is not an avoider; valid: " + valid);
+      throw saa::engine::ConfigError(source + ": /campaign/avoiders: \"" + name + "\" is not an avoider; valid: " + valid +
+                                     " (a plugin's avoiders need --plugin LIB.so)");
     }
     saa::engine::Config probe = c.base;
     probe.avoider.name = name;
@@ -480,6 +481,9 @@ int CheckAvoider(const std::string& name, const std::string& config_path, const 
     throw saa::engine::ConfigError("check-avoider " + name + ": unknown avoider; registered: " + valid +
                                    " (load a plugin's with --plugin LIB.so)");
   }
+  saa::engine::Config named = config;  // its section checked before any work, errors naming the file
+  named.avoider.name = name;
+  saa::avoiders::ValidateAvoiderConfig(named, config_path.empty() ? "built-in default" : config_path);
   std::unique_ptr<saa::reports::OutputFile> json_file;
   if (!json_path.empty()) json_file = std::make_unique<saa::reports::OutputFile>(json_path);  // before any work
   const saa::avoiders::PluginInfo* plugin = saa::avoiders::PluginOfAvoider(name);

@@ -77,6 +77,24 @@ TEST(SaaPlugin, EachBrokenAvoiderFailsExactlyThePropertyItBreaks) {
   }
 }
 
+TEST(SaaPlugin, CheckAvoiderChecksTheAvoiderAsConfigured) {
+  const std::string p = " --plugin " + Plugin("brake_and_turn");
+  // Crawling at 2 % of r_max, it keeps the contract but no longer gets out of the way.
+  const std::string crawl = saa::testing::WriteTemp("check_crawl.json", R"({"avoider": {"brake_and_turn": {"speed_ratio": 0.02}}})");
+  const auto r = Saa("check-avoider brake_and_turn " + crawl + p);
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  const auto v = Verdicts(r.output);
+  for (const std::string& property : kProperties) {
+    EXPECT_EQ(v.at(property), property == "head_on" || property == "paper_scenario" ? "FAIL" : "PASS") << property;
+  }
+  // A bad section is bad input, named by file and pointer, before any check.
+  const std::string bad = saa::testing::WriteTemp("check_bad.json", R"({"avoider": {"brake_and_turn": {"speed_ratio": 2}}})");
+  const auto b = Saa("check-avoider brake_and_turn " + bad + p);
+  EXPECT_EQ(b.exit_code, 2) << b.output;
+  EXPECT_NE(b.output.find(bad + ": /avoider/brake_and_turn/speed_ratio = 2: must be in (0, 1]"), std::string::npos) << b.output;
+  EXPECT_EQ(b.output.find("PASS"), std::string::npos) << b.output;
+}
+
 TEST(SaaPlugin, BuiltInAvoidersAreCheckedToo) {
   const auto guidance = Saa("check-avoider guidance");
   EXPECT_EQ(guidance.exit_code, 0) << guidance.output;
