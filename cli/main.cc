@@ -270,6 +270,10 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
                 return n;
               }().c_str() : a.avoiders.c_str(),
               std::string(saa::engine::ToString(c.base.perception.mode)).c_str(), options.threads));
+  for (const auto& p : saa::reports::PluginsJson(c.avoiders)) {
+    Out(Format("plugin: %s from %s, sha256 %s\n", p["name"].get<std::string>().c_str(), p["path"].get<std::string>().c_str(),
+               p["sha256"].get<std::string>().c_str()));
+  }
   InstallHandlers(OnStopSignal);
   const saa::reports::CampaignResult r = saa::reports::RunCampaign(c, options);
   Out(saa::reports::CampaignSummaryTable(c, r));

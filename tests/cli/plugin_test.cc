@@ -189,6 +189,10 @@ TEST(SaaPlugin, ACampaignFliesAPluginPairedWithTheBuiltInsOnAnyNumberOfThreads) 
   const auto two = Saa(args + " --threads 2 --out " + dir + "/r2.json --records " + dir + "/rec2.jsonl");
   ASSERT_EQ(one.exit_code, 0) << one.output;
   ASSERT_EQ(two.exit_code, 0) << two.output;
+  EXPECT_NE(one.output.find("plugin: brake_and_turn from " + std::filesystem::canonical(Plugin("brake_and_turn")).string() +
+                            ", sha256 "),
+            std::string::npos)
+      << one.output;
   const json r1 = json::parse(Slurp(dir + "/r1.json")), r2 = json::parse(Slurp(dir + "/r2.json"));
   EXPECT_EQ(saa::testing::Comparable(r1), saa::testing::Comparable(r2));
   // Record for record, apart from the solve times (wall-clock measurements).
