@@ -63,7 +63,7 @@ TEST(SaaPlugin, EachBrokenAvoiderFailsExactlyThePropertyItBreaks) {
   for (const auto& [name, property] : broken) {
     SCOPED_TRACE(name);
     const std::string out = ::testing::TempDir() + "/" + name + "_check.json";
-    const auto r = Saa("check-avoider " + name + " --plugin " + Plugin(name) + " --json " + out);
+    const auto r = Saa("check-avoider " + name + " --plugin " + Plugin("broken") + " --json " + out);
     EXPECT_EQ(r.exit_code, 1) << r.output;
     const auto v = Verdicts(r.output);
     ASSERT_EQ(v.size(), kProperties.size()) << r.output;
@@ -73,7 +73,8 @@ TEST(SaaPlugin, EachBrokenAvoiderFailsExactlyThePropertyItBreaks) {
     EXPECT_EQ(j["schema"], "saa.check_avoider");
     EXPECT_FALSE(j["passed"].get<bool>());
     for (const json& p : j["properties"]) EXPECT_EQ(p["pass"].get<bool>(), p["property"] != property) << p.dump();
-    EXPECT_EQ(j["plugins"][0]["name"], name);
+    EXPECT_EQ(j["plugins"][0]["name"], "broken");
+    EXPECT_EQ(j["plugins"][0]["avoiders"], json::array({"broken_nan", "broken_throws", "broken_reset"}));
   }
 }
 

@@ -1,8 +1,5 @@
-// Shared libraries that `saa --plugin` must refuse, each for one reason (chosen at compile
-// time), for the tests of the loader:
-//   SAA_BAD_NO_ENTRY   exports no entry point
-//   SAA_BAD_ABI        a descriptor of an unknown ABI version
-//   SAA_BAD_VERSION    built against another saa version
+// Shared libraries that `saa --plugin` must refuse once it has read their descriptor, for the
+// tests of the loader (chosen at compile time):
 //   SAA_BAD_CLASH      registers an avoider named like a built-in one (guidance)
 //   SAA_BAD_DEFAULTS   an avoider whose factory throws on its defaults
 
@@ -15,7 +12,7 @@
 
 namespace {
 
-[[maybe_unused]] void Register(saa::avoiders::Registrar& registrar) {
+void Register(saa::avoiders::Registrar& registrar) {
 #if defined(SAA_BAD_CLASH)
   const char* name = "guidance";
 #else
@@ -33,16 +30,4 @@ namespace {
 
 }  // namespace
 
-#if defined(SAA_BAD_ABI)
-extern "C" __attribute__((visibility("default"))) const SaaPluginDescriptor* saa_avoider_plugin() {
-  static const SaaPluginDescriptor d{SAA_PLUGIN_ABI_VERSION + 98, SAA_VERSION_STRING, "bad_abi", &Register};
-  return &d;
-}
-#elif defined(SAA_BAD_VERSION)
-extern "C" __attribute__((visibility("default"))) const SaaPluginDescriptor* saa_avoider_plugin() {
-  static const SaaPluginDescriptor d{SAA_PLUGIN_ABI_VERSION, "0.0.1", "bad_version", &Register};
-  return &d;
-}
-#elif !defined(SAA_BAD_NO_ENTRY)
 SAA_AVOIDER_PLUGIN("bad_plugin", Register)
-#endif
