@@ -69,6 +69,9 @@ const nlohmann::json& EmptySection() {
   return kEmpty;
 }
 
+// An avoider's section as absent from the config: every key at its default.
+ObjectReader DefaultsReader(const std::string& name) { return ObjectReader(EmptySection(), "defaults", "/avoider/" + name); }
+
 ObjectReader SectionReader(const engine::Config& config, std::string_view name, const std::string& file) {
   const auto it = config.avoider.sections.find(std::string(name));
   return ObjectReader(it != config.avoider.sections.end() ? *it : EmptySection(), file, "/avoider/" + std::string(name));
@@ -95,7 +98,7 @@ void CheckAvoiderRegistration(const AvoiderRegistration& r) {
   }
   if (!r.parse) throw engine::InputError(who + ": registered without a settings reader");
   try {
-    const AvoiderRegistration::Parsed defaults = r.parse(ObjectReader(EmptySection(), "defaults", "/avoider/" + r.name));
+    const AvoiderRegistration::Parsed defaults = r.parse(DefaultsReader(r.name));
     if (!defaults.settings.is_object()) throw std::runtime_error("its settings are not a JSON object");
     const nlohmann::json settings = defaults.settings;
     const AvoiderRegistration::Parsed again = r.parse(ObjectReader(settings, "its defaults", "/avoider/" + r.name));
@@ -160,7 +163,7 @@ void DocumentAvoiders() {
   ObjectReader avoider(EmptySection(), "defaults", "/avoider");
   for (const AvoiderRegistration& e : Registry()) {
     avoider.Document(e.name, "object", nlohmann::json(nlohmann::json::value_t::discarded), e.summary);
-    e.parse(ObjectReader(EmptySection(), "defaults", "/avoider/" + e.name));
+    e.parse(DefaultsReader(e.name));
   }
 }
 
@@ -174,7 +177,7 @@ std::string SolverVersions() {
 nlohmann::ordered_json AvoiderDefaults() {
   nlohmann::ordered_json out = nlohmann::ordered_json::object();
   for (const AvoiderRegistration& e : Registry()) {
-    nlohmann::ordered_json s = e.parse(ObjectReader(EmptySection(), "defaults", "/avoider/" + e.name)).settings;
+    nlohmann::ordered_json s = e.parse(DefaultsReader(e.name)).settings;
     if (!s.empty()) out[e.name] = std::move(s);
   }
   return out;
