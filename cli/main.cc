@@ -29,6 +29,7 @@
 #include "reports/estimate.h"
 #include "reports/falsify.h"
 #include "reports/journal.h"
+#include "reports/merge.h"
 #include "reports/output_file.h"
 #include "reports/replay.h"
 #include "reports/report_reader.h"
@@ -183,7 +184,7 @@ int Replay(const std::string& config_path, const Overrides& overrides, const std
 }
 
 struct CampaignArgs {
-  std::string config, out = "saa_report.json", records, journal, avoiders, perception;
+  std::string config, out = "saa_report.json", records, journal, avoiders, perception, shard;
   std::uint64_t encounters = 0, first = 0, seed = 0, stop_after = 0;
   bool has_first = false, has_seed = false, resume = false;
   int threads = 0;
@@ -240,6 +241,7 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
   options.resume = a.resume;
   options.records = a.records;
   options.stop_after = a.stop_after;
+  if (!a.shard.empty()) options.shard = saa::reports::ParseShard(a.shard);
   options.cancel = &g_stop;
   options.warn = [](const std::string& w) { std::fprintf(stderr, "saa: warning: %s\n", w.c_str()); };
   const bool tty = ::isatty(STDERR_FILENO) != 0;
@@ -270,6 +272,13 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
                 return n;
               }().c_str() : a.avoiders.c_str(),
               std::string(saa::engine::ToString(c.base.perception.mode)).c_str(), options.threads));
+  if (!options.shard.whole()) {
+    const auto size = static_cast<std::uint64_t>(c.block_size);
+    const std::vector<std::uint64_t> blocks = saa::reports::ShardBlocks(options.shard, (c.encounters + size - 1) / size);
+    Out(Format("shard %s: %zu of %llu blocks of %d encounters; merge the parts with saa merge\n",
+               saa::reports::ShardName(options.shard).c_str(), blocks.size(),
+               static_cast<unsigned long long>((c.encounters + size - 1) / size), c.block_size));
+  }
   for (const auto& p : saa::reports::PluginsJson(c.avoiders)) {
     Out(Format("plugin: %s from %s, sha256 %s\n", p["name"].get<std::string>().c_str(), p["path"].get<std::string>().c_str(),
                p["sha256"].get<std::string>().c_str()));
@@ -278,20 +287,30 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
   const saa::reports::CampaignResult r = saa::reports::RunCampaign(c, options);
   Out(saa::reports::CampaignSummaryTable(c, r));
   double simulated = 0.0;
-  for (const auto& agg : r.avoiders) simulated += agg.simulated_s;
+  for (const auto& agg : r.avoiders) simulated += agg.simulated_s.Value();
   Out(Format("%llu encounters (%llu from the journal) in %.2f s wall: %.1f encounter-runs/s, %.0fx real time\n",
              static_cast<unsigned long long>(r.encounters_done), static_cast<unsigned long long>(r.resumed_encounters),
              r.wall_time_s, static_cast<double>((r.encounters_done - r.resumed_encounters) * c.avoiders.size()) / r.wall_time_s,
              simulated / r.wall_time_s));
   report.Write(saa::reports::CampaignReportJson(c, r).dump(2) + "\n");
   report.Commit();
-  const bool partial = r.encounters_done < c.encounters;
+  const saa::reports::Ranges all{{c.first, c.first + c.encounters}};
+  const bool shard_done = !options.shard.whole() && r.encounters_done == [&] {
+    std::uint64_t n = 0;
+    const auto size = static_cast<std::uint64_t>(c.block_size);
+    for (std::uint64_t b : saa::reports::ShardBlocks(options.shard, (c.encounters + size - 1) / size))
+      n += std::min(size, c.encounters - b * size);
+    return n;
+  }();
+  const bool partial = r.encounters_done < c.encounters && !shard_done;
   Out(Format("report: %s%s\n", a.out.c_str(),
-             partial ? Format(" (partial: encounters [%llu, %llu) of [%llu, %llu))", static_cast<unsigned long long>(c.first),
-                              static_cast<unsigned long long>(c.first + r.encounters_done),
-                              static_cast<unsigned long long>(c.first), static_cast<unsigned long long>(c.first + c.encounters))
-                           .c_str()
-                     : ""));
+             shard_done ? Format(" (shard %s: encounters %s)", saa::reports::ShardName(options.shard).c_str(),
+                                 saa::reports::DescribeRanges(r.covered, 4).c_str())
+                              .c_str()
+             : partial ? Format(" (partial: encounters %s of [%llu, %llu))", saa::reports::DescribeRanges(r.covered, 4).c_str(),
+                                static_cast<unsigned long long>(c.first), static_cast<unsigned long long>(c.first + c.encounters))
+                             .c_str()
+                       : ""));
   if (!a.records.empty()) Out(Format("records: %s\n", a.records.c_str()));
   if (partial) {
     if (a.journal.empty()) {
@@ -308,6 +327,30 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
     std::fprintf(stderr, "saa: interrupted by %s\n", g_signal == SIGTERM ? "SIGTERM" : "SIGINT");
     return 128 + static_cast<int>(g_signal);
   }
+  return 0;
+}
+
+int Merge(const std::vector<std::string>& parts, const std::string& out, bool allow_partial) {
+  std::vector<std::pair<std::string, std::string>> files{{"--out", out}};
+  for (const std::string& p : parts) files.emplace_back("PART", p);
+  CheckDistinctOutputs(files);  // a part named twice, or the report over a part, is refused
+  saa::reports::OutputFile report(out);  // before any work: an unwritable report fails now
+  const saa::reports::MergeResult m = saa::reports::MergeReports(parts, allow_partial);
+  const std::uint64_t requested = m.report["encounters_requested"].get<std::uint64_t>();
+  const std::uint64_t first = m.report["first_encounter"].get<std::uint64_t>();
+  Out(Format("merge: %zu part(s) of campaign %s (seed %llu): encounters %s of [%llu, %llu)\n", parts.size(),
+             m.report["campaign_hash"].get<std::string>().c_str(), static_cast<unsigned long long>(m.report["seed"].get<std::uint64_t>()),
+             saa::reports::DescribeRanges(m.covered, 4).c_str(), static_cast<unsigned long long>(first),
+             static_cast<unsigned long long>(first + requested)));
+  Out(saa::reports::CampaignSummaryTable(m.report));
+  report.Write(m.report.dump(2) + "\n");
+  report.Commit();
+  Out(Format("report: %s%s\n", out.c_str(),
+             m.missing.empty() ? ""
+                               : Format(" (incomplete: %llu encounters missing: %s)",
+                                        static_cast<unsigned long long>(saa::reports::RangesCount(m.missing)),
+                                        saa::reports::DescribeRanges(m.missing, 4).c_str())
+                                     .c_str()));
   return 0;
 }
 
@@ -580,6 +623,17 @@ int main(int argc, char** argv) {
   campaign->add_option("--journal", ca.journal, "Append finished blocks here, for --resume");
   campaign->add_flag("--resume", ca.resume, "Continue the campaign in --journal")->needs("--journal");
   campaign->add_option("--stop-after", ca.stop_after, "Run at most this many new encounters now (resume later)");
+  campaign->add_option("--shard", ca.shard,
+                       "Run only part I of N (I/N, from 0; :interleaved blocks, the default, or :contiguous) and write a "
+                       "partial report for saa merge");
+
+  std::vector<std::string> merge_parts;
+  std::string merge_out = "saa_report.json";
+  bool merge_partial = false;
+  CLI::App* merge = app.add_subcommand("merge", "Combine the reports of disjoint parts of one campaign into its report");
+  merge->add_option("PART", merge_parts, "Reports of shards or encounter ranges of one campaign")->required()->check(CLI::ExistingFile);
+  merge->add_option("--out", merge_out, "Merged report (JSON, written atomically)");
+  merge->add_flag("--allow-partial", merge_partial, "Merge even when encounters are missing; the report is marked incomplete");
 
   std::string sample_path;
   std::uint64_t sample_k = 0;
@@ -693,6 +747,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (*campaign) return Campaign(ca, args);
+    if (*merge) return Merge(merge_parts, merge_out, merge_partial);
     if (*sample) {
       CampaignArgs sa;
       sa.config = sample_path;

@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "reports/statistics.h"
 #include "sampler/sampler.h"
 
 namespace saa::reports {
@@ -61,47 +62,109 @@ struct Histogram {
   /// weighted distribution, normalised by `normaliser` (default: the total mass).
   double Quantile(double q, double normaliser = 0.0) const;
   nlohmann::ordered_json ToJson() const;
+  /// Adds another histogram's counts (and masses); throws std::invalid_argument unless it has
+  /// the same bins.
+  void Merge(const Histogram& other);
+  /// From ToJson()'s object, which must have `like`'s bins; throws std::runtime_error naming
+  /// what is wrong.
+  static Histogram FromJson(const nlohmann::json& j, const Histogram& like);
 };
 
 /// Everything aggregated for one avoider over the encounters run. Every statistic takes a
 /// weight per run (1 in a campaign; p/q in an importance-sampling stage): counts stay counts,
-/// and the weighted sums beside them give the rates, means and percentiles under p.
+/// and the weighted sums beside them give the rates, means and percentiles under p. Every part
+/// merges exactly (integer counts, exact sums, maxima, sorted lists), so aggregates of disjoint
+/// encounter sets merge into the aggregate of their union, whatever the order.
 struct AvoiderAggregate {
   std::string name;
   std::uint64_t runs = 0, collisions = 0, diverged = 0, errors = 0;
   std::uint64_t induced = 0, resolved = 0;  ///< vs `none` on the same encounter (if none flew)
-  double min_rd_sum_m = 0.0;
+  ExactSum min_rd_sum_m;
   Histogram min_rd_m{-5.0, 0.05, 1000};            // −5 … 45 m in 5 cm bins
   std::uint64_t avoid_runs = 0;                   // runs that entered AVOID
-  double overshoot_sum_mps = 0.0, overshoot_max_mps = -std::numeric_limits<double>::infinity();
+  ExactSum overshoot_sum_mps;
+  double overshoot_max_mps = -std::numeric_limits<double>::infinity();
   Histogram overshoot_mps{-1.5, 0.01, 700};       // −1.5 … 5.5 m/s in 1 cm/s bins
-  double time_in_avoid_sum_s = 0.0;
+  ExactSum time_in_avoid_sum_s;
   std::uint64_t interventions_sum = 0;
   Histogram solve_time_us{-2.0, 0.02, 400, true};  // 0.01 µs … 1e6 µs, 50 bins a decade (by run mean)
   double solve_time_max_us = 0.0;
   std::uint64_t solver_failures = 0, solver_stopped = 0;
   std::map<std::string, std::uint64_t> solver_statuses;  ///< summed over runs: merges exactly
   std::vector<std::uint64_t> collided_encounters;  ///< sparse: which encounters collided (for pairing)
-  double simulated_s = 0.0;
+  ExactSum simulated_s;
   // Weighted sums (equal to the counts and sums above when every weight is 1).
   bool weighted = false;
-  double weight_sum = 0.0, collision_weight = 0.0, min_rd_weighted_sum_m = 0.0, avoid_weight = 0.0,
-         overshoot_weighted_sum_mps = 0.0;
+  ExactSum weight_sum, collision_weight, min_rd_weighted_sum_m, avoid_weight, overshoot_weighted_sum_mps;
 
   void Add(const EncounterRecord& r, double r_max_mps, double weight = 1.0);
+  /// Adds the aggregate of a disjoint set of encounters of the same campaign.
+  void Merge(const AvoiderAggregate& other);
 };
 
 /// One avoider's entry of a report. Weighted aggregates carry, beside the counts, "weighted":
-/// the rates, means and percentiles under p, each run counting weight / runs.
+/// the rates, means and percentiles under p, each run counting weight / runs. "sums" and the
+/// histograms carry what a merge needs to rebuild the aggregate exactly.
 nlohmann::ordered_json AvoiderAggregateJson(const AvoiderAggregate& a);
+/// The aggregate behind an unweighted report entry (AvoiderAggregateJson's output); throws
+/// std::runtime_error "POINTER: reason" for an entry that does not carry it.
+AvoiderAggregate AvoiderAggregateFromJson(const nlohmann::json& entry, const std::string& name);
+
+/// Encounter ranges [lo, hi), sorted and coalesced.
+using Ranges = std::vector<std::pair<std::uint64_t, std::uint64_t>>;
+void AddRange(Ranges& ranges, std::uint64_t lo, std::uint64_t hi);
+std::uint64_t RangesCount(const Ranges& ranges);
+
+/// Which blocks of a campaign one process runs: shard `index` of `count`, either every
+/// count-th block from `index` (interleaved: shards of equal cost) or one contiguous run of
+/// blocks. {0, 1} is the whole campaign.
+struct Shard {
+  std::uint64_t index = 0, count = 1;
+  bool contiguous = false;
+  bool whole() const { return count == 1; }
+  bool operator==(const Shard&) const = default;
+};
+inline constexpr std::uint64_t kMaxShards = 1'000'000;
+/// The blocks of a campaign of n_blocks blocks that shard s runs, in increasing order.
+std::vector<std::uint64_t> ShardBlocks(const Shard& s, std::uint64_t n_blocks);
+/// "I/N" with an optional ":contiguous" or ":interleaved"; throws engine::ConfigError.
+Shard ParseShard(const std::string& text);
+std::string ShardName(const Shard& s);
 
 struct CampaignResult {
   std::vector<AvoiderAggregate> avoiders;
-  std::uint64_t encounters_done = 0;
+  std::uint64_t encounters_done = 0;  ///< encounters reduced: RangesCount(covered)
+  Ranges covered;                     ///< which encounters the result holds
+  Shard shard;                        ///< the part of the campaign this run was asked for
   double wall_time_s = 0.0;
   int threads = 1;
   std::uint64_t resumed_encounters = 0;  ///< taken from the journal
   bool interrupted = false;              ///< stopped early by RunOptions::cancel
+};
+
+/// Flies one block of a campaign here, OpenMP threads over its (encounter, avoider) runs: the
+/// unit every executor hands out. Its records are in encounter-major, avoider-minor order. When
+/// `cancel` becomes true the block is abandoned and false is returned.
+bool FlyBlock(const sampler::CampaignConfig& c, std::uint64_t block, int threads, const std::atomic<bool>* cancel,
+              std::vector<EncounterRecord>& records);
+
+/// Where the blocks a campaign has still to fly are flown: in this process by default, or
+/// spread over a cluster (cluster/mpi.h). The runner still reduces every block in block order,
+/// so the report does not depend on who flew what.
+class BlockExecutor {
+ public:
+  virtual ~BlockExecutor() = default;
+  /// Called once, before any Next, with the blocks to fly in the order they will be asked for,
+  /// and a sink that journals a finished block (thread-safe; call it as soon as a block is done,
+  /// in any order: the journal does not care about order, and a kill then loses only what is
+  /// in flight).
+  virtual void Start(const std::vector<std::uint64_t>& blocks,
+                     std::function<void(std::uint64_t, const std::vector<EncounterRecord>&)> journal) = 0;
+  /// The records of `block`, the next in Start's order, waiting for it if need be; false when
+  /// the campaign was cancelled first.
+  virtual bool Next(std::uint64_t block, std::vector<EncounterRecord>& records) = 0;
+  /// How this executor describes itself in messages ("2 MPI ranks").
+  virtual std::string Describe() const = 0;
 };
 
 struct RunOptions {
@@ -110,6 +173,7 @@ struct RunOptions {
   bool resume = false;
   std::string records;   ///< write every EncounterRecord as JSON lines (atomically, at the end)
   std::uint64_t stop_after = 0;  ///< run at most this many encounters now (0: all); resume later
+  Shard shard;                   ///< run only this shard's blocks
   /// Called after each block from the calling thread: encounters done, total.
   std::function<void(std::uint64_t, std::uint64_t)> progress;
   /// Called from the calling thread with what the journal's reader found worth telling.
@@ -118,6 +182,8 @@ struct RunOptions {
   /// in flight is dropped, and RunCampaign returns what is done: the encounters covered are
   /// [first, first + encounters_done), every finished block is in the journal.
   const std::atomic<bool>* cancel = nullptr;
+  /// When set, flies the blocks (e.g. over MPI ranks) instead of this process's threads.
+  BlockExecutor* executor = nullptr;
 };
 
 /// Flies every avoider through encounters [first, first + encounters). Blocks of block_size run
@@ -147,10 +213,16 @@ nlohmann::ordered_json EncounterConfigJson(const sampler::CampaignConfig& c, con
                                            const std::string& description, const std::string& avoider = {});
 
 /// The report document ("schema": "saa.report", "version": 1). "complete" is false for a
-/// partial run; "encounters_covered" [lo, hi) says which encounters it holds.
+/// partial run or a shard; "covered_ranges" lists the encounter ranges it holds (and
+/// "encounters_covered" is the one range [lo, hi), or null when there are several).
 nlohmann::ordered_json CampaignReportJson(const sampler::CampaignConfig& c, const CampaignResult& r);
+
+/// The report's "avoiders" object: each aggregate's entry, with the comparison against `none`
+/// (risk ratio, induced and resolved collisions, McNemar) when none flew.
+nlohmann::ordered_json AvoidersReportJson(const std::vector<AvoiderAggregate>& aggregates);
 
 /// One row per avoider for a person.
 std::string CampaignSummaryTable(const sampler::CampaignConfig& c, const CampaignResult& r);
+std::string CampaignSummaryTable(const nlohmann::ordered_json& report);
 
 }  // namespace saa::reports

@@ -65,3 +65,64 @@ RiskRatio RiskRatioKatz(std::uint64_t k1, std::uint64_t n1, std::uint64_t k0, st
 }
 
 }  // namespace saa::reports
+
+namespace saa::reports {
+
+// Shewchuk's grow-expansion with zero elimination (as in CPython's math.fsum): after each Add,
+// the partials are non-overlapping, ordered by magnitude, and sum exactly to every x added.
+void ExactSum::Add(double x) {
+  std::size_t kept = 0;
+  for (std::size_t j = 0; j < partials_.size(); ++j) {
+    double y = partials_[j];
+    if (std::fabs(x) < std::fabs(y)) std::swap(x, y);
+    const double hi = x + y;
+    const double lo = y - (hi - x);
+    if (lo != 0.0) partials_[kept++] = lo;
+    x = hi;
+  }
+  partials_.resize(kept);
+  if (x != 0.0 || partials_.empty()) partials_.push_back(x);
+}
+
+void ExactSum::Add(const ExactSum& other) {
+  for (double p : other.partials_) Add(p);
+}
+
+double ExactSum::Value() const {
+  std::size_t n = partials_.size();
+  if (n == 0) return 0.0;
+  double hi = partials_[--n], lo = 0.0;
+  while (n > 0) {
+    const double x = hi, y = partials_[--n];
+    hi = x + y;
+    lo = y - (hi - x);
+    if (lo != 0.0) break;
+  }
+  // Round half to even across the partials below: when the remainder is exactly half an ulp
+  // and the next partial has its sign, the correctly rounded sum is the other neighbour.
+  if (n > 0 && ((lo < 0.0 && partials_[n - 1] < 0.0) || (lo > 0.0 && partials_[n - 1] > 0.0))) {
+    const double y = lo * 2.0, x = hi + y;
+    if (y == x - hi) hi = x;
+  }
+  return hi;
+}
+
+std::vector<double> ExactSum::Canonical() const {
+  std::vector<double> terms;
+  ExactSum rest = *this;
+  for (;;) {
+    const double v = rest.Value();
+    if (v == 0.0) break;
+    terms.push_back(v);
+    rest.Add(-v);  // exact: the remainder of the sum after its rounded value
+  }
+  return terms;
+}
+
+ExactSum ExactSum::FromTerms(const std::vector<double>& terms) {
+  ExactSum s;
+  for (double t : terms) s.Add(t);
+  return s;
+}
+
+}  // namespace saa::reports

@@ -34,3 +34,29 @@ struct RiskRatio {
 RiskRatio RiskRatioKatz(std::uint64_t k1, std::uint64_t n1, std::uint64_t k0, std::uint64_t n0, double confidence = 0.95);
 
 }  // namespace saa::reports
+
+#include <vector>
+
+namespace saa::reports {
+
+/// The exact sum of finite doubles, kept as a Shewchuk expansion (non-overlapping partials,
+/// as Python's math.fsum keeps them). Its Value() is the sum correctly rounded, so it does not
+/// depend on the order of the additions: reports of any encounter ranges merge into exactly
+/// the report of one run over their union. Canonical() is the same exact value written as a
+/// unique list (each term the rounded remainder of the ones before), for reports to carry.
+class ExactSum {
+ public:
+  ExactSum() = default;
+  void Add(double x);
+  void Add(const ExactSum& other);
+  double Value() const;
+  std::vector<double> Canonical() const;
+  /// From a Canonical() list (or any list of finite doubles: their exact sum).
+  static ExactSum FromTerms(const std::vector<double>& terms);
+  bool operator==(const ExactSum& o) const { return Canonical() == o.Canonical(); }
+
+ private:
+  std::vector<double> partials_;  // increasing magnitude, non-overlapping
+};
+
+}  // namespace saa::reports

@@ -86,6 +86,16 @@ check(report, report_doc, "campaign report")
 config_with_plugin = jsonschema.Draft202012Validator(json.loads(run("defaults", "--schema", "--plugin", plugin)))
 check(config_with_plugin, report_doc["config"], "campaign report: config")
 reject(config, report_doc["config"], "a config naming a plugin avoider, against the schema without the plugin")
+# A shard's partial report, and the two shards merged.
+shards = [os.path.join(work, f"shard{i}.json") for i in range(2)]
+for i, path in enumerate(shards):
+    run("campaign", "--encounters", "6", "--avoiders", "none,guidance", "--perception", "ground_truth", "--shard", f"{i}/2",
+        "--out", path)
+merged = os.path.join(work, "merged.json")
+run("merge", *shards, "--out", merged)
+for name, path in (("shard 0/2", shards[0]), ("merged shards", merged)):
+    with open(path) as f:
+        check(report, json.load(f), f"{name} report")
 records = load_lines(rec)
 if len(records) != 24:
     failures.append(f"records: {len(records)} lines, expected 24")
@@ -147,6 +157,8 @@ reject(config, {"campaign": {"distribution": {"moving_objects": [1]}}}, "campaig
 reject(report, broken(report_doc, lambda d: d.pop("campaign_hash")), "report without its hash")
 reject(report, broken(report_doc, lambda d: d["avoiders"]["none"].update(collisions=-1)), "report with negative collisions")
 reject(report, broken(report_doc, lambda d: d.update(schema="saa.replay")), "report claiming another schema")
+reject(report, broken(report_doc, lambda d: d["avoiders"]["none"]["sums"].update(min_rd_m=1.0)), "report whose exact sum is no list")
+reject(report, broken(report_doc, lambda d: d.update(shard={"index": 0, "count": 2})), "report with a shard lacking its layout")
 reject(record, broken(records[0], lambda d: d.update(outcome="crashed")), "record with an unknown outcome")
 reject(record, broken(records[0], lambda d: d.pop("min_rd_m")), "record without min_rd_m")
 reject(journal, broken(lines[0], lambda d: d.update(block_size=0)), "journal header with block_size 0")
@@ -164,6 +176,6 @@ reject(falsify, broken(falsify_doc, lambda d: d["worst"][0].pop("config")), "fal
 
 for f in failures:
     print("FAIL:", f)
-checked = 8 + 4 + len(glob.glob(os.path.join(source, "configs", "*.json"))) + len(records) + len(lines)
-print(f"schemas: {checked} documents checked, 25 broken ones tried; {len(failures)} failure(s)")
+checked = 10 + 4 + len(glob.glob(os.path.join(source, "configs", "*.json"))) + len(records) + len(lines)
+print(f"schemas: {checked} documents checked, 27 broken ones tried; {len(failures)} failure(s)")
 sys.exit(1 if failures else 0)

@@ -1,6 +1,10 @@
 #include "reports/statistics.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <random>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -74,6 +78,64 @@ TEST(Statistics, TwoProportionAndRiskRatio) {
   EXPECT_GT(zero.value, 0.0);
   EXPECT_LT(zero.value, 0.05);
   EXPECT_TRUE(std::isfinite(zero.ci.hi));
+}
+
+// Values k 2^-20 with |k| < 2^40: their exact sum is an int64 count of 2^-20, and converting
+// that count to double rounds it correctly. The reference needs no floating-point sum at all.
+TEST(ExactSum, EqualsTheCorrectlyRoundedSumComputedInIntegers) {
+  std::mt19937_64 rng(7);
+  for (int trial = 0; trial < 50; ++trial) {
+    std::int64_t exact = 0;
+    ExactSum s;
+    for (int i = 0; i < 2000; ++i) {
+      // Mixed magnitudes: cancellation and tiny terms are where naive sums go wrong.
+      const int bits = static_cast<int>(rng() % 40);
+      const std::int64_t k = static_cast<std::int64_t>(rng() % (std::uint64_t{1} << bits)) * (rng() % 2 ? 1 : -1);
+      exact += k;
+      const double x = std::ldexp(static_cast<double>(k), -20);
+      s.Add(x);
+    }
+    EXPECT_EQ(s.Value(), std::ldexp(static_cast<double>(exact), -20)) << "trial " << trial;
+  }
+  ExactSum cancel;
+  for (double x : {1e100, 1.0, -1e100}) cancel.Add(x);
+  EXPECT_EQ(cancel.Value(), 1.0);  // a naive sum gives 0
+  ExactSum tenths;
+  for (int i = 0; i < 10; ++i) tenths.Add(0.1);
+  EXPECT_EQ(tenths.Value(), 1.0);  // math.fsum([0.1] * 10); a naive sum gives 0.9999999999999999
+  // Round half to even across partials: 1 + 2^-53 is a tie, broken by the tiny term below it.
+  ExactSum tie;
+  for (double x : {1.0, std::ldexp(1.0, -53), std::ldexp(1.0, -80)}) tie.Add(x);
+  EXPECT_EQ(tie.Value(), 1.0 + std::ldexp(1.0, -52));
+}
+
+TEST(ExactSum, DoesNotDependOnOrderOrGroupingAndItsCanonicalFormIsUnique) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::vector<double> xs;
+  for (int i = 0; i < 5000; ++i) xs.push_back(u(rng) * std::pow(10.0, static_cast<int>(rng() % 20) - 10));
+  ExactSum forward;
+  for (double x : xs) forward.Add(x);
+  std::vector<double> shuffled = xs;
+  std::shuffle(shuffled.begin(), shuffled.end(), rng);
+  // Grouped: three parts summed apart, then merged in another order.
+  ExactSum parts[3];
+  for (std::size_t i = 0; i < shuffled.size(); ++i) parts[i % 3].Add(shuffled[i]);
+  ExactSum grouped = parts[2];
+  grouped.Add(parts[0]);
+  grouped.Add(parts[1]);
+  EXPECT_EQ(grouped.Value(), forward.Value());
+  EXPECT_EQ(grouped.Canonical(), forward.Canonical());
+  // Canonical terms read back to the same exact sum, and the naive sum of 5 000 terms differs.
+  const ExactSum back = ExactSum::FromTerms(forward.Canonical());
+  EXPECT_EQ(back.Canonical(), forward.Canonical());
+  double naive_forward = 0.0, naive_shuffled = 0.0;
+  for (double x : xs) naive_forward += x;
+  for (double x : shuffled) naive_shuffled += x;
+  EXPECT_NE(naive_forward, naive_shuffled) << "the test data should make the naive sum order-dependent";
+  ExactSum empty;
+  EXPECT_EQ(empty.Value(), 0.0);
+  EXPECT_TRUE(empty.Canonical().empty());
 }
 
 }  // namespace

@@ -1,0 +1,227 @@
+#include "reports/merge.h"
+
+#include <fstream>
+#include <random>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "engine/json_input.h"
+#include "reports/output_file.h"
+#include "testing/files.h"
+#include "testing/reports.h"
+
+namespace saa::reports {
+namespace {
+
+using saa::testing::Comparable;
+using saa::testing::FreshDir;
+using saa::testing::Slurp;
+
+sampler::CampaignConfig Small(std::uint64_t encounters = 24) {
+  sampler::CampaignConfig c;
+  c.encounters = encounters;
+  c.avoiders = {"none", "guidance", "field"};
+  c.block_size = 4;
+  c.distribution.duration_s = 8.0;
+  c.base.perception.mode = engine::PerceptionMode::kGroundTruth;
+  c.inject_divergence = {6};  // a diverged run is merged like any other
+  return c;
+}
+
+std::string Write(const std::string& path, const nlohmann::ordered_json& j) {
+  OutputFile f(path);
+  f.Write(j.dump(2) + "\n");
+  f.Commit();
+  return path;
+}
+
+std::string RunPart(const std::string& dir, const std::string& name, const sampler::CampaignConfig& c, const RunOptions& o) {
+  return Write(dir + "/" + name, CampaignReportJson(c, RunCampaign(c, o)));
+}
+
+nlohmann::json Parsed(const nlohmann::ordered_json& j) { return Comparable(nlohmann::json::parse(j.dump())); }
+
+TEST(Shard, EveryBlockBelongsToExactlyOneShardInBothLayouts) {
+  for (const bool contiguous : {false, true}) {
+    for (std::uint64_t n_blocks : {0, 1, 7, 64, 1000}) {
+      for (std::uint64_t count : {1, 2, 3, 16, 1001}) {
+        std::vector<int> owners(n_blocks, 0);
+        std::uint64_t smallest = n_blocks, largest = 0;
+        for (std::uint64_t i = 0; i < count; ++i) {
+          const std::vector<std::uint64_t> blocks = ShardBlocks({i, count, contiguous}, n_blocks);
+          EXPECT_TRUE(std::is_sorted(blocks.begin(), blocks.end()));
+          if (contiguous && !blocks.empty()) {
+            EXPECT_EQ(blocks.back() - blocks.front() + 1, blocks.size());
+          }
+          for (std::uint64_t b : blocks) ++owners.at(b);
+          smallest = std::min<std::uint64_t>(smallest, blocks.size());
+          largest = std::max<std::uint64_t>(largest, blocks.size());
+        }
+        for (std::uint64_t b = 0; b < n_blocks; ++b) EXPECT_EQ(owners[b], 1) << "block " << b << " of " << n_blocks;
+        EXPECT_LE(largest - smallest, 1u) << n_blocks << " blocks in " << count << " shards";
+      }
+    }
+  }
+  EXPECT_EQ(ParseShard("2/5"), (Shard{2, 5, false}));
+  EXPECT_EQ(ParseShard("0/1:contiguous"), (Shard{0, 1, true}));
+  for (const char* bad : {"3/3", "1", "/3", "1/0", "-1/3", "1/3:sideways", "a/b", "1/3/4", "0/1000001"}) {
+    EXPECT_THROW(ParseShard(bad), engine::ConfigError) << bad;
+  }
+}
+
+// Random records, aggregated in encounter order, and in random disjoint parts merged in a
+// random order: the same report entries, to the last bit.
+TEST(Merge, AggregatesOfDisjointPartsMergeIntoTheAggregateOfTheirUnion) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::vector<EncounterRecord> records;
+  for (std::uint64_t k = 0; k < 3000; ++k) {
+    EncounterRecord r;
+    r.encounter = k;
+    r.outcome = u(rng) < 0.01 ? "error" : u(rng) < 0.01 ? "diverged" : "ok";
+    r.collision = u(rng) < 0.1;
+    r.min_rd_m = -5.0 + 60.0 * u(rng) * u(rng);  // reaches both overflow and underflow bins
+    r.max_speed_in_avoid_mps = u(rng) < 0.5 ? 3.0 * u(rng) : std::numeric_limits<double>::quiet_NaN();
+    r.time_in_avoid_s = 10.0 * u(rng);
+    r.interventions = static_cast<std::int64_t>(rng() % 5);
+    r.solves = static_cast<std::int64_t>(rng() % 3);
+    r.solve_time_mean_us = 1e3 * u(rng);
+    r.solve_time_max_us = 2e3 * u(rng);
+    if (r.solves) r.solver_statuses = {{u(rng) < 0.5 ? "Solve_Succeeded" : "Maximum_Iterations_Exceeded", r.solves}};
+    r.simulated_s = 30.0 * u(rng);
+    records.push_back(r);
+  }
+  AvoiderAggregate whole;
+  whole.name = "x";
+  for (const EncounterRecord& r : records) whole.Add(r, 1.5);
+  std::vector<AvoiderAggregate> parts(5);
+  for (AvoiderAggregate& p : parts) p.name = "x";
+  for (const EncounterRecord& r : records) parts[rng() % parts.size()].Add(r, 1.5);
+  std::shuffle(parts.begin(), parts.end(), rng);
+  AvoiderAggregate merged = parts[0];
+  for (std::size_t i = 1; i < parts.size(); ++i) merged.Merge(parts[i]);
+  EXPECT_EQ(AvoiderAggregateJson(merged), AvoiderAggregateJson(whole));
+  // Each part also reads back from its report entry exactly.
+  const nlohmann::json entry = nlohmann::json::parse(AvoiderAggregateJson(parts[1]).dump());
+  EXPECT_EQ(AvoiderAggregateJson(AvoiderAggregateFromJson(entry, "x")), AvoiderAggregateJson(parts[1]));
+  // The naive sums would not have agreed: the reordering matters for doubles.
+  double forward = 0.0, by_parts = 0.0;
+  for (const EncounterRecord& r : records) forward += r.time_in_avoid_s;
+  for (const AvoiderAggregate& p : parts) by_parts += p.time_in_avoid_sum_s.Value();
+  EXPECT_NE(forward, by_parts);
+}
+
+TEST(Merge, ShardsAndRangesMergeIntoTheSingleRunsReport) {
+  const std::string dir = FreshDir("merge_equal");
+  const sampler::CampaignConfig c = Small();
+  RunOptions one;
+  one.threads = 2;
+  const nlohmann::ordered_json single = CampaignReportJson(c, RunCampaign(c, one));
+  for (const bool contiguous : {false, true}) {
+    std::vector<std::string> parts;
+    for (std::uint64_t i : {2, 0, 1}) {  // any order
+      RunOptions o;
+      o.threads = 1;
+      o.shard = {i, 3, contiguous};
+      parts.push_back(RunPart(dir, "shard" + std::to_string(i) + (contiguous ? "c" : "i") + ".json", c, o));
+      const nlohmann::json part = nlohmann::json::parse(Slurp(parts.back()));
+      EXPECT_FALSE(part["complete"]);
+      EXPECT_EQ(part["shard"]["index"], i);
+      EXPECT_TRUE(part["shard"]["complete"]);
+      if (!contiguous) {
+        EXPECT_TRUE(part["encounters_covered"].is_null()) << "interleaved shards hold several ranges";
+      }
+    }
+    const MergeResult m = MergeReports(parts, false);
+    EXPECT_TRUE(m.missing.empty());
+    EXPECT_EQ(Parsed(m.report), Parsed(single)) << (contiguous ? "contiguous" : "interleaved");
+    // The merged file is the single run's, key for key in its order (timing aside).
+    nlohmann::ordered_json a = m.report, b = single;
+    for (auto* r : {&a, &b}) {
+      r->erase("wall_time_s"), r->erase("threads");
+      for (auto& [name, e] : (*r)["avoiders"].items()) e.erase("solve_time_us");
+    }
+    EXPECT_EQ(a.dump(), b.dump());
+  }
+  // Ranges run alone with first/encounters, and a merged report merged again.
+  RunOptions o;
+  o.threads = 1;
+  // A campaign stopped after [0, 8), and the contiguous second half [12, 24): [8, 12) missing.
+  o.stop_after = 8;
+  const std::string head = RunPart(dir, "head.json", c, o);
+  RunOptions tail_opts;
+  tail_opts.threads = 1;
+  tail_opts.shard = {1, 2, true};
+  const std::string tail = RunPart(dir, "tail.json", c, tail_opts);
+  const MergeResult partial = MergeReports({head, tail}, true);
+  EXPECT_FALSE(partial.report["complete"]);
+  EXPECT_EQ(partial.missing, (Ranges{{8, 12}}));
+  EXPECT_EQ(partial.report["covered_ranges"], nlohmann::ordered_json::parse("[[0, 8], [12, 24]]"));
+  RunOptions middle_opts;
+  middle_opts.threads = 1;
+  middle_opts.shard = {0, 2, true};
+  const std::string middle_all = RunPart(dir, "first_half.json", c, middle_opts);
+  const std::string merged_half = Write(dir + "/merged_half.json", MergeReports({tail}, true).report);
+  EXPECT_EQ(Parsed(MergeReports({middle_all, merged_half}, false).report), Parsed(single));
+}
+
+TEST(Merge, RefusesPartsOfOtherCampaignsOverlapsGapsAndDamagedParts) {
+  const std::string dir = FreshDir("merge_refusals");
+  const sampler::CampaignConfig c = Small(16);
+  const auto part = [&](const std::string& name, const sampler::CampaignConfig& cc, Shard s) {
+    RunOptions o;
+    o.threads = 1, o.shard = s;
+    return RunPart(dir, name, cc, o);
+  };
+  const std::string p0 = part("p0.json", c, {0, 2, false}), p1 = part("p1.json", c, {1, 2, false});
+  ASSERT_NO_THROW(MergeReports({p0, p1}, false));
+  const auto refused = [&](const std::vector<std::string>& parts, const std::string& why, bool allow_partial = false) {
+    try {
+      MergeReports(parts, allow_partial);
+      ADD_FAILURE() << "merged, expected: " << why;
+    } catch (const engine::InputError& e) {
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    }
+  };
+  sampler::CampaignConfig seed = c, avoiders = c;
+  seed.seed = 2;
+  avoiders.avoiders = {"none", "guidance"};
+  refused({p0, part("seed.json", seed, {1, 2, false})}, "their campaign_hashs differ");
+  refused({p0, part("avoiders.json", avoiders, {1, 2, false})}, "differ");
+  refused({p0, p0}, "overlap: both hold encounters [0, 4)");
+  refused({p0, part("contiguous.json", c, {1, 2, true})}, "overlap");
+  refused({p0}, "8 of the campaign's 16 encounters are in no part: [4, 8), [12, 16)");
+  // Identity fields edited one at a time.
+  const nlohmann::ordered_json good = nlohmann::ordered_json::parse(Slurp(p1));
+  const auto edited = [&](const std::string& name, const std::function<void(nlohmann::ordered_json&)>& edit) {
+    nlohmann::ordered_json j = good;
+    edit(j);
+    return Write(dir + "/" + name, j);
+  };
+  refused({p0, edited("tool.json", [](auto& j) { j["tool_version"] = "0.0.1"; })}, "their tool_versions differ");
+  refused({p0, edited("requested.json", [](auto& j) { j["encounters_requested"] = 32; })}, "differ");
+  refused({p0, edited("plugins.json", [](auto& j) {
+             j["plugins"] = nlohmann::ordered_json::parse(R"([{"name":"p","path":"/x.so","sha256":"00","avoiders":["q"]}])");
+           })},
+          "their plugins differ");
+  refused({p0, edited("count.json", [](auto& j) { j["avoiders"]["guidance"]["collisions"] = 99; })},
+          "count.json: /avoiders/guidance/collisions");
+  refused({p0, edited("hist.json", [](auto& j) { j["avoiders"]["guidance"]["min_rd_m"]["histogram"]["counts"][500] = 7; })},
+          "hist.json: /avoiders/guidance");
+  refused({p0, edited("mean.json", [](auto& j) { j["avoiders"]["field"]["min_rd_m"]["mean"] = 1.0; })},
+          "/avoiders/field/min_rd_m/mean: disagrees with the part's own");
+  refused({p0, edited("old.json", [](auto& j) { j.erase("covered_ranges"); })}, "without merge data");
+  refused({p0, edited("sums.json", [](auto& j) { j["avoiders"]["none"].erase("sums"); })}, "/avoiders/none/sums: missing");
+  refused({p0, edited("range.json", [](auto& j) { j["covered_ranges"] = nlohmann::ordered_json::parse("[[4, 8], [12, 20]]"); })},
+          "outside the campaign's [0, 16)");
+  refused({p0, edited("weighted.json", [](auto& j) { j["avoiders"]["none"]["weighted"] = nlohmann::ordered_json::object(); })},
+          "weighted");
+  refused({p0, dir + "/missing.json"}, "cannot open");
+  refused({p0, dir}, "not a regular file");
+  std::ofstream(dir + "/truncated.json") << Slurp(p1).substr(0, 100);
+  refused({p0, dir + "/truncated.json"}, "truncated.json");
+}
+
+}  // namespace
+}  // namespace saa::reports
