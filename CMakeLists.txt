@@ -30,6 +30,17 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(CLI11 2.1 REQUIRED CONFIG)
 find_package(Boost 1.74 REQUIRED)  # Boost.Math: beta and binomial quantiles for the statistics
 find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)  # SHA-256 of plugin files, as sha256sum prints it
+# MPI is optional: without it saa builds and runs everywhere but under mpirun.
+option(SAA_MPI "Build MPI campaigns when MPI is found" ON)
+if(SAA_MPI)
+  set(MPI_CXX_SKIP_MPICXX ON)  # the C API, called from C++: no deprecated C++ bindings
+  find_package(MPI COMPONENTS CXX)
+endif()
+if(MPI_CXX_FOUND)
+  message(STATUS "saa: MPI ${MPI_CXX_VERSION} found: mpirun -n K saa campaign spreads campaigns over ranks")
+else()
+  message(STATUS "saa: building without MPI (install libopenmpi-dev for mpirun -n K saa campaign); --shard and saa merge still work")
+endif()
 # Random123 (librandom123-dev) is header-only and ships no CMake config.
 find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 add_library(Random123::Random123 INTERFACE IMPORTED)
@@ -44,6 +55,9 @@ add_subdirectory(engine)
 add_subdirectory(avoiders)
 add_subdirectory(sampler)
 add_subdirectory(reports)
+if(MPI_CXX_FOUND)
+  add_subdirectory(cluster)
+endif()
 add_subdirectory(cli)
 include(cmake/SaaInstall.cmake)
 

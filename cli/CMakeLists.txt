@@ -5,3 +5,7 @@ set_target_properties(saa PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_D
 # Plugins (--plugin LIB.so) resolve their references to saa's engine and registry against this
 # executable: it exports its symbols (-rdynamic). Code generation is unchanged.
 set_target_properties(saa PROPERTIES ENABLE_EXPORTS ON)
+if(TARGET saa_cluster)
+  target_link_libraries(saa PRIVATE saa::cluster)
+  target_compile_definitions(saa PRIVATE SAA_WITH_MPI=1)
+endif()

@@ -36,6 +36,9 @@
 #include "reports/statistics.h"
 #include "reports/versions.h"
 #include "sampler/sampler.h"
+#ifdef SAA_WITH_MPI
+#include "cluster/mpi.h"
+#endif
 
 namespace {
 
@@ -72,6 +75,13 @@ extern "C" void OnStopSignal(int sig) {
   g_stop.store(true);
   static const char kMsg[] = "\nsaa: stopping: finishing the journal and the partial report (signal again to quit at once)\n";
   [[maybe_unused]] const ssize_t n = ::write(STDERR_FILENO, kMsg, sizeof kMsg - 1);
+}
+
+// An MPI worker rank stops flying on SIGINT or SIGTERM (mpirun forwards them), quietly: rank 0
+// speaks for the job.
+extern "C" void OnWorkerSignal(int sig) {
+  g_signal = sig;
+  g_stop.store(true);
 }
 
 // Every other command quits at once on SIGINT or SIGTERM, leaving no temporary file behind.
@@ -231,12 +241,50 @@ saa::sampler::CampaignConfig LoadCampaign(const CampaignArgs& a) {
   return c;
 }
 
+// True when mpirun, mpiexec or srun started this process as an MPI rank.
+bool LaunchedByMpi() {
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK", "MPI_LOCALNRANKS"}) {
+    if (std::getenv(v) != nullptr) return true;
+  }
+  return false;
+}
+
 int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
+#ifdef SAA_WITH_MPI
+  // Under mpirun: rank 0 runs the campaign as below, with the other ranks flying blocks for it.
+  std::unique_ptr<saa::cluster::Session> mpi;
+  if (LaunchedByMpi()) mpi = std::make_unique<saa::cluster::Session>();
+  if (mpi && mpi->rank() > 0) {
+    try {
+      const saa::sampler::CampaignConfig c = LoadCampaign(a);
+      InstallHandlers(OnWorkerSignal);
+      const int rc = saa::cluster::RunWorker(*mpi, c, a.threads > 0 ? a.threads : omp_get_max_threads(), &g_stop);
+      return rc < 0 ? 128 + static_cast<int>(g_signal) : rc;
+    } catch (...) {
+      mpi->Abandon();  // rank 0 fails the same way and mpirun ends the job
+      throw;
+    }
+  }
+#else
+  if (LaunchedByMpi()) {
+    throw saa::engine::InputError(
+        "this saa was built without MPI, so under mpirun every rank would fly the whole campaign: rebuild with "
+        "libopenmpi-dev installed, or split the campaign with --shard I/N and saa merge");
+  }
+#endif
   CheckDistinctOutputs({{"--out", a.out}, {"--records", a.records}, {"--journal", a.journal}});
   const saa::sampler::CampaignConfig c = LoadCampaign(a);
   saa::reports::OutputFile report(a.out);  // before any work: an unwritable report fails now
   saa::reports::RunOptions options;
   options.threads = a.threads > 0 ? a.threads : omp_get_max_threads();
+#ifdef SAA_WITH_MPI
+  std::unique_ptr<saa::cluster::Coordinator> coordinator;
+  if (mpi) {
+    InstallHandlers(OnStopSignal);
+    coordinator = std::make_unique<saa::cluster::Coordinator>(*mpi, c, options.threads, &g_stop);  // every rank says hello
+    options.executor = coordinator.get();
+  }
+#endif
   options.journal = a.journal;
   options.resume = a.resume;
   options.records = a.records;
@@ -264,14 +312,15 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
                    static_cast<unsigned long long>(total), rate, eta);
     }
   };
-  Out(Format("campaign: %llu encounters from %llu, seed %llu, avoiders %s, %s perception, %d thread(s)\n",
+  Out(Format("campaign: %llu encounters from %llu, seed %llu, avoiders %s, %s perception, %d thread(s)%s\n",
               static_cast<unsigned long long>(c.encounters), static_cast<unsigned long long>(c.first),
               static_cast<unsigned long long>(c.seed), a.avoiders.empty() ? [&] {
                 std::string n;
                 for (const std::string& x : c.avoiders) n += (n.empty() ? "" : ",") + x;
                 return n;
               }().c_str() : a.avoiders.c_str(),
-              std::string(saa::engine::ToString(c.base.perception.mode)).c_str(), options.threads));
+              std::string(saa::engine::ToString(c.base.perception.mode)).c_str(), options.threads,
+              options.executor ? (" per rank, " + options.executor->Describe()).c_str() : ""));
   if (!options.shard.whole()) {
     const auto size = static_cast<std::uint64_t>(c.block_size);
     const std::vector<std::uint64_t> blocks = saa::reports::ShardBlocks(options.shard, (c.encounters + size - 1) / size);
@@ -285,6 +334,15 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
   }
   InstallHandlers(OnStopSignal);
   const saa::reports::CampaignResult r = saa::reports::RunCampaign(c, options);
+#ifdef SAA_WITH_MPI
+  if (coordinator) {
+    const std::vector<std::uint64_t> flown = coordinator->Finish(g_stop.load());
+    std::string per_rank;
+    for (std::size_t i = 0; i < flown.size(); ++i) per_rank += Format("%s%llu", i ? ", " : "", static_cast<unsigned long long>(flown[i]));
+    Out(Format("mpi: blocks flown by rank 0..%zu: %s; rank 0 spent %.0f us per worker block\n", flown.size() - 1, per_rank.c_str(),
+               coordinator->overhead_per_block_us()));
+  }
+#endif
   Out(saa::reports::CampaignSummaryTable(c, r));
   double simulated = 0.0;
   for (const auto& agg : r.avoiders) simulated += agg.simulated_s.Value();
@@ -487,8 +545,13 @@ int Compare(const std::string& base_path, const std::string& new_path, const std
   const nlohmann::json base = saa::reports::ReadReport(base_path), fresh = saa::reports::ReadReport(new_path);
   const nlohmann::json& a0 = AvoiderOf(base, base_avoider, base_path);
   const nlohmann::json& a1 = AvoiderOf(fresh, avoider, new_path);
+  // Paired: the same encounters (two shards of one campaign hold as many encounters, not the same).
+  const auto covered = [](const nlohmann::json& r) {
+    return r.contains("covered_ranges") ? r["covered_ranges"] : nlohmann::json::array({r["encounters_covered"]});
+  };
   const bool paired = base["campaign_hash"] == fresh["campaign_hash"] && base["seed"] == fresh["seed"] &&
-                      base["first_encounter"] == fresh["first_encounter"] && base["encounters"] == fresh["encounters"];
+                      base["first_encounter"] == fresh["first_encounter"] && base["encounters"] == fresh["encounters"] &&
+                      covered(base) == covered(fresh);
   double p_worse, p_better;
   std::string how;
   if (paired) {
@@ -724,6 +787,9 @@ int main(int argc, char** argv) {
 
   try {
     for (const std::string& p : plugins) saa::avoiders::LoadPlugin(p);
+    if (LaunchedByMpi() && !*campaign) {
+      throw saa::engine::InputError("only saa campaign runs under mpirun (every rank would run this command alone)");
+    }
     if (*check) return CheckAvoider(check_name, check_config, check_json);
     if (*replay) return Replay(config_path, overrides, trace_path, json_path);
     if (*validate) {

@@ -310,10 +310,15 @@ std::vector<EncounterRecord> Journal::Read(std::uint64_t block) const {
   return ParseJournalBlock(line, block, path_ + ": block " + std::to_string(block), c_);
 }
 
-void Journal::Append(std::uint64_t block, const std::vector<EncounterRecord>& records) {
+std::string JournalBlockLine(std::uint64_t block, const std::vector<EncounterRecord>& records,
+                             const std::vector<std::string>& avoiders) {
   nlohmann::ordered_json line = {{"block", block}, {"records", nlohmann::ordered_json::array()}};
-  for (const EncounterRecord& r : records) line["records"].push_back(RecordToJson(r, c_.avoiders));
-  AppendLine(line.dump());
+  for (const EncounterRecord& r : records) line["records"].push_back(RecordToJson(r, avoiders));
+  return line.dump();
+}
+
+void Journal::Append(std::uint64_t block, const std::vector<EncounterRecord>& records) {
+  AppendLine(JournalBlockLine(block, records, c_.avoiders));
 }
 
 void Journal::AppendLine(const std::string& line) {

@@ -35,6 +35,11 @@ std::string JournalHeader(const sampler::CampaignConfig& c);
 /// else throws engine::InputError "PATH: line N: reason". Memory: one line at a time.
 JournalIndex ScanJournal(int fd, const std::string& path, const sampler::CampaignConfig& c, std::uint64_t n_blocks);
 
+/// One block as a journal line (without the newline): {"block": B, "records": [...]}. Also how
+/// MPI ranks send a finished block to rank 0.
+std::string JournalBlockLine(std::uint64_t block, const std::vector<EncounterRecord>& records,
+                             const std::vector<std::string>& avoiders);
+
 /// The records of one block line, checked against the campaign (as ScanJournal does).
 /// Throws engine::InputError.
 std::vector<EncounterRecord> ParseJournalBlock(std::string_view line, std::uint64_t block, const std::string& where,

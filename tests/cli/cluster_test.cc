@@ -1,11 +1,15 @@
 // Campaigns beyond one process, end to end through the saa binary: shards merged with saa
 // merge, and (when saa is built with MPI) mpirun, each compared with a single-process run.
 
+#include <signal.h>
 #include <sys/stat.h>
 
 #include <cstdio>
 #include <filesystem>
+#include <sstream>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -62,6 +66,11 @@ TEST(SaaShards, ShardsRunAloneResumeAndMergeIntoTheSingleRunsReport) {
   r = Saa("merge " + dir + "/s2.json " + dir + "/s0.json " + dir + "/s1.json --out " + dir + "/merged.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(Report(dir + "/merged.json"), Report(dir + "/single.json"));
+  // Two shards hold as many encounters, not the same ones: compare does not pair them.
+  r = Saa("compare " + dir + "/s0.json " + dir + "/s1.json --avoider guidance");
+  EXPECT_NE(r.output.find("unpaired"), std::string::npos) << r.output;
+  r = Saa("compare " + dir + "/single.json " + dir + "/merged.json --avoider guidance");
+  EXPECT_NE(r.output.find("paired, exact McNemar: 0 encounter(s)"), std::string::npos) << r.output;
   // The merged report gates as the single run's does.
   const std::string gate = " --avoider guidance --max-collision-rate 0.2";
   EXPECT_EQ(Saa("gate " + dir + "/merged.json" + gate).output, Saa("gate " + dir + "/single.json" + gate).output);
@@ -75,5 +84,154 @@ TEST(SaaShards, ShardsRunAloneResumeAndMergeIntoTheSingleRunsReport) {
   EXPECT_EQ(Saa("merge " + dir + "/s0.json --out " + dir + "/s0.json").exit_code, 2) << "the report would replace a part";
   EXPECT_FALSE(std::filesystem::exists(dir + "/bad.json"));
 }
+
+// The cluster recipes of examples/cluster, run as they are without Slurm.
+TEST(SaaRecipes, TheJobArrayRecipeRunLocallyGivesTheSingleRunsReportAndResumes) {
+  const std::string dir = FreshDir("cli_recipe_array");
+  const std::string config = SmallCampaign(dir);
+  Result r = Saa("campaign " + config + " --out " + dir + "/single.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string env = "SAA=" SAA_BINARY " SAA_PARTS_DIR=" + dir + "/parts SAA_OUT=" + dir + "/array.json ";
+  const std::string recipe = env + "bash " SAA_SOURCE_DIR "/examples/cluster/run_array_locally.sh 3 " + config + " 2>&1";
+  r = saa::testing::Shell(recipe);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(Report(dir + "/array.json"), Report(dir + "/single.json"));
+  // Run again (a resubmitted array): every task resumes from its journal and flies nothing.
+  r = saa::testing::Shell(recipe);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("16 encounters (16 from the journal)"), std::string::npos) << r.output;
+  EXPECT_EQ(Report(dir + "/array.json"), Report(dir + "/single.json"));
+  // A lost task: the merge job fails, naming what is missing.
+  std::filesystem::remove(dir + "/parts/part-1.json");
+  r = saa::testing::Shell(env + "bash " SAA_SOURCE_DIR "/examples/cluster/merge.sbatch 2>&1");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("are in no part: [8, 16), [32, 40)"), std::string::npos) << r.output;
+}
+
+#ifdef SAA_MPIEXEC
+// The environment of every mpirun here: as root, as CI runs; and no LeakSanitizer report at exit in
+// a sanitizer build, where Open MPI's own start-up allocations (in components it has unloaded,
+// so no suppression can name them) would otherwise fail every rank. ASan and UBSan stay on.
+#define SAA_MPI_ENV \
+  "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0 "
+
+// mpirun with more ranks than cores.
+std::string Mpirun(int ranks) {
+  return SAA_MPI_ENV SAA_MPIEXEC " -n " + std::to_string(ranks) + " --oversubscribe --bind-to none ";
+}
+Result Sh(const std::string& cmd) { return saa::testing::Shell(cmd + " 2>&1"); }
+
+// Records without their wall-clock solve times, in file order.
+std::vector<nlohmann::json> Records(const std::string& path) {
+  std::vector<nlohmann::json> out;
+  std::istringstream lines(Slurp(path));
+  for (std::string line; std::getline(lines, line);) {
+    nlohmann::json r = nlohmann::json::parse(line);
+    r.erase("solve_time_mean_us"), r.erase("solve_time_max_us");
+    out.push_back(r);
+  }
+  return out;
+}
+
+TEST(SaaMpi, TwoAndThreeRanksWriteTheSingleProcessReportRecordsAndJournal) {
+  const std::string dir = FreshDir("cli_mpi");
+  const std::string config = SmallCampaign(dir);
+  Result r = Saa("campaign " + config + " --threads 2 --out " + dir + "/single.json --records " + dir + "/single.jsonl");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const auto& [ranks, threads] : {std::pair{2, 2}, std::pair{3, 1}}) {
+    const std::string tag = dir + "/k" + std::to_string(ranks);
+    r = Sh(Mpirun(ranks) + SAA_BINARY " campaign " + config + " --threads " + std::to_string(threads) + " --out " + tag +
+            ".json --records " + tag + ".jsonl --journal " + tag + ".journal");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find(std::to_string(ranks) + " MPI rank(s)"), std::string::npos) << r.output;
+    EXPECT_EQ(Report(tag + ".json"), Report(dir + "/single.json")) << ranks << " ranks";
+    EXPECT_EQ(Records(tag + ".jsonl"), Records(dir + "/single.jsonl")) << ranks << " ranks";
+    // Rank 0 alone wrote: one report, one records file, one journal with every block once.
+    EXPECT_EQ(saa::testing::LineCount(tag + ".journal"), 1 + 5);
+    // The journal resumes under another rank count, and without MPI, flying nothing.
+    r = Saa("campaign " + config + " --resume --journal " + tag + ".journal --out " + tag + "_resumed.json");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("40 encounters (40 from the journal)"), std::string::npos) << r.output;
+    EXPECT_EQ(Report(tag + "_resumed.json"), Report(dir + "/single.json"));
+  }
+  // Only rank 0 wrote files: nothing else appeared in the directory.
+  int files = 0;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir)) ++files;
+  EXPECT_EQ(files, 1 + 2 + 2 * 4) << "campaign.json, the single run's two files, four per MPI run";
+}
+
+// The pid of the process whose environment says it is MPI rank `rank` of a job writing `marker`.
+pid_t FindRank(int rank, const std::string& marker) {
+  for (const auto& e : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = e.path().filename();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    const std::string env = Slurp(e.path() / "environ"), cmd = Slurp(e.path() / "cmdline");
+    if (cmd.find(marker) != std::string::npos &&
+        env.find(std::string("OMPI_COMM_WORLD_RANK=") + std::to_string(rank) + '\0') != std::string::npos) {
+      return static_cast<pid_t>(std::stol(name));
+    }
+  }
+  return -1;
+}
+
+TEST(SaaMpi, AKilledRankFailsTheJobAndTheJournalResumesUnderAnotherRankCount) {
+  const std::string dir = FreshDir("cli_mpi_kill");
+  // Long enough to be killed mid-flight: 24 blocks of 8 LIDAR encounters of 20 s.
+  const std::string config = dir + "/long.json";
+  std::ofstream(config) << R"({"campaign": {"encounters": 192, "block_size": 8, "avoiders": ["none", "guidance", "field"],
+                                "distribution": {"duration_s": 20.0}}})";
+  const std::string journal = dir + "/run.journal";
+  const std::string job = Mpirun(3) + SAA_BINARY " campaign " + config + " --threads 1 --journal " + journal + " --out " + dir +
+                          "/killed.json > " + dir + "/job.out 2>&1; echo $? > " + dir + "/job.rc";
+  std::thread runner([&] { saa::testing::Shell(job); });
+  ASSERT_TRUE(saa::testing::WaitForLines(journal, 3)) << "two blocks journaled";
+  const pid_t victim = FindRank(1, journal);
+  ASSERT_GT(victim, 0);
+  ::kill(victim, SIGKILL);
+  runner.join();
+  const std::string rc = Slurp(dir + "/job.rc");
+  EXPECT_NE(rc, "0\n") << "the job must fail: " << Slurp(dir + "/job.out");
+  EXPECT_NE(Slurp(dir + "/job.out").find("exited on signal 9"), std::string::npos) << Slurp(dir + "/job.out");
+  const int journaled = saa::testing::LineCount(journal) - 1;
+  EXPECT_LT(journaled, 24) << "the kill came before the end";
+  // Resumed under two ranks: the uninterrupted report.
+  Result r = Sh(Mpirun(2) + SAA_BINARY " campaign " + config + " --threads 1 --resume --journal " + journal + " --out " + dir +
+                 "/resumed.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("(" + std::to_string(8 * journaled) + " from the journal)"), std::string::npos) << r.output;
+  r = Saa("campaign " + config + " --out " + dir + "/single.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(Report(dir + "/resumed.json"), Report(dir + "/single.json"));
+}
+
+TEST(SaaRecipes, TheMpiRecipeGivesTheSingleRunsReport) {
+  const std::string dir = FreshDir("cli_recipe_mpi");
+  const std::string config = SmallCampaign(dir);
+  Result r = Saa("campaign " + config + " --out " + dir + "/single.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = saa::testing::Shell(SAA_MPI_ENV "SAA=" SAA_BINARY
+                          " SAA_RANKS=3 SAA_MPIRUN_ARGS=--oversubscribe SAA_OUT=" + dir + "/mpi.json bash " SAA_SOURCE_DIR
+                          "/examples/cluster/mpi.sbatch " + config + " 2>&1");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("3 MPI rank(s)"), std::string::npos) << r.output;
+  EXPECT_EQ(Report(dir + "/mpi.json"), Report(dir + "/single.json"));
+  EXPECT_EQ(saa::testing::LineCount(dir + "/mpi.journal"), 1 + 5);
+}
+
+TEST(SaaMpi, RanksThatDisagreeAndOtherCommandsAreRefused) {
+  const std::string dir = FreshDir("cli_mpi_refused");
+  const std::string config = SmallCampaign(dir);
+  // MPMD: rank 1 flies another seed. Rank 0 refuses it before any work; nothing is written.
+  Result r = Sh(SAA_MPI_ENV SAA_MPIEXEC " --oversubscribe -n 1 " SAA_BINARY
+                 " campaign " + config + " --out " + dir + "/r.json : -n 1 " SAA_BINARY " campaign " + config +
+                 " --seed 9 --out " + dir + "/r.json");
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("MPI rank 1 flies another campaign"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/r.json"));
+  r = Sh(Mpirun(2) + SAA_BINARY " replay");
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("only saa campaign runs under mpirun"), std::string::npos) << r.output;
+}
+#endif
 
 }  // namespace

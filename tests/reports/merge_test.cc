@@ -21,7 +21,7 @@ using saa::testing::Slurp;
 sampler::CampaignConfig Small(std::uint64_t encounters = 24) {
   sampler::CampaignConfig c;
   c.encounters = encounters;
-  c.avoiders = {"none", "guidance", "field"};
+  c.avoiders = {"none", "guidance"};
   c.block_size = 4;
   c.distribution.duration_s = 8.0;
   c.base.perception.mode = engine::PerceptionMode::kGroundTruth;
@@ -186,7 +186,7 @@ TEST(Merge, RefusesPartsOfOtherCampaignsOverlapsGapsAndDamagedParts) {
   };
   sampler::CampaignConfig seed = c, avoiders = c;
   seed.seed = 2;
-  avoiders.avoiders = {"none", "guidance"};
+  avoiders.avoiders = {"guidance", "none"};
   refused({p0, part("seed.json", seed, {1, 2, false})}, "their campaign_hashs differ");
   refused({p0, part("avoiders.json", avoiders, {1, 2, false})}, "differ");
   refused({p0, p0}, "overlap: both hold encounters [0, 4)");
@@ -209,8 +209,8 @@ TEST(Merge, RefusesPartsOfOtherCampaignsOverlapsGapsAndDamagedParts) {
           "count.json: /avoiders/guidance/collisions");
   refused({p0, edited("hist.json", [](auto& j) { j["avoiders"]["guidance"]["min_rd_m"]["histogram"]["counts"][500] = 7; })},
           "hist.json: /avoiders/guidance");
-  refused({p0, edited("mean.json", [](auto& j) { j["avoiders"]["field"]["min_rd_m"]["mean"] = 1.0; })},
-          "/avoiders/field/min_rd_m/mean: disagrees with the part's own");
+  refused({p0, edited("mean.json", [](auto& j) { j["avoiders"]["guidance"]["min_rd_m"]["mean"] = 1.0; })},
+          "/avoiders/guidance/min_rd_m/mean: disagrees with the part's own");
   refused({p0, edited("old.json", [](auto& j) { j.erase("covered_ranges"); })}, "without merge data");
   refused({p0, edited("sums.json", [](auto& j) { j["avoiders"]["none"].erase("sums"); })}, "/avoiders/none/sums: missing");
   refused({p0, edited("range.json", [](auto& j) { j["covered_ranges"] = nlohmann::ordered_json::parse("[[4, 8], [12, 20]]"); })},

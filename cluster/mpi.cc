@@ -1,0 +1,336 @@
+#include "cluster/mpi.h"
+
+#include <mpi.h>
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <exception>
+#include <map>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+#include "engine/config.h"
+#include "reports/journal.h"
+#include "reports/replay.h"
+#include "reports/versions.h"
+
+namespace saa::cluster {
+namespace {
+
+using reports::EncounterRecord;
+using Clock = std::chrono::steady_clock;
+
+// Every MPI call goes through its PMPI_ name, the MPI standard's profiling interface, which
+// only the MPI library defines. Debian's Ipopt links the sequential MUMPS, whose libraries
+// export stub MPI_Init, MPI_Comm_rank, MPI_Finalize and MPI_Wtime for its own use: a call to
+// MPI_Comm_rank from saa binds to the stub, which says rank 0 on every rank.
+
+enum Tag : int { kHello = 1, kRequest, kResult, kAssign, kStop, kBye, kRefused };
+
+// Polling with a short sleep instead of a blocking receive: Open MPI's blocking calls spin on a
+// core, which a 2-core machine needs for flying. The sleep grows from 20 µs to 1 ms while idle.
+class Backoff {
+ public:
+  void Idle() {
+    std::this_thread::sleep_for(wait_);
+    wait_ = std::min(wait_ * 2, std::chrono::microseconds(1000));
+  }
+  void Busy() { wait_ = std::chrono::microseconds(20); }
+
+ private:
+  std::chrono::microseconds wait_{20};
+};
+
+void SendEmpty(int to, Tag tag) { PMPI_Send(nullptr, 0, MPI_BYTE, to, tag, MPI_COMM_WORLD); }
+void SendText(int to, Tag tag, const std::string& text) {
+  PMPI_Send(text.data(), static_cast<int>(text.size()), MPI_CHAR, to, tag, MPI_COMM_WORLD);
+}
+std::string ReceiveText(const MPI_Status& probed) {
+  int n = 0;
+  PMPI_Get_count(&probed, MPI_CHAR, &n);
+  std::string text(static_cast<std::size_t>(std::max(n, 0)), '\0');
+  PMPI_Recv(text.data(), n, MPI_CHAR, probed.MPI_SOURCE, probed.MPI_TAG, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+  return text;
+}
+void ReceiveEmpty(const MPI_Status& probed) {
+  PMPI_Recv(nullptr, 0, MPI_BYTE, probed.MPI_SOURCE, probed.MPI_TAG, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+}
+
+}  // namespace
+
+Session::Session() {
+  int provided = 0;
+  PMPI_Init_thread(nullptr, nullptr, MPI_THREAD_SERIALIZED, &provided);
+  if (provided < MPI_THREAD_SERIALIZED) {
+    PMPI_Finalize();
+    throw std::runtime_error("the MPI library does not offer MPI_THREAD_SERIALIZED, which rank 0's communication thread needs");
+  }
+  PMPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+  PMPI_Comm_size(MPI_COMM_WORLD, &size_);
+}
+
+Session::~Session() {
+  if (!abandoned_) PMPI_Finalize();
+}
+
+std::string Identity(const sampler::CampaignConfig& c) {
+  nlohmann::ordered_json plugins = nlohmann::ordered_json::array();
+  for (const auto& p : reports::PluginsJson(c.avoiders)) {
+    plugins.push_back({{"name", p["name"]}, {"sha256", p["sha256"]}});  // the file may lie elsewhere on each node
+  }
+  return nlohmann::ordered_json{{"tool_version", reports::ToolVersion()},
+                                {"tool_commit", reports::ToolCommit()},
+                                {"campaign_hash", reports::CampaignHash(c)},
+                                {"first", c.first},
+                                {"encounters", c.encounters},
+                                {"plugins", plugins}}
+      .dump();
+}
+
+struct Coordinator::State {
+  State(Session& s, const sampler::CampaignConfig& cc, int t, const std::atomic<bool>* stop)
+      : session(s), c(cc), threads(t), cancel(stop), assigned(static_cast<std::size_t>(s.size())),
+        flown(static_cast<std::size_t>(s.size()), 0) {}
+  Session& session;
+  const sampler::CampaignConfig& c;
+  int threads;
+  const std::atomic<bool>* cancel;
+  std::function<void(std::uint64_t, const std::vector<EncounterRecord>&)> journal;
+
+  std::mutex m;
+  std::condition_variable arrived;
+  std::deque<std::uint64_t> queue;                       // not yet assigned, in reduction order
+  std::map<std::uint64_t, std::vector<EncounterRecord>> done;  // flown, not yet reduced
+  std::vector<std::deque<std::uint64_t>> assigned;       // per rank: blocks it is flying
+  std::vector<std::uint64_t> flown;                      // per rank: blocks flown
+  std::exception_ptr error;                              // from the communication thread
+  double overhead_s = 0.0;
+  std::uint64_t overhead_blocks = 0;
+
+  std::atomic<bool> shutdown{false}, abandon{false};
+  bool finished = false;
+  std::thread comm;
+
+  bool cancelled() const { return cancel && cancel->load(std::memory_order_relaxed); }
+
+  // Gives `rank` the next unassigned block, if any (called from the communication thread).
+  void Assign(int rank) {
+    std::uint64_t b = 0;
+    {
+      const std::lock_guard<std::mutex> lock(m);
+      if (shutdown || queue.empty()) return;  // it waits for stop
+      b = queue.front();
+      queue.pop_front();
+      assigned[static_cast<std::size_t>(rank)].push_back(b);
+    }
+    PMPI_Send(&b, 1, MPI_UINT64_T, rank, kAssign, MPI_COMM_WORLD);
+  }
+
+  // Every MPI call of rank 0 after the hello happens here (MPI_THREAD_SERIALIZED).
+  void Communicate() {
+    const int workers = session.size() - 1;
+    int byes = 0;
+    bool stop_sent = false;
+    Backoff backoff;
+    for (;;) {
+      if (abandon) return;
+      if (shutdown && !stop_sent) {
+        for (int r = 1; r <= workers; ++r) SendEmpty(r, kStop);
+        stop_sent = true;
+      }
+      if (stop_sent && byes == workers) return;
+      int flag = 0;
+      MPI_Status st;
+      PMPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st);
+      if (!flag) {
+        backoff.Idle();
+        continue;
+      }
+      backoff.Busy();
+      const int from = st.MPI_SOURCE;
+      if (st.MPI_TAG == kResult) {
+        const auto start = Clock::now();
+        const std::string line = ReceiveText(st);
+        std::uint64_t b = 0;
+        {
+          const std::lock_guard<std::mutex> lock(m);
+          std::deque<std::uint64_t>& mine = assigned[static_cast<std::size_t>(from)];
+          if (mine.empty()) {
+            error = std::make_exception_ptr(std::runtime_error("MPI rank " + std::to_string(from) + " sent a block it was not given"));
+            arrived.notify_all();
+            continue;
+          }
+          b = mine.front();
+          mine.pop_front();
+        }
+        try {
+          std::vector<EncounterRecord> records =
+              reports::ParseJournalBlock(line, b, "MPI rank " + std::to_string(from) + ": block " + std::to_string(b), c);
+          journal(b, records);
+          const std::lock_guard<std::mutex> lock(m);
+          done[b] = std::move(records);
+          ++flown[static_cast<std::size_t>(from)];
+        } catch (...) {
+          const std::lock_guard<std::mutex> lock(m);
+          error = std::current_exception();
+        }
+        arrived.notify_all();
+        Assign(from);
+        const std::lock_guard<std::mutex> lock(m);
+        overhead_s += std::chrono::duration<double>(Clock::now() - start).count();
+        ++overhead_blocks;
+      } else if (st.MPI_TAG == kRequest) {
+        ReceiveEmpty(st);
+        Assign(from);
+      } else if (st.MPI_TAG == kBye) {
+        ReceiveEmpty(st);
+        ++byes;
+      } else {
+        (void)ReceiveText(st);  // nothing else is sent to rank 0 after the hello
+      }
+    }
+  }
+};
+
+Coordinator::Coordinator(Session& session, const sampler::CampaignConfig& c, int threads, const std::atomic<bool>* cancel)
+    : s_(std::make_unique<State>(session, c, threads, cancel)) {
+  // Every worker says who it is before any work: the same tool, campaign and plugins.
+  const std::string mine = Identity(c);
+  std::vector<std::string> refusals;
+  Backoff backoff;
+  for (int seen = 0; seen < session.size() - 1;) {
+    int flag = 0;
+    MPI_Status st;
+    PMPI_Iprobe(MPI_ANY_SOURCE, kHello, MPI_COMM_WORLD, &flag, &st);
+    if (!flag) {
+      if (s_->cancelled()) break;
+      backoff.Idle();
+      continue;
+    }
+    const std::string theirs = ReceiveText(st);
+    ++seen;
+    if (theirs != mine) {
+      refusals.push_back("MPI rank " + std::to_string(st.MPI_SOURCE) + " flies another campaign or another saa: " + theirs +
+                         "; rank 0: " + mine);
+    }
+  }
+  if (!refusals.empty()) {
+    for (int r = 1; r < session.size(); ++r) SendText(r, kRefused, refusals.front());
+    session.Abandon();
+    throw engine::InputError(refusals.front() + " (every rank must run the same command with the same files)");
+  }
+}
+
+Coordinator::~Coordinator() {
+  if (!s_->finished) {
+    // A failure on rank 0: the workers still wait for work. Leave them to mpirun, which ends
+    // the job when rank 0 exits non-zero; finalizing now could wait for them forever.
+    s_->abandon = true;
+    if (s_->comm.joinable()) s_->comm.join();
+    s_->session.Abandon();
+  }
+}
+
+void Coordinator::Start(const std::vector<std::uint64_t>& blocks,
+                        std::function<void(std::uint64_t, const std::vector<EncounterRecord>&)> journal) {
+  s_->queue.assign(blocks.begin(), blocks.end());
+  s_->journal = std::move(journal);
+  s_->comm = std::thread([state = s_.get()] { state->Communicate(); });
+}
+
+bool Coordinator::Next(std::uint64_t block, std::vector<EncounterRecord>& records) {
+  State& s = *s_;
+  std::unique_lock<std::mutex> lock(s.m);
+  for (;;) {
+    if (s.error) std::rethrow_exception(s.error);
+    if (const auto it = s.done.find(block); it != s.done.end()) {
+      records = std::move(it->second);
+      s.done.erase(it);
+      return true;
+    }
+    if (s.cancelled()) return false;
+    if (!s.queue.empty()) {
+      // Fly the earliest unassigned block here: `block` itself, or, while a worker flies it, one
+      // further on.
+      const std::uint64_t mine = s.queue.front();
+      s.queue.pop_front();
+      lock.unlock();
+      std::vector<EncounterRecord> flown;
+      if (!reports::FlyBlock(s.c, mine, s.threads, s.cancel, flown)) return false;
+      s.journal(mine, flown);
+      lock.lock();
+      s.done[mine] = std::move(flown);
+      ++s.flown[0];
+      continue;
+    }
+    s.arrived.wait_for(lock, std::chrono::milliseconds(20));
+  }
+}
+
+std::string Coordinator::Describe() const {
+  return std::to_string(s_->session.size()) + " MPI rank(s)";
+}
+
+std::vector<std::uint64_t> Coordinator::Finish(bool cancelled) {
+  if (cancelled) {
+    s_->abandon = true;  // ranks may be gone: neither stop them nor wait (mpirun ends the job)
+  } else {
+    s_->shutdown = true;
+  }
+  if (s_->comm.joinable()) s_->comm.join();
+  if (cancelled) s_->session.Abandon();
+  s_->finished = !cancelled;
+  return s_->flown;
+}
+
+double Coordinator::overhead_per_block_us() const {
+  return s_->overhead_blocks ? 1e6 * s_->overhead_s / static_cast<double>(s_->overhead_blocks) : 0.0;
+}
+
+int RunWorker(Session& session, const sampler::CampaignConfig& c, int threads, const std::atomic<bool>* cancel) {
+  const auto cancelled = [&] { return cancel && cancel->load(std::memory_order_relaxed); };
+  SendText(0, kHello, Identity(c));
+  SendEmpty(0, kRequest);
+  Backoff backoff;
+  std::vector<EncounterRecord> records;
+  for (;;) {
+    if (cancelled()) {
+      session.Abandon();
+      return -1;
+    }
+    int flag = 0;
+    MPI_Status st;
+    PMPI_Iprobe(0, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st);
+    if (!flag) {
+      backoff.Idle();
+      continue;
+    }
+    backoff.Busy();
+    if (st.MPI_TAG == kAssign) {
+      std::uint64_t b = 0;
+      PMPI_Recv(&b, 1, MPI_UINT64_T, 0, kAssign, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+      if (!reports::FlyBlock(c, b, threads, cancel, records)) {
+        session.Abandon();
+        return -1;
+      }
+      SendText(0, kResult, reports::JournalBlockLine(b, records, c.avoiders));
+    } else if (st.MPI_TAG == kStop) {
+      ReceiveEmpty(st);
+      SendEmpty(0, kBye);
+      return 0;
+    } else {
+      const std::string why = ReceiveText(st);
+      if (st.MPI_TAG == kRefused) {
+        std::fprintf(stderr, "saa: error (MPI rank %d): %s\n", session.rank(), why.c_str());
+        session.Abandon();
+        return 2;
+      }
+    }
+  }
+}
+
+}  // namespace saa::cluster
