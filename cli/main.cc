@@ -241,6 +241,18 @@ saa::sampler::CampaignConfig LoadCampaign(const CampaignArgs& a) {
   return c;
 }
 
+#ifdef SAA_WITH_MPI
+// An error on one rank (bad input, an unwritable file) must not wait in MPI_Finalize for ranks
+// that will never get there: the session is abandoned, the rank exits non-zero, and mpirun ends
+// the job.
+struct AbandonOnError {
+  saa::cluster::Session* session;
+  ~AbandonOnError() {
+    if (session && std::uncaught_exceptions() > 0) session->Abandon();
+  }
+};
+#endif
+
 // True when mpirun, mpiexec or srun started this process as an MPI rank.
 bool LaunchedByMpi() {
   for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK", "MPI_LOCALNRANKS"}) {
@@ -254,16 +266,12 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
   // Under mpirun: rank 0 runs the campaign as below, with the other ranks flying blocks for it.
   std::unique_ptr<saa::cluster::Session> mpi;
   if (LaunchedByMpi()) mpi = std::make_unique<saa::cluster::Session>();
+  const AbandonOnError guard{mpi.get()};
   if (mpi && mpi->rank() > 0) {
-    try {
-      const saa::sampler::CampaignConfig c = LoadCampaign(a);
-      InstallHandlers(OnWorkerSignal);
-      const int rc = saa::cluster::RunWorker(*mpi, c, a.threads > 0 ? a.threads : omp_get_max_threads(), &g_stop);
-      return rc < 0 ? 128 + static_cast<int>(g_signal) : rc;
-    } catch (...) {
-      mpi->Abandon();  // rank 0 fails the same way and mpirun ends the job
-      throw;
-    }
+    const saa::sampler::CampaignConfig c = LoadCampaign(a);
+    InstallHandlers(OnWorkerSignal);
+    const int rc = saa::cluster::RunWorker(*mpi, c, a.threads > 0 ? a.threads : omp_get_max_threads(), &g_stop);
+    return rc < 0 ? 128 + static_cast<int>(g_signal) : rc;
   }
 #else
   if (LaunchedByMpi()) {
@@ -426,17 +434,42 @@ struct EstimateArgs {
 int Estimate(EstimateArgs a) {
   if (a.avoider.find(',') != std::string::npos) throw saa::engine::ConfigError("--avoider " + a.avoider + ": one avoider per estimate");
   a.campaign.avoiders = a.avoider;
+  saa::reports::BatchRunner runner;
+  bool speaks = true;  // rank 0 alone prints and writes
+#ifdef SAA_WITH_MPI
+  // Under mpirun every rank runs the same estimator; each batch's runs are spread over the ranks
+  // and every rank gets every score, so all of them take the same next step.
+  std::unique_ptr<saa::cluster::Session> mpi;
+  if (LaunchedByMpi()) mpi = std::make_unique<saa::cluster::Session>();
+  const AbandonOnError guard{mpi.get()};
+  speaks = !mpi || mpi->rank() == 0;
+#else
+  if (LaunchedByMpi()) {
+    throw saa::engine::InputError("this saa was built without MPI: rebuild with libopenmpi-dev installed to run saa estimate under mpirun");
+  }
+#endif
   const saa::sampler::CampaignConfig c = LoadCampaign(a.campaign);
   a.options.seed = c.seed;  // one seed: the model's noise and the estimator's draws
-  saa::reports::OutputFile report(a.out);  // before any work: an unwritable report fails now
+  std::unique_ptr<saa::reports::OutputFile> report;
+  if (speaks) report = std::make_unique<saa::reports::OutputFile>(a.out);  // before any work: an unwritable report fails now
   const int threads = a.campaign.threads > 0 ? a.campaign.threads : omp_get_max_threads();
-  a.options.progress = [](const std::string& line) { std::fprintf(stderr, "estimate: %s\n", line.c_str()); };
-  Out(Format("estimate: P(collision) for %s by %s, target relative error %.3g, at most %llu runs, seed %llu, %s perception, "
-             "%d thread(s)\n",
-             a.avoider.c_str(), a.options.method.c_str(), a.options.relative_error,
-             static_cast<unsigned long long>(a.options.max_runs), static_cast<unsigned long long>(c.seed),
-             std::string(saa::engine::ToString(c.base.perception.mode)).c_str(), threads));
-  const saa::reports::EncounterEstimate r = saa::reports::EstimateCollisionRate(c, a.avoider, a.options, threads);
+#ifdef SAA_WITH_MPI
+  if (mpi) runner = [&](std::uint64_t n, const auto& task) { return saa::cluster::RunBatch(*mpi, threads, n, task); };
+#endif
+  if (speaks) a.options.progress = [](const std::string& line) { std::fprintf(stderr, "estimate: %s\n", line.c_str()); };
+  if (speaks) {
+    Out(Format("estimate: P(collision) for %s by %s, target relative error %.3g, at most %llu runs, seed %llu, %s perception, "
+               "%d thread(s)%s\n",
+               a.avoider.c_str(), a.options.method.c_str(), a.options.relative_error,
+               static_cast<unsigned long long>(a.options.max_runs), static_cast<unsigned long long>(c.seed),
+               std::string(saa::engine::ToString(c.base.perception.mode)).c_str(), threads,
+#ifdef SAA_WITH_MPI
+               mpi ? Format(" per rank, %d MPI rank(s)", mpi->size()).c_str() :
+#endif
+                   ""));
+  }
+  const saa::reports::EncounterEstimate r = saa::reports::EstimateCollisionRate(c, a.avoider, a.options, threads, runner);
+  if (!speaks) return 0;
   const nlohmann::ordered_json j = saa::reports::EstimateReportJson(c, a.avoider, a.options, r);
   for (const auto& w : j["warnings"]) std::fprintf(stderr, "saa: warning: %s\n", w.get<std::string>().c_str());
   const saa::sampler::Estimate& e = r.estimate;
@@ -450,8 +483,8 @@ int Estimate(EstimateArgs a) {
   }
   Out(Format("%llu runs in %.1f s wall: %.1f runs/s, %.0fx real time\n", static_cast<unsigned long long>(e.runs), r.wall_time_s,
              static_cast<double>(e.runs) / r.wall_time_s, r.simulated_s / r.wall_time_s));
-  report.Write(j.dump(2) + "\n");
-  report.Commit();
+  report->Write(j.dump(2) + "\n");
+  report->Commit();
   Out(Format("report: %s\n", a.out.c_str()));
   return 0;
 }
@@ -787,8 +820,8 @@ int main(int argc, char** argv) {
 
   try {
     for (const std::string& p : plugins) saa::avoiders::LoadPlugin(p);
-    if (LaunchedByMpi() && !*campaign) {
-      throw saa::engine::InputError("only saa campaign runs under mpirun (every rank would run this command alone)");
+    if (LaunchedByMpi() && !*campaign && !*estimate) {
+      throw saa::engine::InputError("only saa campaign and saa estimate run under mpirun (every rank would run this command alone)");
     }
     if (*check) return CheckAvoider(check_name, check_config, check_json);
     if (*replay) return Replay(config_path, overrides, trace_path, json_path);

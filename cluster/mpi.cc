@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
+#include <cstring>
 #include <cstdio>
 #include <deque>
 #include <exception>
@@ -29,7 +30,7 @@ using Clock = std::chrono::steady_clock;
 // export stub MPI_Init, MPI_Comm_rank, MPI_Finalize and MPI_Wtime for its own use: a call to
 // MPI_Comm_rank from saa binds to the stub, which says rank 0 on every rank.
 
-enum Tag : int { kHello = 1, kRequest, kResult, kAssign, kStop, kBye, kRefused };
+enum Tag : int { kHello = 1, kRequest, kResult, kAssign, kStop, kBye, kRefused, kChunk, kChunkResult, kBatchEnd };
 
 // Polling with a short sleep instead of a blocking receive: Open MPI's blocking calls spin on a
 // core, which a 2-core machine needs for flying. The sleep grows from 20 µs to 1 ms while idle.
@@ -289,6 +290,163 @@ std::vector<std::uint64_t> Coordinator::Finish(bool cancelled) {
 
 double Coordinator::overhead_per_block_us() const {
   return s_->overhead_blocks ? 1e6 * s_->overhead_s / static_cast<double>(s_->overhead_blocks) : 0.0;
+}
+
+namespace {
+
+// Tasks [lo, hi) on `threads` threads, their results in order.
+std::vector<std::string> RunTasks(std::uint64_t lo, std::uint64_t hi, int threads,
+                                  const std::function<std::string(std::uint64_t)>& task) {
+  std::vector<std::string> out(hi - lo);
+#pragma omp parallel for schedule(dynamic, 1) num_threads(std::max(1, threads))
+  for (std::int64_t t = 0; t < static_cast<std::int64_t>(hi - lo); ++t) {
+    out[static_cast<std::size_t>(t)] = task(lo + static_cast<std::uint64_t>(t));
+  }
+  return out;
+}
+
+// Strings framed by their lengths, for one message or one broadcast.
+std::string Pack(const std::vector<std::string>& items) {
+  std::string out;
+  for (const std::string& s : items) {
+    const auto n = static_cast<std::uint64_t>(s.size());
+    out.append(reinterpret_cast<const char*>(&n), sizeof n).append(s);
+  }
+  return out;
+}
+std::vector<std::string> Unpack(const std::string& packed) {
+  std::vector<std::string> out;
+  for (std::size_t at = 0; at + sizeof(std::uint64_t) <= packed.size();) {
+    std::uint64_t n = 0;
+    std::memcpy(&n, packed.data() + at, sizeof n);
+    at += sizeof n;
+    if (n > packed.size() - at) throw std::runtime_error("a truncated batch message");
+    out.emplace_back(packed.substr(at, n));
+    at += n;
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<std::string> RunBatch(Session& session, int threads, std::uint64_t n,
+                                  const std::function<std::string(std::uint64_t)>& task) {
+  if (n == 0) return {};
+  const int workers = session.size() - 1;
+  if (workers == 0) return RunTasks(0, n, threads, task);
+  // Chunks small enough to balance (about 8 per rank), large enough to keep every thread busy.
+  const std::uint64_t chunk =
+      std::max<std::uint64_t>(1, std::min<std::uint64_t>(4 * static_cast<std::uint64_t>(std::max(1, threads)),
+                                                         n / (8 * static_cast<std::uint64_t>(session.size()))));
+  std::vector<std::string> results(n);
+  if (session.rank() == 0) {
+    std::mutex m;
+    std::condition_variable arrived;
+    std::uint64_t next = 0, done = 0;
+    const auto take = [&](std::uint64_t& lo, std::uint64_t& hi) {
+      const std::lock_guard<std::mutex> lock(m);
+      if (next >= n) return false;
+      lo = next, hi = std::min(n, next + chunk), next = hi;
+      return true;
+    };
+    // The communication thread: chunks out, results in, and the end of the batch to each worker
+    // that asks when none is left.
+    std::exception_ptr error;
+    std::thread comm([&] {
+      int ended = 0;
+      Backoff backoff;
+      try {
+        while (ended < workers) {
+          int flag = 0;
+          MPI_Status st;
+          PMPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st);
+          if (!flag) {
+            backoff.Idle();
+            continue;
+          }
+          backoff.Busy();
+          if (st.MPI_TAG == kChunkResult) {
+            const std::vector<std::string> parts = Unpack(ReceiveText(st));
+            const std::uint64_t lo = std::stoull(parts.at(0));
+            if (lo >= n || parts.size() - 1 > n - lo) throw std::runtime_error("a batch result out of range");
+            const std::lock_guard<std::mutex> lock(m);
+            for (std::size_t i = 1; i < parts.size(); ++i) results[lo + i - 1] = parts[i];
+            done += parts.size() - 1;
+            arrived.notify_all();
+          } else if (st.MPI_TAG == kRequest) {
+            ReceiveEmpty(st);
+          } else {
+            (void)ReceiveText(st);
+            continue;
+          }
+          std::uint64_t lo = 0, hi = 0;
+          if (take(lo, hi)) {
+            const std::uint64_t range[2] = {lo, hi};
+            PMPI_Send(range, 2, MPI_UINT64_T, st.MPI_SOURCE, kChunk, MPI_COMM_WORLD);
+          } else {
+            SendEmpty(st.MPI_SOURCE, kBatchEnd);
+            ++ended;
+          }
+        }
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(m);
+        error = std::current_exception();
+        arrived.notify_all();
+      }
+    });
+    for (std::uint64_t lo = 0, hi = 0; take(lo, hi);) {
+      std::vector<std::string> mine = RunTasks(lo, hi, threads, task);
+      const std::lock_guard<std::mutex> lock(m);
+      for (std::uint64_t i = lo; i < hi; ++i) results[i] = std::move(mine[i - lo]);
+      done += hi - lo;
+    }
+    {
+      std::unique_lock<std::mutex> lock(m);
+      arrived.wait(lock, [&] { return done == n || error; });
+    }
+    comm.join();
+    if (error) {
+      session.Abandon();
+      std::rethrow_exception(error);
+    }
+  } else {
+    SendEmpty(0, kRequest);
+    Backoff backoff;
+    for (;;) {
+      int flag = 0;
+      MPI_Status st;
+      PMPI_Iprobe(0, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st);
+      if (!flag) {
+        backoff.Idle();
+        continue;
+      }
+      backoff.Busy();
+      if (st.MPI_TAG == kBatchEnd) {
+        ReceiveEmpty(st);
+        break;
+      }
+      std::uint64_t range[2] = {0, 0};
+      PMPI_Recv(range, 2, MPI_UINT64_T, 0, kChunk, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+      std::vector<std::string> parts = RunTasks(range[0], range[1], threads, task);
+      parts.insert(parts.begin(), std::to_string(range[0]));
+      SendText(0, kChunkResult, Pack(parts));
+    }
+  }
+  // Every rank gets every result: rank 0's broadcast, its size first.
+  std::string all = session.rank() == 0 ? Pack(results) : std::string();
+  std::uint64_t size = all.size();
+  PMPI_Bcast(&size, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
+  all.resize(size);
+  // MPI counts are ints: broadcast in pieces of at most 1 GiB.
+  for (std::uint64_t at = 0; at < size; at += std::uint64_t{1} << 30) {
+    const auto piece = static_cast<int>(std::min<std::uint64_t>(size - at, std::uint64_t{1} << 30));
+    PMPI_Bcast(all.data() + at, piece, MPI_CHAR, 0, MPI_COMM_WORLD);
+  }
+  if (session.rank() != 0) {
+    results = Unpack(all);
+    if (results.size() != n) throw std::runtime_error("rank 0 broadcast a batch of another size");
+  }
+  return results;
 }
 
 int RunWorker(Session& session, const sampler::CampaignConfig& c, int threads, const std::atomic<bool>* cancel) {

@@ -65,6 +65,13 @@ class Coordinator final : public reports::BlockExecutor {
   std::unique_ptr<State> s_;
 };
 
+/// One batch of independent tasks spread over every rank (SPMD: every rank calls it with the
+/// same n and the same tasks, as every rank of `saa estimate` runs the same estimator). Rank 0
+/// hands out chunks of tasks to whichever rank asks, flies chunks itself, and broadcasts every
+/// result; each rank returns all n results in index order. Chunks run on `threads` threads.
+std::vector<std::string> RunBatch(Session& session, int threads, std::uint64_t n,
+                                  const std::function<std::string(std::uint64_t)>& task);
+
 /// A worker rank: flies the blocks rank 0 assigns until it says stop. Returns 0 when told to
 /// stop, 2 when rank 0 refused this rank (the reason printed), -1 when `cancel` stopped it.
 int RunWorker(Session& session, const sampler::CampaignConfig& c, int threads, const std::atomic<bool>* cancel);

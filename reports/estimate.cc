@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 
 #include "engine/config.h"
@@ -20,7 +22,25 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+// One run as text, for a BatchRunner: its record and the coordinates its score depended on.
+// min R_d goes beside the record as text too: it is +inf for an encounter with nothing in it,
+// which JSON's null would turn into a failure.
+std::string RunText(const EncounterRecord& r, const std::vector<char>& active, const std::string& avoider) {
+  std::string mask(active.size(), '0');
+  for (std::size_t i = 0; i < active.size(); ++i) mask[i] = active[i] ? '1' : '0';
+  char rd[32];
+  std::snprintf(rd, sizeof rd, "%a", r.min_rd_m);  // hexadecimal: exact, and inf or nan when so
+  return json{{"record", RecordToJson(r, {avoider})}, {"min_rd_m", rd}, {"active", mask}}.dump();
+}
 
+void ParseRunText(const std::string& text, const std::string& avoider, EncounterRecord& r, std::vector<char>& active) {
+  const nlohmann::json j = nlohmann::json::parse(text);
+  r = RecordFromJson(j.at("record"), {avoider});
+  r.min_rd_m = std::strtod(j.at("min_rd_m").get<std::string>().c_str(), nullptr);
+  const std::string mask = j.at("active").get<std::string>();
+  active.assign(mask.begin(), mask.end());
+  for (char& a : active) a = a == '1';
+}
 
 }  // namespace
 
@@ -34,7 +54,7 @@ sampler::Encounter EstimateRunEncounter(const sampler::CampaignConfig& c, const 
 }
 
 EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const std::string& avoider,
-                                        const sampler::EstimateOptions& options, int threads) {
+                                        const sampler::EstimateOptions& options, int threads, const BatchRunner& runner) {
   const auto start = std::chrono::steady_clock::now();
   EncounterEstimate result;
   result.threads = std::max(1, threads);
@@ -46,11 +66,8 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
   const auto fly = [&](std::uint64_t first, std::uint64_t n, const auto& make) {
     std::vector<sampler::Evaluation> out(n);
     std::vector<EncounterRecord> records(n);
-#pragma omp parallel for schedule(dynamic, 1) num_threads(result.threads)
-    for (std::int64_t t = 0; t < static_cast<std::int64_t>(n); ++t) {
-      const auto i = static_cast<std::size_t>(t);
-      EncounterRecord r;
-      std::vector<char> active;
+    // Run first + i: its encounter built, flown and scored on its own.
+    const auto run = [&](std::size_t i, EncounterRecord& r, std::vector<char>& active) {
       try {
         sampler::Encounter e = make(i);
         e.config.avoider.name = avoider;
@@ -59,8 +76,29 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
       } catch (const std::exception& ex) {  // building the encounter failed: still an outcome
         r.outcome = "error", r.reason = ex.what();
       }
-      out[i] = {RunScore(r.min_rd_m, r.outcome), std::move(active)};
-      records[i] = std::move(r);
+    };
+    if (runner) {
+      const std::vector<std::string> texts = runner(n, [&](std::uint64_t i) {
+        EncounterRecord r;
+        std::vector<char> active;
+        run(static_cast<std::size_t>(i), r, active);
+        return RunText(r, active, avoider);
+      });
+      for (std::size_t i = 0; i < n; ++i) {
+        std::vector<char> active;
+        ParseRunText(texts.at(i), avoider, records[i], active);
+        out[i] = {RunScore(records[i].min_rd_m, records[i].outcome), std::move(active)};
+      }
+    } else {
+#pragma omp parallel for schedule(dynamic, 1) num_threads(result.threads)
+      for (std::int64_t t = 0; t < static_cast<std::int64_t>(n); ++t) {
+        const auto i = static_cast<std::size_t>(t);
+        EncounterRecord r;
+        std::vector<char> active;
+        run(i, r, active);
+        out[i] = {RunScore(r.min_rd_m, r.outcome), std::move(active)};
+        records[i] = std::move(r);
+      }
     }
     // Runs are asked for in order: their outcomes extend the run table.
     if (result.outcomes.size() != first) throw std::logic_error("estimator runs out of order");

@@ -33,9 +33,16 @@ struct EncounterEstimate {
 /// or failed (a failure: never a silently dropped sample).
 double RunScore(double min_rd_m, const std::string& outcome);
 
-/// Runs the estimator for `avoider` (validated by the caller) on c's encounter model.
+/// Runs tasks 0 … n − 1 of one batch and returns their results in index order. The estimator
+/// flies batches on this process's threads by default; cluster/mpi.h's RunBatch spreads them
+/// over MPI ranks, every rank running the same estimator on the same results.
+using BatchRunner =
+    std::function<std::vector<std::string>(std::uint64_t n, const std::function<std::string(std::uint64_t)>& task)>;
+
+/// Runs the estimator for `avoider` (validated by the caller) on c's encounter model; with
+/// `runner`, its batches fly through it (the same runs, scores and estimate).
 EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const std::string& avoider,
-                                        const sampler::EstimateOptions& options, int threads);
+                                        const sampler::EstimateOptions& options, int threads, const BatchRunner& runner = {});
 
 /// The encounter of run `run` as the estimator flew it (a kept worst run, replayable).
 sampler::Encounter EstimateRunEncounter(const sampler::CampaignConfig& c, const sampler::ScoredRun& run);

@@ -218,6 +218,30 @@ TEST(SaaRecipes, TheMpiRecipeGivesTheSingleRunsReport) {
   EXPECT_EQ(saa::testing::LineCount(dir + "/mpi.journal"), 1 + 5);
 }
 
+// saa estimate under mpirun: every rank runs the estimator, each batch's runs are spread over
+// them, and the estimate is the single process's (ce's stages, ams's small batches of moves).
+TEST(SaaMpi, EstimatesAreTheSingleProcessEstimatesUnderThreeRanks) {
+  const std::string dir = FreshDir("cli_mpi_estimate");
+  const std::string model = SAA_SOURCE_DIR "/configs/campaign_nominal.json";
+  for (const char* method : {"ce --ce-samples 60", "ams --particles 30 --kill 3 --moves 2"}) {
+    const std::string common =
+        std::string(" estimate ") + model + " --avoider guidance --method " + method + " --max-runs 240 --seed 11 --threads 1";
+    Result r = Saa(common + " --out " + dir + "/single.json");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    r = Sh(Mpirun(3) + SAA_BINARY + common + " --out " + dir + "/mpi.json");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("3 MPI rank(s)"), std::string::npos) << r.output;
+    nlohmann::json one = nlohmann::json::parse(Slurp(dir + "/single.json")), three = nlohmann::json::parse(Slurp(dir + "/mpi.json"));
+    for (nlohmann::json* j : {&one, &three}) {
+      j->erase("threads"), j->erase("wall_time_s");
+      if ((*j)["aggregate"].is_object()) (*j)["aggregate"].erase("solve_time_us");  // wall-clock measurements
+    }
+    // Compared field by field: a whole report in a failure message is unreadable.
+    for (const auto& [key, value] : one.items()) EXPECT_EQ(value, three[key]) << method << ": /" << key;
+    EXPECT_EQ(one.size(), three.size());
+  }
+}
+
 TEST(SaaMpi, RanksThatDisagreeAndOtherCommandsAreRefused) {
   const std::string dir = FreshDir("cli_mpi_refused");
   const std::string config = SmallCampaign(dir);
@@ -230,7 +254,10 @@ TEST(SaaMpi, RanksThatDisagreeAndOtherCommandsAreRefused) {
   EXPECT_FALSE(std::filesystem::exists(dir + "/r.json"));
   r = Sh(Mpirun(2) + SAA_BINARY " replay");
   EXPECT_NE(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("only saa campaign runs under mpirun"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("only saa campaign and saa estimate run under mpirun"), std::string::npos) << r.output;
+  // A rank-0-only failure (its report cannot be written) ends the job, never hangs it.
+  r = Sh(Mpirun(2) + SAA_BINARY " campaign " + config + " --out " + dir + "/no/such/dir/r.json");
+  EXPECT_EQ(r.exit_code, 1) << r.output;  // as without MPI: an output that cannot be written
 }
 #endif
 
