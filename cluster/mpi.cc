@@ -34,13 +34,21 @@ enum Tag : int { kHello = 1, kRequest, kResult, kAssign, kStop, kBye, kRefused, 
 
 // Polling with a short sleep instead of a blocking receive: Open MPI's blocking calls spin on a
 // core, which a 2-core machine needs for flying. The sleep grows from 20 µs to 1 ms while idle.
-class Backoff {
+class Poller {
  public:
-  void Idle() {
+  /// True, with the message's envelope in `st`, when one from `source` with `tag` waits;
+  /// otherwise sleeps a while and says false.
+  bool Probe(int source, int tag, MPI_Status& st) {
+    int flag = 0;
+    PMPI_Iprobe(source, tag, MPI_COMM_WORLD, &flag, &st);
+    if (flag) {
+      wait_ = std::chrono::microseconds(20);
+      return true;
+    }
     std::this_thread::sleep_for(wait_);
     wait_ = std::min(wait_ * 2, std::chrono::microseconds(1000));
+    return false;
   }
-  void Busy() { wait_ = std::chrono::microseconds(20); }
 
  private:
   std::chrono::microseconds wait_{20};
@@ -136,7 +144,7 @@ struct Coordinator::State {
     const int workers = session.size() - 1;
     int byes = 0;
     bool stop_sent = false;
-    Backoff backoff;
+    Poller poll;
     for (;;) {
       if (abandon) return;
       if (shutdown && !stop_sent) {
@@ -144,14 +152,10 @@ struct Coordinator::State {
         stop_sent = true;
       }
       if (stop_sent && byes == workers) return;
-      int flag = 0;
       MPI_Status st;
-      PMPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st);
-      if (!flag) {
-        backoff.Idle();
+      if (!poll.Probe(MPI_ANY_SOURCE, MPI_ANY_TAG, st)) {
         continue;
       }
-      backoff.Busy();
       const int from = st.MPI_SOURCE;
       if (st.MPI_TAG == kResult) {
         const auto start = Clock::now();
@@ -202,14 +206,11 @@ Coordinator::Coordinator(Session& session, const sampler::CampaignConfig& c, int
   // Every worker says who it is before any work: the same tool, campaign and plugins.
   const std::string mine = Identity(c);
   std::vector<std::string> refusals;
-  Backoff backoff;
+  Poller poll;
   for (int seen = 0; seen < session.size() - 1;) {
-    int flag = 0;
     MPI_Status st;
-    PMPI_Iprobe(MPI_ANY_SOURCE, kHello, MPI_COMM_WORLD, &flag, &st);
-    if (!flag) {
+    if (!poll.Probe(MPI_ANY_SOURCE, kHello, st)) {
       if (s_->cancelled()) break;
-      backoff.Idle();
       continue;
     }
     const std::string theirs = ReceiveText(st);
@@ -354,17 +355,13 @@ std::vector<std::string> RunBatch(Session& session, int threads, std::uint64_t n
     std::exception_ptr error;
     std::thread comm([&] {
       int ended = 0;
-      Backoff backoff;
+      Poller poll;
       try {
         while (ended < workers) {
-          int flag = 0;
           MPI_Status st;
-          PMPI_Iprobe(MPI_ANY_SOURCE, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st);
-          if (!flag) {
-            backoff.Idle();
+          if (!poll.Probe(MPI_ANY_SOURCE, MPI_ANY_TAG, st)) {
             continue;
           }
-          backoff.Busy();
           if (st.MPI_TAG == kChunkResult) {
             const std::vector<std::string> parts = Unpack(ReceiveText(st));
             const std::uint64_t lo = std::stoull(parts.at(0));
@@ -411,16 +408,12 @@ std::vector<std::string> RunBatch(Session& session, int threads, std::uint64_t n
     }
   } else {
     SendEmpty(0, kRequest);
-    Backoff backoff;
+    Poller poll;
     for (;;) {
-      int flag = 0;
       MPI_Status st;
-      PMPI_Iprobe(0, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st);
-      if (!flag) {
-        backoff.Idle();
+      if (!poll.Probe(0, MPI_ANY_TAG, st)) {
         continue;
       }
-      backoff.Busy();
       if (st.MPI_TAG == kBatchEnd) {
         ReceiveEmpty(st);
         break;
@@ -453,21 +446,17 @@ int RunWorker(Session& session, const sampler::CampaignConfig& c, int threads, c
   const auto cancelled = [&] { return cancel && cancel->load(std::memory_order_relaxed); };
   SendText(0, kHello, Identity(c));
   SendEmpty(0, kRequest);
-  Backoff backoff;
+  Poller poll;
   std::vector<EncounterRecord> records;
   for (;;) {
     if (cancelled()) {
       session.Abandon();
       return -1;
     }
-    int flag = 0;
     MPI_Status st;
-    PMPI_Iprobe(0, MPI_ANY_TAG, MPI_COMM_WORLD, &flag, &st);
-    if (!flag) {
-      backoff.Idle();
+    if (!poll.Probe(0, MPI_ANY_TAG, st)) {
       continue;
     }
-    backoff.Busy();
     if (st.MPI_TAG == kAssign) {
       std::uint64_t b = 0;
       PMPI_Recv(&b, 1, MPI_UINT64_T, 0, kAssign, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
