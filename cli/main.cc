@@ -285,6 +285,7 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
   saa::reports::OutputFile report(a.out);  // before any work: an unwritable report fails now
   saa::reports::RunOptions options;
   options.threads = a.threads > 0 ? a.threads : omp_get_max_threads();
+  if (!a.shard.empty()) options.shard = saa::reports::ParseShard(a.shard);
 #ifdef SAA_WITH_MPI
   std::unique_ptr<saa::cluster::Coordinator> coordinator;
   if (mpi) {
@@ -297,7 +298,6 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
   options.resume = a.resume;
   options.records = a.records;
   options.stop_after = a.stop_after;
-  if (!a.shard.empty()) options.shard = saa::reports::ParseShard(a.shard);
   options.cancel = &g_stop;
   options.warn = [](const std::string& w) { std::fprintf(stderr, "saa: warning: %s\n", w.c_str()); };
   const bool tty = ::isatty(STDERR_FILENO) != 0;
@@ -330,11 +330,10 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
               std::string(saa::engine::ToString(c.base.perception.mode)).c_str(), options.threads,
               options.executor ? (" per rank, " + options.executor->Describe()).c_str() : ""));
   if (!options.shard.whole()) {
-    const auto size = static_cast<std::uint64_t>(c.block_size);
-    const std::vector<std::uint64_t> blocks = saa::reports::ShardBlocks(options.shard, (c.encounters + size - 1) / size);
+    const std::uint64_t n_blocks = saa::reports::CampaignBlocks(c);
     Out(Format("shard %s: %zu of %llu blocks of %d encounters; merge the parts with saa merge\n",
-               saa::reports::ShardName(options.shard).c_str(), blocks.size(),
-               static_cast<unsigned long long>((c.encounters + size - 1) / size), c.block_size));
+               saa::reports::ShardName(options.shard).c_str(), saa::reports::ShardBlocks(options.shard, n_blocks).size(),
+               static_cast<unsigned long long>(n_blocks), c.block_size));
   }
   for (const auto& p : saa::reports::PluginsJson(c.avoiders)) {
     Out(Format("plugin: %s from %s, sha256 %s\n", p["name"].get<std::string>().c_str(), p["path"].get<std::string>().c_str(),
@@ -360,14 +359,7 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
              simulated / r.wall_time_s));
   report.Write(saa::reports::CampaignReportJson(c, r).dump(2) + "\n");
   report.Commit();
-  const saa::reports::Ranges all{{c.first, c.first + c.encounters}};
-  const bool shard_done = !options.shard.whole() && r.encounters_done == [&] {
-    std::uint64_t n = 0;
-    const auto size = static_cast<std::uint64_t>(c.block_size);
-    for (std::uint64_t b : saa::reports::ShardBlocks(options.shard, (c.encounters + size - 1) / size))
-      n += std::min(size, c.encounters - b * size);
-    return n;
-  }();
+  const bool shard_done = !options.shard.whole() && r.encounters_done == saa::reports::ShardEncounters(c, options.shard);
   const bool partial = r.encounters_done < c.encounters && !shard_done;
   Out(Format("report: %s%s\n", a.out.c_str(),
              shard_done ? Format(" (shard %s: encounters %s)", saa::reports::ShardName(options.shard).c_str(),

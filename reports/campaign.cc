@@ -291,6 +291,18 @@ std::vector<std::uint64_t> ShardBlocks(const Shard& s, std::uint64_t n_blocks) {
   return blocks;
 }
 
+std::uint64_t CampaignBlocks(const sampler::CampaignConfig& c) {
+  const auto size = static_cast<std::uint64_t>(c.block_size);
+  return (c.encounters + size - 1) / size;
+}
+
+std::uint64_t ShardEncounters(const sampler::CampaignConfig& c, const Shard& s) {
+  const auto size = static_cast<std::uint64_t>(c.block_size);
+  std::uint64_t n = 0;
+  for (std::uint64_t b : ShardBlocks(s, CampaignBlocks(c))) n += std::min(size, c.encounters - b * size);
+  return n;
+}
+
 Shard ParseShard(const std::string& text) {
   const std::string rule = "--shard " + text + ": must be I/N with 0 <= I < N (optionally :interleaved or :contiguous)";
   Shard s;
@@ -429,7 +441,7 @@ CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& o
   const auto start = std::chrono::steady_clock::now();
   const std::size_t n_avoiders = c.avoiders.size();
   const auto block_size = static_cast<std::uint64_t>(c.block_size);
-  const std::uint64_t n_blocks = (c.encounters + block_size - 1) / block_size;
+  const std::uint64_t n_blocks = CampaignBlocks(c);
   CampaignResult result;
   result.threads = std::max(1, options.threads);
   for (const std::string& name : c.avoiders) {
@@ -454,8 +466,7 @@ CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& o
 
   result.shard = options.shard;
   const std::vector<std::uint64_t> blocks = ShardBlocks(options.shard, n_blocks);
-  std::uint64_t to_do = 0;
-  for (std::uint64_t b : blocks) to_do += std::min(block_size, c.first + c.encounters - (c.first + b * block_size));
+  const std::uint64_t to_do = ShardEncounters(c, options.shard);
   // The blocks to fly now: the shard's, less the journaled ones, up to stop_after encounters.
   std::vector<std::uint64_t> to_fly;
   std::uint64_t planned = 0;
@@ -713,11 +724,7 @@ json CampaignReportJson(const sampler::CampaignConfig& c, const CampaignResult& 
       {"config", sampler::CampaignToJson(c)},
   };
   if (!r.shard.whole()) {
-    std::uint64_t shard_encounters = 0;
-    const auto size = static_cast<std::uint64_t>(c.block_size);
-    for (std::uint64_t b : ShardBlocks(r.shard, (c.encounters + size - 1) / size)) {
-      shard_encounters += std::min(size, c.encounters - b * size);
-    }
+    const std::uint64_t shard_encounters = ShardEncounters(c, r.shard);
     report["shard"] = {{"index", r.shard.index},
                        {"count", r.shard.count},
                        {"layout", r.shard.contiguous ? "contiguous" : "interleaved"},

@@ -127,6 +127,9 @@ struct Shard {
 inline constexpr std::uint64_t kMaxShards = 1'000'000;
 /// The blocks of a campaign of n_blocks blocks that shard s runs, in increasing order.
 std::vector<std::uint64_t> ShardBlocks(const Shard& s, std::uint64_t n_blocks);
+/// The number of blocks of a campaign, and the encounters of its shard s.
+std::uint64_t CampaignBlocks(const sampler::CampaignConfig& c);
+std::uint64_t ShardEncounters(const sampler::CampaignConfig& c, const Shard& s);
 /// "I/N" with an optional ":contiguous" or ":interleaved"; throws engine::ConfigError.
 Shard ParseShard(const std::string& text);
 std::string ShardName(const Shard& s);
@@ -163,7 +166,7 @@ class BlockExecutor {
   /// The records of `block`, the next in Start's order, waiting for it if need be; false when
   /// the campaign was cancelled first.
   virtual bool Next(std::uint64_t block, std::vector<EncounterRecord>& records) = 0;
-  /// How this executor describes itself in messages ("2 MPI ranks").
+  /// How this executor describes itself in messages ("2 MPI rank(s)").
   virtual std::string Describe() const = 0;
 };
 
@@ -179,8 +182,8 @@ struct RunOptions {
   /// Called from the calling thread with what the journal's reader found worth telling.
   std::function<void(const std::string&)> warn;
   /// When set and it becomes true (e.g. from a signal handler), no new run starts, the block
-  /// in flight is dropped, and RunCampaign returns what is done: the encounters covered are
-  /// [first, first + encounters_done), every finished block is in the journal.
+  /// in flight is dropped, and RunCampaign returns what is done (CampaignResult::covered);
+  /// every finished block is in the journal.
   const std::atomic<bool>* cancel = nullptr;
   /// When set, flies the blocks (e.g. over MPI ranks) instead of this process's threads.
   BlockExecutor* executor = nullptr;
