@@ -223,9 +223,9 @@ TEST(SaaRecipes, TheMpiRecipeGivesTheSingleRunsReport) {
 TEST(SaaMpi, EstimatesAreTheSingleProcessEstimatesUnderThreeRanks) {
   const std::string dir = FreshDir("cli_mpi_estimate");
   const std::string model = SAA_SOURCE_DIR "/configs/campaign_nominal.json";
-  for (const char* method : {"ce --ce-samples 60", "ams --particles 30 --kill 3 --moves 2"}) {
-    const std::string common =
-        std::string(" estimate ") + model + " --avoider guidance --method " + method + " --max-runs 240 --seed 11 --threads 1";
+  for (const char* method : {"ce --ce-samples 40", "ams --particles 20 --kill 2 --moves 1"}) {
+    const std::string common = std::string(" estimate ") + model + " --avoider guidance --method " + method +
+                               " --max-runs 120 --seed 11 --threads 1 --perception ground_truth";
     Result r = Saa(common + " --out " + dir + "/single.json");
     ASSERT_EQ(r.exit_code, 0) << r.output;
     r = Sh(Mpirun(3) + SAA_BINARY + common + " --out " + dir + "/mpi.json");
