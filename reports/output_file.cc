@@ -94,18 +94,23 @@ OutputFile::OutputFile(std::string path) : path_(std::move(path)) {
     direct_ = true;
     return;
   }
-  // A regular file or a new one: a temporary file beside it, created exclusively.
+  // A regular file or a new one: a temporary file beside it, created exclusively. The name is
+  // registered for the signal handler before the file exists, so that a signal between the two
+  // cannot leave it behind (the handler's unlink of a name not yet created is harmless).
   static std::atomic<unsigned> counter{0};
   for (int attempt = 0; fd_ < 0; ++attempt) {
     tmp_ = target_ + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(counter++);
+    slot_ = ClaimSlot(tmp_);
     fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, exists ? 0600 : 0666);
-    if (fd_ < 0 && (errno != EEXIST || attempt == 100)) {
-      const int e = errno;
+    if (fd_ >= 0) break;
+    const int e = errno;
+    ReleaseSlot(slot_);  // the name is someone else's file, or nothing
+    slot_ = -1;
+    if (e != EEXIST || attempt == 100) {
       tmp_.clear();
       Fail("cannot create a file in " + Directory(target_), e);
     }
   }
-  slot_ = ClaimSlot(tmp_);
   if (exists && ::fchmod(fd_, st.st_mode & 07777) != 0) Fail("cannot set the permissions of the temporary file", errno);
 }
 
