@@ -1,5 +1,5 @@
 add_executable(saa main.cc)
-target_link_libraries(saa PRIVATE saa::reports saa::sampler saa::avoiders saa::engine CLI11::CLI11 OpenMP::OpenMP_CXX saa_warnings)
+target_link_libraries(saa PRIVATE saa::pages saa::reports saa::sampler saa::avoiders saa::engine CLI11::CLI11 OpenMP::OpenMP_CXX saa_warnings)
 # The executable lives at build/saa, as the README says.
 set_target_properties(saa PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 # Plugins (--plugin LIB.so) resolve their references to saa's engine and registry against this

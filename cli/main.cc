@@ -24,6 +24,9 @@
 #include "avoiders/conformance.h"
 #include "avoiders/plugins.h"
 #include "engine/config.h"
+#include "pages/export.h"
+#include "pages/flight.h"
+#include "pages/report_page.h"
 #include "reports/campaign.h"
 #include "reports/config_doc.h"
 #include "reports/estimate.h"
@@ -168,18 +171,72 @@ void CheckDistinctOutputs(const std::vector<std::pair<std::string, std::string>>
   }
 }
 
+std::vector<std::string> SplitCommas(const std::string& s);
+
+// What a page command draws besides its HTML: static figures in a directory.
+struct FigureArgs {
+  std::string html, dir, formats = "png,svg";
+  double scale = 2.0;
+};
+
+// Checks the figure options before any work: the directory, the formats, the browser.
+saa::pages::ExportOptions CheckFigureArgs(const FigureArgs& f) {
+  saa::pages::ExportOptions o;
+  o.png_scale = f.scale;
+  o.formats = SplitCommas(f.formats);
+  for (const std::string& format : o.formats) {
+    if (format != "png" && format != "svg") throw saa::engine::InputError("--format " + f.formats + ": png, svg or png,svg");
+  }
+  if (f.dir.empty()) return o;
+  if (!std::filesystem::is_directory(f.dir)) throw saa::engine::InputError("--figures " + f.dir + ": not a directory");
+  saa::pages::FindChromium();  // throws, saying how to install it
+  return o;
+}
+
+void WriteFigures(const saa::pages::Page& page, const FigureArgs& f, const saa::pages::ExportOptions& o) {
+  if (f.dir.empty()) return;
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<std::string> written = saa::pages::ExportFigures(page, f.dir, o);
+  std::string list;
+  for (const std::string& w : written) list += "  " + w + "\n";
+  Out(Format("figures: %zu files in %.1f s\n", written.size(),
+             std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()) + list);
+}
+
 int Replay(const std::string& config_path, const Overrides& overrides, const std::string& trace_path,
-           const std::string& json_path) {
-  CheckDistinctOutputs({{"--trace", trace_path}, {"--json", json_path}});
+           const std::string& json_path, const FigureArgs& figures) {
+  CheckDistinctOutputs({{"--trace", trace_path}, {"--json", json_path}, {"--html", figures.html}});
   const saa::engine::Config config = Load(config_path, overrides);
+  const saa::pages::ExportOptions export_options = CheckFigureArgs(figures);
   // Outputs are opened before the flight: an unwritable destination fails first.
-  std::unique_ptr<saa::reports::OutputFile> trace_file, json_file;
+  std::unique_ptr<saa::reports::OutputFile> trace_file, json_file, html_file;
   if (!trace_path.empty()) trace_file = std::make_unique<saa::reports::OutputFile>(trace_path);
   if (!json_path.empty()) json_file = std::make_unique<saa::reports::OutputFile>(json_path);
+  if (!figures.html.empty()) html_file = std::make_unique<saa::reports::OutputFile>(figures.html);
   Out(Format("config: %s\n", config_path.empty() ? "built-in default (the paper's Section VI scenario)" : config_path.c_str()));
   saa::reports::TraceRecorder trace(config);
   const saa::engine::RunMetrics m = saa::reports::RunReplay(config, trace_path.empty() ? nullptr : &trace);
   Out(saa::reports::ReplaySummaryText(config, m));
+  if (html_file || !figures.dir.empty()) {
+    // The page's flight is flown again with its own recorder: the same flight, bit for bit.
+    const auto t0 = std::chrono::steady_clock::now();
+    const saa::pages::Flight flight = saa::pages::FlyAndRecord(config, config.sim.trace_rate_hz);
+    saa::pages::Page page("saa replay: " + (config_path.empty() ? std::string("the paper's Section VI scenario") : config_path),
+                          "avoider " + saa::pages::Escape(config.avoider.name) + ", " +
+                              saa::pages::Escape(std::string(saa::engine::ToString(config.perception.mode))) + " perception, " +
+                              std::to_string(config.scenario.objects.size()) + " object(s), " +
+                              saa::pages::Num(config.scenario.duration_s) + " s");
+    page.AddData(saa::pages::FlightDatasets(flight, "replay"));
+    page.Add(saa::pages::FlightSection(flight, "replay", "The encounter", ""));
+    if (html_file) {
+      const std::string html = page.Html();
+      html_file->Write(html);
+      html_file->Commit();
+      Out(Format("page: %s (%.0f KB, %zu samples, %.2f s)\n", figures.html.c_str(), static_cast<double>(html.size()) / 1e3,
+                 flight.samples.size(), std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()));
+    }
+    WriteFigures(page, figures, export_options);
+  }
   if (trace_file) {
     trace_file->Write(trace.csv());
     trace_file->Commit();
@@ -190,6 +247,29 @@ int Replay(const std::string& config_path, const Overrides& overrides, const std
     json_file->Commit();
     Out(Format("summary: %s\n", json_path.c_str()));
   }
+  return 0;
+}
+
+int Report(const std::string& path, const FigureArgs& figures, saa::pages::ReportPageOptions options) {
+  if (figures.html.empty() && figures.dir.empty()) throw saa::engine::InputError("saa report: give --html FILE, --figures DIR or both");
+  const saa::pages::ExportOptions export_options = CheckFigureArgs(figures);
+  options.source = path;
+  const nlohmann::json report = saa::pages::ReadPageInput(path);
+  if (!figures.html.empty() && std::filesystem::exists(figures.html) && std::filesystem::equivalent(figures.html, path)) {
+    throw saa::engine::InputError("--html " + figures.html + ": is the report itself");
+  }
+  std::unique_ptr<saa::reports::OutputFile> html_file;
+  if (!figures.html.empty()) html_file = std::make_unique<saa::reports::OutputFile>(figures.html);
+  const auto t0 = std::chrono::steady_clock::now();
+  const saa::pages::Page page = saa::pages::ReportPage(report, options);
+  if (html_file) {
+    const std::string html = page.Html();
+    html_file->Write(html);
+    html_file->Commit();
+    Out(Format("page: %s (%.0f KB, %.2f s)\n", figures.html.c_str(), static_cast<double>(html.size()) / 1e3,
+               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()));
+  }
+  WriteFigures(page, figures, export_options);
   return 0;
 }
 
@@ -684,6 +764,27 @@ int main(int argc, char** argv) {
   replay->add_option("--avoider", overrides.avoider, "Avoider flying in AVOID (" + avoider_names + ")");
   replay->add_option("--perception", overrides.perception, "lidar or ground_truth")
       ->check(CLI::IsMember({"lidar", "ground_truth"}));
+  FigureArgs replay_figures, report_figures;
+  const auto add_figure_options = [](CLI::App* sub, FigureArgs& f) {
+    sub->add_option("--html", f.html, "Write a self-contained page of figures here (HTML, written atomically)");
+    sub->add_option("--figures", f.dir, "Also write every figure as PNG and SVG into this directory (needs Chromium)");
+    sub->add_option("--format", f.formats, "Formats for --figures: png, svg or png,svg (default)");
+    sub->add_option("--scale", f.scale, "PNG pixels per CSS pixel (default 2)")->check(CLI::Range(0.25, 8.0));
+  };
+  add_figure_options(replay, replay_figures);
+
+  std::string report_path;
+  saa::pages::ReportPageOptions report_options;
+  CLI::App* report = app.add_subcommand("report", "Draw a campaign or estimate report as a page (and figures)");
+  report->add_option("REPORT", report_path, "Campaign report (saa.report) or estimate report (saa.estimate)")
+      ->required()
+      ->check(CLI::ExistingFile);
+  add_figure_options(report, report_figures);
+  report->add_option("--records", report_options.records_path, "The campaign's --records file: rank every encounter by min R_d")
+      ->check(CLI::ExistingFile);
+  report->add_option("--replays", report_options.replays, "Worst encounters per avoider flown again and drawn (default 2)")
+      ->check(CLI::Range(0, 100));
+  report->add_option("--list", report_options.listed, "Worst encounters listed per avoider (default 10)")->check(CLI::Range(0, 10000));
 
   std::string validate_path;
   CLI::App* validate = app.add_subcommand("validate", "Check a config file; exit 2 if it breaks a rule");
@@ -726,7 +827,7 @@ int main(int argc, char** argv) {
   std::string sample_path;
   std::uint64_t sample_k = 0;
   CLI::App* sample = app.add_subcommand("sample", "Print encounter K of a campaign as a replayable config");
-  sample->add_option("CONFIG", sample_path, "Campaign config; default: the built-in default campaign")->check(CLI::ExistingFile);
+  sample->add_option("CONFIG", sample_path, "Campaign config, or a campaign report (its config); default: the built-in default campaign")->check(CLI::ExistingFile);
   sample->add_option("--encounter", sample_k, "Encounter index")->required();
 
   EstimateArgs ea;
@@ -777,7 +878,7 @@ int main(int argc, char** argv) {
 
   // Avoider plugins: loaded after parsing, before anything else runs.
   std::vector<std::string> plugins;
-  for (CLI::App* sub : {replay, validate, defaults, campaign, sample, estimate, falsify, check}) {
+  for (CLI::App* sub : {replay, report, validate, defaults, campaign, sample, estimate, falsify, check}) {
     sub->add_option("--plugin", plugins, "Load avoiders from this plugin (LIB.so; repeatable)")->take_all()->allow_extra_args(false);
   }
 
@@ -816,7 +917,8 @@ int main(int argc, char** argv) {
       throw saa::engine::InputError("only saa campaign and saa estimate run under mpirun (every rank would run this command alone)");
     }
     if (*check) return CheckAvoider(check_name, check_config, check_json);
-    if (*replay) return Replay(config_path, overrides, trace_path, json_path);
+    if (*replay) return Replay(config_path, overrides, trace_path, json_path, replay_figures);
+    if (*report) return Report(report_path, report_figures, report_options);
     if (*validate) {
       // A campaign file has a "campaign" section; anything else is a scenario config.
       const nlohmann::json probe = saa::engine::ReadConfigJson(validate_path);
@@ -842,7 +944,13 @@ int main(int argc, char** argv) {
     if (*sample) {
       CampaignArgs sa;
       sa.config = sample_path;
-      const saa::sampler::CampaignConfig c = LoadCampaign(sa);
+      // A campaign report holds its campaign's config: its encounters can be drawn from it.
+      const nlohmann::json probe =
+          sample_path.empty() ? nlohmann::json() : saa::engine::ReadJsonFile(sample_path, saa::engine::kReportLimits);
+      const bool from_report = probe.is_object() && probe.value("schema", std::string()) == "saa.report";
+      if (from_report) saa::reports::CheckReport(probe, sample_path);
+      const saa::sampler::CampaignConfig c =
+          from_report ? saa::sampler::CampaignFromJson(probe["config"], sample_path + " /config") : LoadCampaign(sa);
       const nlohmann::ordered_json j = saa::reports::EncounterConfigJson(
           c, saa::sampler::DrawEncounter(c, sample_k), sample_k,
           "encounter " + std::to_string(sample_k) + " of campaign " + saa::reports::CampaignHash(c) + " (seed " +

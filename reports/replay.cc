@@ -109,16 +109,22 @@ json SolverStatusesJson(const std::vector<std::pair<std::string, std::int64_t>>&
   return j;
 }
 
-RunMetrics RunReplay(const engine::Config& config, TraceRecorder* trace) {
+RunMetrics RunReplay(const engine::Config& config, const std::function<void(const engine::Simulation&)>& observe) {
   const std::unique_ptr<engine::Avoider> avoider = avoiders::MakeAvoider(config.avoider.name, config);
   engine::Simulation sim(config, avoider.get());
-  const std::int64_t period = std::max<std::int64_t>(1, std::llround(1.0 / (config.sim.trace_rate_hz * config.sim.dt_s)));
-  if (trace) trace->Record(sim);
+  observe(sim);
   while (!sim.done()) {
     sim.Step();
-    if (trace && (sim.step_index() % period == 0 || sim.done())) trace->Record(sim);
+    observe(sim);
   }
   return sim.metrics();
+}
+
+RunMetrics RunReplay(const engine::Config& config, TraceRecorder* trace) {
+  const std::int64_t period = std::max<std::int64_t>(1, std::llround(1.0 / (config.sim.trace_rate_hz * config.sim.dt_s)));
+  return RunReplay(config, [&](const engine::Simulation& sim) {
+    if (trace && (sim.step_index() == 0 || sim.step_index() % period == 0 || sim.done())) trace->Record(sim);
+  });
 }
 
 json ReplaySummaryJson(const engine::Config& config, const RunMetrics& m) {

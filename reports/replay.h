@@ -1,6 +1,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -33,6 +34,9 @@ class TraceRecorder {
 /// Runs the scenario for its duration with the avoider config.avoider.name (from the registry).
 /// With `trace`, records a row every 1/sim.trace_rate_hz (rounded to whole steps) and at the end.
 engine::RunMetrics RunReplay(const engine::Config& config, TraceRecorder* trace = nullptr);
+
+/// Runs the scenario like RunReplay, calling `observe` at the start and after every step.
+engine::RunMetrics RunReplay(const engine::Config& config, const std::function<void(const engine::Simulation&)>& observe);
 
 /// {status: count, ...} of an avoider's raw solver statuses, as replays, records and reports write them.
 nlohmann::ordered_json SolverStatusesJson(const std::vector<std::pair<std::string, std::int64_t>>& statuses);

@@ -34,6 +34,7 @@ saa_test(estimate_test SOURCES sampler/estimate_test.cc LIBS saa::sampler)
 saa_test(falsify_test SOURCES sampler/falsify_test.cc LIBS saa::sampler)
 saa_test(reports_test SOURCES reports/replay_test.cc reports/statistics_test.cc reports/campaign_test.cc
   reports/output_file_test.cc reports/journal_test.cc reports/merge_test.cc reports/config_doc_test.cc LIBS saa::reports)
+saa_test(pages_test SOURCES pages/pages_test.cc LIBS saa::pages)
 saa_test(cli_test SOURCES cli/saa_cli_test.cc cli/hardening_test.cc LIBS nlohmann_json::nlohmann_json LABEL cli)
 target_compile_definitions(cli_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
 add_dependencies(cli_test saa)
@@ -49,6 +50,10 @@ add_dependencies(cli_cluster_test saa)
 saa_test(cli_falsify_test SOURCES cli/falsify_test.cc LIBS nlohmann_json::nlohmann_json LABEL cli)
 target_compile_definitions(cli_falsify_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
 add_dependencies(cli_falsify_test saa)
+
+saa_test(cli_pages_test SOURCES cli/pages_test.cc LIBS nlohmann_json::nlohmann_json LABEL cli)
+target_compile_definitions(cli_pages_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
+add_dependencies(cli_pages_test saa)
 
 # Generated reference pages must match the code that generates them.
 foreach(page "config.md;defaults;--markdown" "schemas/config.schema.json;defaults;--schema")
@@ -70,6 +75,12 @@ add_test(NAME docs.outputs_match_their_schemas
 set_tests_properties(docs.outputs_match_their_schemas PROPERTIES LABELS docs)
 add_test(NAME docs.relative_links_resolve COMMAND ${SAA_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_links.py ${PROJECT_SOURCE_DIR})
 set_tests_properties(docs.relative_links_resolve PROPERTIES LABELS docs)
+
+# The pages in a real browser: Debian's chromium, chromium-driver and python3-selenium, which
+# scripts/bootstrap installs for the ci preset (label browser).
+add_test(NAME browser.pages_draw_in_chromium
+  COMMAND ${SAA_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/pages/browser_test.py $<TARGET_FILE:saa> ${CMAKE_CURRENT_BINARY_DIR}/browser)
+set_tests_properties(browser.pages_draw_in_chromium PROPERTIES LABELS browser TIMEOUT 600)
 
 # Avoider plugins, built as a user builds one (saa_add_avoider_plugin): the example of
 # examples/avoider_plugin, avoiders that each break one property of the contract, and

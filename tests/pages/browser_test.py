@@ -1,0 +1,172 @@
+#!/usr/bin/env python3
+"""saa's pages in a real browser: Debian's chromium, driven headless by chromedriver (Debian's
+chromium-driver) through Selenium (python3-selenium).
+
+Writes a replay page (the paper scenario with guidance), a campaign report page and an
+estimate report page with the saa under test, opens each, and checks numbers, not pictures:
+no script errors, the plot elements with the series the data says (one path per object, a
+mode band per mode interval of the replay's events, one CDF per avoider), the data behind each
+plot against the JSON it came from, and a screenshot that is not blank.
+
+Usage: browser_test.py SAA WORKDIR
+"""
+
+import io
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+
+from PIL import Image
+from selenium import webdriver
+from selenium.webdriver.chrome.service import Service
+from selenium.webdriver.support.ui import WebDriverWait
+
+failures = []
+
+
+def check(ok, what):
+    print(("ok   " if ok else "FAIL ") + what)
+    if not ok:
+        failures.append(what)
+
+
+def run(args):
+    r = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    if r.returncode != 0:
+        sys.exit("command failed (exit %d): %s\n%s" % (r.returncode, " ".join(args), r.stdout))
+    return r.stdout
+
+
+def browser(profile):
+    options = webdriver.ChromeOptions()
+    options.binary_location = os.environ.get("SAA_CHROMIUM", "/usr/bin/chromium")
+    for flag in ["--headless", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--window-size=1280,2400", "--user-data-dir=" + profile]:
+        options.add_argument(flag)
+    if os.geteuid() == 0:
+        options.add_argument("--no-sandbox")
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    return webdriver.Chrome(service=Service(os.environ.get("SAA_CHROMEDRIVER", "/usr/bin/chromedriver")), options=options)
+
+
+def load(driver, path, name):
+    """Opens a page, waits until every figure drew; checks no script error happened."""
+    driver.get("file://" + os.path.abspath(path))
+    WebDriverWait(driver, 120).until(lambda d: d.execute_script("return document.body.getAttribute('data-saa-ready')"))
+    ready = driver.execute_script("return document.body.getAttribute('data-saa-ready')")
+    errors = driver.execute_script("return window.saa.errors")
+    severe = [e["message"] for e in driver.get_log("browser") if e["level"] == "SEVERE"]
+    check(ready == "ok" and not errors, "%s: every figure drew (errors: %s)" % (name, errors))
+    check(not severe, "%s: no script error in the console (%s)" % (name, severe[:3]))
+    png = Image.open(io.BytesIO(driver.get_screenshot_as_png())).convert("RGB")
+    colours = png.getcolors(maxcolors=1 << 20)
+    check(colours is None or len(colours) > 50, "%s: the screenshot is not blank (%s colours)" % (name, "many" if colours is None else len(colours)))
+
+
+def interpolate(points, x):
+    """The plotted line's value at x (straight between points, flat beyond them)."""
+    if x <= points[0]["x"]:
+        return points[0]["f"]
+    for a, b in zip(points, points[1:]):
+        if x <= b["x"]:
+            return a["f"] + (b["f"] - a["f"]) * (x - a["x"]) / (b["x"] - a["x"])
+    return points[-1]["f"]
+
+
+def count(driver, selector):
+    return driver.execute_script("return document.querySelectorAll(arguments[0]).length", selector)
+
+
+def data(driver, view, name):
+    return driver.execute_script("return window.saa.views[arguments[0]].data(arguments[1])", view, name)
+
+
+def main():
+    saa, work = sys.argv[1], sys.argv[2]
+    shutil.rmtree(work, ignore_errors=True)
+    os.makedirs(work)
+    profile = tempfile.mkdtemp(prefix="saa-chromium-", dir=work)
+    replay_html, replay_json = os.path.join(work, "paper.html"), os.path.join(work, "paper.json")
+    run([saa, "replay", "--avoider", "guidance", "--html", replay_html, "--json", replay_json])
+    report, records, report_html = (os.path.join(work, n) for n in ("report.json", "records.jsonl", "report.html"))
+    run([saa, "campaign", "--encounters", "64", "--threads", "2", "--out", report, "--records", records])
+    run([saa, "report", report, "--records", records, "--html", report_html, "--replays", "1"])
+    estimate, estimate_html = os.path.join(work, "estimate.json"), os.path.join(work, "estimate.html")
+    run([saa, "estimate", "--avoider", "none", "--method", "mc", "--max-runs", "64", "--relative-error", "0.5",
+         "--threads", "2", "--keep", "2", "--out", estimate])
+    run([saa, "report", estimate, "--html", estimate_html, "--replays", "1"])
+
+    driver = browser(profile)
+    try:
+        # The replay page: Fig. 6 and Fig. 7 of the paper scenario.
+        summary = json.load(open(replay_json))
+        load(driver, replay_html, "replay page")
+        objects = len(summary["objects"])
+        check(count(driver, "#replay_flight g.object_paths_marks path") == objects,
+              "replay: one truth path per object (%d)" % objects)
+        check(count(driver, "#replay_timeseries g.rd_lines_marks path") == objects, "replay: one R_d line per object")
+        mode_events = [e for e in summary["events"] if e["type"] == "mode"]
+        bands = data(driver, "replay_timeseries", "replay_modes")
+        check(count(driver, "#replay_timeseries g.mode_bands_marks path") == len(mode_events) + 1 == len(bands),
+              "replay: a mode band per mode interval of the events (%d)" % (len(mode_events) + 1))
+        check([b["t0"] for b in bands[1:]] == [e["t_s"] for e in mode_events] and
+              [b["mode"] for b in bands[1:]] == [e["mode"] for e in mode_events],
+              "replay: the bands start at the mode events, in the modes entered")
+        rows = data(driver, "replay_timeseries", "replay_objects")
+        for i, o in enumerate(summary["objects"]):
+            name = "object %d" % (i + 1)
+            plotted = min(r["rd"] for r in rows if r["object"].startswith(name))
+            check(plotted == o["min_rd_m"], "replay: the plotted minimum of %s's R_d is the reported min R_d (%r, %r)"
+                  % (name, plotted, o["min_rd_m"]))
+        threats = data(driver, "replay_timeseries", "replay_threats")
+        first = min(t["t0"] for t in threats if t["object"].startswith("object 1"))
+        check(first == summary["objects"][0]["first_threat_s"],
+              "replay: object 1's first threat window opens at the replay's first threat (%r s)" % first)
+        options = driver.execute_script(
+            "return Array.from(document.querySelectorAll('#replay_flight select option')).map(o => o.textContent)")
+        check(any(o.endswith("first threat, object 1") and o.startswith("%g s" % first) for o in options),
+              "replay: the top-down view offers object 1's first threat as an instant (%s)" % options[:3])
+        check(count(driver, "#replay_flight g.zones_marks path") == 4 + 2 + objects,
+              "replay: at the instant, the four zone circles, the LIDAR's field of view and blind sector, and each object")
+        table = driver.execute_script(
+            "return Array.from(document.querySelectorAll('table.events tr')).slice(1).map(r => r.cells[1].textContent)")
+        check(table == [e["type"] for e in summary["events"]], "replay: the event table lists the replay's events")
+
+        # The campaign report page.
+        r = json.load(open(report))
+        load(driver, report_html, "report page")
+        avoiders = list(r["avoiders"])
+        check(count(driver, "#min_rd_cdf g.min_rd_cdf_marks path") == len(avoiders), "report: one min R_d CDF per avoider")
+        check(count(driver, "#collision_rate g.collision_rates_marks path") == len(avoiders), "report: a rate per avoider")
+        cdf = data(driver, "min_rd_cdf", "report_min_rd_cdf")
+        for name, a in r["avoiders"].items():
+            points = [p for p in cdf if p["avoider"] == name]
+            expected = a["collisions"] / a["runs"]
+            check(a["errors"] > 0 or abs(interpolate(points, 0.0) - expected) < 1e-12,
+                  "report: %s's plotted CDF of min R_d at 0 is its collision rate %g" % (name, expected))
+            check(points[-1]["f"] == 1.0, "report: %s's CDF ends at 1" % name)
+        rates = {p["avoider"]: p for p in data(driver, "collision_rate", "report_rates")}
+        check(all(rates[n]["value"] == a["collision_rate"] and [rates[n]["lo"], rates[n]["hi"]] == a["collision_rate_ci95"]
+                  for n, a in r["avoiders"].items()), "report: the plotted rates and intervals are the report's")
+        embedded = count(driver, "div.plot[id^='worst_'][id$='_flight']")
+        expected_embedded = sum(1 for a in r["avoiders"].values() if a["runs"] > 0)
+        check(embedded == expected_embedded, "report: the worst encounter of each avoider is drawn (%d)" % embedded)
+
+        # The estimate report page.
+        load(driver, estimate_html, "estimate page")
+        e = json.load(open(estimate))
+        check(count(driver, "#estimate_interval g.estimate_point_marks path") == (1 if e["ci95"] else 0),
+              "estimate: the estimate's point is drawn")
+        check(data(driver, "estimate_interval", "estimate_interval")[0]["value"] == e["p"], "estimate: the plotted p is the report's")
+    finally:
+        driver.quit()
+    if failures:
+        sys.exit("%d check(s) failed" % len(failures))
+    print("all checks passed")
+
+
+if __name__ == "__main__":
+    main()
