@@ -62,13 +62,9 @@ FlightSample Sample(const engine::Simulation& sim) {
   return s;
 }
 
-// A closed polyline: a circle of radius r around (x, y), as rows of a ring dataset.
-void AddRing(json& rows, int instant, const std::string& ring, const std::string& kind, double x, double y, double r) {
-  for (int k = 0; k <= kRingPoints; ++k) {
-    const double a = 2.0 * std::numbers::pi * k / kRingPoints;
-    rows.push_back({{"instant", instant}, {"ring", ring}, {"kind", kind}, {"k", k},
-                    {"x", Short(x + r * std::cos(a))}, {"y", Short(y + r * std::sin(a))}});
-  }
+// A circle of radius r around (x, y): drawn as a symbol whose size the spec sets from r.
+void AddCircle(json& rows, int instant, const std::string& ring, const std::string& kind, double x, double y, double r) {
+  rows.push_back({{"instant", instant}, {"ring", ring}, {"kind", kind}, {"x", Short(x)}, {"y", Short(y)}, {"r", r}});
 }
 
 // A sector from the UAV: centre, the arc from `from` to `to` (radians, world), back to centre.
@@ -101,7 +97,7 @@ json Data(const std::string& name) { return {{"name", name}}; }
 
 // Fixed colours: the supervisor's modes (as in every figure of the page) and the objects.
 json ModeScale() {
-  return {{"domain", {"PILOT", "AVOID", "COAST"}}, {"range", {"#4c78a8", "#e45756", "#f58518"}}};
+  return {{"domain", {"PILOT", "AVOID", "COAST"}}, {"range", {"#333333", "#d62728", "#1f77b4"}}};
 }
 json ObjectScale(const Flight& f) {
   json domain = json::array();
@@ -259,7 +255,7 @@ json FlightDatasets(const Flight& f, const std::string& id) {
     if (open[i] >= 0.0) threats.push_back({{"object", ObjectName(f, i)}, {"t0", open[i]}, {"t1", end}});
   }
   // The zones, the LIDAR's field of view and blind sector, and the objects, at each instant.
-  json instants = json::array(), rings = json::array(), markers = json::array();
+  json instants = json::array(), circles = json::array(), sectors = json::array(), markers = json::array();
   const std::vector<Instant> at = FlightInstants(f);
   const engine::ZonesConfig& z = f.config.zones;
   const bool lidar = f.config.perception.mode == engine::PerceptionMode::kLidar;
@@ -270,12 +266,12 @@ json FlightDatasets(const Flight& f, const std::string& id) {
     instants.push_back({{"instant", ik}, {"t", s.t_s}, {"label", at[k].label}});
     const std::pair<const char*, double> zones[] = {{"γ1 (D)", z.gamma1_m}, {"γ2 (C)", z.gamma2_m}, {"γ3 (A)", z.gamma3_m},
                                                     {"γ4 (Ω)", z.gamma4_m}};
-    for (const auto& [name, r] : zones) AddRing(rings, ik, name, "zone", s.x_m, s.y_m, r);
+    for (const auto& [name, r] : zones) AddCircle(circles, ik, name, "zone", s.x_m, s.y_m, r);
     if (lidar) {
       const double r = f.config.perception.lidar.range_max_m;
-      AddSector(rings, ik, "LIDAR field of view", "fov", s.x_m, s.y_m, r, s.yaw_rad - half_fov, s.yaw_rad + half_fov);
+      AddSector(sectors, ik, "LIDAR field of view", "fov", s.x_m, s.y_m, r, s.yaw_rad - half_fov, s.yaw_rad + half_fov);
       if (half_fov < std::numbers::pi) {
-        AddSector(rings, ik, "blind sector", "blind", s.x_m, s.y_m, 0.35 * r,
+        AddSector(sectors, ik, "blind sector", "blind", s.x_m, s.y_m, 0.35 * r,
                   s.yaw_rad + half_fov, s.yaw_rad + 2.0 * std::numbers::pi - half_fov);
       }
     }
@@ -283,14 +279,14 @@ json FlightDatasets(const Flight& f, const std::string& id) {
                        {"label", "UAV, t = " + Num(s.t_s, 5) + " s"}});
     for (std::size_t i = 0; i < n; ++i) {
       const ObjectSample& o = s.objects[i];
-      AddRing(rings, ik, ObjectName(f, i), "object", o.x_m, o.y_m, f.config.scenario.objects[i].radius_m);
+      AddCircle(circles, ik, ObjectName(f, i), "object", o.x_m, o.y_m, f.config.scenario.objects[i].radius_m);
       markers.push_back({{"instant", ik}, {"what", ObjectName(f, i)}, {"x", Short(o.x_m)}, {"y", Short(o.y_m)},
                          {"label", std::to_string(i + 1)}});
     }
   }
   return {{id + "_uav", uav},         {id + "_path", path},         {id + "_objects", objects},
           {id + "_modes", modes},     {id + "_threats", threats},   {id + "_instants", instants},
-          {id + "_rings", rings},     {id + "_markers", markers}};
+          {id + "_circles", circles}, {id + "_sectors", sectors}, {id + "_markers", markers}};
 }
 
 std::vector<Figure> FlightFigures(const Flight& f, const std::string& id) {
@@ -350,17 +346,32 @@ std::vector<Figure> FlightFigures(const Flight& f, const std::string& id) {
                                 {"strokeWidth", 0.5}, {"opacity", 0.5}}},
                       {"encoding", enc}});
   }
-  {  // the zones, the field of view and the objects' footprints at the chosen instant
+  {  // the zones and the objects' footprints at the chosen instant: circles of r metres, as
+     // symbols whose bounding box is 2 r at the map's fixed scale
+    json enc = map_xy("x", "y");
+    enc["size"] = {{"field", "size"}, {"type", "quantitative"}, {"scale", nullptr}, {"legend", nullptr}};
+    enc["strokeDash"] = {{"field", "kind"}, {"type", "nominal"}, {"title", "at the instant"},
+                         {"scale", {{"domain", {"zone", "object", "fov", "blind"}},
+                                    {"range", {{4, 3}, {1, 0}, {1, 0}, {2, 2}}}}}};
+    enc["tooltip"] = json::array({Field("ring", "nominal", "")});
+    const double px_per_m = width / east;
+    layers.push_back({{"data", Data(id + "_circles")},
+                      {"transform", {at_instant, {{"calculate", "pow(2 * datum.r * " + Num(px_per_m, 12) + ", 2)"}, {"as", "size"}}}},
+                      {"mark", {{"type", "point"}, {"name", "zones"}, {"shape", "circle"}, {"filled", false}, {"clip", true},
+                                {"color", "#555"}, {"strokeWidth", 1}, {"opacity", 1}}},
+                      {"encoding", enc}});
+  }
+  {  // the LIDAR's field of view and blind sector at the chosen instant
     json enc = map_xy("x", "y");
     enc["detail"] = {{"field", "ring"}};
     enc["order"] = {{"field", "k"}};
-    enc["strokeDash"] = {{"field", "kind"}, {"type", "nominal"}, {"title", "at the instant"},
-                         {"scale", {{"domain", {"zone", "fov", "blind", "object"}},
-                                    {"range", {{4, 3}, {1, 0}, {2, 2}, {1, 0}}}}}};
+    enc["strokeDash"] = {{"field", "kind"}, {"type", "nominal"}, {"legend", nullptr},
+                         {"scale", {{"domain", {"zone", "object", "fov", "blind"}},
+                                    {"range", {{4, 3}, {1, 0}, {1, 0}, {2, 2}}}}}};
     enc["tooltip"] = json::array({Field("ring", "nominal", "")});
-    layers.push_back({{"data", Data(id + "_rings")},
+    layers.push_back({{"data", Data(id + "_sectors")},
                       {"transform", {at_instant}},
-                      {"mark", {{"type", "line"}, {"name", "zones"}, {"clip", true}, {"color", "#555"}, {"strokeWidth", 1}}},
+                      {"mark", {{"type", "line"}, {"name", "sectors"}, {"clip", true}, {"color", "#555"}, {"strokeWidth", 1}}},
                       {"encoding", enc}});
   }
   {  // the UAV's path, coloured by mode

@@ -22,6 +22,7 @@ table { border-collapse: collapse; margin: 12px 0; font-variant-numeric: tabular
 caption { text-align: left; font-weight: 600; padding-bottom: 4px; }
 th, td { border: 1px solid #ddd; padding: 3px 8px; text-align: right; } th { background: #f4f4f4; }
 td:first-child, th:first-child { text-align: left; }
+table.summary td { white-space: nowrap; } .wide { overflow-x: auto; }
 td.cmd { text-align: left; font-family: ui-monospace, monospace; font-size: 12px; }
 .verdict.bad { color: #b00; font-weight: 600; } .verdict.good { color: #060; font-weight: 600; }
 .tables { display: flex; flex-wrap: wrap; gap: 24px; align-items: flex-start; }

@@ -36,6 +36,12 @@ double Number(const njson& parent, const std::string& key, const std::string& so
   return v.get<double>();
 }
 
+// A string field for a caption: "?" when absent or not a string.
+std::string Text(const njson& parent, const char* key) {
+  const auto it = parent.find(key);
+  return it != parent.end() && it->is_string() ? it->get<std::string>() : "?";
+}
+
 bool IsCount(const njson& v) { return v.is_number_unsigned() || (v.is_number_integer() && v.get<std::int64_t>() >= 0); }
 
 std::uint64_t Count(const njson& parent, const std::string& key, const std::string& source, const std::string& pointer) {
@@ -186,22 +192,30 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
                          std::to_string(r["seed"].get<std::uint64_t>()) + ", " +
                          std::to_string(r["encounters"].get<std::uint64_t>()) + " encounters";
   if (r.contains("complete") && r["complete"].is_boolean() && !r["complete"].get<bool>()) {
-    subtitle += " (<b>incomplete</b>: " + Escape(r.value("covered_ranges", njson::array()).dump()) + " covered)";
+    subtitle += " (<b>incomplete</b>: " + Escape((r.contains("covered_ranges") ? r["covered_ranges"].dump() : std::string("?"))) + " covered)";
   }
-  subtitle += ", " + Escape(perception) + " perception; saa " + Escape(r.value("tool_version", std::string("?"))) + " (" +
-              Escape(r.value("tool_commit", std::string("?"))) + ")";
+  subtitle += ", " + Escape(perception) + " perception; saa " + Escape(Text(r, "tool_version")) + " (" +
+              Escape(Text(r, "tool_commit")) + ")";
   Page page("saa campaign report: " + src, subtitle);
 
   const njson& avoiders = r["avoiders"];
+  // The campaign's order (the JSON object of avoiders is read sorted by name).
   json names = json::array();
-  for (const auto& [name, a] : avoiders.items()) names.push_back(name);
+  for (const std::string& name : campaign.avoiders) {
+    if (avoiders.contains(name)) names.push_back(name);
+  }
+  for (const auto& [name, a] : avoiders.items()) {
+    if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
+  }
   json rates = json::array(), rr = json::array(), min_rd = json::array(), overshoot = json::array(), solve = json::array(),
        statuses = json::array();
-  std::string table = "<table class=\"summary\"><tr><th>avoider</th><th>runs</th><th>collisions</th><th>rate</th><th>95% interval</th>"
+  std::string table = "<div class=\"wide\"><table class=\"summary\"><tr><th>avoider</th><th>runs</th><th>collisions</th><th>rate</th><th>95% interval</th>"
                       "<th>upper 95%</th><th>risk ratio vs none</th><th>induced / resolved</th><th>McNemar p</th>"
                       "<th>min R_d p01 / p05 / p50 (m)</th><th>overshoot p95 / max (m/s)</th><th>solve p50 / p99 / max (µs)</th>"
                       "<th>diverged</th><th>errors</th></tr>\n";
-  for (const auto& [name, a] : avoiders.items()) {
+  for (const json& entry : names) {
+    const std::string name = entry;
+    const njson& a = avoiders[name];
     const std::string at = "/avoiders/" + name;
     const std::uint64_t runs = Count(a, "runs", src, at), collisions = Count(a, "collisions", src, at);
     const double rate = Number(a, "collision_rate", src, at);
@@ -254,7 +268,7 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
              " / " + Num(Number(st, "max", src, at + "/solve_time_us"), 3) + "</td><td>" +
              std::to_string(Count(a, "diverged", src, at)) + "</td><td>" + std::to_string(Count(a, "errors", src, at)) + "</td></tr>\n";
   }
-  table += "</table>\n";
+  table += "</table></div>\n";
   page.AddData({{"report_rates", rates}, {"report_risk_ratio", rr}, {"report_min_rd_cdf", min_rd},
                 {"report_overshoot_cdf", overshoot}, {"report_solve_cdf", solve}, {"report_statuses", statuses}});
 
@@ -301,8 +315,9 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
   if (ranked) {
     worst = ReadRecords(o.records_path, r);
   } else {
-    for (const auto& [name, a] : avoiders.items()) {
-      for (const njson& k : a["collided_encounters"]) {
+    for (const json& entry : names) {
+      const std::string name = entry;
+      for (const njson& k : avoiders[name]["collided_encounters"]) {
         if (worst[name].size() >= static_cast<std::size_t>(o.listed)) break;
         worst[name].push_back({k.get<std::uint64_t>(), std::nan(""), "ok", true});
       }
@@ -313,7 +328,8 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
                              : "<p>The first collisions of each avoider by encounter index (give <code>--records</code> to rank "
                                "every encounter by min R_d). Each command rebuilds the encounter and replays it.</p>\n";
   page.Add({"Worst encounters", intro, {}, ""});
-  for (const auto& [name, a] : avoiders.items()) {
+  for (const json& entry : names) {
+    const std::string name = entry;
     std::vector<Worst>& list = worst[name];
     if (list.size() > static_cast<std::size_t>(o.listed)) list.resize(static_cast<std::size_t>(o.listed));
     // Flown again once each: the few drawn below (their min R_d fills the table when unranked).
@@ -352,7 +368,7 @@ Page EstimatePage(const njson& r, const ReportPageOptions& o) {
   const double p = Number(r, "p", src, ""), upper = Number(r, "upper95", src, "");
   std::string subtitle = "Estimate of " + Escape(avoider) + "'s collision probability per encounter by " + Escape(method) + ", " +
                          std::to_string(r["runs"].get<std::uint64_t>()) + " runs; saa " +
-                         Escape(r.value("tool_version", std::string("?")));
+                         Escape(Text(r, "tool_version"));
   Page page("saa estimate report: " + src, subtitle);
   std::string table = "<table class=\"summary\"><tr><th>avoider</th><th>method</th><th>p</th><th>95% interval</th><th>upper 95%</th>"
                       "<th>relative error</th><th>runs</th><th>failures</th><th>reliable</th></tr>\n";

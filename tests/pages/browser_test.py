@@ -18,6 +18,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import xml.etree.ElementTree as ET
 
 from PIL import Image
 from selenium import webdriver
@@ -99,6 +100,20 @@ def main():
          "--threads", "2", "--keep", "2", "--out", estimate])
     run([saa, "report", estimate, "--html", estimate_html, "--replays", "1"])
 
+    # Static figures: the same plots as PNG and SVG, from the command line.
+    figures = os.path.join(work, "figures")
+    os.makedirs(figures)
+    run([saa, "replay", "--avoider", "guidance", "--figures", figures, "--scale", "2"])
+    for fig in ("replay_flight", "replay_timeseries"):
+        svg = ET.parse(os.path.join(figures, fig + ".svg")).getroot()
+        paths = sum(1 for e in svg.iter() if e.tag.endswith("path"))
+        check(svg.tag.endswith("svg") and paths > 10, "figures: %s.svg is an SVG drawing (%d paths)" % (fig, paths))
+        png = Image.open(os.path.join(figures, fig + ".png")).convert("RGB")
+        check(png.width == round(2 * float(svg.get("width"))) and png.height == round(2 * float(svg.get("height"))),
+              "figures: %s.png is the SVG at scale 2 (%dx%d)" % (fig, png.width, png.height))
+        colours = png.getcolors(maxcolors=1 << 20)
+        check(colours is None or len(colours) > 50, "figures: %s.png is not blank" % fig)
+
     driver = browser(profile)
     try:
         # The replay page: Fig. 6 and Fig. 7 of the paper scenario.
@@ -129,8 +144,19 @@ def main():
             "return Array.from(document.querySelectorAll('#replay_flight select option')).map(o => o.textContent)")
         check(any(o.endswith("first threat, object 1") and o.startswith("%g s" % first) for o in options),
               "replay: the top-down view offers object 1's first threat as an instant (%s)" % options[:3])
-        check(count(driver, "#replay_flight g.zones_marks path") == 4 + 2 + objects,
-              "replay: at the instant, the four zone circles, the LIDAR's field of view and blind sector, and each object")
+        check(count(driver, "#replay_flight g.zones_marks path") == 4 + objects,
+              "replay: at the instant, the four zone circles and each object's footprint")
+        check(count(driver, "#replay_flight g.sectors_marks path") == 2,
+              "replay: at the instant, the LIDAR's field of view and its blind sector")
+        # A zone circle is drawn to scale: γ1's symbol is 2 γ1 wide in the x axis's pixels.
+        width = driver.execute_script("""
+            const v = window.saa.views.replay_flight, g = v.data('replay_circles').find(c => c.ring.startsWith('γ1'));
+            const sx = v.scale('x');
+            return [Math.abs(sx(g.y + g.r) - sx(g.y - g.r)), Math.sqrt(v.data('replay_circles').length ? 1 : 0)];""")[0]
+        boxes = driver.execute_script("""
+            return Array.from(document.querySelectorAll('#replay_flight g.zones_marks path'))
+              .map(p => p.getBBox().width).sort((a, b) => b - a);""")
+        check(abs(boxes[0] - width) < 1.5, "replay: γ1's circle is %.1f px wide, 2 γ1 on the axis is %.1f px" % (boxes[0], width))
         table = driver.execute_script(
             "return Array.from(document.querySelectorAll('table.events tr')).slice(1).map(r => r.cells[1].textContent)")
         check(table == [e["type"] for e in summary["events"]], "replay: the event table lists the replay's events")

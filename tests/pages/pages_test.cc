@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <set>
 
 #include <gtest/gtest.h>
@@ -108,13 +109,22 @@ TEST(FlightInstants, ShowTheFirstThreatsClosestApproachesAndModeChanges) {
   EXPECT_TRUE(has(f.metrics.objects[0].t_min_rd_s, "closest approach, object 1"));
   EXPECT_TRUE(has(f.metrics.objects[1].t_min_rd_s, "closest approach, object 2"));
   EXPECT_TRUE(std::is_sorted(at.begin(), at.end(), [](const Instant& a, const Instant& b) { return a.t_s < b.t_s; }));
-  // Zone rings, field of view, blind sector and one footprint per object at each instant.
+  // At each instant: the four zone circles around the UAV and one footprint per object, of
+  // their radii; the field of view and the blind sector.
   const json d = FlightDatasets(f, "t");
-  std::set<std::string> rings;
-  for (const json& r : d["t_rings"]) {
-    if (r["instant"] == 0) rings.insert(r["ring"].get<std::string>());
+  std::map<std::string, double> circles;
+  for (const json& r : d["t_circles"]) {
+    if (r["instant"] == 0) circles[r["ring"].get<std::string>()] = r["r"].get<double>();
   }
-  EXPECT_EQ(rings.size(), 4u + 2u + 2u);
+  EXPECT_EQ(circles.size(), 4u + 2u);
+  EXPECT_EQ(circles["γ1 (D)"], f.config.zones.gamma1_m);
+  EXPECT_EQ(circles["γ4 (Ω)"], f.config.zones.gamma4_m);
+  EXPECT_EQ(circles["object 2"], f.config.scenario.objects[1].radius_m);
+  std::set<std::string> sectors;
+  for (const json& r : d["t_sectors"]) {
+    if (r["instant"] == 0) sectors.insert(r["ring"].get<std::string>());
+  }
+  EXPECT_EQ(sectors, (std::set<std::string>{"LIDAR field of view", "blind sector"}));
 }
 
 TEST(HistogramCdf, IsTheCumulativeShareAtEachEdge) {
