@@ -473,13 +473,15 @@ std::vector<Figure> FlightFigures(const Flight& f, const std::string& id) {
   }
   const auto folded = [&](const std::string& title, const std::string& name, const std::vector<std::pair<std::string, std::string>>& series,
                           const std::string& y_title, const json& extra_rules, double h) {
-    json fields = json::array(), names = json::array(), tooltip = json::array({Field("t", "quantitative", "t (s)")});
+    json fields = json::array(), names = json::array(), dashes = json::array(),
+         tooltip = json::array({Field("t", "quantitative", "t (s)")});
     for (const auto& [field, label] : series) {
       fields.push_back(field);
       names.push_back(label);
+      // What the vehicle did, solid; what it was told, dashed.
+      dashes.push_back(label.rfind("commanded", 0) == 0 ? json::array({5, 3}) : json::array({1, 0}));
       tooltip.push_back(Field(field, "quantitative", label));
     }
-    json calc = "";
     std::string expr;
     for (const auto& [field, label] : series) expr += "datum.key == '" + field + "' ? '" + label + "' : ";
     expr += "datum.key";
@@ -491,7 +493,8 @@ std::vector<Figure> FlightFigures(const Flight& f, const std::string& id) {
                      {"encoding", {{"x", TimeAxis(end, false)}, {"y", Field("value", "quantitative", y_title)},
                                    {"color", {{"field", "series"}, {"type", "nominal"}, {"title", nullptr},
                                               {"scale", {{"domain", names}, {"scheme", "tableau10"}}}}},
-                                   {"strokeDash", {{"field", "series"}, {"type", "nominal"}, {"legend", nullptr}}}}}});
+                                   {"strokeDash", {{"field", "series"}, {"type", "nominal"}, {"legend", nullptr},
+                                                   {"scale", {{"domain", names}, {"range", dashes}}}}}}}});
     for (json& l : HoverLayers(id + "_uav", id + "_hover_" + name, tooltip)) {
       l["encoding"]["x"] = TimeAxis(end, false);
       layer.push_back(l);
