@@ -215,12 +215,20 @@ int Replay(const std::string& config_path, const Overrides& overrides, const std
   if (!figures.html.empty()) html_file = std::make_unique<saa::reports::OutputFile>(figures.html);
   Out(Format("config: %s\n", config_path.empty() ? "built-in default (the paper's Section VI scenario)" : config_path.c_str()));
   saa::reports::TraceRecorder trace(config);
-  const saa::engine::RunMetrics m = saa::reports::RunReplay(config, trace_path.empty() ? nullptr : &trace);
+  const bool drawn = html_file || !figures.dir.empty();
+  const auto t0 = std::chrono::steady_clock::now();
+  // One flight: the page's recorder (when drawn) and the trace observe the same steps.
+  saa::pages::Flight flight;
+  if (drawn) {
+    flight = saa::pages::FlyAndRecord(config, config.sim.trace_rate_hz, [&](const saa::engine::Simulation& sim) {
+      if (trace_file) trace.Observe(sim);
+    });
+  } else {
+    flight.metrics = saa::reports::RunReplay(config, trace_path.empty() ? nullptr : &trace);
+  }
+  const saa::engine::RunMetrics& m = flight.metrics;
   Out(saa::reports::ReplaySummaryText(config, m));
-  if (html_file || !figures.dir.empty()) {
-    // The page's flight is flown again with its own recorder: the same flight, bit for bit.
-    const auto t0 = std::chrono::steady_clock::now();
-    const saa::pages::Flight flight = saa::pages::FlyAndRecord(config, config.sim.trace_rate_hz);
+  if (drawn) {
     saa::pages::Page page("saa replay: " + (config_path.empty() ? std::string("the paper's Section VI scenario") : config_path),
                           "avoider " + saa::pages::Escape(config.avoider.name) + ", " +
                               saa::pages::Escape(std::string(saa::engine::ToString(config.perception.mode))) + " perception, " +

@@ -136,7 +136,8 @@ json ModeBands(const std::string& id, double end_s) {
 
 }  // namespace
 
-Flight FlyAndRecord(const engine::Config& config, double sample_rate_hz) {
+Flight FlyAndRecord(const engine::Config& config, double sample_rate_hz,
+                    const std::function<void(const engine::Simulation&)>& also) {
   Flight f;
   f.config = config;
   const std::int64_t period = std::max<std::int64_t>(1, std::llround(1.0 / (sample_rate_hz * config.sim.dt_s)));
@@ -149,6 +150,7 @@ Flight FlyAndRecord(const engine::Config& config, double sample_rate_hz) {
   FlightSample previous;
   bool previous_recorded = true;
   f.metrics = reports::RunReplay(config, [&](const engine::Simulation& sim) {
+    if (also) also(sim);
     FlightSample s = Sample(sim);
     bool due = sim.step_index() == 0 || sim.step_index() % period == 0 || sim.done();
     const std::vector<engine::Event>& log = sim.metrics().events;

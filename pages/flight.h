@@ -4,6 +4,7 @@
 // zones around the UAV) and Fig. 7 (R_d, TTC, speed, heading and the supervisor's mode over
 // time), as Vega-Lite specs with the recorded data inline.
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -46,7 +47,10 @@ struct Flight {
 /// (rounded to whole steps), at the start and the end, at every step that logs an event, and at
 /// each object's closest approach: so the plotted minimum of R_d is the reported min R_d, and
 /// every event's instant is a sample.
-Flight FlyAndRecord(const engine::Config& config, double sample_rate_hz);
+/// `also`, when given, observes the same flight (at the start and after every step), e.g. a
+/// trace recorder, so that one flight serves both.
+Flight FlyAndRecord(const engine::Config& config, double sample_rate_hz,
+                    const std::function<void(const engine::Simulation&)>& also = {});
 
 /// The instants the top-down view shows the zones at: the first threat of each object, each
 /// mode change (the first few), each closest approach and each first collision, in time order.

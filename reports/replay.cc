@@ -29,7 +29,8 @@ void AppendNumber(std::string& out, double v) {
 
 }  // namespace
 
-TraceRecorder::TraceRecorder(const engine::Config& config) {
+TraceRecorder::TraceRecorder(const engine::Config& config)
+    : period_(std::max<std::int64_t>(1, std::llround(1.0 / (config.sim.trace_rate_hz * config.sim.dt_s)))) {
   csv_ =
       "t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,roll_rate_radps,pitch_rate_radps,"
       "yaw_rate_radps,"
@@ -120,10 +121,13 @@ RunMetrics RunReplay(const engine::Config& config, const std::function<void(cons
   return sim.metrics();
 }
 
+void TraceRecorder::Observe(const engine::Simulation& sim) {
+  if (sim.step_index() == 0 || sim.step_index() % period_ == 0 || sim.done()) Record(sim);
+}
+
 RunMetrics RunReplay(const engine::Config& config, TraceRecorder* trace) {
-  const std::int64_t period = std::max<std::int64_t>(1, std::llround(1.0 / (config.sim.trace_rate_hz * config.sim.dt_s)));
   return RunReplay(config, [&](const engine::Simulation& sim) {
-    if (trace && (sim.step_index() == 0 || sim.step_index() % period == 0 || sim.done())) trace->Record(sim);
+    if (trace) trace->Observe(sim);
   });
 }
 

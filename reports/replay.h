@@ -23,12 +23,16 @@ class TraceRecorder {
   explicit TraceRecorder(const engine::Config& config);
   /// Appends one row for the simulation's current step.
   void Record(const engine::Simulation& sim);
+  /// Records a row when one is due: at the start, every 1/sim.trace_rate_hz (rounded to whole
+  /// steps) and at the end. Call it at the start and after every step.
+  void Observe(const engine::Simulation& sim);
   const std::string& csv() const { return csv_; }
   std::size_t rows() const { return rows_; }
 
  private:
   std::string csv_;
   std::size_t rows_ = 0;
+  std::int64_t period_ = 1;  // steps between rows
 };
 
 /// Runs the scenario for its duration with the avoider config.avoider.name (from the registry).

@@ -70,6 +70,11 @@ TEST(SaaPages, TheReplayPagePlotsTheReplay) {
   ASSERT_EQ(page["figures"].size(), 2u);
   EXPECT_EQ(page["figures"][0]["id"], "replay_flight");
   EXPECT_EQ(page["figures"][1]["id"], "replay_timeseries");
+  // The page and the trace observe one flight: the trace is the one a plain replay writes.
+  ASSERT_EQ(Saa("replay --avoider guidance --trace " + dir + "/plain.csv").exit_code, 0);
+  ASSERT_EQ(Saa("replay --avoider guidance --trace " + dir + "/drawn.csv --html " + dir + "/again.html").exit_code, 0);
+  EXPECT_EQ(Slurp(dir + "/drawn.csv"), Slurp(dir + "/plain.csv"));
+  EXPECT_TRUE(Slurp(dir + "/again.html") == Slurp(dir + "/paper.html")) << "the same flight draws the same page, byte for byte";
 }
 
 TEST(SaaPages, TheReportPagePlotsTheReportAndFliesItsWorstEncountersAgain) {
