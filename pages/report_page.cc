@@ -138,6 +138,7 @@ std::map<std::string, std::vector<Worst>> ReadRecords(const std::string& path, c
     Worst w;
     w.encounter = Count(r, "encounter", where, "");
     w.min_rd_m = Number(r, "min_rd_m", where, "");
+    if (std::isnan(w.min_rd_m)) w.min_rd_m = INFINITY;  // null: nothing in the scene (or no value); never the worst
     w.outcome = At(r, "outcome", where, "").is_string() ? r["outcome"].get<std::string>() : "?";
     w.collision = At(r, "collision", where, "").is_boolean() && r["collision"].get<bool>();
     if (!seen.insert({avoider, w.encounter}).second) {
