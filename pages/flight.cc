@@ -99,6 +99,10 @@ json Data(const std::string& name) { return {{"name", name}}; }
 json ModeScale() {
   return {{"domain", {"PILOT", "AVOID", "COAST"}}, {"range", {"#333333", "#d62728", "#1f77b4"}}};
 }
+// Line styles of what the top-down view draws at an instant: zones dashed, the blind sector dotted.
+json KindDashes() {
+  return {{"domain", {"zone", "object", "fov", "blind"}}, {"range", {{4, 3}, {1, 0}, {1, 0}, {2, 2}}}};
+}
 json ObjectScale(const Flight& f) {
   json domain = json::array();
   for (std::size_t i = 0; i < f.config.scenario.objects.size(); ++i) domain.push_back(ObjectName(f, i));
@@ -140,7 +144,7 @@ Flight FlyAndRecord(const engine::Config& config, double sample_rate_hz,
                     const std::function<void(const engine::Simulation&)>& also) {
   Flight f;
   f.config = config;
-  const std::int64_t period = std::max<std::int64_t>(1, std::llround(1.0 / (sample_rate_hz * config.sim.dt_s)));
+  const reports::SampleSchedule schedule(sample_rate_hz, config.sim.dt_s);
   const std::size_t n = config.scenario.objects.size();
   std::vector<double> best(n, std::numeric_limits<double>::infinity());
   std::vector<FlightSample> closest(n);
@@ -152,7 +156,7 @@ Flight FlyAndRecord(const engine::Config& config, double sample_rate_hz,
   f.metrics = reports::RunReplay(config, [&](const engine::Simulation& sim) {
     if (also) also(sim);
     FlightSample s = Sample(sim);
-    bool due = sim.step_index() == 0 || sim.step_index() % period == 0 || sim.done();
+    bool due = schedule.Due(sim);
     const std::vector<engine::Event>& log = sim.metrics().events;
     for (; events < log.size(); ++events) {
       if (log[events].t_s == previous.t_s && !previous_recorded) {
@@ -353,8 +357,7 @@ std::vector<Figure> FlightFigures(const Flight& f, const std::string& id) {
     json enc = map_xy("x", "y");
     enc["size"] = {{"field", "size"}, {"type", "quantitative"}, {"scale", nullptr}, {"legend", nullptr}};
     enc["strokeDash"] = {{"field", "kind"}, {"type", "nominal"}, {"title", "at the instant"},
-                         {"scale", {{"domain", {"zone", "object", "fov", "blind"}},
-                                    {"range", {{4, 3}, {1, 0}, {1, 0}, {2, 2}}}}}};
+                         {"scale", KindDashes()}};
     enc["tooltip"] = json::array({Field("ring", "nominal", "")});
     const double px_per_m = width / east;
     layers.push_back({{"data", Data(id + "_circles")},
@@ -368,8 +371,7 @@ std::vector<Figure> FlightFigures(const Flight& f, const std::string& id) {
     enc["detail"] = {{"field", "ring"}};
     enc["order"] = {{"field", "k"}};
     enc["strokeDash"] = {{"field", "kind"}, {"type", "nominal"}, {"legend", nullptr},
-                         {"scale", {{"domain", {"zone", "object", "fov", "blind"}},
-                                    {"range", {{4, 3}, {1, 0}, {1, 0}, {2, 2}}}}}};
+                         {"scale", KindDashes()}};
     enc["tooltip"] = json::array({Field("ring", "nominal", "")});
     layers.push_back({{"data", Data(id + "_sectors")},
                       {"transform", {at_instant}},

@@ -201,7 +201,7 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
 
   const njson& avoiders = r["avoiders"];
   // The campaign's order (the JSON object of avoiders is read sorted by name).
-  json names = json::array();
+  std::vector<std::string> names;
   for (const std::string& name : campaign.avoiders) {
     if (avoiders.contains(name)) names.push_back(name);
   }
@@ -214,8 +214,7 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
                       "<th>upper 95%</th><th>risk ratio vs none</th><th>induced / resolved</th><th>McNemar p</th>"
                       "<th>min R_d p01 / p05 / p50 (m)</th><th>overshoot p95 / max (m/s)</th><th>solve p50 / p99 / max (µs)</th>"
                       "<th>diverged</th><th>errors</th></tr>\n";
-  for (const json& entry : names) {
-    const std::string name = entry;
+  for (const std::string& name : names) {
     const njson& a = avoiders[name];
     const std::string at = "/avoiders/" + name;
     const std::uint64_t runs = Count(a, "runs", src, at), collisions = Count(a, "collisions", src, at);
@@ -316,8 +315,7 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
   if (ranked) {
     worst = ReadRecords(o.records_path, r);
   } else {
-    for (const json& entry : names) {
-      const std::string name = entry;
+    for (const std::string& name : names) {
       for (const njson& k : avoiders[name]["collided_encounters"]) {
         if (worst[name].size() >= static_cast<std::size_t>(o.listed)) break;
         worst[name].push_back({k.get<std::uint64_t>(), std::nan(""), "ok", true});
@@ -329,8 +327,7 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
                              : "<p>The first collisions of each avoider by encounter index (give <code>--records</code> to rank "
                                "every encounter by min R_d). Each command rebuilds the encounter and replays it.</p>\n";
   page.Add({"Worst encounters", intro, {}, ""});
-  for (const json& entry : names) {
-    const std::string name = entry;
+  for (const std::string& name : names) {
     std::vector<Worst>& list = worst[name];
     if (list.size() > static_cast<std::size_t>(o.listed)) list.resize(static_cast<std::size_t>(o.listed));
     // Flown again once each: the few drawn below (their min R_d fills the table when unranked).

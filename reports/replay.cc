@@ -29,8 +29,14 @@ void AppendNumber(std::string& out, double v) {
 
 }  // namespace
 
-TraceRecorder::TraceRecorder(const engine::Config& config)
-    : period_(std::max<std::int64_t>(1, std::llround(1.0 / (config.sim.trace_rate_hz * config.sim.dt_s)))) {
+SampleSchedule::SampleSchedule(double rate_hz, double dt_s)
+    : period_(std::max<std::int64_t>(1, std::llround(1.0 / (rate_hz * dt_s)))) {}
+
+bool SampleSchedule::Due(const engine::Simulation& sim) const {
+  return sim.step_index() == 0 || sim.step_index() % period_ == 0 || sim.done();
+}
+
+TraceRecorder::TraceRecorder(const engine::Config& config) : schedule_(config.sim.trace_rate_hz, config.sim.dt_s) {
   csv_ =
       "t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,roll_rate_radps,pitch_rate_radps,"
       "yaw_rate_radps,"
@@ -122,7 +128,7 @@ RunMetrics RunReplay(const engine::Config& config, const std::function<void(cons
 }
 
 void TraceRecorder::Observe(const engine::Simulation& sim) {
-  if (sim.step_index() == 0 || sim.step_index() % period_ == 0 || sim.done()) Record(sim);
+  if (schedule_.Due(sim)) Record(sim);
 }
 
 RunMetrics RunReplay(const engine::Config& config, TraceRecorder* trace) {

@@ -16,6 +16,18 @@ namespace saa::reports {
 /// The tool's version, as in the report files.
 std::string ToolVersion();
 
+/// A recorder's schedule: a sample every `rate_hz` (rounded to whole steps of `dt_s`, at least
+/// one step), at the start and at the end.
+class SampleSchedule {
+ public:
+  SampleSchedule(double rate_hz, double dt_s);
+  /// Whether the simulation's current step is a sample (call at the start and after every step).
+  bool Due(const engine::Simulation& sim) const;
+
+ private:
+  std::int64_t period_;  // steps between samples
+};
+
 /// Collects CSV trace rows while a simulation runs. Columns: time, position, velocity, Euler
 /// angles, rotor speeds, commanded velocity and altitude, limit flags, R_d per object.
 class TraceRecorder {
@@ -32,7 +44,7 @@ class TraceRecorder {
  private:
   std::string csv_;
   std::size_t rows_ = 0;
-  std::int64_t period_ = 1;  // steps between rows
+  SampleSchedule schedule_;
 };
 
 /// Runs the scenario for its duration with the avoider config.avoider.name (from the registry).

@@ -152,7 +152,7 @@ def main():
         width = driver.execute_script("""
             const v = window.saa.views.replay_flight, g = v.data('replay_circles').find(c => c.ring.startsWith('γ1'));
             const sx = v.scale('x');
-            return [Math.abs(sx(g.y + g.r) - sx(g.y - g.r)), Math.sqrt(v.data('replay_circles').length ? 1 : 0)];""")[0]
+            return Math.abs(sx(g.y + g.r) - sx(g.y - g.r));""")
         boxes = driver.execute_script("""
             return Array.from(document.querySelectorAll('#replay_flight g.zones_marks path'))
               .map(p => p.getBBox().width).sort((a, b) => b - a);""")
