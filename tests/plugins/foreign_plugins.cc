@@ -4,7 +4,9 @@
 //   SAA_BAD_ABI        a descriptor of another ABI version
 //   SAA_BAD_VERSION    this ABI, but built against another saa version
 // Only a descriptor's first field is common to every ABI version, so these declare the layout
-// themselves instead of including avoiders/plugin.h.
+// themselves instead of including avoiders/plugin.h, under the name every version's header
+// gives it: the entry point's type is then the one the loader calls (UBSan's function check
+// compares the two by name).
 
 #include <cstdint>
 
@@ -12,7 +14,7 @@
 
 extern "C" {
 
-struct ForeignDescriptor {
+struct SaaPluginDescriptor {
   std::uint32_t abi_version;
   const char* saa_version;
   const char* name;
@@ -22,11 +24,11 @@ struct ForeignDescriptor {
 #if defined(SAA_BAD_NO_ENTRY)
 __attribute__((visibility("default"))) int not_a_plugin() { return 0; }
 #else
-__attribute__((visibility("default"))) const ForeignDescriptor* saa_avoider_plugin() {
+__attribute__((visibility("default"))) const SaaPluginDescriptor* saa_avoider_plugin() {
 #if defined(SAA_BAD_ABI)
-  static const ForeignDescriptor d{99, SAA_VERSION_STRING, "bad_abi", nullptr};
+  static const SaaPluginDescriptor d{99, SAA_VERSION_STRING, "bad_abi", nullptr};
 #else
-  static const ForeignDescriptor d{1, "0.0.1", "bad_version", nullptr};
+  static const SaaPluginDescriptor d{1, "0.0.1", "bad_version", nullptr};
 #endif
   return &d;
 }
