@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 
 #include "engine/angles.h"
+#include "engine/simd.h"
 
 namespace saa::engine {
 namespace {
@@ -31,14 +32,21 @@ struct SymmetricInverse3 {
 bool FitCircle(const Eigen::Vector2d* pts, int n, double sigma_floor_m, CircleFit& fit) {
   if (n < 3) return false;
   // Taubin fit, centred on the mean for conditioning.
-  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-  for (int i = 0; i < n; ++i) mean += pts[i];
-  mean /= n;
-  double mxx = 0, myy = 0, mxy = 0, mxz = 0, myz = 0, mzz = 0;
+  // The sums of x and of y terms share two-lane instructions (x in one lane, y in the other);
+  // each sum still adds its terms in point order, so the bits are those of one sum at a time.
+  const auto load = [&](int i) { return Double2{pts[i].x(), pts[i].y()}; };
+  Double2 sum = {0.0, 0.0};
+  for (int i = 0; i < n; ++i) sum += load(i);
+  const Double2 mean2 = sum / static_cast<double>(n);
+  const Eigen::Vector2d mean(mean2[0], mean2[1]);
+  Double2 m_xx_yy = {0.0, 0.0}, m_xz_yz = {0.0, 0.0};
+  double mxy = 0, mzz = 0;
   for (int i = 0; i < n; ++i) {
-    const double xi = pts[i].x() - mean.x(), yi = pts[i].y() - mean.y(), zi = xi * xi + yi * yi;
-    mxy += xi * yi, mxx += xi * xi, myy += yi * yi, mxz += xi * zi, myz += yi * zi, mzz += zi * zi;
+    const Double2 d = load(i) - mean2, sq = d * d;
+    const double zi = sq[0] + sq[1];
+    mxy += d[0] * d[1], m_xx_yy += sq, m_xz_yz += d * zi, mzz += zi * zi;
   }
+  double mxx = m_xx_yy[0], myy = m_xx_yy[1], mxz = m_xz_yz[0], myz = m_xz_yz[1];
   mxx /= n, myy /= n, mxy /= n, mxz /= n, myz /= n, mzz /= n;
   const double mz = mxx + myy, cov_xy = mxx * myy - mxy * mxy, var_z = mzz - mz * mz;
   const double a3 = 4 * mz, a2 = -3 * mz * mz - mzz;
@@ -70,20 +78,24 @@ bool FitCircle(const Eigen::Vector2d* pts, int n, double sigma_floor_m, CircleFi
   SymmetricInverse3 inv;
   double sse = 0.0;
   for (int iter = 0; iter < 6; ++iter) {
-    double sxx = 0, sxy = 0, syy = 0, sx = 0, sy = 0, rx = 0, ry = 0, rr = 0;
+    Double2 s_xx_yy = {0.0, 0.0}, s_x_y = {0.0, 0.0}, r_x_y = {0.0, 0.0};
+    double sxy = 0, rr = 0;
     int used = 0;
     sse = 0.0;
+    const Double2 c2 = {c.x(), c.y()};
     for (int i = 0; i < n; ++i) {
-      const double dx = pts[i].x() - c.x(), dy = pts[i].y() - c.y();
-      const double dist = std::sqrt(dx * dx + dy * dy);
+      const Double2 d = load(i) - c2, sq = d * d;
+      const double dist = std::sqrt(sq[0] + sq[1]);
       if (dist < 1e-12) continue;
-      const double inv_dist = 1.0 / dist, ux = dx * inv_dist, uy = dy * inv_dist, e = dist - r;
-      sxx += ux * ux, sxy += ux * uy, syy += uy * uy, sx += ux, sy += uy;
-      rx += ux * e, ry += uy * e, rr += e;
+      const double e = dist - r;
+      const Double2 u = d * (1.0 / dist);
+      s_xx_yy += u * u, sxy += u[0] * u[1], s_x_y += u;
+      r_x_y += u * e, rr += e;
       sse += e * e;
       ++used;
     }
-    inv = SymmetricInverse3(sxx, sxy, sx, syy, sy, used);
+    inv = SymmetricInverse3(s_xx_yy[0], sxy, s_x_y[0], s_xx_yy[1], s_x_y[1], used);
+    const double rx = r_x_y[0], ry = r_x_y[1];
     // Gauss–Newton: step = −(JᵀJ)⁻¹ Jᵀr with Jᵀr = −(rx, ry, rr).
     const Eigen::Vector3d step = inv.Times(rx, ry, rr);
     if (!step.allFinite()) break;

@@ -7,6 +7,7 @@
 #include <Eigen/Geometry>
 
 #include "engine/angles.h"
+#include "engine/simd.h"
 
 namespace saa::engine {
 
@@ -95,20 +96,34 @@ void Lidar::Scan(const StateVector& x, std::span<const ObjectState> circles, std
       // One beam of margin each side; the exact test below decides.
       const int k0 = std::max(0, static_cast<int>(std::floor((a0 - first_rad_) / step_rad_)) - 1);
       const int k1 = std::min(beams_ - 1, static_cast<int>(std::ceil((a1 - first_rad_) / step_rad_)) + 1);
-      for (int k = k0; k <= k1; ++k) {
-        // Ray p + s d: solve |d_h|² s² + 2 (d_h·f) s + |f|² − λ² = 0, nearest s ≥ 0.
-        const Eigen::Vector2d d = cos_[k] * m.col(0) + sin_[k] * m.col(1);
-        const double aa = d.squaredNorm(), bb = d.dot(f);
-        const double disc = bb * bb - aa * cc;
-        if (disc < 0.0) continue;
-        const double root = std::sqrt(disc);
-        double s = (-bb - root) / aa;
-        if (s < 0.0) s = (-bb + root) / aa;
-        if (s < c_.range_min_m || s > c_.range_max_m || s >= out.range_m[k]) continue;
+      // Ray p + s d: solve |d_h|² s² + 2 (d_h·f) s + |f|² − λ² = 0, nearest s ≥ 0. Two beams
+      // at a time share each instruction (the same operations per beam, so the same bits).
+      const auto record = [&](int k, double disc, double s_near, double s_far) {
+        if (disc < 0.0) return;
+        const double s = s_near < 0.0 ? s_far : s_near;
+        if (s < c_.range_min_m || s > c_.range_max_m || s >= out.range_m[k]) return;
         out.range_m[k] = s;
         out.object[k] = static_cast<int>(i);
         touched_[k] = 1;
         k_min = std::min(k_min, k), k_max = std::max(k_max, k);
+      };
+      int k = k0;
+      for (; k + 1 <= k1; k += 2) {
+        const Double2 cos_k = {cos_[k], cos_[k + 1]}, sin_k = {sin_[k], sin_[k + 1]};
+        const Double2 dx = cos_k * m(0, 0) + sin_k * m(0, 1), dy = cos_k * m(1, 0) + sin_k * m(1, 1);
+        const Double2 aa = dx * dx + dy * dy, bb = dx * f.x() + dy * f.y();
+        const Double2 disc = bb * bb - aa * cc;
+        const Double2 root = Sqrt(disc);  // NaN in a lane that misses: record() drops it
+        const Double2 s_near = (-bb - root) / aa, s_far = (-bb + root) / aa;
+        record(k, disc[0], s_near[0], s_far[0]);
+        record(k + 1, disc[1], s_near[1], s_far[1]);
+      }
+      if (k <= k1) {
+        const Eigen::Vector2d d = cos_[k] * m.col(0) + sin_[k] * m.col(1);
+        const double aa = d.squaredNorm(), bb = d.dot(f);
+        const double disc = bb * bb - aa * cc;
+        const double root = std::sqrt(disc);
+        record(k, disc, (-bb - root) / aa, (-bb + root) / aa);
       }
     }
   }

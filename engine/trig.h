@@ -5,8 +5,11 @@
 // routines give the same values to within rounding (tests/engine/trig_test.cc measures them
 // against long double over their whole input range) at a fraction of the cost.
 
+#include <bit>
 #include <cmath>
 #include <cstdint>
+
+#include "engine/simd.h"
 
 namespace saa::engine {
 
@@ -23,21 +26,26 @@ inline SinCos SinCosOf(double angle_rad) { return {std::sin(angle_rad), std::cos
 /// product in the three-part reduction is exact.
 inline constexpr double kFastSinCosMaxRad = 524288.0;  // 2¹⁹
 
-/// sin and cos of x, within about one ulp of the exact values (and of libm), for any finite x.
-/// Cody–Waite reduction by π/2 in three 33-bit parts, then the minimax kernels of fdlibm
-/// (Sun Microsystems, 1993: k_sin.c, k_cos.c, whose coefficients these are) on [−π/4, π/4].
-/// Inline and branch-light, so the three Euler angles of a step overlap: 7.2 ns against libm's
-/// 10.5 in bench/trig_bench.cc on the development VM, and less inside the step.
-[[gnu::always_inline]] inline SinCos FastSinCos(double x) {
-  if (!(std::abs(x) <= kFastSinCosMaxRad)) return SinCosOf(x);  // also NaN and ±∞
+namespace trig_internal {
+
+/// FastSinCos's arithmetic, for one angle (T = double) or two (T = Double2, each lane the same
+/// operations, so the same bits): Cody–Waite reduction by π/2, then fdlibm's kernels on the
+/// remainder r. t = 1.5 · 2⁵² + n keeps the quadrant count n in its low bits.
+template <typename T>
+struct Reduced {
+  T t, n, sin_r, cos_r;
+};
+template <typename T>
+[[gnu::always_inline]] inline Reduced<T> ReduceAndKernels(T x) {
   constexpr double kTwoOverPi = 6.36619772367581382433e-01;
   constexpr double kPio2_1 = 1.57079632673412561417e+00;  // first 33 bits of π/2
   constexpr double kPio2_2 = 6.07710050630396597660e-11;  // next 33 bits
   constexpr double kPio2_3 = 2.02226624871116645580e-21;  // next 33 bits
   constexpr double kRound = 6755399441055744.0;           // 1.5 · 2⁵²: adding it rounds to an integer
-  const double n = (x * kTwoOverPi + kRound) - kRound;    // nearest integer, ties to even
-  const double r = ((x - n * kPio2_1) - n * kPio2_2) - n * kPio2_3;  // x − n π/2, |r| ≤ π/4 (+ε)
-  const double z = r * r;
+  const T t = x * kTwoOverPi + kRound;
+  const T n = t - kRound;                                  // nearest integer, ties to even
+  const T r = ((x - n * kPio2_1) - n * kPio2_2) - n * kPio2_3;  // x − n π/2, |r| ≤ π/4 (+ε)
+  const T z = r * r;
   // fdlibm __kernel_sin (y = 0) and __kernel_cos (y = 0).
   constexpr double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
                    S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
@@ -45,18 +53,63 @@ inline constexpr double kFastSinCosMaxRad = 524288.0;  // 2¹⁹
   constexpr double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
                    C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
                    C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
-  const double z2 = z * z;
-  const double ps = S2 + z * S3 + z2 * (S4 + z * S5 + z2 * S6);
-  const double sin_r = r + (z * r) * (S1 + z * ps);
-  const double pc = z * ((C1 + z * C2) + z2 * ((C3 + z * C4) + z2 * (C5 + z * C6)));
-  const double hz = 0.5 * z, w = 1.0 - hz;
-  const double cos_r = w + (((1.0 - w) - hz) + z * pc);
-  switch (static_cast<std::int64_t>(n) & 3) {
-    case 0: return {sin_r, cos_r};
-    case 1: return {cos_r, -sin_r};
-    case 2: return {-sin_r, -cos_r};
-    default: return {-cos_r, sin_r};
+  const T z2 = z * z;
+  const T ps = S2 + z * S3 + z2 * (S4 + z * S5 + z2 * S6);
+  const T sin_r = r + (z * r) * (S1 + z * ps);
+  const T pc = z * ((C1 + z * C2) + z2 * ((C3 + z * C4) + z2 * (C5 + z * C6)));
+  const T hz = 0.5 * z, w = 1.0 - hz;
+  const T cos_r = w + (((1.0 - w) - hz) + z * pc);
+  return {t, n, sin_r, cos_r};
+}
+
+/// sin(a + d) and cos(a + d) from sin a, cos a and the short series of d (|d| ≤
+/// kShortSeriesMaxRad), for T = double or Double2.
+template <typename T>
+[[gnu::always_inline]] inline void ShortSeriesSum(T a_sin, T a_cos, T d, T& sin, T& cos) {
+  // Truncation below d⁷/7! and d⁶/6! < 1e-19: what an RK4 stage at ordinary body rates needs.
+  const T d2 = d * d;
+  const T sin_d = d + (d * d2) * (-1.0 / 6 + d2 * (1.0 / 120));
+  const T cos_d_minus_1 = d2 * (-0.5 + d2 * (1.0 / 24));
+  sin = a_sin + (a_sin * cos_d_minus_1 + a_cos * sin_d);
+  cos = a_cos + (a_cos * cos_d_minus_1 - a_sin * sin_d);
+}
+
+}  // namespace trig_internal
+
+/// sin and cos of x, within about one ulp of the exact values (and of libm), for any finite x.
+/// Cody–Waite reduction by π/2 in three 33-bit parts, then the minimax kernels of fdlibm
+/// (Sun Microsystems, 1993: k_sin.c, k_cos.c, whose coefficients these are) on [−π/4, π/4].
+/// Inline and branch-light, so the three Euler angles of a step overlap: 7.2 ns against libm's
+/// 10.5 in bench/trig_bench.cc on the development VM, and less inside the step.
+[[gnu::always_inline]] inline SinCos FastSinCos(double x) {
+  if (!(std::abs(x) <= kFastSinCosMaxRad)) return SinCosOf(x);  // also NaN and ±∞
+  const trig_internal::Reduced<double> k = trig_internal::ReduceAndKernels(x);
+  switch (static_cast<std::int64_t>(k.n) & 3) {
+    case 0: return {k.sin_r, k.cos_r};
+    case 1: return {k.cos_r, -k.sin_r};
+    case 2: return {-k.sin_r, -k.cos_r};
+    default: return {-k.cos_r, k.sin_r};
   }
+}
+
+/// FastSinCos of two angles at once: the same operations on each lane, so the same bits as two
+/// calls (tests/engine/trig_test.cc checks them bit for bit), in about the time of one.
+[[gnu::always_inline]] inline void FastSinCos2(double x0, double x1, SinCos& s0, SinCos& s1) {
+  if (!(std::abs(x0) <= kFastSinCosMaxRad && std::abs(x1) <= kFastSinCosMaxRad)) {
+    s0 = FastSinCos(x0), s1 = FastSinCos(x1);
+    return;
+  }
+  const trig_internal::Reduced<Double2> k = trig_internal::ReduceAndKernels(Double2{x0, x1});
+  // The quadrant n & 3 as FastSinCos's switch uses it: odd swaps sin and cos; sin is negated in
+  // quadrants 2 and 3, cos in 1 and 2 (a sign-bit flip is exactly unary minus).
+  const Int2 q = std::bit_cast<Int2>(k.t) & 3;
+  const Int2 swap = -(q & 1);
+  const Int2 sin_bits = std::bit_cast<Int2>(Select(swap, k.cos_r, k.sin_r));
+  const Int2 cos_bits = std::bit_cast<Int2>(Select(swap, k.sin_r, k.cos_r));
+  const Double2 sin = std::bit_cast<Double2>(sin_bits ^ ((q & 2) << 62));
+  const Double2 cos = std::bit_cast<Double2>(cos_bits ^ (((q + 1) & 2) << 62));
+  s0 = {sin[0], cos[0]};
+  s1 = {sin[1], cos[1]};
 }
 
 /// sin and cos of (a + d) from those of a: the angle-addition formulas, with sin d and
@@ -69,21 +122,34 @@ inline constexpr double kMaxSmallAngleRad = 0.05;
 /// Up to here (2⁻⁹ rad: a rate of 3.9 rad/s over half a 1 ms step) shorter series suffice.
 inline constexpr double kShortSeriesMaxRad = 0.001953125;
 inline SinCos SinCosOfSum(const SinCos& a, double a_rad, double d) {
-  const double d2 = d * d;
-  double sin_d, cos_d_minus_1;
+  SinCos s;
   if (std::abs(d) <= kShortSeriesMaxRad) {
-    // Truncation below d⁷/7! and d⁶/6! < 1e-19: what an RK4 stage at ordinary body rates needs.
-    sin_d = d + (d * d2) * (-1.0 / 6 + d2 * (1.0 / 120));
-    cos_d_minus_1 = d2 * (-0.5 + d2 * (1.0 / 24));
+    trig_internal::ShortSeriesSum(a.sin, a.cos, d, s.sin, s.cos);
   } else if (std::abs(d) <= kMaxSmallAngleRad) {
     // Estrin's scheme in d²: short dependency chains.
-    const double d4 = d2 * d2;
-    sin_d = d + (d * d2) * ((-1.0 / 6 + d2 * (1.0 / 120)) + d4 * (-1.0 / 5040));
-    cos_d_minus_1 = d2 * ((-0.5 + d2 * (1.0 / 24)) + d4 * (-1.0 / 720 + d2 * (1.0 / 40320)));
+    const double d2 = d * d, d4 = d2 * d2;
+    const double sin_d = d + (d * d2) * ((-1.0 / 6 + d2 * (1.0 / 120)) + d4 * (-1.0 / 5040));
+    const double cos_d_minus_1 = d2 * ((-0.5 + d2 * (1.0 / 24)) + d4 * (-1.0 / 720 + d2 * (1.0 / 40320)));
+    s = {a.sin + (a.sin * cos_d_minus_1 + a.cos * sin_d), a.cos + (a.cos * cos_d_minus_1 - a.sin * sin_d)};
   } else {
-    return SinCosOf(a_rad + d);  // also NaN
+    s = SinCosOf(a_rad + d);  // also NaN
   }
-  return {a.sin + (a.sin * cos_d_minus_1 + a.cos * sin_d), a.cos + (a.cos * cos_d_minus_1 - a.sin * sin_d)};
+  return s;
+}
+
+/// SinCosOfSum of two angles at once, the same bits as two calls. Both increments within
+/// kShortSeriesMaxRad (the usual case) take the short series in two lanes; otherwise each lane
+/// goes through SinCosOfSum.
+[[gnu::always_inline]] inline void SinCosOfSum2(const SinCos& a0, double a0_rad, double d0, const SinCos& a1,
+                                                double a1_rad, double d1, SinCos& s0, SinCos& s1) {
+  if (!(std::abs(d0) <= kShortSeriesMaxRad && std::abs(d1) <= kShortSeriesMaxRad)) {
+    s0 = SinCosOfSum(a0, a0_rad, d0), s1 = SinCosOfSum(a1, a1_rad, d1);
+    return;
+  }
+  Double2 sin, cos;
+  trig_internal::ShortSeriesSum(Double2{a0.sin, a1.sin}, Double2{a0.cos, a1.cos}, Double2{d0, d1}, sin, cos);
+  s0 = {sin[0], cos[0]};
+  s1 = {sin[1], cos[1]};
 }
 
 }  // namespace saa::engine

@@ -102,14 +102,16 @@ StateVector Dynamics::Step(const StateVector& x, const RotorSpeeds& w, const Inp
   const Vec3 r3 = Axpy(r0, dt_s, rd2), rd3 = rates_dot(r3);
 
   // The attitude at each stage, angle + h · (the previous stage's rate), as sines and cosines.
+  // Two lanes at a time: roll with pitch at each stage, yaw's first two stages together.
   const double roll = x[kRoll], pitch = x[kPitch], yaw = x[kYaw];
-  const SinCos sr0 = FastSinCos(roll), sp0 = FastSinCos(pitch), sy0 = FastSinCos(yaw);
-  const SinCos sr1 = SinCosOfSum(sr0, roll, half * r0.x), sp1 = SinCosOfSum(sp0, pitch, half * r0.y),
-               sy1 = SinCosOfSum(sy0, yaw, half * r0.z);
-  const SinCos sr2 = SinCosOfSum(sr0, roll, half * r1.x), sp2 = SinCosOfSum(sp0, pitch, half * r1.y),
-               sy2 = SinCosOfSum(sy0, yaw, half * r1.z);
-  const SinCos sr3 = SinCosOfSum(sr0, roll, dt_s * r2.x), sp3 = SinCosOfSum(sp0, pitch, dt_s * r2.y),
-               sy3 = SinCosOfSum(sy0, yaw, dt_s * r2.z);
+  SinCos sr0, sp0, sr1, sp1, sr2, sp2, sr3, sp3, sy1, sy2;
+  FastSinCos2(roll, pitch, sr0, sp0);
+  const SinCos sy0 = FastSinCos(yaw);
+  SinCosOfSum2(sr0, roll, half * r0.x, sp0, pitch, half * r0.y, sr1, sp1);
+  SinCosOfSum2(sr0, roll, half * r1.x, sp0, pitch, half * r1.y, sr2, sp2);
+  SinCosOfSum2(sr0, roll, dt_s * r2.x, sp0, pitch, dt_s * r2.y, sr3, sp3);
+  SinCosOfSum2(sy0, yaw, half * r0.z, sy0, yaw, half * r1.z, sy1, sy2);
+  const SinCos sy3 = SinCosOfSum(sy0, yaw, dt_s * r2.z);
 
   // Rows 4–6: thrust along the body z axis, gravity, the external force.
   const auto accel = [&](const SinCos& r, const SinCos& p, const SinCos& y) -> Vec3 {

@@ -1,9 +1,11 @@
 // The fast trigonometry of engine/trig.h against long double (x87, 64-bit significand: about
-// 2 000 times finer than double), over each routine's whole input range, and WrapAngle's fast
-// path against the remainder() it skips.
+// 2 000 times finer than double), over each routine's whole input range; its two-lane forms
+// against the scalar ones, bit for bit; and WrapAngle's fast paths against the remainder() they
+// skip.
 
 #include "engine/trig.h"
 
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -119,21 +121,86 @@ TEST(Trig, SinCosOfSumPropagatesNonFiniteIncrements) {
   EXPECT_TRUE(std::isnan(SinCosOfSum(a, 0.3, std::numeric_limits<double>::infinity()).cos));
 }
 
+// The two-lane forms promise the bits of two scalar calls, NaN and libm hand-over included.
+bool SameBits(const SinCos& a, const SinCos& b) {
+  return std::bit_cast<std::uint64_t>(a.sin) == std::bit_cast<std::uint64_t>(b.sin) &&
+         std::bit_cast<std::uint64_t>(a.cos) == std::bit_cast<std::uint64_t>(b.cos);
+}
+
+TEST(Trig, FastSinCos2GivesTheBitsOfTwoFastSinCosCallsInEveryQuadrant) {
+  std::mt19937_64 rng(17);
+  std::uniform_real_distribution<double> turns(-20.0, 20.0), exponent(-30.0, 19.0);
+  const auto check = [](double x0, double x1) {
+    SinCos s0, s1;
+    FastSinCos2(x0, x1, s0, s1);
+    ASSERT_TRUE(SameBits(s0, FastSinCos(x0))) << x0 << " (with " << x1 << ")";
+    ASSERT_TRUE(SameBits(s1, FastSinCos(x1))) << x1 << " (with " << x0 << ")";
+  };
+  for (int i = 0; i < 200000; ++i) check(turns(rng), turns(rng));
+  for (int i = 0; i < 200000; ++i) {
+    const double a = std::exp2(exponent(rng)), b = std::exp2(exponent(rng));
+    check(i % 2 ? a : -a, i % 3 ? -b : b);
+  }
+  // Each lane in each quadrant, next to the other lane in each quadrant, at the boundaries.
+  for (int k0 = -8; k0 <= 8; ++k0) {
+    for (int k1 = -8; k1 <= 8; ++k1) {
+      const double m0 = k0 * (std::numbers::pi / 4), m1 = k1 * (std::numbers::pi / 4);
+      check(m0, m1);
+      check(std::nextafter(m0, 1e9), std::nextafter(m1, -1e9));
+    }
+  }
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  for (double big : {std::nextafter(kFastSinCosMaxRad, 1e300), -3e9, nan, inf, -inf, -0.0}) {
+    check(big, 0.3);
+    check(-1.2, big);
+  }
+}
+
+TEST(Trig, SinCosOfSum2GivesTheBitsOfTwoSinCosOfSumCallsInEverySeriesRegime) {
+  std::mt19937_64 rng(19);
+  std::uniform_real_distribution<double> angle(-50.0, 50.0), unit(-1.0, 1.0);
+  const double limits[] = {kShortSeriesMaxRad, kMaxSmallAngleRad, 1.0};
+  for (int i = 0; i < 300000; ++i) {
+    const double a0 = angle(rng), a1 = angle(rng);
+    // Both short (the two-lane path), or either lane in another regime (the scalar hand-over).
+    const double d0 = limits[i % 3] * unit(rng), d1 = limits[(i / 3) % 3] * unit(rng);
+    const SinCos b0 = SinCosOf(a0), b1 = SinCosOf(a1);
+    SinCos s0, s1;
+    SinCosOfSum2(b0, a0, d0, b1, a1, d1, s0, s1);
+    ASSERT_TRUE(SameBits(s0, SinCosOfSum(b0, a0, d0))) << a0 << " + " << d0;
+    ASSERT_TRUE(SameBits(s1, SinCosOfSum(b1, a1, d1))) << a1 << " + " << d1;
+  }
+  const SinCos b = SinCosOf(0.7);
+  for (double d : {kShortSeriesMaxRad, -kShortSeriesMaxRad, std::nextafter(kShortSeriesMaxRad, 1.0), 0.0, -0.0,
+                   std::numeric_limits<double>::quiet_NaN()}) {
+    SinCos s0, s1;
+    SinCosOfSum2(b, 0.7, d, b, 0.7, 1e-4, s0, s1);
+    EXPECT_TRUE(SameBits(s0, SinCosOfSum(b, 0.7, d))) << d;
+    EXPECT_TRUE(SameBits(s1, SinCosOfSum(b, 0.7, 1e-4))) << d;
+  }
+}
+
 TEST(Angles, WrapAngleFastPathIsBitIdenticalToRemainder) {
   const auto reference = [](double x) {
     double a = std::remainder(x, 2.0 * std::numbers::pi);
     if (a <= -std::numbers::pi) a += 2.0 * std::numbers::pi;
     return a;
   };
+  // Bit for bit, the sign of a zero included: both fast paths (|x| ≤ π, and π < |x| ≤ 9) and
+  // the libm call beyond them.
+  const auto bits = [](double v) { return std::bit_cast<std::uint64_t>(v); };
   std::mt19937_64 rng(3);
-  std::uniform_real_distribution<double> in(-4.0, 4.0);
-  for (int i = 0; i < 200000; ++i) {
+  std::uniform_real_distribution<double> in(-12.0, 12.0);
+  for (int i = 0; i < 400000; ++i) {
     const double x = in(rng);
-    ASSERT_EQ(WrapAngle(x), reference(x)) << x;
+    ASSERT_EQ(bits(WrapAngle(x)), bits(reference(x))) << x;
   }
+  const double two_pi = 2.0 * std::numbers::pi, three_pi = 3.0 * std::numbers::pi;
   for (double x : {std::numbers::pi, -std::numbers::pi, std::nextafter(std::numbers::pi, 4.0),
-                   std::nextafter(-std::numbers::pi, -4.0), std::nextafter(std::numbers::pi, 0.0), 0.0, -0.0, 7.0, -1e9}) {
-    EXPECT_EQ(WrapAngle(x), reference(x)) << x;
+                   std::nextafter(-std::numbers::pi, -4.0), std::nextafter(std::numbers::pi, 0.0), 0.0, -0.0, 7.0, -1e9,
+                   two_pi, -two_pi, std::nextafter(two_pi, 0.0), std::nextafter(-two_pi, 0.0), 9.0, -9.0,
+                   std::nextafter(9.0, 10.0), std::nextafter(-9.0, -10.0), three_pi, -three_pi}) {
+    EXPECT_EQ(bits(WrapAngle(x)), bits(reference(x))) << x;
   }
 }
 
