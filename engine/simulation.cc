@@ -6,6 +6,7 @@
 
 #include "engine/angles.h"
 #include "engine/pilot.h"
+#include "engine/simd.h"
 #include "engine/world.h"
 
 namespace saa::engine {
@@ -336,7 +337,7 @@ void Simulation::Observe() {
   metrics_.max_tilt_rad = std::max({metrics_.max_tilt_rad, std::abs(x_[kRoll]), std::abs(x_[kPitch])});
   metrics_.max_altitude_error_m = std::max(metrics_.max_altitude_error_m, std::abs(x_[kZ] - command_.z_m));
 
-  if (!x_.allFinite()) {
+  if (!AllFinite(x_)) {
     metrics_.divergence = Divergence::kNonFiniteState;
   } else if (std::abs(x_[kRoll]) > max_attitude_rad_ || std::abs(x_[kPitch]) > max_attitude_rad_) {
     metrics_.divergence = Divergence::kAttitudeLimit;

@@ -92,24 +92,22 @@ template <typename T>
   }
 }
 
-/// FastSinCos of two angles at once: the same operations on each lane, so the same bits as two
-/// calls (tests/engine/trig_test.cc checks them bit for bit), in about the time of one.
-[[gnu::always_inline]] inline void FastSinCos2(double x0, double x1, SinCos& s0, SinCos& s1) {
-  if (!(std::abs(x0) <= kFastSinCosMaxRad && std::abs(x1) <= kFastSinCosMaxRad)) {
-    s0 = FastSinCos(x0), s1 = FastSinCos(x1);
+/// FastSinCos of two angles at once, lane by lane: the same operations on each lane, so the
+/// same bits as two calls (tests/engine/trig_test.cc checks them bit for bit), in about the time
+/// of one.
+[[gnu::always_inline]] inline void FastSinCos2(Double2 x, Double2& sin, Double2& cos) {
+  if (!(std::abs(x[0]) <= kFastSinCosMaxRad && std::abs(x[1]) <= kFastSinCosMaxRad)) {
+    const SinCos s0 = FastSinCos(x[0]), s1 = FastSinCos(x[1]);
+    sin = Double2{s0.sin, s1.sin}, cos = Double2{s0.cos, s1.cos};
     return;
   }
-  const trig_internal::Reduced<Double2> k = trig_internal::ReduceAndKernels(Double2{x0, x1});
+  const trig_internal::Reduced<Double2> k = trig_internal::ReduceAndKernels(x);
   // The quadrant n & 3 as FastSinCos's switch uses it: odd swaps sin and cos; sin is negated in
   // quadrants 2 and 3, cos in 1 and 2 (a sign-bit flip is exactly unary minus).
   const Int2 q = std::bit_cast<Int2>(k.t) & 3;
   const Int2 swap = -(q & 1);
-  const Int2 sin_bits = std::bit_cast<Int2>(Select(swap, k.cos_r, k.sin_r));
-  const Int2 cos_bits = std::bit_cast<Int2>(Select(swap, k.sin_r, k.cos_r));
-  const Double2 sin = std::bit_cast<Double2>(sin_bits ^ ((q & 2) << 62));
-  const Double2 cos = std::bit_cast<Double2>(cos_bits ^ (((q + 1) & 2) << 62));
-  s0 = {sin[0], cos[0]};
-  s1 = {sin[1], cos[1]};
+  sin = std::bit_cast<Double2>(std::bit_cast<Int2>(Select(swap, k.cos_r, k.sin_r)) ^ ((q & 2) << 62));
+  cos = std::bit_cast<Double2>(std::bit_cast<Int2>(Select(swap, k.sin_r, k.cos_r)) ^ (((q + 1) & 2) << 62));
 }
 
 /// sin and cos of (a + d) from those of a: the angle-addition formulas, with sin d and
@@ -137,19 +135,18 @@ inline SinCos SinCosOfSum(const SinCos& a, double a_rad, double d) {
   return s;
 }
 
-/// SinCosOfSum of two angles at once, the same bits as two calls. Both increments within
-/// kShortSeriesMaxRad (the usual case) take the short series in two lanes; otherwise each lane
-/// goes through SinCosOfSum.
-[[gnu::always_inline]] inline void SinCosOfSum2(const SinCos& a0, double a0_rad, double d0, const SinCos& a1,
-                                                double a1_rad, double d1, SinCos& s0, SinCos& s1) {
-  if (!(std::abs(d0) <= kShortSeriesMaxRad && std::abs(d1) <= kShortSeriesMaxRad)) {
-    s0 = SinCosOfSum(a0, a0_rad, d0), s1 = SinCosOfSum(a1, a1_rad, d1);
+/// SinCosOfSum of two angles at once, lane by lane, the same bits as two calls. Both increments
+/// within kShortSeriesMaxRad (the usual case) take the short series in two lanes; otherwise each
+/// lane goes through SinCosOfSum.
+[[gnu::always_inline]] inline void SinCosOfSum2(Double2 a_sin, Double2 a_cos, Double2 a_rad, Double2 d, Double2& sin,
+                                                Double2& cos) {
+  if (!(std::abs(d[0]) <= kShortSeriesMaxRad && std::abs(d[1]) <= kShortSeriesMaxRad)) {
+    const SinCos s0 = SinCosOfSum({a_sin[0], a_cos[0]}, a_rad[0], d[0]);
+    const SinCos s1 = SinCosOfSum({a_sin[1], a_cos[1]}, a_rad[1], d[1]);
+    sin = Double2{s0.sin, s1.sin}, cos = Double2{s0.cos, s1.cos};
     return;
   }
-  Double2 sin, cos;
-  trig_internal::ShortSeriesSum(Double2{a0.sin, a1.sin}, Double2{a0.cos, a1.cos}, Double2{d0, d1}, sin, cos);
-  s0 = {sin[0], cos[0]};
-  s1 = {sin[1], cos[1]};
+  trig_internal::ShortSeriesSum(a_sin, a_cos, d, sin, cos);
 }
 
 }  // namespace saa::engine

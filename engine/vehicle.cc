@@ -51,21 +51,6 @@ Dynamics::Dynamics(const VehicleParams& p)
       arm_x_(p.arm_length_m / p.inertia_x_kgm2),
       arm_y_(p.arm_length_m / p.inertia_y_kgm2) {}
 
-namespace {
-
-struct Vec3 {
-  double x, y, z;
-};
-
-inline Vec3 Axpy(const Vec3& v, double h, const Vec3& k) { return {v.x + h * k.x, v.y + h * k.y, v.z + h * k.z}; }
-
-// x0 + dt/6 (k1 + 2 k2 + 2 k3 + k4), as Eigen evaluates the textbook expression.
-inline double Combine(double x0, double sixth, double k1, double k2, double k3, double k4) {
-  return x0 + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-}
-
-}  // namespace
-
 StateVector Dynamics::Step(const StateVector& x, const RotorSpeeds& w, double dt_s,
                            const Eigen::Vector3d& external_force_n) const {
   return Step(x, w, InputsFromRotorSpeeds(p_, w), dt_s, external_force_n);
@@ -89,55 +74,79 @@ StateVector Dynamics::Step(const StateVector& x, const RotorSpeeds& w, const Inp
   }
   const double half = 0.5 * dt_s, g = p_.gravity_mps2;
 
-  // Rows 7–12: the Euler angles' derivatives are the rates; the rates' depend on rates only.
-  const auto rates_dot = [&](const Vec3& r) -> Vec3 {
-    return {r.y * r.z * i1_ - gyro_x_ * r.y * g_u + torque_x,  //
-            r.x * r.z * i2_ + gyro_y_ * r.x * g_u + torque_y,  //
-            r.x * r.y * i3_ + torque_z};
-  };
-  const Vec3 r0{x[kRollRate], x[kPitchRate], x[kYawRate]};
-  const Vec3 rd0 = rates_dot(r0);
-  const Vec3 r1 = Axpy(r0, half, rd0), rd1 = rates_dot(r1);
-  const Vec3 r2 = Axpy(r0, half, rd1), rd2 = rates_dot(r2);
-  const Vec3 r3 = Axpy(r0, dt_s, rd2), rd3 = rates_dot(r3);
+  // The x and y components (roll and pitch for the attitude) share the two lanes of a Double2,
+  // z (yaw) stays scalar. Each lane does the scalar expression's operations in its order, so the
+  // result is the same bits: x − y is computed as x + (−y), and (−c)·y as −(c·y), both exact.
+  using V = Double2;
+  const auto swap = [](V v) { return V{v[1], v[0]}; };
 
-  // The attitude at each stage, angle + h · (the previous stage's rate), as sines and cosines.
-  // Two lanes at a time: roll with pitch at each stage, yaw's first two stages together.
-  const double roll = x[kRoll], pitch = x[kPitch], yaw = x[kYaw];
-  SinCos sr0, sp0, sr1, sp1, sr2, sp2, sr3, sp3, sy1, sy2;
-  FastSinCos2(roll, pitch, sr0, sp0);
+  // Rows 7–12: the Euler angles' derivatives are the rates; the rates' depend on rates only.
+  // ṗ = q r i1 − (J_r/I_x) q g(u) + τ_x,  q̇ = p r i2 + (J_r/I_y) p g(u) + τ_y,  ṙ = p q i3 + τ_z.
+  const V inertia_xy = {i1_, i2_}, gyro_xy = {-gyro_x_, gyro_y_}, torque_xy = {torque_x, torque_y};
+  struct Rates {
+    V xy;      // roll and pitch rates (or their derivatives)
+    double z;  // yaw rate
+  };
+  const auto rates_dot = [&](const Rates& r) -> Rates {
+    const V other = swap(r.xy);  // (q, p)
+    return {((other * r.z) * inertia_xy + (gyro_xy * other) * g_u) + torque_xy, r.xy[0] * r.xy[1] * i3_ + torque_z};
+  };
+  const auto axpy = [](const Rates& r, double h, const Rates& k) -> Rates { return {r.xy + h * k.xy, r.z + h * k.z}; };
+  const Rates w0{{x[kRollRate], x[kPitchRate]}, x[kYawRate]};
+  const Rates wd0 = rates_dot(w0);
+  const Rates w1 = axpy(w0, half, wd0), wd1 = rates_dot(w1);
+  const Rates w2 = axpy(w0, half, wd1), wd2 = rates_dot(w2);
+  const Rates w3 = axpy(w0, dt_s, wd2), wd3 = rates_dot(w3);
+  const V r0 = w0.xy, r1 = w1.xy, r2 = w2.xy, r3 = w3.xy, rd0 = wd0.xy, rd1 = wd1.xy, rd2 = wd2.xy, rd3 = wd3.xy;
+  const double r0z = w0.z, r1z = w1.z, r2z = w2.z, r3z = w3.z, rd0z = wd0.z, rd1z = wd1.z, rd2z = wd2.z, rd3z = wd3.z;
+
+  // The attitude at each stage, angle + h · (the previous stage's rate), as sines and cosines:
+  // roll and pitch in the two lanes, yaw's first two stages together, its last alone.
+  const V att = {x[kRoll], x[kPitch]};
+  const double yaw = x[kYaw];
+  V sin0, cos0, sin1, cos1, sin2, cos2, sin3, cos3;
+  FastSinCos2(att, sin0, cos0);
+  SinCosOfSum2(sin0, cos0, att, half * r0, sin1, cos1);
+  SinCosOfSum2(sin0, cos0, att, half * r1, sin2, cos2);
+  SinCosOfSum2(sin0, cos0, att, dt_s * r2, sin3, cos3);
   const SinCos sy0 = FastSinCos(yaw);
-  SinCosOfSum2(sr0, roll, half * r0.x, sp0, pitch, half * r0.y, sr1, sp1);
-  SinCosOfSum2(sr0, roll, half * r1.x, sp0, pitch, half * r1.y, sr2, sp2);
-  SinCosOfSum2(sr0, roll, dt_s * r2.x, sp0, pitch, dt_s * r2.y, sr3, sp3);
-  SinCosOfSum2(sy0, yaw, half * r0.z, sy0, yaw, half * r1.z, sy1, sy2);
-  const SinCos sy3 = SinCosOfSum(sy0, yaw, dt_s * r2.z);
+  V sin_y12, cos_y12;
+  SinCosOfSum2(V{sy0.sin, sy0.sin}, V{sy0.cos, sy0.cos}, V{yaw, yaw}, V{half * r0z, half * r1z}, sin_y12, cos_y12);
+  const SinCos sy3 = SinCosOfSum(sy0, yaw, dt_s * r2z);
 
   // Rows 4–6: thrust along the body z axis, gravity, the external force.
-  const auto accel = [&](const SinCos& r, const SinCos& p, const SinCos& y) -> Vec3 {
-    return {-(r.cos * p.sin * y.cos + r.sin * y.sin) * a + fx,  //
-            -(r.cos * p.sin * y.sin - r.sin * y.cos) * a + fy,  //
-            g - r.cos * p.cos * a + fz};
+  // v̇_x = −(c_r s_p c_y + s_r s_y) a + f_x,  v̇_y = −(c_r s_p s_y − s_r c_y) a + f_y,
+  // v̇_z = g − c_r c_p a + f_z.
+  const V f_xy = {fx, fy};
+  const auto accel_xy = [&](V sin_rp, V cos_rp, double sin_y, double cos_y) {
+    const V p = (cos_rp[0] * sin_rp[1]) * V{cos_y, sin_y}, q = sin_rp[0] * V{sin_y, -cos_y};
+    return -(p + q) * a + f_xy;
   };
-  const Vec3 v0{x[kVx], x[kVy], x[kVz]};
-  const Vec3 a0 = accel(sr0, sp0, sy0), a1 = accel(sr1, sp1, sy1), a2 = accel(sr2, sp2, sy2), a3 = accel(sr3, sp3, sy3);
+  const auto accel_z = [&](V cos_rp) { return g - cos_rp[0] * cos_rp[1] * a + fz; };
+  const V a0 = accel_xy(sin0, cos0, sy0.sin, sy0.cos), a1 = accel_xy(sin1, cos1, sin_y12[0], cos_y12[0]);
+  const V a2 = accel_xy(sin2, cos2, sin_y12[1], cos_y12[1]), a3 = accel_xy(sin3, cos3, sy3.sin, sy3.cos);
+  const double a0z = accel_z(cos0), a1z = accel_z(cos1), a2z = accel_z(cos2), a3z = accel_z(cos3);
   // Rows 1–3: the stages' velocities.
-  const Vec3 v1 = Axpy(v0, half, a0), v2 = Axpy(v0, half, a1), v3 = Axpy(v0, dt_s, a2);
+  const V v0 = {x[kVx], x[kVy]};
+  const double v0z = x[kVz];
+  const V v1 = v0 + half * a0, v2 = v0 + half * a1, v3 = v0 + dt_s * a2;
+  const double v1z = v0z + half * a0z, v2z = v0z + half * a1z, v3z = v0z + dt_s * a2z;
 
   const double sixth = dt_s / 6.0;
+  const auto combine = [sixth](auto x0, auto k1, auto k2, auto k3, auto k4) {
+    return x0 + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4);  // as Eigen evaluates the textbook sum
+  };
+  const V pos = combine(V{x[kX], x[kY]}, v0, v1, v2, v3), vel = combine(v0, a0, a1, a2, a3);
+  const V angle = combine(att, r0, r1, r2, r3), rate = combine(r0, rd0, rd1, rd2, rd3);
   StateVector next;
-  next[kX] = Combine(x[kX], sixth, v0.x, v1.x, v2.x, v3.x);
-  next[kY] = Combine(x[kY], sixth, v0.y, v1.y, v2.y, v3.y);
-  next[kZ] = Combine(x[kZ], sixth, v0.z, v1.z, v2.z, v3.z);
-  next[kVx] = Combine(v0.x, sixth, a0.x, a1.x, a2.x, a3.x);
-  next[kVy] = Combine(v0.y, sixth, a0.y, a1.y, a2.y, a3.y);
-  next[kVz] = Combine(v0.z, sixth, a0.z, a1.z, a2.z, a3.z);
-  next[kRoll] = Combine(roll, sixth, r0.x, r1.x, r2.x, r3.x);
-  next[kPitch] = Combine(pitch, sixth, r0.y, r1.y, r2.y, r3.y);
-  next[kYaw] = Combine(yaw, sixth, r0.z, r1.z, r2.z, r3.z);
-  next[kRollRate] = Combine(r0.x, sixth, rd0.x, rd1.x, rd2.x, rd3.x);
-  next[kPitchRate] = Combine(r0.y, sixth, rd0.y, rd1.y, rd2.y, rd3.y);
-  next[kYawRate] = Combine(r0.z, sixth, rd0.z, rd1.z, rd2.z, rd3.z);
+  next[kX] = pos[0], next[kY] = pos[1];
+  next[kZ] = combine(x[kZ], v0z, v1z, v2z, v3z);
+  next[kVx] = vel[0], next[kVy] = vel[1];
+  next[kVz] = combine(v0z, a0z, a1z, a2z, a3z);
+  next[kRoll] = angle[0], next[kPitch] = angle[1];
+  next[kYaw] = combine(yaw, r0z, r1z, r2z, r3z);
+  next[kRollRate] = rate[0], next[kPitchRate] = rate[1];
+  next[kYawRate] = combine(r0z, rd0z, rd1z, rd2z, rd3z);
   return next;
 }
 

@@ -131,10 +131,10 @@ TEST(Trig, FastSinCos2GivesTheBitsOfTwoFastSinCosCallsInEveryQuadrant) {
   std::mt19937_64 rng(17);
   std::uniform_real_distribution<double> turns(-20.0, 20.0), exponent(-30.0, 19.0);
   const auto check = [](double x0, double x1) {
-    SinCos s0, s1;
-    FastSinCos2(x0, x1, s0, s1);
-    ASSERT_TRUE(SameBits(s0, FastSinCos(x0))) << x0 << " (with " << x1 << ")";
-    ASSERT_TRUE(SameBits(s1, FastSinCos(x1))) << x1 << " (with " << x0 << ")";
+    Double2 sin, cos;
+    FastSinCos2(Double2{x0, x1}, sin, cos);
+    ASSERT_TRUE(SameBits({sin[0], cos[0]}, FastSinCos(x0))) << x0 << " (with " << x1 << ")";
+    ASSERT_TRUE(SameBits({sin[1], cos[1]}, FastSinCos(x1))) << x1 << " (with " << x0 << ")";
   };
   for (int i = 0; i < 200000; ++i) check(turns(rng), turns(rng));
   for (int i = 0; i < 200000; ++i) {
@@ -165,18 +165,18 @@ TEST(Trig, SinCosOfSum2GivesTheBitsOfTwoSinCosOfSumCallsInEverySeriesRegime) {
     // Both short (the two-lane path), or either lane in another regime (the scalar hand-over).
     const double d0 = limits[i % 3] * unit(rng), d1 = limits[(i / 3) % 3] * unit(rng);
     const SinCos b0 = SinCosOf(a0), b1 = SinCosOf(a1);
-    SinCos s0, s1;
-    SinCosOfSum2(b0, a0, d0, b1, a1, d1, s0, s1);
-    ASSERT_TRUE(SameBits(s0, SinCosOfSum(b0, a0, d0))) << a0 << " + " << d0;
-    ASSERT_TRUE(SameBits(s1, SinCosOfSum(b1, a1, d1))) << a1 << " + " << d1;
+    Double2 sin, cos;
+    SinCosOfSum2(Double2{b0.sin, b1.sin}, Double2{b0.cos, b1.cos}, Double2{a0, a1}, Double2{d0, d1}, sin, cos);
+    ASSERT_TRUE(SameBits({sin[0], cos[0]}, SinCosOfSum(b0, a0, d0))) << a0 << " + " << d0;
+    ASSERT_TRUE(SameBits({sin[1], cos[1]}, SinCosOfSum(b1, a1, d1))) << a1 << " + " << d1;
   }
   const SinCos b = SinCosOf(0.7);
   for (double d : {kShortSeriesMaxRad, -kShortSeriesMaxRad, std::nextafter(kShortSeriesMaxRad, 1.0), 0.0, -0.0,
                    std::numeric_limits<double>::quiet_NaN()}) {
-    SinCos s0, s1;
-    SinCosOfSum2(b, 0.7, d, b, 0.7, 1e-4, s0, s1);
-    EXPECT_TRUE(SameBits(s0, SinCosOfSum(b, 0.7, d))) << d;
-    EXPECT_TRUE(SameBits(s1, SinCosOfSum(b, 0.7, 1e-4))) << d;
+    Double2 sin, cos;
+    SinCosOfSum2(Double2{b.sin, b.sin}, Double2{b.cos, b.cos}, Double2{0.7, 0.7}, Double2{d, 1e-4}, sin, cos);
+    EXPECT_TRUE(SameBits({sin[0], cos[0]}, SinCosOfSum(b, 0.7, d))) << d;
+    EXPECT_TRUE(SameBits({sin[1], cos[1]}, SinCosOfSum(b, 0.7, 1e-4))) << d;
   }
 }
 
