@@ -1,8 +1,11 @@
 #include "engine/mixer.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <limits>
+
+#include "engine/simd.h"
 
 namespace saa::engine {
 namespace {
@@ -49,19 +52,31 @@ Allocation Mixer::Allocate(const Inputs& demanded) const {
   const double t = std::clamp(collective, s_min - lo, s_max - hi);
   if (t != collective) out.thrust_clipped = true;
   collective = t;
-  double s[4];
-  for (int i = 0; i < 4; ++i) s[i] = collective + roll_pitch[i];
+  // Rotors 0 and 1 in the lanes of one register, 2 and 3 in another: the same operations per
+  // rotor as one at a time, so the same bits.
+  using V = Double2;
+  const V lo2 = {s_min, s_min}, hi2 = {s_max, s_max}, sign = {kYawSign[0], kYawSign[1]};
+  const V s01 = collective + V{roll_pitch[0], roll_pitch[1]}, s23 = collective + V{roll_pitch[2], roll_pitch[3]};
 
   // Yaw last: the largest fraction of the demanded yaw that still fits on every rotor. A
   // rotor that takes its full share within limits needs no division.
   double k = 1.0;
-  for (int i = 0; i < 4; ++i) {
-    const double delta = yaw * kYawSign[i], full = s[i] + delta;
-    if (full > s_max || full < s_min) k = std::min(k, LargestFeasibleScale(s[i], delta, s_min, s_max));
+  const V delta = yaw * sign, full01 = s01 + delta, full23 = s23 + delta;
+  const Int2 outside = (std::bit_cast<Int2>(full01 > hi2) | std::bit_cast<Int2>(full01 < lo2)) |
+                       (std::bit_cast<Int2>(full23 > hi2) | std::bit_cast<Int2>(full23 < lo2));
+  if ((outside[0] | outside[1]) != 0) {
+    const double s[4] = {s01[0], s01[1], s23[0], s23[1]};
+    for (int i = 0; i < 4; ++i) {
+      const double d = yaw * kYawSign[i], f = s[i] + d;
+      if (f > s_max || f < s_min) k = std::min(k, LargestFeasibleScale(s[i], d, s_min, s_max));
+    }
   }
   if (k < 1.0) out.yaw_reduced = true;
   const double y = k * yaw;
-  for (int i = 0; i < 4; ++i) out.rotor_speeds_radps[i] = std::sqrt(std::clamp(s[i] + y * kYawSign[i], s_min, s_max));
+  // std::clamp(v, s_min, s_max), lane by lane: v < lo ? lo : (hi < v ? hi : v).
+  const auto clamp = [&](V v) { return Select(std::bit_cast<Int2>(v < lo2), lo2, Select(std::bit_cast<Int2>(hi2 < v), hi2, v)); };
+  const V w01 = Sqrt(clamp(s01 + y * sign)), w23 = Sqrt(clamp(s23 + y * sign));
+  out.rotor_speeds_radps = {w01[0], w01[1], w23[0], w23[1]};
   out.applied = InputsFromRotorSpeeds(b_, d_, out.rotor_speeds_radps);
   return out;
 }

@@ -19,8 +19,7 @@ ObjectPath::ObjectPath(const ObjectConfig& o)
   if (w_ != 0.0) inv_w_ = 1.0 / w_, a_over_w2_ = a_ / (w_ * w_);
 }
 
-ObjectState ObjectPath::At(double t_s) const {
-  if (straight_) return {o_.position_m + t_s * o_.velocity_mps, o_.velocity_mps, o_.radius_m};
+ObjectState ObjectPath::AtOnCurve(double t_s) const {
   // In complex numbers, with h the initial heading and e = e^{iωt}: the speed v0 + a t stops at
   // zero when decelerating (after that the object stands still), and the displacement is
   // h ∫₀ᵗ (v0 + a τ) e^{iωτ} dτ = h [(v e − v0) / (iω) + a (e − 1) / ω²],

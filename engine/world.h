@@ -25,9 +25,15 @@ ObjectState ObjectAt(const ObjectConfig& o, double t_s);
 class ObjectPath {
  public:
   explicit ObjectPath(const ObjectConfig& o);
-  ObjectState At(double t_s) const;
+  /// Inline for the straight path, the common case, which the simulation asks for every step.
+  ObjectState At(double t_s) const {
+    if (straight_) return {o_.position_m + t_s * o_.velocity_mps, o_.velocity_mps, o_.radius_m};
+    return AtOnCurve(t_s);
+  }
 
  private:
+  ObjectState AtOnCurve(double t_s) const;  // turning or accelerating
+
   ObjectConfig o_;
   bool straight_;
   double v0_ = 0.0, a_ = 0.0, w_ = 0.0;
