@@ -2,9 +2,10 @@
 
 // Two lanes of doubles for the per-step and per-scan kernels: GCC's and clang's vector
 // extension, one SSE2 register on x86-64 (a pair of scalars on a target without vectors).
-// Arithmetic is elementwise IEEE 754, so a lane computes exactly what the same scalar
-// expression computes; only sums *across* lanes reorder anything, and those are marked where
-// they occur.
+// Arithmetic is elementwise IEEE 754 (no contraction into fused multiply-adds on this
+// baseline), so a lane computes exactly what the same scalar expression computes: the kernels
+// that use these keep the scalar code's operations and their order in every lane, and so its
+// bits.
 
 #include <bit>
 #include <cmath>
