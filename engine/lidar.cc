@@ -107,24 +107,20 @@ void Lidar::Scan(const StateVector& x, std::span<const ObjectState> circles, std
         touched_[k] = 1;
         k_min = std::min(k_min, k), k_max = std::max(k_max, k);
       };
-      int k = k0;
-      for (; k + 1 <= k1; k += 2) {
-        const Double2 cos_k = {cos_[k], cos_[k + 1]}, sin_k = {sin_[k], sin_[k + 1]};
+      // Beams k and k_next in the two lanes (an odd count's last beam fills both).
+      const auto solve_pair = [&](int k, int k_next) __attribute__((always_inline)) {
+        const Double2 cos_k = {cos_[k], cos_[k_next]}, sin_k = {sin_[k], sin_[k_next]};
         const Double2 dx = cos_k * m(0, 0) + sin_k * m(0, 1), dy = cos_k * m(1, 0) + sin_k * m(1, 1);
         const Double2 aa = dx * dx + dy * dy, bb = dx * f.x() + dy * f.y();
         const Double2 disc = bb * bb - aa * cc;
         const Double2 root = Sqrt(disc);  // NaN in a lane that misses: record() drops it
         const Double2 s_near = (-bb - root) / aa, s_far = (-bb + root) / aa;
         record(k, disc[0], s_near[0], s_far[0]);
-        record(k + 1, disc[1], s_near[1], s_far[1]);
-      }
-      if (k <= k1) {
-        const Eigen::Vector2d d = cos_[k] * m.col(0) + sin_[k] * m.col(1);
-        const double aa = d.squaredNorm(), bb = d.dot(f);
-        const double disc = bb * bb - aa * cc;
-        const double root = std::sqrt(disc);
-        record(k, disc, (-bb - root) / aa, (-bb + root) / aa);
-      }
+        if (k_next != k) record(k_next, disc[1], s_near[1], s_far[1]);
+      };
+      int k = k0;
+      for (; k + 1 <= k1; k += 2) solve_pair(k, k + 1);
+      if (k <= k1) solve_pair(k, k);
     }
   }
   // Hit beams in ascending order: one pass over the span the objects covered.

@@ -64,11 +64,10 @@ Allocation Mixer::Allocate(const Inputs& demanded) const {
   const V delta = yaw * sign, full01 = s01 + delta, full23 = s23 + delta;
   const Int2 outside = (std::bit_cast<Int2>(full01 > hi2) | std::bit_cast<Int2>(full01 < lo2)) |
                        (std::bit_cast<Int2>(full23 > hi2) | std::bit_cast<Int2>(full23 < lo2));
-  if ((outside[0] | outside[1]) != 0) {
-    const double s[4] = {s01[0], s01[1], s23[0], s23[1]};
+  if ((outside[0] | outside[1]) != 0) {  // rotor by rotor, from the lanes' values
+    const double s[4] = {s01[0], s01[1], s23[0], s23[1]}, full[4] = {full01[0], full01[1], full23[0], full23[1]};
     for (int i = 0; i < 4; ++i) {
-      const double d = yaw * kYawSign[i], f = s[i] + d;
-      if (f > s_max || f < s_min) k = std::min(k, LargestFeasibleScale(s[i], d, s_min, s_max));
+      if (full[i] > s_max || full[i] < s_min) k = std::min(k, LargestFeasibleScale(s[i], delta[i % 2], s_min, s_max));
     }
   }
   if (k < 1.0) out.yaw_reduced = true;

@@ -62,16 +62,20 @@ template <typename T>
   return {t, n, sin_r, cos_r};
 }
 
-/// sin(a + d) and cos(a + d) from sin a, cos a and the short series of d (|d| ≤
-/// kShortSeriesMaxRad), for T = double or Double2.
+/// The angle-addition formulas: sin(a + d) and cos(a + d) from sin a, cos a, sin d and
+/// cos d − 1, for T = double or Double2.
+template <typename T>
+[[gnu::always_inline]] inline void AddAngle(T a_sin, T a_cos, T sin_d, T cos_d_minus_1, T& sin, T& cos) {
+  sin = a_sin + (a_sin * cos_d_minus_1 + a_cos * sin_d);
+  cos = a_cos + (a_cos * cos_d_minus_1 - a_sin * sin_d);
+}
+
+/// AddAngle with the short series of d (|d| ≤ kShortSeriesMaxRad).
 template <typename T>
 [[gnu::always_inline]] inline void ShortSeriesSum(T a_sin, T a_cos, T d, T& sin, T& cos) {
   // Truncation below d⁷/7! and d⁶/6! < 1e-19: what an RK4 stage at ordinary body rates needs.
   const T d2 = d * d;
-  const T sin_d = d + (d * d2) * (-1.0 / 6 + d2 * (1.0 / 120));
-  const T cos_d_minus_1 = d2 * (-0.5 + d2 * (1.0 / 24));
-  sin = a_sin + (a_sin * cos_d_minus_1 + a_cos * sin_d);
-  cos = a_cos + (a_cos * cos_d_minus_1 - a_sin * sin_d);
+  AddAngle(a_sin, a_cos, d + (d * d2) * (-1.0 / 6 + d2 * (1.0 / 120)), d2 * (-0.5 + d2 * (1.0 / 24)), sin, cos);
 }
 
 }  // namespace trig_internal
@@ -128,7 +132,7 @@ inline SinCos SinCosOfSum(const SinCos& a, double a_rad, double d) {
     const double d2 = d * d, d4 = d2 * d2;
     const double sin_d = d + (d * d2) * ((-1.0 / 6 + d2 * (1.0 / 120)) + d4 * (-1.0 / 5040));
     const double cos_d_minus_1 = d2 * ((-0.5 + d2 * (1.0 / 24)) + d4 * (-1.0 / 720 + d2 * (1.0 / 40320)));
-    s = {a.sin + (a.sin * cos_d_minus_1 + a.cos * sin_d), a.cos + (a.cos * cos_d_minus_1 - a.sin * sin_d)};
+    trig_internal::AddAngle(a.sin, a.cos, sin_d, cos_d_minus_1, s.sin, s.cos);
   } else {
     s = SinCosOf(a_rad + d);  // also NaN
   }

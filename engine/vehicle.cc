@@ -97,8 +97,6 @@ StateVector Dynamics::Step(const StateVector& x, const RotorSpeeds& w, const Inp
   const Rates w1 = axpy(w0, half, wd0), wd1 = rates_dot(w1);
   const Rates w2 = axpy(w0, half, wd1), wd2 = rates_dot(w2);
   const Rates w3 = axpy(w0, dt_s, wd2), wd3 = rates_dot(w3);
-  const V r0 = w0.xy, r1 = w1.xy, r2 = w2.xy, r3 = w3.xy, rd0 = wd0.xy, rd1 = wd1.xy, rd2 = wd2.xy, rd3 = wd3.xy;
-  const double r0z = w0.z, r1z = w1.z, r2z = w2.z, r3z = w3.z, rd0z = wd0.z, rd1z = wd1.z, rd2z = wd2.z, rd3z = wd3.z;
 
   // The attitude at each stage, angle + h · (the previous stage's rate), as sines and cosines:
   // roll and pitch in the two lanes, yaw's first two stages together, its last alone.
@@ -106,13 +104,13 @@ StateVector Dynamics::Step(const StateVector& x, const RotorSpeeds& w, const Inp
   const double yaw = x[kYaw];
   V sin0, cos0, sin1, cos1, sin2, cos2, sin3, cos3;
   FastSinCos2(att, sin0, cos0);
-  SinCosOfSum2(sin0, cos0, att, half * r0, sin1, cos1);
-  SinCosOfSum2(sin0, cos0, att, half * r1, sin2, cos2);
-  SinCosOfSum2(sin0, cos0, att, dt_s * r2, sin3, cos3);
+  SinCosOfSum2(sin0, cos0, att, half * w0.xy, sin1, cos1);
+  SinCosOfSum2(sin0, cos0, att, half * w1.xy, sin2, cos2);
+  SinCosOfSum2(sin0, cos0, att, dt_s * w2.xy, sin3, cos3);
   const SinCos sy0 = FastSinCos(yaw);
   V sin_y12, cos_y12;
-  SinCosOfSum2(V{sy0.sin, sy0.sin}, V{sy0.cos, sy0.cos}, V{yaw, yaw}, V{half * r0z, half * r1z}, sin_y12, cos_y12);
-  const SinCos sy3 = SinCosOfSum(sy0, yaw, dt_s * r2z);
+  SinCosOfSum2(V{sy0.sin, sy0.sin}, V{sy0.cos, sy0.cos}, V{yaw, yaw}, V{half * w0.z, half * w1.z}, sin_y12, cos_y12);
+  const SinCos sy3 = SinCosOfSum(sy0, yaw, dt_s * w2.z);
 
   // Rows 4–6: thrust along the body z axis, gravity, the external force.
   // v̇_x = −(c_r s_p c_y + s_r s_y) a + f_x,  v̇_y = −(c_r s_p s_y − s_r c_y) a + f_y,
@@ -137,16 +135,16 @@ StateVector Dynamics::Step(const StateVector& x, const RotorSpeeds& w, const Inp
     return x0 + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4);  // as Eigen evaluates the textbook sum
   };
   const V pos = combine(V{x[kX], x[kY]}, v0, v1, v2, v3), vel = combine(v0, a0, a1, a2, a3);
-  const V angle = combine(att, r0, r1, r2, r3), rate = combine(r0, rd0, rd1, rd2, rd3);
+  const V angle = combine(att, w0.xy, w1.xy, w2.xy, w3.xy), rate = combine(w0.xy, wd0.xy, wd1.xy, wd2.xy, wd3.xy);
   StateVector next;
   next[kX] = pos[0], next[kY] = pos[1];
   next[kZ] = combine(x[kZ], v0z, v1z, v2z, v3z);
   next[kVx] = vel[0], next[kVy] = vel[1];
   next[kVz] = combine(v0z, a0z, a1z, a2z, a3z);
   next[kRoll] = angle[0], next[kPitch] = angle[1];
-  next[kYaw] = combine(yaw, r0z, r1z, r2z, r3z);
+  next[kYaw] = combine(yaw, w0.z, w1.z, w2.z, w3.z);
   next[kRollRate] = rate[0], next[kPitchRate] = rate[1];
-  next[kYawRate] = combine(r0z, rd0z, rd1z, rd2z, rd3z);
+  next[kYawRate] = combine(w0.z, wd0.z, wd1.z, wd2.z, wd3.z);
   return next;
 }
 
