@@ -106,7 +106,7 @@ Simulation::Simulation(const Config& config, Avoider* avoider)
       mixer_(config.vehicle),
       dynamics_(config.vehicle),
       x_(InitialState(config.scenario)),
-      rd_m_(config.scenario.objects.size(), 0.0),
+      nearest_d2_(config.scenario.objects.size(), std::numeric_limits<double>::infinity()),
       objects_(config.scenario.objects.size()),
       max_attitude_rad_(DegToRad(config.sim.max_attitude_deg)),
       perception_(config.perception, config.scenario.objects.size(),
@@ -174,6 +174,11 @@ void Simulation::Step() {
 
 void Simulation::Run() {
   while (!done_) Step();
+}
+
+double Simulation::rd_m(std::size_t object) const {
+  const ObjectState& o = objects_[object];
+  return SeparationRd({x_[state::kX], x_[state::kY]}, o.center_m, o.radius_m, config_.zones.gamma4_m);
 }
 
 int Simulation::TrackOf(std::size_t object) const {
@@ -312,28 +317,42 @@ void Simulation::Observe() {
   const double t = time_s();
   metrics_.end_time_s = t;
   const Eigen::Vector2d p(x_[kX], x_[kY]);
-  for (std::size_t i = 0; i < rd_m_.size(); ++i) {
+  // Minima and maxima of square roots, taken without a square root per step: R_d and the speed do
+  // not decrease as their squares grow (SeparationRdOfSquared), so a step whose square does not
+  // beat the best square so far cannot beat the best value either, and is passed over. A step
+  // that does is evaluated exactly as before, so the metrics are the same bits.
+  for (std::size_t i = 0; i < objects_.size(); ++i) {
     const ObjectState& o = objects_[i] = paths_[i].At(t);
-    const double rd = SeparationRd(p, o.center_m, o.radius_m, config_.zones.gamma4_m);
-    rd_m_[i] = rd;
+    const double d2 = (p - o.center_m).squaredNorm();
+    if (!(d2 < nearest_d2_[i])) continue;  // also NaN, which never lowers a minimum
+    nearest_d2_[i] = d2;
+    const double rd = SeparationRdOfSquared(d2, o.radius_m, config_.zones.gamma4_m);
     ObjectMetrics& m = metrics_.objects[i];
     if (rd < m.min_rd_m) m.min_rd_m = rd, m.t_min_rd_s = t;
+    // A first collision is always a new minimum: before it, every R_d was ≥ 0.
     if (rd < 0.0 && !m.collided()) {
       m.first_collision_s = t;
       AddEvent({t, EventType::kCollision, static_cast<int>(i) + 1, Zone::kOmega, supervisor_.mode()});
     }
     metrics_.min_rd_m = std::min(metrics_.min_rd_m, rd);
   }
-  const double speed = std::sqrt(x_[kVx] * x_[kVx] + x_[kVy] * x_[kVy]);
+  const double speed2 = x_[kVx] * x_[kVx] + x_[kVy] * x_[kVy];
   if (step_ > 0) {
     if (supervisor_.mode() == Mode::kAvoid) {
       metrics_.avoidance.time_in_avoid_s += config_.sim.dt_s;
-      metrics_.avoidance.max_speed_in_avoid_mps = std::max(metrics_.avoidance.max_speed_in_avoid_mps, speed);
+      if (speed2 > max_speed2_in_avoid_) {
+        max_speed2_in_avoid_ = speed2;
+        metrics_.avoidance.max_speed_in_avoid_mps = std::max(metrics_.avoidance.max_speed_in_avoid_mps, std::sqrt(speed2));
+      }
     } else if (supervisor_.mode() == Mode::kCoast) {
       metrics_.avoidance.time_in_coast_s += config_.sim.dt_s;
     }
   }
-  if (speed > metrics_.max_speed_mps) metrics_.max_speed_mps = speed, metrics_.t_max_speed_s = t;
+  if (speed2 > max_speed2_) {
+    max_speed2_ = speed2;
+    const double speed = std::sqrt(speed2);
+    if (speed > metrics_.max_speed_mps) metrics_.max_speed_mps = speed, metrics_.t_max_speed_s = t;
+  }
   metrics_.max_tilt_rad = std::max({metrics_.max_tilt_rad, std::abs(x_[kRoll]), std::abs(x_[kPitch])});
   metrics_.max_altitude_error_m = std::max(metrics_.max_altitude_error_m, std::abs(x_[kZ] - command_.z_m));
 

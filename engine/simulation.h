@@ -139,8 +139,8 @@ class Simulation {
   const VelocityCommand& command() const { return command_; }
   const AttitudeSetpoint& setpoint() const { return setpoint_; }
   const VelocityLoopFlags& velocity_flags() const { return velocity_.flags(); }
-  /// R_d of each object at time_s(), config order.
-  const std::vector<double>& rd_m() const { return rd_m_; }
+  /// R_d of object i (config order) at time_s().
+  double rd_m(std::size_t object) const;
   /// Ground truth of each object at time_s(), config order.
   const std::vector<ObjectState>& objects() const { return objects_; }
   /// What the onboard stack knows, as of the last perception cycle.
@@ -182,7 +182,9 @@ class Simulation {
   Allocation allocation_;
   VelocityCommand command_;
   AttitudeSetpoint setpoint_;
-  std::vector<double> rd_m_;
+  std::vector<double> nearest_d2_;  // per object: the squared distance of its least R_d so far
+  double max_speed2_ = -std::numeric_limits<double>::infinity();  // of metrics_.max_speed_mps
+  double max_speed2_in_avoid_ = -std::numeric_limits<double>::infinity();
   std::vector<ObjectState> objects_;
   std::vector<ObjectPath> paths_;  // config order, as objects_
   double max_attitude_rad_;

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cmath>
 #include <span>
 
 #include <Eigen/Core>
@@ -45,11 +46,18 @@ class ObjectPath {
 /// Ground-truth centre of an object at time t_s.
 inline Eigen::Vector2d ObjectPosition(const ObjectConfig& o, double t_s) { return ObjectAt(o, t_s).center_m; }
 
+/// SeparationRd (below) as a function of the squared centre distance, to the same bits. It does
+/// not decrease as distance2_m2 grows (a square root and two subtractions, each rounded
+/// monotonically), so a larger squared distance can never give a smaller R_d.
+inline double SeparationRdOfSquared(double distance2_m2, double radius_m, double gamma4_m) {
+  return std::sqrt(distance2_m2) - gamma4_m - radius_m;
+}
+
 /// R_d = ‖P_Q − P_i‖ − γ4 − λ_i (SPEC §5): the gap between the UAV's anti-object zone and the
 /// object's periphery. Negative means collision.
 inline double SeparationRd(const Eigen::Vector2d& uav_m, const Eigen::Vector2d& object_m, double radius_m,
                            double gamma4_m) {
-  return (uav_m - object_m).norm() - gamma4_m - radius_m;
+  return SeparationRdOfSquared((uav_m - object_m).squaredNorm(), radius_m, gamma4_m);
 }
 
 }  // namespace saa::engine

@@ -47,7 +47,7 @@ FlightSample Sample(const engine::Simulation& sim) {
     ObjectSample& o = s.objects[i];
     o.x_m = sim.objects()[i].center_m.x();
     o.y_m = sim.objects()[i].center_m.y();
-    o.rd_m = sim.rd_m()[i];
+    o.rd_m = sim.rd_m(i);
     const engine::ObjectView& v = sim.object_views()[i];
     o.tracked = v.tracked;
     o.ttc_s = v.engagement.ttc_s;
@@ -166,7 +166,7 @@ Flight FlyAndRecord(const engine::Config& config, double sample_rate_hz,
       due = due || log[events].t_s == s.t_s;
     }
     for (std::size_t i = 0; i < n; ++i) {
-      if (sim.rd_m()[i] < best[i]) best[i] = sim.rd_m()[i], closest[i] = s;
+      if (const double rd = sim.rd_m(i); rd < best[i]) best[i] = rd, closest[i] = s;
     }
     if (due) f.samples.push_back(s);
     previous = std::move(s);

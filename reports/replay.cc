@@ -72,7 +72,7 @@ void TraceRecorder::Record(const engine::Simulation& sim) {
                  sim.allocation().thrust_clipped}) {
     csv_ += b ? ",1" : ",0";
   }
-  for (double rd : sim.rd_m()) AppendNumber(csv_, rd);
+  for (std::size_t i = 0; i < sim.objects().size(); ++i) AppendNumber(csv_, sim.rd_m(i));
   const std::vector<engine::Track>& tracks = sim.perception().tracks();
   csv_ += ',';
   csv_ += engine::ToString(sim.mode());

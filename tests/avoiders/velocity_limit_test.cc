@@ -99,9 +99,9 @@ TEST(VelocityLimit, StopsWithTheConfiguredMarginBeforeAStaticObstacle) {
     double closest = std::numeric_limits<double>::infinity();
     while (!sim.done()) {
       sim.Step();
-      closest = std::min(closest, sim.rd_m()[0] + c.zones.gamma4_m);  // centre to surface
+      closest = std::min(closest, sim.rd_m(0) + c.zones.gamma4_m);  // centre to surface
     }
-    const double final_gap = sim.rd_m()[0] + c.zones.gamma4_m;
+    const double final_gap = sim.rd_m(0) + c.zones.gamma4_m;
     EXPECT_FALSE(sim.metrics().collision());
     EXPECT_NEAR(final_gap, margin, 0.15) << margin;  // held at the margin ...
     EXPECT_GT(closest, margin - 0.15) << margin;     // ... without overshooting into it

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -186,6 +188,50 @@ TEST(Flight, PaperScenarioWithoutAvoidanceCollidesWithObjectOneAtSevenAndAHalfSe
   EXPECT_FALSE(m.objects[1].collided());
   EXPECT_TRUE(m.collision());
   EXPECT_NEAR(m.first_collision_s(), 7.5, 0.01);
+}
+
+TEST(Flight, SeparationAndSpeedExtremaAreThoseOfEveryStepEvaluated) {
+  // Observe() takes a square root only when a square beats its best so far. Brute force: R_d and
+  // the speed at every step, by their defining formulas, give the same minima, maxima and times,
+  // bit for bit. The paper scenario (a collision, avoidance modes) plus a turning and an
+  // accelerating object.
+  Config c;
+  c.scenario.objects.push_back({{12.0, 6.0}, {-0.5, -0.8}, 0.7, 25.0, 0.0});
+  c.scenario.objects.push_back({{18.0, -3.0}, {-0.6, 0.0}, 1.2, 0.0, 0.05});
+  Simulation sim(c);
+  const std::size_t n = c.scenario.objects.size();
+  std::vector<double> min_rd(n, std::numeric_limits<double>::infinity()), t_min(n, 0.0), t_hit(n, std::nan(""));
+  double max_speed = 0.0, t_max_speed = 0.0, max_in_avoid = 0.0;
+  const auto observe = [&] {
+    const StateVector& x = sim.state();
+    for (std::size_t i = 0; i < n; ++i) {
+      const ObjectState& o = sim.objects()[i];
+      const double rd = (Eigen::Vector2d(x[kX], x[kY]) - o.center_m).norm() - c.zones.gamma4_m - o.radius_m;
+      if (rd < min_rd[i]) min_rd[i] = rd, t_min[i] = sim.time_s();
+      if (rd < 0.0 && std::isnan(t_hit[i])) t_hit[i] = sim.time_s();
+      EXPECT_EQ(sim.rd_m(i), rd);
+    }
+    const double speed = std::sqrt(x[kVx] * x[kVx] + x[kVy] * x[kVy]);
+    if (speed > max_speed) max_speed = speed, t_max_speed = sim.time_s();
+    if (sim.step_index() > 0 && sim.mode() == Mode::kAvoid) max_in_avoid = std::max(max_in_avoid, speed);
+  };
+  observe();
+  while (!sim.done()) sim.Step(), observe();
+  const RunMetrics& m = sim.metrics();
+  for (std::size_t i = 0; i < n; ++i) {
+    EXPECT_EQ(m.objects[i].min_rd_m, min_rd[i]) << "object " << i;
+    EXPECT_EQ(m.objects[i].t_min_rd_s, t_min[i]) << "object " << i;
+    EXPECT_EQ(std::isnan(m.objects[i].first_collision_s), std::isnan(t_hit[i])) << "object " << i;
+    if (!std::isnan(t_hit[i])) {
+      EXPECT_EQ(m.objects[i].first_collision_s, t_hit[i]) << "object " << i;
+    }
+  }
+  EXPECT_EQ(m.min_rd_m, *std::min_element(min_rd.begin(), min_rd.end()));
+  EXPECT_EQ(m.max_speed_mps, max_speed);
+  EXPECT_EQ(m.t_max_speed_s, t_max_speed);
+  EXPECT_EQ(m.avoidance.max_speed_in_avoid_mps, max_in_avoid);
+  EXPECT_TRUE(m.collision());  // the brute force above saw a collision to compare
+  EXPECT_GT(max_in_avoid, 0.0);  // and avoidance
 }
 
 TEST(Flight, DivergenceIsAnOutcomeNotACrash) {
