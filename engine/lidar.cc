@@ -8,6 +8,7 @@
 
 #include "engine/angles.h"
 #include "engine/simd.h"
+#include "engine/trig.h"
 
 namespace saa::engine {
 
@@ -67,9 +68,10 @@ void Lidar::Scan(const StateVector& x, std::span<const ObjectState> circles, std
   const double det = m.determinant();
   if (!(det > 1e-9)) return;  // scan plane (near) vertical: no returns modelled
   const Eigen::Matrix2d m_inv = m.inverse();
-  const auto scan_angle = [&](double bearing) {
-    const Eigen::Vector2d alpha = m_inv * Eigen::Vector2d(std::cos(bearing), std::sin(bearing));
-    return std::atan2(alpha.y(), alpha.x());
+  // The scan angle of a horizontal direction, to kApproxAtan2MaxErrorRad: it only chooses beams.
+  const auto scan_angle = [&](const Eigen::Vector2d& direction) {
+    const Eigen::Vector2d alpha = m_inv * direction;
+    return ApproxAtan2(alpha.y(), alpha.x());
   };
   const double last_rad = first_rad_ + (beams_ - 1) * step_rad_;
   int k_min = beams_, k_max = -1;
@@ -83,10 +85,16 @@ void Lidar::Scan(const StateVector& x, std::span<const ObjectState> circles, std
     if (dist <= c.radius_m) {
       lo = -std::numbers::pi, hi = std::numbers::pi;  // inside the object: every beam hits
     } else {
-      const double bearing = std::atan2(w.y(), w.x()), half = std::asin(c.radius_m / dist);
-      const double mid = scan_angle(bearing);
-      lo = mid + WrapAngle(scan_angle(bearing - half) - mid);
-      hi = mid + WrapAngle(scan_angle(bearing + half) - mid);
+      // The tangent directions: w/|w| turned by ± the half-angle h, sin h = λ/|w|. This interval
+      // only chooses the beams to test; each is then tested exactly. It is padded by a beam on
+      // each side and by ApproxAtan2's error bound, beyond the one-beam margin below, so it holds
+      // every beam that the exact interval would have given.
+      const double sin_h = c.radius_m / dist, cos_h = std::sqrt((1.0 - sin_h) * (1.0 + sin_h));
+      const Eigen::Vector2d u = w / dist, n(-u.y(), u.x());
+      const double mid = scan_angle(w);
+      const double pad = step_rad_ + kApproxAtan2MaxErrorRad;
+      lo = mid + WrapAngle(scan_angle(cos_h * u - sin_h * n) - mid) - pad;
+      hi = mid + WrapAngle(scan_angle(cos_h * u + sin_h * n) - mid) + pad;
     }
     const Eigen::Vector2d f = -w;  // sensor relative to centre
     const double cc = f.squaredNorm() - c.radius_m * c.radius_m;

@@ -8,6 +8,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <numbers>
 
 #include "engine/simd.h"
 
@@ -151,6 +152,27 @@ inline SinCos SinCosOfSum(const SinCos& a, double a_rad, double d) {
     return;
   }
   trig_internal::ShortSeriesSum(a_sin, a_cos, d, sin, cos);
+}
+
+/// Largest error of ApproxAtan2, in radians (tests/engine/trig_test.cc measures it).
+inline constexpr double kApproxAtan2MaxErrorRad = 4e-6;
+
+/// atan2(y, x) within kApproxAtan2MaxErrorRad, for finite (x, y) ≠ (0, 0), with atan2's signs
+/// (−π for y = −0 and x < 0): octant reduction, then a
+/// degree-11 odd polynomial for atan on [0, 1] (least squares, weighted for absolute error in
+/// the angle). For decisions with that much margin, never for a result: the LIDAR chooses the
+/// beams worth an exact ray–circle test with it (four libm calls fewer per object and scan).
+inline double ApproxAtan2(double y, double x) {
+  const double ax = std::abs(x), ay = std::abs(y);
+  const bool steep = ay > ax;
+  const double t = steep ? ax / ay : ay / ax, u = t * t;  // t ∈ [0, 1]
+  double a = t * (0.999966862877621 +
+                  u * (-0.332481648738248 +
+                       u * (0.19294165345748004 +
+                            u * (-0.11535365329130351 + u * (0.051801788019971005 + u * -0.011480187496254353)))));
+  if (steep) a = std::numbers::pi / 2 - a;
+  if (x < 0.0) a = std::numbers::pi - a;
+  return std::signbit(y) ? -a : a;
 }
 
 }  // namespace saa::engine

@@ -180,6 +180,34 @@ TEST(Trig, SinCosOfSum2GivesTheBitsOfTwoSinCosOfSumCallsInEverySeriesRegime) {
   }
 }
 
+TEST(Trig, ApproxAtan2IsWithinItsBoundOfAtan2OverTheWholePlane) {
+  // Every direction, at magnitudes from the subnormal to the huge, against libm's atan2 (within
+  // an ulp, far finer than the bound). The error is measured on the circle, so π and −π agree.
+  Worst worst;
+  const auto check = [&](double y, double x) {
+    const double e = std::abs(WrapAngle(ApproxAtan2(y, x) - std::atan2(y, x)));
+    worst.Add(e, std::atan2(y, x));
+  };
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> angle(-std::numbers::pi, std::numbers::pi), log_scale(-300.0, 300.0);
+  for (int i = 0; i < 400000; ++i) {
+    const double a = angle(rng), r = std::pow(10.0, log_scale(rng));
+    check(r * std::sin(a), r * std::cos(a));
+  }
+  for (int i = 0; i <= 100000; ++i) check(i / 100000.0, 1.0), check(1.0, i / 100000.0);  // each octant's whole range
+  EXPECT_LE(worst.error, kApproxAtan2MaxErrorRad) << "at " << worst.at;
+  EXPECT_GT(worst.error, kApproxAtan2MaxErrorRad / 4) << "the bound is far from the measured error";
+  // The axes and the diagonals, signed zeros included, to atan2's values and signs.
+  for (double y : {0.0, -0.0, 1.0, -1.0, 1e-310}) {
+    for (double x : {0.0, -0.0, 1.0, -1.0, 1e-310}) {
+      if (x == 0.0 && y == 0.0) continue;  // outside the domain
+      const double approx = ApproxAtan2(y, x), exact = std::atan2(y, x);
+      EXPECT_NEAR(approx, exact, kApproxAtan2MaxErrorRad) << y << ", " << x;
+      EXPECT_EQ(std::signbit(approx), std::signbit(exact)) << y << ", " << x;
+    }
+  }
+}
+
 TEST(Angles, WrapAngleFastPathIsBitIdenticalToRemainder) {
   const auto reference = [](double x) {
     double a = std::remainder(x, 2.0 * std::numbers::pi);
