@@ -1,34 +1,13 @@
 #include "engine/rng.h"
 
-#include <array>
+#include <cmath>
 
 namespace saa::engine {
 namespace {
 
-constexpr int kLayers = 128;
+constexpr int kLayers = rng_internal::kZigguratLayers;
 constexpr double kR = 3.442619855899;          // start of the tail
 constexpr double kV = 9.91256303526217e-3;     // area of each layer
-
-struct ZigguratTables {
-  std::array<double, kLayers + 1> x{};  // layer edges, x[0] = V / f(R) (the base), x[1] = R, x[128] = 0
-  std::array<double, kLayers> ratio{};  // x[i+1] / x[i]: below this |u| is inside the next layer
-  ZigguratTables() {
-    double f = std::exp(-0.5 * kR * kR);
-    x[0] = kV / f;
-    x[1] = kR;
-    x[kLayers] = 0.0;
-    for (int i = 2; i < kLayers; ++i) {
-      x[i] = std::sqrt(-2.0 * std::log(kV / x[i - 1] + f));
-      f = std::exp(-0.5 * x[i] * x[i]);
-    }
-    for (int i = 0; i < kLayers; ++i) ratio[i] = x[i + 1] / x[i];
-  }
-};
-
-const ZigguratTables& Tables() {
-  static const ZigguratTables kTables;
-  return kTables;
-}
 
 // Uniforms beyond the first word, drawn on demand in a fixed order.
 class ExtraUniforms {
@@ -51,12 +30,27 @@ class ExtraUniforms {
 
 }  // namespace
 
-double ZigguratNormal(std::uint64_t word, const CounterRng& rng, std::uint64_t i, std::uint64_t j,
-                      std::uint64_t slot) {
-  const ZigguratTables& t = Tables();
+namespace rng_internal {
+
+ZigguratTables MakeZigguratTables() {
+  ZigguratTables t{};
+  double f = std::exp(-0.5 * kR * kR);
+  t.x[0] = kV / f;
+  t.x[1] = kR;
+  t.x[kLayers] = 0.0;
+  for (int i = 2; i < kLayers; ++i) {
+    t.x[i] = std::sqrt(-2.0 * std::log(kV / t.x[i - 1] + f));
+    f = std::exp(-0.5 * t.x[i] * t.x[i]);
+  }
+  for (int i = 0; i < kLayers; ++i) t.ratio[i] = t.x[i + 1] / t.x[i];
+  return t;
+}
+
+double ZigguratOutside(std::uint64_t word, const CounterRng& rng, std::uint64_t i, std::uint64_t j, std::uint64_t slot) {
+  const ZigguratTables& t = Ziggurat();
   ExtraUniforms extra(rng, i, j, slot);
   for (;;) {
-    const double u = 2.0 * UniformOpen01(word) - 1.0;  // (−1, 1), from the top 52 bits
+    const double u = 2.0 * UniformOpen01(word) - 1.0;
     const int layer = static_cast<int>(word & (kLayers - 1));
     if (std::abs(u) < t.ratio[layer]) return u * t.x[layer];  // inside the rectangle: done
     if (layer == 0) {
@@ -78,4 +72,5 @@ double ZigguratNormal(std::uint64_t word, const CounterRng& rng, std::uint64_t i
   }
 }
 
+}  // namespace rng_internal
 }  // namespace saa::engine

@@ -82,11 +82,35 @@ inline double StandardNormal(std::uint64_t w1, std::uint64_t w2) {
   return z1;
 }
 
+namespace rng_internal {
+
+inline constexpr int kZigguratLayers = 128;
+struct ZigguratTables {
+  double x[kZigguratLayers + 1];  // layer edges, x[0] = V / f(R) (the base), x[1] = R, x[128] = 0
+  double ratio[kZigguratLayers];  // x[i+1] / x[i]: below this |u| is inside the next layer
+};
+ZigguratTables MakeZigguratTables();
+inline const ZigguratTables& Ziggurat() {
+  static const ZigguratTables kTables = MakeZigguratTables();
+  return kTables;
+}
+/// The draws that fall outside their layer's rectangle: the wedges and the tail.
+double ZigguratOutside(std::uint64_t word, const CounterRng& rng, std::uint64_t i, std::uint64_t j, std::uint64_t slot);
+
+}  // namespace rng_internal
+
 /// Standard normal by the ziggurat method (Marsaglia & Tsang 2000, in Doornik's 2005 double
 /// form, 128 layers). `word` gives the layer (low 7 bits) and a uniform (top 52 bits); ~99 % of
 /// draws end there. The rest need more uniforms: they come from rng.Words(i, j, slot + 1 + n),
 /// so the draw is still a pure function of (word, rng, i, j, slot).
-double ZigguratNormal(std::uint64_t word, const CounterRng& rng, std::uint64_t i, std::uint64_t j,
-                      std::uint64_t slot);
+/// Inline up to the rectangle test, which ends ~99 % of draws (the LIDAR draws one per return).
+inline double ZigguratNormal(std::uint64_t word, const CounterRng& rng, std::uint64_t i, std::uint64_t j,
+                             std::uint64_t slot) {
+  const rng_internal::ZigguratTables& t = rng_internal::Ziggurat();
+  const double u = 2.0 * UniformOpen01(word) - 1.0;  // (−1, 1), from the top 52 bits
+  const int layer = static_cast<int>(word & (rng_internal::kZigguratLayers - 1));
+  if (std::abs(u) < t.ratio[layer]) return u * t.x[layer];
+  return rng_internal::ZigguratOutside(word, rng, i, j, slot);
+}
 
 }  // namespace saa::engine
