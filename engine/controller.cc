@@ -29,7 +29,13 @@ AttitudeSetpoint VelocityController::Update(const StateVector& x, const Velocity
 
   // Eq. 12, forward-facing flight; hold the yaw when the command gives no direction.
   if (cmd.velocity_mps.norm() > c_.yaw_hold_speed_mps) {
-    held_yaw_rad_ = std::atan2(cmd.velocity_mps.y(), cmd.velocity_mps.x());
+    const auto x_bits = std::bit_cast<std::uint64_t>(cmd.velocity_mps.x());
+    const auto y_bits = std::bit_cast<std::uint64_t>(cmd.velocity_mps.y());
+    if (x_bits != atan2_x_bits_ || y_bits != atan2_y_bits_) {
+      atan2_x_bits_ = x_bits, atan2_y_bits_ = y_bits;
+      atan2_ = std::atan2(cmd.velocity_mps.y(), cmd.velocity_mps.x());
+    }
+    held_yaw_rad_ = atan2_;
   }
   const double yaw_d = held_yaw_rad_;
 
@@ -42,7 +48,10 @@ AttitudeSetpoint VelocityController::Update(const StateVector& x, const Velocity
 
   // Eq. 14: α, β from the desired yaw (paper) or from the yaw actually flown.
   const double frame_yaw = c_.attitude_frame == AttitudeFrame::kDesiredYaw ? yaw_d : x[kYaw];
-  const double alpha = std::cos(frame_yaw), beta = std::sin(frame_yaw);
+  if (const auto bits = std::bit_cast<std::uint64_t>(frame_yaw); bits != frame_yaw_bits_) {
+    frame_yaw_bits_ = bits, frame_cos_ = std::cos(frame_yaw), frame_sin_ = std::sin(frame_yaw);
+  }
+  const double alpha = frame_cos_, beta = frame_sin_;
   // Eq. 17: the 2×2 system has determinant (u_1/m)², so its inverse is explicit.
   const double a = thrust / p_.mass_kg;
   double roll_d = (-beta * accel.x() + alpha * accel.y()) / a;

@@ -1,6 +1,8 @@
 #pragma once
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <string_view>
 
 #include "engine/angles.h"
@@ -83,6 +85,13 @@ class VelocityController {
   double tan_max_tilt_;  // tan φ_max, for the SPEC §3 acceleration limit
   double held_yaw_rad_ = 0.0;
   VelocityLoopFlags flags_;
+  // The loop's two libm calls, memoised on their arguments' bits: a pilot's or an avoider's
+  // command stays the same for many 5 ms updates, and so, in the desired-yaw frame, does the
+  // frame's yaw. Each pair is consistent from the start (atan2(0, 1) = 0, cos 0 = 1, sin 0 = 0).
+  std::uint64_t atan2_x_bits_ = std::bit_cast<std::uint64_t>(1.0), atan2_y_bits_ = 0;
+  double atan2_ = 0.0;
+  std::uint64_t frame_yaw_bits_ = 0;
+  double frame_cos_ = 1.0, frame_sin_ = 0.0;
 };
 
 /// Inner attitude loop: feedback linearisation Eq. 7–8 with u*_j = w_j (desired − actual);

@@ -1,6 +1,9 @@
 #include "engine/controller.h"
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -96,6 +99,37 @@ TEST(VelocityController, HoldsYawBelowTheHoldSpeed) {
   EXPECT_DOUBLE_EQ(v.Update(Level(1.0), {{-0.01, 0.01}, -2.0}).yaw_rad, 1.0);
   EXPECT_NEAR(v.Update(Level(1.0), {{0.0, 1.0}, -2.0}).yaw_rad, M_PI / 2, 1e-12);
   EXPECT_NEAR(v.Update(Level(1.0), {{0.0, 0.0}, -2.0}).yaw_rad, M_PI / 2, 1e-12);  // keeps the last
+}
+
+TEST(VelocityController, RepeatedCommandsGiveTheBitsOfAFreshController) {
+  // The loop memoises atan2 and sincos on their arguments' bits. Against a controller built
+  // afresh for each update (no memory but the held yaw): the same setpoint, bit for bit, through
+  // repeats, changes, a yaw frame that moves, and signed zeros, where atan2(±0, −1) = ±π.
+  const VehicleParams p;
+  for (AttitudeFrame frame : {AttitudeFrame::kDesiredYaw, AttitudeFrame::kActualYaw}) {
+    ControlConfig c;
+    c.attitude_frame = frame;
+    VelocityController memo(c, p);
+    memo.Reset(0.3);
+    double held = 0.3;
+    const std::vector<Eigen::Vector2d> commands = {{1.0, 0.5}, {1.0, 0.5}, {-1.0, 0.0}, {-1.0, -0.0}, {-1.0, -0.0},
+                                                   {-1.0, 0.0}, {0.0, 0.0}, {0.0, 1.0},  {0.0, 1.0},  {-0.0, 1.0},
+                                                   {2.0, -1.5}, {0.0, 0.0}, {2.0, -1.5}, {1.0, 0.5}};
+    for (std::size_t i = 0; i < commands.size(); ++i) {
+      StateVector x = Level(0.1 * static_cast<double>(i % 3));
+      x[kVx] = 0.2, x[kVy] = -0.1;
+      const VelocityCommand cmd{commands[i], -2.0};
+      VelocityController fresh(c, p);
+      fresh.Reset(held);
+      const AttitudeSetpoint a = memo.Update(x, cmd), b = fresh.Update(x, cmd);
+      EXPECT_EQ(std::bit_cast<std::uint64_t>(a.yaw_rad), std::bit_cast<std::uint64_t>(b.yaw_rad)) << "update " << i;
+      EXPECT_EQ(std::bit_cast<std::uint64_t>(a.roll_rad), std::bit_cast<std::uint64_t>(b.roll_rad)) << "update " << i;
+      EXPECT_EQ(std::bit_cast<std::uint64_t>(a.pitch_rad), std::bit_cast<std::uint64_t>(b.pitch_rad)) << "update " << i;
+      EXPECT_EQ(a.thrust_n, b.thrust_n);
+      held = a.yaw_rad;
+    }
+    EXPECT_EQ(held, std::atan2(0.5, 1.0));
+  }
 }
 
 }  // namespace
