@@ -158,10 +158,10 @@ inline SinCos SinCosOfSum(const SinCos& a, double a_rad, double d) {
 inline constexpr double kApproxAtan2MaxErrorRad = 4e-6;
 
 /// atan2(y, x) within kApproxAtan2MaxErrorRad, for finite (x, y) ≠ (0, 0), with atan2's signs
-/// (−π for y = −0 and x < 0): octant reduction, then a
-/// degree-11 odd polynomial for atan on [0, 1] (least squares, weighted for absolute error in
-/// the angle). For decisions with that much margin, never for a result: the LIDAR chooses the
-/// beams worth an exact ray–circle test with it (four libm calls fewer per object and scan).
+/// (−π for y = −0 and x < 0): octant reduction, then a degree-11 odd polynomial for atan on
+/// [0, 1] (least squares, weighted for absolute error in the angle). For decisions with that
+/// much margin, never for a result: the LIDAR chooses the beams worth an exact ray–circle test
+/// with it, with eight libm calls fewer per object and scan.
 inline double ApproxAtan2(double y, double x) {
   const double ax = std::abs(x), ay = std::abs(y);
   const bool steep = ay > ax;
