@@ -62,6 +62,37 @@ void BM_ObjectPath(benchmark::State& state) {
 }
 BENCHMARK(BM_ObjectPath)->Arg(0)->Arg(1);
 
+// Attitude control, mixer and RK4 for kChains independent vehicles, step by step in turn. With
+// two, the processor may overlap one vehicle's step with the other's: how much faster two per
+// step are than one says how far the step waits on latency (which flying encounters side by
+// side would hide) rather than on the number of operations.
+template <int kChains>
+void BM_ControlStepChains(benchmark::State& state) {
+  const VehicleParams p;
+  const ControlConfig c;
+  const Dynamics dynamics{p};
+  const Mixer mixer(p);
+  const AttitudeController attitude(c, p);
+  VelocityController velocity(c, p);
+  std::array<StateVector, kChains> x;
+  for (int k = 0; k < kChains; ++k) x[k] = Cruising(), x[k][state::kX] += k;
+  const AttitudeSetpoint sp = velocity.Update(x[0], {{1.5, 0.0}, -2.0});
+  std::int64_t i = 0;
+  for (auto _ : state) {
+    for (int k = 0; k < kChains; ++k) {
+      const Allocation a = mixer.Allocate(attitude.Update(x[k], sp));
+      x[k] = dynamics.Step(x[k], a.rotor_speeds_radps, a.applied, 1e-3);
+    }
+    benchmark::DoNotOptimize(x);
+    if (++i % 1000 == 0) {
+      for (int k = 0; k < kChains; ++k) x[k] = Cruising(), x[k][state::kX] += k;
+    }
+  }
+  state.SetItemsProcessed(state.iterations() * kChains);  // vehicle-steps
+}
+BENCHMARK(BM_ControlStepChains<1>);
+BENCHMARK(BM_ControlStepChains<2>);
+
 }  // namespace
 }  // namespace saa::engine
 
