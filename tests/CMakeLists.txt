@@ -1,5 +1,10 @@
 include(GoogleTest)
 
+# testing::TempDir() for every test: a directory of this build's own, so that two builds' suites
+# (the ci and sanitizer trees, two checkouts) never share a file name, and nothing is left in /tmp.
+set(SAA_TEST_TMPDIR ${CMAKE_CURRENT_BINARY_DIR}/tmp)
+file(MAKE_DIRECTORY ${SAA_TEST_TMPDIR})
+
 # saa_test(NAME SOURCES... [LIBS ...] [LABEL label]): one gtest binary, its tests discovered
 # with that label (default unit). Tests named *Statistical.* get the label "statistical"
 # instead: slow statistical checks that `ctest -L statistical` runs apart (CI runs them all).
@@ -14,8 +19,10 @@ function(saa_test name)
     set(label unit)
   endif()
   # One label per discovery: a list of labels does not survive gtest_discover_tests.
-  gtest_discover_tests(${name} TEST_FILTER "-*Statistical.*" PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
-  gtest_discover_tests(${name} TEST_FILTER "*Statistical.*" PROPERTIES LABELS statistical DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} TEST_FILTER "-*Statistical.*" DISCOVERY_TIMEOUT 60
+                       PROPERTIES LABELS ${label} ENVIRONMENT TEST_TMPDIR=${SAA_TEST_TMPDIR})
+  gtest_discover_tests(${name} TEST_FILTER "*Statistical.*" DISCOVERY_TIMEOUT 60
+                       PROPERTIES LABELS statistical ENVIRONMENT TEST_TMPDIR=${SAA_TEST_TMPDIR})
 endfunction()
 
 saa_test(engine_test
