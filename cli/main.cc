@@ -114,9 +114,10 @@ std::string ShellQuote(const std::string& arg) {
 }
 
 // One rough line on what a config will cost, for saa validate: the quantities that drive it
-// and a time from the throughput measured on the reference machine (2-core EPYC VM,
-// 2026-12-13): about 2 000x real time per core at dt = 1 ms for the cheap avoiders with LIDAR,
-// about 4 s of Ipopt per 30 s encounter for mpc.
+// and a time from the throughput measured on the reference machine (2-core VM, 2026-12-15):
+// about 3 500x real time per core at dt = 1 ms for the cheap avoiders with LIDAR, both threads
+// busy (the default campaign's 150 000 simulated seconds in 22.5 s on 2 threads), and about 1.2 s
+// of Ipopt per 30 s encounter for mpc (1.0-1.5 s).
 std::string CostLine(const saa::engine::Config& c, const std::vector<std::string>& avoiders, std::uint64_t encounters) {
   const double steps = c.scenario.duration_s / c.sim.dt_s;
   const saa::engine::LidarConfig& l = c.perception.lidar;
@@ -124,7 +125,7 @@ std::string CostLine(const saa::engine::Config& c, const std::vector<std::string
   const double slowdown = 1e-3 / c.sim.dt_s;  // the work per simulated second grows with 1/dt
   double core_s = 0.0;
   for (const std::string& a : avoiders) {
-    const double real_time_factor = a == "mpc" ? 7.5 : 2000.0;
+    const double real_time_factor = a == "mpc" ? 25.0 : 3500.0;
     core_s += static_cast<double>(encounters) * c.scenario.duration_s * slowdown / real_time_factor;
   }
   const bool lidar = c.perception.mode == saa::engine::PerceptionMode::kLidar;

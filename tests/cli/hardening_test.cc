@@ -175,7 +175,7 @@ TEST(SaaHardening, QuantitiesThatDriveCostHaveLimitsNamedInTheMessage) {
   const Result ok = Saa("validate " SAA_SOURCE_DIR "/configs/campaign_default.json");
   EXPECT_EQ(ok.exit_code, 0) << ok.output;
   EXPECT_NE(ok.output.find("cost: 1000 encounter(s) x 5 avoider(s) x 30000 steps of 1 ms, 1200 LIDAR scans of 1081 beams each; "
-                           "roughly 75 core-s"),
+                           "roughly 42.9 core-s"),
             std::string::npos)
       << ok.output;
 }
@@ -227,9 +227,10 @@ TEST(SaaHardening, DamagedReportsAndJournalsAreBadInputs) {
   EXPECT_FALSE(fs::exists(dir + "/j.journal"));
 }
 
-// A campaign of blocks long enough to interrupt: one thread, LIDAR, two avoiders.
+// A campaign of blocks long enough to interrupt: one thread, LIDAR, two avoiders. About 0.5 s
+// in all on the development VM; the signal comes after two blocks of ten.
 const char* kSignalCampaign = R"({"campaign": {"encounters": 40, "block_size": 4, "avoiders": ["none", "guidance"],
-    "distribution": {"duration_s": 12}}})";
+    "distribution": {"duration_s": 30}}})";
 
 void InterruptAndResume(int sig, int expected_exit, const std::string& name) {
   const std::string dir = Dir(name);
@@ -271,10 +272,11 @@ TEST(SaaHardening, SigtermStopsTheCampaignWithAPartialReportAndTheResumeCommand)
 
 TEST(SaaHardening, ASecondSignalExitsAtOnceLeavingAValidJournalAndNoTemporaryFiles) {
   const std::string dir = Dir("twice");
-  // Encounters of 15 minutes: one takes long enough (about 0.4 s) that the second signal lands
-  // while the first waits for it.
+  // Encounters of an hour, the longest a config allows: a block takes about 1 s on the
+  // development VM, so both signals land while it flies, with room to spare on a faster machine
+  // (at 15 minutes, a CI machine finished the block between the two).
   const std::string config = WriteTemp("twice.json", R"({"campaign": {"encounters": 3, "block_size": 1,
-      "avoiders": ["none", "guidance"], "distribution": {"duration_s": 900}}})");
+      "avoiders": ["none", "guidance"], "distribution": {"duration_s": 3600}}})");
   const std::string journal = dir + "/j.journal", report = dir + "/report.json";
   Background run({"campaign", config, "--threads", "1", "--journal", journal, "--out", report}, "twice");
   ASSERT_TRUE(WaitForLines(journal, 2)) << "the campaign never journaled a block";
