@@ -227,10 +227,10 @@ TEST(SaaHardening, DamagedReportsAndJournalsAreBadInputs) {
   EXPECT_FALSE(fs::exists(dir + "/j.journal"));
 }
 
-// A campaign of blocks long enough to interrupt: one thread, LIDAR, two avoiders. About 0.5 s
+// A campaign of blocks long enough to interrupt: one thread, LIDAR, two avoiders. About 0.35 s
 // in all on the development VM; the signal comes after two blocks of ten.
 const char* kSignalCampaign = R"({"campaign": {"encounters": 40, "block_size": 4, "avoiders": ["none", "guidance"],
-    "distribution": {"duration_s": 30}}})";
+    "distribution": {"duration_s": 20}}})";
 
 void InterruptAndResume(int sig, int expected_exit, const std::string& name) {
   const std::string dir = Dir(name);
@@ -272,11 +272,11 @@ TEST(SaaHardening, SigtermStopsTheCampaignWithAPartialReportAndTheResumeCommand)
 
 TEST(SaaHardening, ASecondSignalExitsAtOnceLeavingAValidJournalAndNoTemporaryFiles) {
   const std::string dir = Dir("twice");
-  // Encounters of an hour, the longest a config allows: a block takes about 1 s on the
+  // Encounters of an hour, the longest a config allows: a block takes about 0.6 s on the
   // development VM, so both signals land while it flies, with room to spare on a faster machine
-  // (at 15 minutes, a CI machine finished the block between the two).
+  // (at 15 minutes with two avoiders, a CI machine finished the block between the two).
   const std::string config = WriteTemp("twice.json", R"({"campaign": {"encounters": 3, "block_size": 1,
-      "avoiders": ["none", "guidance"], "distribution": {"duration_s": 3600}}})");
+      "avoiders": ["guidance"], "distribution": {"duration_s": 3600}}})");
   const std::string journal = dir + "/j.journal", report = dir + "/report.json";
   Background run({"campaign", config, "--threads", "1", "--journal", journal, "--out", report}, "twice");
   ASSERT_TRUE(WaitForLines(journal, 2)) << "the campaign never journaled a block";

@@ -126,7 +126,7 @@ using saa::testing::Comparable;
 TEST(SaaCli, CampaignKilledWithSigkillResumesToTheUninterruptedReport) {
   const std::string dir = ::testing::TempDir();
   const std::string config = WriteTemp("kill_campaign.json", R"({"campaign": {"encounters": 48, "block_size": 4,
-      "avoiders": ["none", "guidance"], "distribution": {"duration_s": 30}}})");
+      "avoiders": ["none", "guidance"], "distribution": {"duration_s": 20}}})");
   const std::string journal = dir + "/kill.journal", killed = dir + "/kill_report.json", whole = dir + "/whole_report.json";
   std::remove(journal.c_str());
   // Run in the background and kill -9 it once the journal holds the header and one block.
