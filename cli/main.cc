@@ -64,10 +64,17 @@ void Out(std::string_view s) { saa::reports::WriteAll(STDOUT_FILENO, s, "stdout"
   return out;
 }
 
-// SIGINT and SIGTERM during a campaign: the first asks the runner to stop after dropping the
-// block in flight; a second exits at once (the journal is valid: each block is one write).
+// SIGINT and SIGTERM during a campaign or a one-process estimate: the first asks the runner to
+// stop after dropping the block (or batch) in flight; a second exits at once (the journal is
+// valid: each block or batch is one write).
 std::atomic<bool> g_stop{false};
 volatile std::sig_atomic_t g_signal = 0;
+// What the first signal says: a campaign writes a partial report, an estimate only its journal.
+constexpr char kCampaignStopping[] =
+    "\nsaa: stopping: finishing the journal and the partial report (signal again to quit at once)\n";
+constexpr char kEstimateStopping[] = "\nsaa: stopping: finishing the journal (signal again to quit at once)\n";
+const char* g_stopping = kCampaignStopping;
+std::size_t g_stopping_size = sizeof kCampaignStopping - 1;
 
 extern "C" void OnStopSignal(int sig) {
   if (g_signal != 0) {
@@ -76,8 +83,7 @@ extern "C" void OnStopSignal(int sig) {
   }
   g_signal = sig;
   g_stop.store(true);
-  static const char kMsg[] = "\nsaa: stopping: finishing the journal and the partial report (signal again to quit at once)\n";
-  [[maybe_unused]] const ssize_t n = ::write(STDERR_FILENO, kMsg, sizeof kMsg - 1);
+  [[maybe_unused]] const ssize_t n = ::write(STDERR_FILENO, g_stopping, g_stopping_size);
 }
 
 // An MPI worker rank stops flying on SIGINT or SIGTERM (mpirun forwards them), quietly: rank 0
@@ -512,7 +518,7 @@ struct EstimateArgs {
   saa::sampler::EstimateOptions options;
 };
 
-int Estimate(EstimateArgs a) {
+int Estimate(EstimateArgs a, const std::vector<std::string>& argv) {
   if (a.avoider.find(',') != std::string::npos) throw saa::engine::ConfigError("--avoider " + a.avoider + ": one avoider per estimate");
   a.campaign.avoiders = a.avoider;
   saa::reports::BatchRunner runner;
@@ -529,13 +535,26 @@ int Estimate(EstimateArgs a) {
     throw saa::engine::InputError("this saa was built without MPI: rebuild with libopenmpi-dev installed to run saa estimate under mpirun");
   }
 #endif
+  if (speaks) CheckDistinctOutputs({{"--out", a.out}, {"--journal", a.campaign.journal}});
   const saa::sampler::CampaignConfig c = LoadCampaign(a.campaign);
   a.options.seed = c.seed;  // one seed: the model's noise and the estimator's draws
   std::unique_ptr<saa::reports::OutputFile> report;
   if (speaks) report = std::make_unique<saa::reports::OutputFile>(a.out);  // before any work: an unwritable report fails now
+  // Rank 0 alone keeps the journal; it is read whole (every line checked) before any run.
+  std::unique_ptr<saa::reports::EstimateJournal> journal;
+  if (speaks && !a.campaign.journal.empty()) {
+    journal = std::make_unique<saa::reports::EstimateJournal>(
+        a.campaign.journal, saa::reports::EstimateJournalHeader(c, a.avoider, a.options), a.campaign.resume,
+        [&](const std::string& text, std::uint64_t k) { saa::reports::CheckEstimateRunText(text, a.avoider, k); });
+    for (const std::string& w : journal->warnings()) std::fprintf(stderr, "saa: warning: %s\n", w.c_str());
+  }
   const int threads = a.campaign.threads > 0 ? a.campaign.threads : omp_get_max_threads();
 #ifdef SAA_WITH_MPI
-  if (mpi) runner = [&](std::uint64_t n, const auto& task) { return saa::cluster::RunBatch(*mpi, threads, n, task); };
+  if (mpi) {
+    runner = [&](std::uint64_t n, const auto& task, const std::vector<std::string>& known) {
+      return saa::cluster::RunBatch(*mpi, threads, n, task, known);
+    };
+  }
 #endif
   if (speaks) a.options.progress = [](const std::string& line) { std::fprintf(stderr, "estimate: %s\n", line.c_str()); };
   if (speaks) {
@@ -549,7 +568,42 @@ int Estimate(EstimateArgs a) {
 #endif
                    ""));
   }
-  const saa::reports::EncounterEstimate r = saa::reports::EstimateCollisionRate(c, a.avoider, a.options, threads, runner);
+  if (journal && journal->journaled_batches() > 0) {
+    Out(Format("journal: %llu runs in %llu batches from %s\n", static_cast<unsigned long long>(journal->journaled_runs()),
+               static_cast<unsigned long long>(journal->journaled_batches()), a.campaign.journal.c_str()));
+  }
+  saa::reports::EstimateRunOptions run;
+  run.threads = threads;
+  run.runner = runner;
+  run.journal = journal.get();
+  // On one process the first signal stops at the next batch, the journal whole; under MPI
+  // every rank quits at once (the journal is whole then too: each batch is one write).
+  if (!runner) {
+    run.cancel = &g_stop;
+    g_stopping = kEstimateStopping, g_stopping_size = sizeof kEstimateStopping - 1;
+    InstallHandlers(OnStopSignal);
+  }
+  saa::reports::EncounterEstimate r;
+  try {
+    r = saa::reports::EstimateCollisionRate(c, a.avoider, a.options, run);
+  } catch (const saa::reports::EstimateInterrupted&) {
+    // No report: an estimate cut short is not an estimate of p. What was flown is journaled.
+    if (journal) {
+      std::string resume;
+      for (const std::string& arg : argv) resume += (resume.empty() ? "" : " ") + ShellQuote(arg);
+      if (std::find(argv.begin(), argv.end(), "--resume") == argv.end()) resume += " --resume";
+      Out(
+          Format("estimate: stopped before it finished, so no report was written; %llu runs in %llu batches are in the "
+                 "journal\nresume with: %s\n",
+                 static_cast<unsigned long long>(journal->journaled_runs()),
+                 static_cast<unsigned long long>(journal->journaled_batches()), resume.c_str()));
+    } else {
+      Out("estimate: stopped before it finished, so no report was written; add --journal FILE to make an estimate "
+          "resumable\n");
+    }
+    std::fprintf(stderr, "saa: interrupted by %s\n", g_signal == SIGTERM ? "SIGTERM" : "SIGINT");
+    return 128 + static_cast<int>(g_signal);
+  }
   if (!speaks) return 0;
   const nlohmann::ordered_json j = saa::reports::EstimateReportJson(c, a.avoider, a.options, r);
   for (const auto& w : j["warnings"]) std::fprintf(stderr, "saa: warning: %s\n", w.get<std::string>().c_str());
@@ -562,8 +616,10 @@ int Estimate(EstimateArgs a) {
     Out(Format("lowest score: %s (run %llu)\n", std::isfinite(low) ? Format("%.3f m", low).c_str() : "a run that diverged or failed",
                static_cast<unsigned long long>(e.worst.front().run)));
   }
-  Out(Format("%llu runs in %.1f s wall: %.1f runs/s, %.0fx real time\n", static_cast<unsigned long long>(e.runs), r.wall_time_s,
-             static_cast<double>(e.runs) / r.wall_time_s, r.simulated_s / r.wall_time_s));
+  const std::uint64_t flown = e.runs - std::min(e.runs, r.journaled_runs);
+  Out(Format("%llu runs (%llu from the journal) in %.1f s wall: %.1f runs/s, %.0fx real time\n",
+             static_cast<unsigned long long>(e.runs), static_cast<unsigned long long>(r.journaled_runs), r.wall_time_s,
+             static_cast<double>(flown) / r.wall_time_s, r.flown_simulated_s / r.wall_time_s));
   report->Write(j.dump(2) + "\n");
   report->Commit();
   Out(Format("report: %s\n", a.out.c_str()));
@@ -851,6 +907,9 @@ int main(int argc, char** argv) {
   estimate->add_option("--max-runs", ea.options.max_runs, "Stop after this many runs in all (default 100000)")
       ->check(CLI::Range(std::uint64_t{1}, saa::sampler::kMaxEncounters));
   estimate->add_option("--out", ea.out, "Report file (JSON, written atomically; default saa_estimate.json)");
+  estimate->add_option("--journal", ea.campaign.journal, "Append every scored batch here, for --resume");
+  estimate->add_flag("--resume", ea.campaign.resume, "Continue the estimate in --journal (the same config and options)")
+      ->needs("--journal");
   estimate->add_option("--keep", ea.options.keep_worst, "Keep this many lowest-scoring runs (default 10)")->check(CLI::Range(0, 10000));
   estimate->add_option("--ce-samples", ea.options.ce_samples, "Runs per cross-entropy stage (default 1000)")
       ->check(CLI::Range(10, 10000000));
@@ -974,7 +1033,7 @@ int main(int argc, char** argv) {
         throw saa::engine::ConfigError("--kill " + std::to_string(ea.options.ams_kill) + ": must be less than --particles " +
                                        std::to_string(ea.options.ams_particles));
       }
-      return Estimate(ea);
+      return Estimate(ea, args);
     }
     if (*compare) return Compare(cmp_base, cmp_new, cmp_avoider, cmp_base_avoider, cmp_alpha, cmp_better);
     if (*defaults && defaults_markdown) {

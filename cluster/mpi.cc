@@ -331,10 +331,12 @@ std::vector<std::string> Unpack(const std::string& packed) {
 }  // namespace
 
 std::vector<std::string> RunBatch(Session& session, int threads, std::uint64_t n,
-                                  const std::function<std::string(std::uint64_t)>& task) {
+                                  const std::function<std::string(std::uint64_t)>& task, const std::vector<std::string>& known) {
   if (n == 0) return {};
+  if (session.rank() == 0 && !known.empty() && known.size() != n)
+    throw std::logic_error("RunBatch: known results of another size");
   const int workers = session.size() - 1;
-  if (workers == 0) return RunTasks(0, n, threads, task);
+  if (workers == 0) return known.empty() ? RunTasks(0, n, threads, task) : known;
   // Chunks small enough to balance (about 8 per rank), large enough to keep every thread busy.
   const std::uint64_t chunk =
       std::max<std::uint64_t>(1, std::min<std::uint64_t>(4 * static_cast<std::uint64_t>(std::max(1, threads)),
@@ -344,6 +346,7 @@ std::vector<std::string> RunBatch(Session& session, int threads, std::uint64_t n
     std::mutex m;
     std::condition_variable arrived;
     std::uint64_t next = 0, done = 0;
+    if (!known.empty()) results = known, next = n, done = n;  // nothing to fly: each worker is told the batch ended
     const auto take = [&](std::uint64_t& lo, std::uint64_t& hi) {
       const std::lock_guard<std::mutex> lock(m);
       if (next >= n) return false;

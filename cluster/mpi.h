@@ -69,8 +69,11 @@ class Coordinator final : public reports::BlockExecutor {
 /// same n and the same tasks, as every rank of `saa estimate` runs the same estimator). Rank 0
 /// hands out chunks of tasks to whichever rank asks, flies chunks itself, and broadcasts every
 /// result; each rank returns all n results in index order. Chunks run on `threads` threads.
+/// `known`, on rank 0, may hold the batch's results already (a journaled batch): nothing is
+/// flown, and every rank returns them.
 std::vector<std::string> RunBatch(Session& session, int threads, std::uint64_t n,
-                                  const std::function<std::string(std::uint64_t)>& task);
+                                  const std::function<std::string(std::uint64_t)>& task,
+                                  const std::vector<std::string>& known = {});
 
 /// A worker rank: flies the blocks rank 0 assigns until it says stop. Returns 0 when told to
 /// stop, 2 when rank 0 refused this rank (the reason printed), -1 when `cancel` stopped it.

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <limits>
+#include <stdexcept>
 
 #include "engine/config.h"
 #include "reports/campaign.h"
@@ -36,8 +37,12 @@ std::string RunText(const EncounterRecord& r, const std::vector<char>& active, c
 void ParseRunText(const std::string& text, const std::string& avoider, EncounterRecord& r, std::vector<char>& active) {
   const nlohmann::json j = nlohmann::json::parse(text);
   r = RecordFromJson(j.at("record"), {avoider});
-  r.min_rd_m = std::strtod(j.at("min_rd_m").get<std::string>().c_str(), nullptr);
+  const std::string rd = j.at("min_rd_m").get<std::string>();
+  char* end = nullptr;
+  r.min_rd_m = std::strtod(rd.c_str(), &end);
+  if (rd.empty() || end != rd.c_str() + rd.size()) throw std::invalid_argument("min_rd_m \"" + rd + "\" is not a number");
   const std::string mask = j.at("active").get<std::string>();
+  if (mask.find_first_not_of("01") != std::string::npos) throw std::invalid_argument("active \"" + mask + "\" is not a 0/1 mask");
   active.assign(mask.begin(), mask.end());
   for (char& a : active) a = a == '1';
 }
@@ -54,52 +59,78 @@ sampler::Encounter EstimateRunEncounter(const sampler::CampaignConfig& c, const 
 }
 
 EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const std::string& avoider,
-                                        const sampler::EstimateOptions& options, int threads, const BatchRunner& runner) {
+                                        const sampler::EstimateOptions& options, const EstimateRunOptions& run) {
   const auto start = std::chrono::steady_clock::now();
   EncounterEstimate result;
-  result.threads = std::max(1, threads);
+  result.threads = std::max(1, run.threads);
   const sampler::Layout layout = sampler::ModelLayout(c.distribution);
   result.aggregate.name = avoider;
   std::vector<EncounterRecord> batch;  // the batch scored last, for `weighted`
   std::uint64_t batch_first = 0;
-  // Flies a batch of runs in parallel; `make(i)` builds run first + i's encounter.
+  const auto cancelled = [&] { return run.cancel && run.cancel->load(std::memory_order_relaxed); };
+  // Flies a batch of runs in parallel, or reads it from the journal; `make(i)` builds run
+  // first + i's encounter.
   const auto fly = [&](std::uint64_t first, std::uint64_t n, const auto& make) {
     std::vector<sampler::Evaluation> out(n);
     std::vector<EncounterRecord> records(n);
     // Run first + i: its encounter built, flown and scored on its own.
-    const auto run = [&](std::size_t i, EncounterRecord& r, std::vector<char>& active) {
+    const auto fly_one = [&](std::size_t i, EncounterRecord& r, std::vector<char>& active) {
       try {
         sampler::Encounter e = make(i);
         e.config.avoider.name = avoider;
         active = sampler::ActiveInSpaceOrder(layout, e.x.active);
         r = RunEncounter(e.config, first + i, 0);
       } catch (const std::exception& ex) {  // building the encounter failed: still an outcome
-        r.outcome = "error", r.reason = ex.what();
+        r.encounter = first + i, r.outcome = "error", r.reason = ex.what();
       }
     };
-    if (runner) {
-      const std::vector<std::string> texts = runner(n, [&](std::uint64_t i) {
+    std::vector<std::string> texts;
+    const bool journaled = run.journal && run.journal->Read(first, n, texts);
+    if (run.runner) {
+      // Every rank calls the runner for every batch; rank 0 hands a journaled batch to all.
+      texts = run.runner(
+          n,
+          [&](std::uint64_t i) {
+            EncounterRecord r;
+            std::vector<char> active;
+            fly_one(static_cast<std::size_t>(i), r, active);
+            return RunText(r, active, avoider);
+          },
+          journaled ? texts : std::vector<std::string>{});
+    } else if (!journaled) {
+      if (cancelled()) throw EstimateInterrupted();
+      // With a journal, every run goes through its text, as a resumed estimate reads it.
+      if (run.journal) texts.assign(n, std::string());
+      std::uint64_t skipped = 0;
+#pragma omp parallel for schedule(dynamic, 1) num_threads(result.threads) reduction(+ : skipped)
+      for (std::int64_t t = 0; t < static_cast<std::int64_t>(n); ++t) {
+        if (cancelled()) {
+          ++skipped;
+          continue;
+        }
+        const auto i = static_cast<std::size_t>(t);
         EncounterRecord r;
         std::vector<char> active;
-        run(static_cast<std::size_t>(i), r, active);
-        return RunText(r, active, avoider);
-      });
+        fly_one(i, r, active);
+        if (run.journal) {
+          texts[i] = RunText(r, active, avoider);
+        } else {
+          out[i] = {RunScore(r.min_rd_m, r.outcome), std::move(active)};
+          records[i] = std::move(r);
+        }
+      }
+      if (skipped > 0) throw EstimateInterrupted();  // the batch in flight is dropped
+    }
+    if (journaled) result.journaled_runs += n;
+    if (!texts.empty()) {
       for (std::size_t i = 0; i < n; ++i) {
         std::vector<char> active;
         ParseRunText(texts.at(i), avoider, records[i], active);
         out[i] = {RunScore(records[i].min_rd_m, records[i].outcome), std::move(active)};
       }
-    } else {
-#pragma omp parallel for schedule(dynamic, 1) num_threads(result.threads)
-      for (std::int64_t t = 0; t < static_cast<std::int64_t>(n); ++t) {
-        const auto i = static_cast<std::size_t>(t);
-        EncounterRecord r;
-        std::vector<char> active;
-        run(i, r, active);
-        out[i] = {RunScore(r.min_rd_m, r.outcome), std::move(active)};
-        records[i] = std::move(r);
-      }
+      if (run.journal && !journaled) run.journal->Append(first, texts);
     }
+    for (const EncounterRecord& r : records) result.flown_simulated_s += journaled ? 0.0 : r.simulated_s;
     // Runs are asked for in order: their outcomes extend the run table.
     if (result.outcomes.size() != first) throw std::logic_error("estimator runs out of order");
     for (const EncounterRecord& r : records) {
@@ -119,12 +150,52 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
   problem.score_prior = [&](std::uint64_t first, std::uint64_t n) {
     return fly(first, n, [&](std::size_t i) { return sampler::DrawEncounter(c, first + i); });
   };
-  problem.weighted = [&](std::uint64_t run, double weight) {
-    result.aggregate.Add(batch.at(run - batch_first), c.base.avoider.r_max_mps, weight);
+  problem.weighted = [&](std::uint64_t k, double weight) {
+    result.aggregate.Add(batch.at(k - batch_first), c.base.avoider.r_max_mps, weight);
   };
   result.estimate = sampler::RunEstimate(problem, options);
   result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
+}
+
+json EstimateJournalHeader(const sampler::CampaignConfig& c, const std::string& avoider, const sampler::EstimateOptions& o) {
+  json h = {{"journal", "saa.estimate"},
+            {"version", 1},
+            {"campaign_hash", CampaignHash(c)},
+            {"avoider", avoider},
+            {"estimator",
+             {{"method", o.method},
+              {"seed", o.seed},
+              {"relative_error", o.relative_error},
+              {"max_runs", o.max_runs},
+              {"batch", o.batch},
+              {"ce_samples", o.ce_samples},
+              {"ce_rho", o.ce_rho},
+              {"ce_smoothing", o.ce_smoothing},
+              {"ce_max_stages", o.ce_max_stages},
+              {"ce_min_sd", o.ce_min_sd},
+              {"ce_min_prob_ratio", o.ce_min_prob_ratio},
+              {"ce_defensive", o.ce_defensive},
+              {"ams_particles", o.ams_particles},
+              {"ams_kill", o.ams_kill},
+              {"ams_moves", o.ams_moves},
+              {"keep_worst", o.keep_worst}}}};
+  // A plugin avoider is known by its name and the SHA-256 of its file, wherever the file lies.
+  json plugins = json::array();
+  for (json p : PluginsJson({avoider})) {
+    p.erase("path");
+    plugins.push_back(std::move(p));
+  }
+  if (!plugins.empty()) h["plugins"] = std::move(plugins);
+  return h;
+}
+
+void CheckEstimateRunText(const std::string& text, const std::string& avoider, std::uint64_t run) {
+  EncounterRecord r;
+  std::vector<char> active;
+  ParseRunText(text, avoider, r, active);
+  if (r.encounter != run)
+    throw std::invalid_argument("the record of run " + std::to_string(r.encounter) + ", not of run " + std::to_string(run));
 }
 
 json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avoider, const sampler::EstimateOptions& options,

@@ -136,6 +136,66 @@ class LineReader {
   std::uint64_t lines_ = 0;
 };
 
+// The next line of a journal after its header, parsed: false at the end, or at a torn last
+// line (a write cut by a kill), which goes into `warnings` as dropped. Any other line that is
+// not JSON is a damaged journal.
+bool NextJournalLine(LineReader& lines, const std::string& path, json& j, std::int64_t& offset, std::int64_t& length,
+                     std::string& where, std::vector<std::string>& warnings, const char* what_runs_again) {
+  std::string line;
+  bool complete = false;
+  if (!lines.Next(line, complete, offset)) return false;
+  where = path + ": line " + std::to_string(lines.lines());
+  if (!complete) {
+    warnings.push_back(where + ": dropped a torn last line (" + std::to_string(line.size()) +
+                       " bytes, cut by an interruption); its " + what_runs_again + " runs again");
+    return false;
+  }
+  try {
+    j = engine::ParseJsonStrictly(line, where, engine::kJournalLineLimits);
+  } catch (const InputError& e) {
+    throw InputError(std::string(e.what()) + " (only a last line may be torn; this journal is damaged)");
+  }
+  length = static_cast<std::int64_t>(line.size());
+  return true;
+}
+
+// Opens a journal for appending: a regular file, never one with content unless resuming.
+// Returns the descriptor and the file's size.
+int OpenJournal(const std::string& path, bool resume, std::int64_t& size) {
+  const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_APPEND | O_CLOEXEC, 0666);
+  if (fd < 0) throw OutputError(path + ": cannot open the journal: " + std::strerror(errno));
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    const int e = errno;
+    ::close(fd);
+    throw OutputError(path + ": cannot inspect the journal: " + std::strerror(e));
+  }
+  if (!S_ISREG(st.st_mode)) {
+    ::close(fd);
+    throw InputError(path + ": a journal must be a regular file");
+  }
+  if (!resume && st.st_size > 0) {
+    ::close(fd);
+    throw InputError(path + ": a journal is already there (" + std::to_string(st.st_size) +
+                     " bytes): add --resume to continue it, or remove it to start over");
+  }
+  size = st.st_size;
+  return fd;
+}
+
+// Bytes [offset, offset + length) of an open journal.
+std::string ReadJournalLine(int fd, std::int64_t offset, std::int64_t length, const std::string& what) {
+  std::string line(static_cast<std::size_t>(length), '\0');
+  std::size_t done = 0;
+  while (done < line.size()) {
+    const ssize_t n = ::pread(fd, line.data() + done, line.size() - done, offset + static_cast<off_t>(done));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw OutputError(what + ": cannot read it back: " + std::strerror(n < 0 ? errno : EIO));
+    done += static_cast<std::size_t>(n);
+  }
+  return line;
+}
+
 }  // namespace
 
 std::string JournalHeader(const sampler::CampaignConfig& c) {
@@ -222,20 +282,11 @@ JournalIndex ScanJournal(int fd, const std::string& path, const sampler::Campaig
   if (const std::string why = HeaderMismatch(header, c); !why.empty()) throw InputError(path + ": " + why);
   index.header_ok = true;
   index.good_bytes = static_cast<std::int64_t>(line.size()) + 1;
-  while (lines.Next(line, complete, offset)) {
-    const std::string where = path + ": line " + std::to_string(lines.lines());
-    if (!complete) {
-      index.warnings.push_back(where + ": dropped a torn last line (" + std::to_string(line.size()) +
-                               " bytes, cut by an interruption); its block runs again");
-      break;
-    }
+  json peek;
+  std::int64_t length = 0;
+  std::string where;
+  while (NextJournalLine(lines, path, peek, offset, length, where, index.warnings, "block")) {
     // The block number first, to check the line against the right encounters.
-    json peek;
-    try {
-      peek = engine::ParseJsonStrictly(line, where, engine::kJournalLineLimits);
-    } catch (const InputError& e) {
-      throw InputError(std::string(e.what()) + " (only a last line may be torn; this journal is damaged)");
-    }
     if (!peek.is_object() || !peek.contains("block") || !peek["block"].is_number_unsigned()) {
       throw InputError(where + ": not a journal block (an object with an unsigned \"block\" and \"records\")");
     }
@@ -244,33 +295,20 @@ JournalIndex ScanJournal(int fd, const std::string& path, const sampler::Campaig
         (std::numeric_limits<std::uint64_t>::max() - c.first) / static_cast<std::uint64_t>(c.block_size);
     if (b > max_block) throw InputError(where + ": block " + std::to_string(b) + " lies beyond the last encounter index");
     const std::vector<EncounterRecord> records = BlockFromJson(peek, b, where, c);
-    index.good_bytes = offset + static_cast<std::int64_t>(line.size()) + 1;
+    index.good_bytes = offset + length + 1;
     // A block outside this run's range, or journaled by a run of another length: kept in the
     // file for a later run, not used now.
     if (b >= n_blocks || records.size() != BlockCount(c, b) * c.avoiders.size()) continue;
-    if (index.blocks[b].offset < 0) index.blocks[b] = {offset, static_cast<std::int64_t>(line.size())};
+    if (index.blocks[b].offset < 0) index.blocks[b] = {offset, length};
   }
   return index;
 }
 
 Journal::Journal(const std::string& path, const sampler::CampaignConfig& c, std::uint64_t n_blocks, bool resume)
     : path_(path), c_(c) {
-  fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_APPEND | O_CLOEXEC, 0666);
-  if (fd_ < 0) throw OutputError(path + ": cannot open the journal: " + std::strerror(errno));
-  struct stat st {};
-  if (::fstat(fd_, &st) != 0) throw OutputError(path + ": cannot inspect the journal: " + std::strerror(errno));
-  if (!S_ISREG(st.st_mode)) {
-    ::close(fd_);
-    fd_ = -1;
-    throw InputError(path + ": a journal must be a regular file");
-  }
-  if (!resume && st.st_size > 0) {
-    ::close(fd_);
-    fd_ = -1;
-    throw InputError(path + ": a journal is already there (" + std::to_string(st.st_size) +
-                     " bytes): add --resume to continue it, or remove it to start over");
-  }
-  if (resume && st.st_size > 0) {
+  std::int64_t size = 0;
+  fd_ = OpenJournal(path, resume, size);
+  if (resume && size > 0) {
     try {
       index_ = ScanJournal(fd_, path, c, n_blocks);
     } catch (...) {
@@ -283,7 +321,7 @@ Journal::Journal(const std::string& path, const sampler::CampaignConfig& c, std:
     if (resume) index_.warnings.push_back(path + ": no journal yet: starting the campaign from the beginning");
   }
   // Drop a torn tail (or a torn header) before appending.
-  if (index_.good_bytes != st.st_size && ::ftruncate(fd_, index_.good_bytes) != 0) {
+  if (index_.good_bytes != size && ::ftruncate(fd_, index_.good_bytes) != 0) {
     const int e = errno;
     ::close(fd_);
     fd_ = -1;
@@ -298,15 +336,7 @@ Journal::~Journal() {
 
 std::vector<EncounterRecord> Journal::Read(std::uint64_t block) const {
   const JournalIndex::Line& l = index_.blocks[block];
-  std::string line(static_cast<std::size_t>(l.length), '\0');
-  std::size_t done = 0;
-  while (done < line.size()) {
-    const ssize_t n = ::pread(fd_, line.data() + done, line.size() - done, l.offset + static_cast<off_t>(done));
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0)
-      throw OutputError(path_ + ": cannot read back block " + std::to_string(block) + ": " + std::strerror(n < 0 ? errno : EIO));
-    done += static_cast<std::size_t>(n);
-  }
+  const std::string line = ReadJournalLine(fd_, l.offset, l.length, path_ + ": block " + std::to_string(block));
   return ParseJournalBlock(line, block, path_ + ": block " + std::to_string(block), c_);
 }
 
@@ -324,6 +354,145 @@ void Journal::Append(std::uint64_t block, const std::vector<EncounterRecord>& re
 void Journal::AppendLine(const std::string& line) {
   const std::string text = line + "\n";
   WriteAll(fd_, text, path_);  // one write(2) unless the disk is full: a kill tears at most this line
+  if (::fdatasync(fd_) != 0) throw OutputError(path_ + ": journal sync failed: " + std::strerror(errno));
+}
+
+namespace {
+
+// The first place where `theirs` differs from `mine`, as "/a/b: the journal's is X, this
+// estimate's Y"; "" when they are equal.
+std::string FirstDifference(const json& theirs, const nlohmann::ordered_json& mine, const std::string& at) {
+  if (theirs.is_object() && mine.is_object()) {
+    for (auto it = mine.begin(); it != mine.end(); ++it) {
+      const json missing;
+      const std::string why =
+          FirstDifference(theirs.contains(it.key()) ? theirs.at(it.key()) : missing, it.value(), at + "/" + it.key());
+      if (!why.empty()) return why;
+    }
+    for (auto it = theirs.begin(); it != theirs.end(); ++it) {
+      if (!mine.contains(it.key())) return at + "/" + it.key() + ": the journal has it, this estimate does not";
+    }
+    return "";
+  }
+  if (theirs == json(mine)) return "";
+  return (at.empty() ? std::string("/") : at) + ": the journal's is " + (theirs.is_null() ? "absent" : theirs.dump()) +
+         ", this estimate's " + mine.dump();
+}
+
+}  // namespace
+
+EstimateJournal::EstimateJournal(const std::string& path, const nlohmann::ordered_json& header, bool resume,
+                                 const RunCheck& check)
+    : path_(path) {
+  const std::string header_line = header.dump();
+  std::int64_t size = 0;
+  fd_ = OpenJournal(path, resume, size);
+  struct Closer {  // closes the journal when the constructor throws
+    int& fd;
+    bool armed = true;
+    ~Closer() {
+      if (armed && fd >= 0) ::close(fd), fd = -1;
+    }
+  } closer{fd_};
+  std::int64_t good_bytes = 0;
+  bool header_ok = false;
+  if (resume && size == 0) warnings_.push_back(path + ": no journal yet: starting the estimate from the beginning");
+  if (resume && size > 0) {
+    LineReader lines(fd_, path, engine::kJournalLineLimits.max_bytes);
+    std::string line;
+    bool complete = false;
+    std::int64_t offset = 0;
+    lines.Next(line, complete, offset);
+    if (!complete) {
+      if (header_line.rfind(line, 0) != 0) {
+        throw InputError(path + ": not a saa estimate journal (one unterminated line that is not this estimate's header)");
+      }
+      warnings_.push_back(path + ": the journal holds only a torn header (" + std::to_string(line.size()) +
+                          " bytes): starting the estimate from the beginning");
+    } else {
+      json theirs;
+      try {
+        theirs = engine::ParseJsonStrictly(line, path + ": line 1", engine::kJournalLineLimits);
+      } catch (const InputError&) {
+        throw InputError(path + ": not a saa estimate journal (its first line is not JSON)");
+      }
+      if (!theirs.is_object() || !theirs.contains("journal") || theirs["journal"] != "saa.estimate") {
+        throw InputError(path + ": not a saa estimate journal (its first line is not a saa.estimate header)");
+      }
+      if (const std::string why = FirstDifference(theirs, header, ""); !why.empty()) {
+        const bool model = why.rfind("/campaign_hash", 0) == 0;
+        throw InputError(path + ": the journal of another estimate: " + why +
+                         (model ? " (the config, the seed or the perception differ)" : "") +
+                         "; resume with the same config and options, or start a new journal");
+      }
+      header_ok = true;
+      good_bytes = static_cast<std::int64_t>(line.size()) + 1;
+      json j;
+      std::int64_t length = 0;
+      std::string where;
+      while (NextJournalLine(lines, path, j, offset, length, where, warnings_, "batch")) {
+        if (!j.is_object() || j.size() != 2 || !j.contains("first") || !j["first"].is_number_unsigned() || !j.contains("runs") ||
+            !j["runs"].is_array() || j["runs"].empty()) {
+          throw InputError(where + ": not an estimate batch (an object of an unsigned \"first\" and a non-empty \"runs\" array)");
+        }
+        const auto first = j["first"].get<std::uint64_t>();
+        if (first != next_run_) {
+          throw InputError(where + ": a batch from run " + std::to_string(first) + " where the journal's runs end at " +
+                           std::to_string(next_run_) + " (batches are journaled in order: this journal is damaged)");
+        }
+        const json& runs = j["runs"];
+        for (std::size_t i = 0; i < runs.size(); ++i) {
+          const std::string at = where + ": /runs/" + std::to_string(i);
+          if (!runs[i].is_string()) throw InputError(at + ": must be a string (a run's text)");
+          try {
+            check(runs[i].get<std::string>(), first + i);
+          } catch (const std::exception& e) {
+            throw InputError(at + ": not a run of this estimate: " + e.what());
+          }
+        }
+        batches_[first] = {offset, length, runs.size()};
+        next_run_ += runs.size();
+        ++batch_count_;
+        good_bytes = offset + length + 1;
+      }
+    }
+  }
+  if (good_bytes != size && ::ftruncate(fd_, good_bytes) != 0) {
+    throw OutputError(path + ": cannot drop the journal's torn last line: " + std::strerror(errno));
+  }
+  if (!header_ok) AppendLine(header_line);
+  closer.armed = false;
+}
+
+EstimateJournal::~EstimateJournal() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+bool EstimateJournal::Read(std::uint64_t first, std::uint64_t n, std::vector<std::string>& texts) const {
+  const auto it = batches_.find(first);
+  if (it == batches_.end()) return false;
+  const Batch& b = it->second;
+  const std::string where = path_ + ": the batch from run " + std::to_string(first);
+  if (b.runs != n) {
+    throw InputError(where + " holds " + std::to_string(b.runs) + " runs where the estimator asks for " + std::to_string(n) +
+                     ": the journal is not this estimate's");
+  }
+  const std::string line = ReadJournalLine(fd_, b.offset, b.length, where);
+  const json j = engine::ParseJsonStrictly(line, where, engine::kJournalLineLimits);
+  texts.clear();
+  for (const json& r : j.at("runs")) texts.push_back(r.get<std::string>());
+  return true;
+}
+
+void EstimateJournal::Append(std::uint64_t first, const std::vector<std::string>& texts) {
+  nlohmann::ordered_json line = {{"first", first}, {"runs", texts}};
+  AppendLine(line.dump());
+  next_run_ = std::max(next_run_, first + texts.size());
+  ++batch_count_;
+}
+
+void EstimateJournal::AppendLine(const std::string& line) {
+  WriteAll(fd_, line + "\n", path_);  // one write(2) unless the disk is full: a kill tears at most this line
   if (::fdatasync(fd_) != 0) throw OutputError(path_ + ": journal sync failed: " + std::strerror(errno));
 }
 

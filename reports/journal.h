@@ -5,8 +5,12 @@
 // kill leaves at most a torn last line, which resuming drops.
 
 #include <cstdint>
+#include <functional>
+#include <map>
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "reports/campaign.h"
 
@@ -73,6 +77,57 @@ class Journal {
   const sampler::CampaignConfig& c_;
   int fd_ = -1;
   JournalIndex index_;
+};
+
+
+/// The estimate journal (saa estimate --journal): a header line naming the estimate (the
+/// campaign's model, the avoider, every estimator option), then one line per scored batch,
+/// {"first": F, "runs": [...]}, each run as the exact text the estimator parsed it from.
+/// Every draw of an estimate is keyed by (seed, run), so resuming re-runs the estimator and
+/// reads the batches the journal holds instead of flying them. Appending is one write(2) and
+/// fdatasync; a torn last line is dropped with a warning.
+class EstimateJournal {
+ public:
+  /// Checks the text of run `run`, throwing std::exception when it is not that run of this
+  /// estimate.
+  using RunCheck = std::function<void(const std::string& text, std::uint64_t run)>;
+  /// Opens `path` for the estimate whose header is `header` (a JSON object). Not resuming:
+  /// the file must not exist or be empty. Resuming: every line is checked (the header must be
+  /// this estimate's, the batches contiguous from run 0, every run accepted by `check`); a
+  /// missing or empty journal starts afresh with a warning. Throws engine::InputError or
+  /// OutputError, before any run.
+  EstimateJournal(const std::string& path, const nlohmann::ordered_json& header, bool resume, const RunCheck& check);
+  ~EstimateJournal();
+  EstimateJournal(const EstimateJournal&) = delete;
+  EstimateJournal& operator=(const EstimateJournal&) = delete;
+
+  /// The journaled batch of runs first … first + n − 1, read back into `texts`; false when the
+  /// journal has no batch starting at `first`. Throws engine::InputError when it holds one of
+  /// another size (the estimator asked for other runs: the journal is not this estimate's).
+  bool Read(std::uint64_t first, std::uint64_t n, std::vector<std::string>& texts) const;
+  /// Appends a scored batch and syncs it to disk. Throws OutputError.
+  void Append(std::uint64_t first, const std::vector<std::string>& texts);
+  /// The number of runs in the journaled batch that starts at run `first` (0: none does).
+  std::uint64_t BatchSize(std::uint64_t first) const {
+    const auto it = batches_.find(first);
+    return it == batches_.end() ? 0 : it->second.runs;
+  }
+  std::uint64_t journaled_runs() const { return next_run_; }
+  std::uint64_t journaled_batches() const { return batch_count_; }
+  const std::vector<std::string>& warnings() const { return warnings_; }
+
+ private:
+  struct Batch {
+    std::int64_t offset = 0, length = 0;
+    std::uint64_t runs = 0;
+  };
+  void AppendLine(const std::string& line);
+
+  std::string path_;
+  int fd_ = -1;
+  std::map<std::uint64_t, Batch> batches_;        // by first run
+  std::uint64_t next_run_ = 0, batch_count_ = 0;  // every batch in the file, read or appended
+  std::vector<std::string> warnings_;
 };
 
 }  // namespace saa::reports

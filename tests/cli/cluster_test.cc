@@ -6,6 +6,7 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -240,6 +241,48 @@ TEST(SaaMpi, EstimatesAreTheSingleProcessEstimatesUnderThreeRanks) {
     for (const auto& [key, value] : one.items()) EXPECT_EQ(value, three[key]) << method << ": /" << key;
     EXPECT_EQ(one.size(), three.size());
   }
+}
+
+TEST(SaaMpi, AnEstimateJournalResumesUnderAnotherRankCountToTheSingleProcessEstimate) {
+  const std::string dir = FreshDir("cli_mpi_estimate_journal");
+  const std::string common =
+      std::string(" estimate ") + SAA_SOURCE_DIR "/configs/campaign_nominal.json" +
+      " --avoider guidance --method ams --particles 10 --kill 1 --moves 1 --max-runs 60 --seed 11 --threads 1"
+      " --perception ground_truth";
+  Result r = Saa(common + " --out " + dir + "/single.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string journal = dir + "/e.journal";
+  r = Sh(Mpirun(3) + SAA_BINARY + common + " --journal " + journal + " --out " + dir + "/three.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  // Rank 0 alone wrote the journal: its header and one line per batch. Keep two batches.
+  std::istringstream in(Slurp(journal));
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  ASSERT_GE(lines.size(), 4u);
+  std::uint64_t kept_runs = 0;
+  {
+    std::ofstream cut(journal, std::ios::trunc);
+    for (std::size_t i = 0; i < 3; ++i) {
+      cut << lines[i] << "\n";
+      if (i > 0) kept_runs += nlohmann::json::parse(lines[i])["runs"].size();
+    }
+  }
+  r = Sh(Mpirun(2) + SAA_BINARY + common + " --journal " + journal + " --resume --out " + dir + "/resumed.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("(" + std::to_string(kept_runs) + " from the journal)"), std::string::npos) << r.output;
+  nlohmann::json one = nlohmann::json::parse(Slurp(dir + "/single.json"));
+  for (const std::string name : {"three.json", "resumed.json"}) {
+    nlohmann::json other = nlohmann::json::parse(Slurp(dir + "/" + name));
+    for (nlohmann::json* j : {&one, &other}) {
+      j->erase("threads"), j->erase("wall_time_s");
+      if ((*j)["aggregate"].is_object()) (*j)["aggregate"].erase("solve_time_us");  // wall-clock measurements
+    }
+    for (const auto& [key, value] : one.items()) EXPECT_EQ(value, other[key]) << name << ": /" << key;
+  }
+  std::istringstream again(Slurp(journal));
+  std::size_t count = 0;
+  for (std::string line; std::getline(again, line);) ++count;
+  EXPECT_EQ(count, lines.size()) << "every batch journaled once";
 }
 
 TEST(SaaMpi, RanksThatDisagreeAndOtherCommandsAreRefused) {

@@ -2,10 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <csignal>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "testing/files.h"
 #include "testing/saa_cli.h"
@@ -142,6 +147,152 @@ TEST(SaaEstimate, BadArgumentsAreRefusedBeforeAnyRun) {
     EXPECT_EQ(r.exit_code, 2) << args << ": " << r.output;
     EXPECT_FALSE(std::filesystem::exists(out)) << args;
   }
+}
+
+// An estimate's report without its wall-clock measurements.
+json Timeless(json j) {
+  j.erase("threads"), j.erase("wall_time_s");
+  if (j["aggregate"].is_object()) j["aggregate"].erase("solve_time_us");
+  return j;
+}
+
+std::vector<std::string> Lines(const std::string& path) {
+  std::vector<std::string> out;
+  std::istringstream in(Slurp(path));
+  for (std::string line; std::getline(in, line);) out.push_back(line);
+  return out;
+}
+
+// Each method, its journal cut after some of its batches and a torn line added, resumes to the
+// report of an estimate flown without a journal, reading every batch the journal kept.
+TEST(SaaEstimate, AJournalCutAnywhereResumesToTheUninterruptedReport) {
+  const std::string dir = saa::testing::FreshDir("estimate_journal");
+  // mc scores batches of 500; ground-truth perception keeps its two batches quick.
+  for (const std::string method : {"mc --max-runs 1000 --perception ground_truth", "ce --ce-samples 40 --max-runs 160",
+                                   "ams --particles 20 --kill 2 --moves 1 --max-runs 120"}) {
+    const std::string common = kNominal + " --avoider guidance --method " + method + " --seed 5 --threads 2";
+    auto r = Saa("estimate " + common + " --out " + dir + "/plain.json");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const std::string journal = dir + "/e.journal";
+    std::filesystem::remove(journal);
+    r = Saa("estimate " + common + " --out " + dir + "/journaled.json --journal " + journal);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const json plain = Timeless(json::parse(Slurp(dir + "/plain.json")));
+    EXPECT_EQ(Timeless(json::parse(Slurp(dir + "/journaled.json"))), plain) << method;
+    const std::vector<std::string> lines = Lines(journal);
+    ASSERT_GE(lines.size(), 3u) << method << ": a header and at least two batches";
+    // Keep the header and about half the batches (one at least), then half of the next line,
+    // as a kill leaves it.
+    const std::size_t kept = std::max<std::size_t>(2, lines.size() / 2);
+    std::uint64_t kept_runs = 0;
+    {
+      std::ofstream cut(journal, std::ios::trunc);
+      for (std::size_t i = 0; i < kept; ++i) {
+        cut << lines[i] << "\n";
+        if (i > 0) kept_runs += json::parse(lines[i])["runs"].size();
+      }
+      cut << lines[kept].substr(0, lines[kept].size() / 2);
+    }
+    r = Saa("estimate " + common + " --out " + dir + "/resumed.json --journal " + journal + " --resume");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find("dropped a torn last line"), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("journal: " + std::to_string(kept_runs) + " runs in " + std::to_string(kept - 1) + " batches"),
+              std::string::npos)
+        << r.output;
+    EXPECT_NE(r.output.find("(" + std::to_string(kept_runs) + " from the journal)"), std::string::npos) << r.output;
+    const json resumed = Timeless(json::parse(Slurp(dir + "/resumed.json")));
+    for (const auto& [key, value] : plain.items()) EXPECT_EQ(value, resumed[key]) << method << ": /" << key;
+    // The journal is whole again: every batch, each once (the runs flown again differ from the
+    // first flight only in their measured solve times).
+    const std::vector<std::string> again = Lines(journal);
+    ASSERT_EQ(again.size(), lines.size()) << method;
+    for (std::size_t i = 0; i < kept; ++i) EXPECT_EQ(again[i], lines[i]) << method << ": line " << i + 1;
+    for (std::size_t i = kept; i < lines.size(); ++i) {
+      const json a = json::parse(again[i]), b = json::parse(lines[i]);
+      EXPECT_EQ(a["first"], b["first"]) << method << ": line " << i + 1;
+      EXPECT_EQ(a["runs"].size(), b["runs"].size()) << method << ": line " << i + 1;
+    }
+  }
+}
+
+TEST(SaaEstimate, SigintStopsAtABatchAndTheResumeCommandFinishesTheEstimate) {
+  const std::string dir = saa::testing::FreshDir("estimate_sigint");
+  // Two batches of 500 runs, about 1.5 s each on the development VM at two threads.
+  const std::vector<std::string> args = {
+      "estimate",     kNominal,    "--avoider", "guidance",  "--method",         "mc",    "--max-runs",   "1000", "--perception",
+      "ground_truth", "--threads", "2",         "--journal", dir + "/e.journal", "--out", dir + "/e.json"};
+  saa::testing::Background run(args, "estimate_sigint");
+  ASSERT_TRUE(saa::testing::WaitForLines(dir + "/e.journal", 2)) << "the estimate never journaled a batch";
+  run.Signal(SIGINT);
+  EXPECT_EQ(run.Wait(), 130) << run.out() << run.err();
+  EXPECT_NE(run.err().find("saa: stopping: finishing the journal (signal again to quit at once)"), std::string::npos)
+      << run.err();
+  EXPECT_NE(run.err().find("saa: interrupted by SIGINT"), std::string::npos) << run.err();
+  EXPECT_FALSE(std::filesystem::exists(dir + "/e.json")) << "an estimate cut short writes no report";
+  const auto entries = std::distance(std::filesystem::directory_iterator(dir), std::filesystem::directory_iterator());
+  EXPECT_EQ(entries, 1) << "only the journal: the report's temporary file was removed";
+  const std::size_t batches = Lines(dir + "/e.journal").size() - 1;
+  EXPECT_GE(batches, 1u);
+  EXPECT_LT(batches, 2u) << "the signal came before the end";
+  const std::string out = run.out();
+  EXPECT_NE(out.find(std::to_string(500 * batches) + " runs in " + std::to_string(batches) + " batches are in the journal"),
+            std::string::npos)
+      << out;
+  const std::size_t at = out.find("resume with: ");
+  ASSERT_NE(at, std::string::npos) << out;
+  const std::string command = out.substr(at + 13, out.find('\n', at) - at - 13);
+  const auto resumed = saa::testing::Shell(command + " 2>&1");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  EXPECT_NE(resumed.output.find("(" + std::to_string(500 * batches) + " from the journal)"), std::string::npos) << resumed.output;
+  const json whole =
+      Estimate("estimate_sigint_whole", "--avoider guidance --method mc --max-runs 1000 --perception ground_truth --threads 2");
+  EXPECT_EQ(Timeless(json::parse(Slurp(dir + "/e.json"))), Timeless(whole));
+}
+
+TEST(SaaEstimate, AJournalOfAnotherEstimateOrNoneIsRefusedBeforeAnyRun) {
+  const std::string dir = saa::testing::FreshDir("estimate_journal_refused");
+  const std::string out = dir + "/never.json", journal = dir + "/e.journal";
+  const std::string model = "estimate " + kNominal + " --avoider none --method ce --ce-samples 20 --max-runs 40";
+  const std::string common = model + " --seed 3";
+  auto r = Saa(common + " --out " + dir + "/first.json --journal " + journal);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string before = Slurp(journal);
+  const auto refused = [&](const std::string& args, const std::string& message) {
+    const auto rr = Saa(args + " --out " + out);
+    EXPECT_EQ(rr.exit_code, 2) << args << ": " << rr.output;
+    EXPECT_NE(rr.output.find(message), std::string::npos) << args << ": " << rr.output;
+    EXPECT_FALSE(std::filesystem::exists(out)) << args;
+  };
+  refused(common + " --journal " + journal, "a journal is already there");
+  refused("estimate " + kNominal + " --avoider none --method mc --max-runs 40 --seed 3 --journal " + journal + " --resume",
+          journal + ": the journal of another estimate: /estimator/method: the journal's is \"ce\", this estimate's \"mc\"");
+  refused(model + " --seed 4 --journal " + journal + " --resume", "the journal of another estimate: /campaign_hash");
+  refused(common + " --journal " + dir + "/never.json", "--out and --journal name the same file");
+  EXPECT_EQ(Slurp(journal), before) << "a refused journal is left as it was";
+  // Its own estimate resumes it: every batch read back, none flown, the same report.
+  r = Saa(common + " --out " + dir + "/again.json --journal " + journal + " --resume");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json first = json::parse(Slurp(dir + "/first.json"));
+  EXPECT_NE(r.output.find("(" + std::to_string(first["runs"].get<std::uint64_t>()) + " from the journal)"), std::string::npos)
+      << r.output;
+  EXPECT_EQ(Timeless(json::parse(Slurp(dir + "/again.json"))), Timeless(first));
+  EXPECT_EQ(Slurp(journal), before) << "nothing to append";
+  // Not an estimate journal: garbage, a campaign's journal, a damaged batch in the middle.
+  const std::string garbage = saa::testing::WriteTemp("estimate_garbage.journal", "not a journal\n");
+  refused(common + " --journal " + garbage + " --resume", garbage + ": not a saa estimate journal");
+  const std::string campaign_journal = dir + "/campaign.journal";
+  ASSERT_EQ(Saa("campaign --encounters 4 --avoiders none --journal " + campaign_journal + " --out " + dir + "/c.json").exit_code,
+            0);
+  refused(common + " --journal " + campaign_journal + " --resume", "not a saa estimate journal");
+  std::vector<std::string> lines = Lines(journal);
+  ASSERT_GE(lines.size(), 3u);
+  json batch = json::parse(lines[1]);
+  batch["runs"][0] = "{\"record\": 7}";
+  lines[1] = batch.dump();
+  std::string damaged;
+  for (const std::string& l : lines) damaged += l + "\n";
+  const std::string damaged_path = saa::testing::WriteTemp("estimate_damaged.journal", damaged);
+  refused(common + " --journal " + damaged_path + " --resume", damaged_path + ": line 2: /runs/0: not a run of this estimate");
 }
 
 }  // namespace
