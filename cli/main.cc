@@ -119,6 +119,14 @@ std::string ShellQuote(const std::string& arg) {
   return out + "'";
 }
 
+// The exact command line that resumes this run from its journal, for the user to copy.
+std::string ResumeCommand(const std::vector<std::string>& argv) {
+  std::string resume;
+  for (const std::string& arg : argv) resume += (resume.empty() ? "" : " ") + ShellQuote(arg);
+  if (std::find(argv.begin(), argv.end(), "--resume") == argv.end()) resume += " --resume";
+  return resume;
+}
+
 // One rough line on what a config will cost, for saa validate: the quantities that drive it
 // and a time from the throughput measured on the reference machine (2-core VM, 2026-12-15):
 // about 3 500x real time per core at dt = 1 ms for the cheap avoiders with LIDAR, both threads
@@ -470,10 +478,7 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
       Out("no --journal was given, so the finished encounters are only in this report; add --journal FILE to make a "
           "campaign resumable\n");
     } else {
-      std::string resume;
-      for (const std::string& arg : argv) resume += (resume.empty() ? "" : " ") + ShellQuote(arg);
-      if (std::find(argv.begin(), argv.end(), "--resume") == argv.end()) resume += " --resume";
-      Out("resume with: " + resume + "\n");
+      Out("resume with: " + ResumeCommand(argv) + "\n");
     }
   }
   if (r.interrupted) {
@@ -589,14 +594,10 @@ int Estimate(EstimateArgs a, const std::vector<std::string>& argv) {
   } catch (const saa::reports::EstimateInterrupted&) {
     // No report: an estimate cut short is not an estimate of p. What was flown is journaled.
     if (journal) {
-      std::string resume;
-      for (const std::string& arg : argv) resume += (resume.empty() ? "" : " ") + ShellQuote(arg);
-      if (std::find(argv.begin(), argv.end(), "--resume") == argv.end()) resume += " --resume";
-      Out(
-          Format("estimate: stopped before it finished, so no report was written; %llu runs in %llu batches are in the "
+      Out(Format("estimate: stopped before it finished, so no report was written; %llu runs in %llu batches are in the "
                  "journal\nresume with: %s\n",
                  static_cast<unsigned long long>(journal->journaled_runs()),
-                 static_cast<unsigned long long>(journal->journaled_batches()), resume.c_str()));
+                 static_cast<unsigned long long>(journal->journaled_batches()), ResumeCommand(argv).c_str()));
     } else {
       Out("estimate: stopped before it finished, so no report was written; add --journal FILE to make an estimate "
           "resumable\n");

@@ -130,7 +130,6 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
       }
       if (run.journal && !journaled) run.journal->Append(first, texts);
     }
-    for (const EncounterRecord& r : records) result.flown_simulated_s += journaled ? 0.0 : r.simulated_s;
     // Runs are asked for in order: their outcomes extend the run table.
     if (result.outcomes.size() != first) throw std::logic_error("estimator runs out of order");
     for (const EncounterRecord& r : records) {
@@ -138,6 +137,7 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
       result.diverged += r.outcome == "diverged";
       result.errors += r.outcome == "error";
       result.simulated_s += r.simulated_s;
+      if (!journaled) result.flown_simulated_s += r.simulated_s;
     }
     batch = std::move(records), batch_first = first;
     return out;

@@ -255,9 +255,7 @@ TEST(SaaMpi, AnEstimateJournalResumesUnderAnotherRankCountToTheSingleProcessEsti
   r = Sh(Mpirun(3) + SAA_BINARY + common + " --journal " + journal + " --out " + dir + "/three.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   // Rank 0 alone wrote the journal: its header and one line per batch. Keep two batches.
-  std::istringstream in(Slurp(journal));
-  std::vector<std::string> lines;
-  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  const std::vector<std::string> lines = saa::testing::Lines(journal);
   ASSERT_GE(lines.size(), 4u);
   std::uint64_t kept_runs = 0;
   {
@@ -279,10 +277,7 @@ TEST(SaaMpi, AnEstimateJournalResumesUnderAnotherRankCountToTheSingleProcessEsti
     }
     for (const auto& [key, value] : one.items()) EXPECT_EQ(value, other[key]) << name << ": /" << key;
   }
-  std::istringstream again(Slurp(journal));
-  std::size_t count = 0;
-  for (std::string line; std::getline(again, line);) ++count;
-  EXPECT_EQ(count, lines.size()) << "every batch journaled once";
+  EXPECT_EQ(saa::testing::Lines(journal).size(), lines.size()) << "every batch journaled once";
 }
 
 TEST(SaaMpi, RanksThatDisagreeAndOtherCommandsAreRefused) {

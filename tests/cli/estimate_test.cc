@@ -8,7 +8,6 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -17,6 +16,7 @@
 
 namespace {
 
+using saa::testing::Lines;
 using saa::testing::Saa;
 using saa::testing::Slurp;
 using nlohmann::json;
@@ -156,13 +156,6 @@ json Timeless(json j) {
   return j;
 }
 
-std::vector<std::string> Lines(const std::string& path) {
-  std::vector<std::string> out;
-  std::istringstream in(Slurp(path));
-  for (std::string line; std::getline(in, line);) out.push_back(line);
-  return out;
-}
-
 // Each method, its journal cut after some of its batches and a torn line added, resumes to the
 // report of an estimate flown without a journal, reading every batch the journal kept.
 TEST(SaaEstimate, AJournalCutAnywhereResumesToTheUninterruptedReport) {
@@ -229,8 +222,7 @@ TEST(SaaEstimate, SigintStopsAtABatchAndTheResumeCommandFinishesTheEstimate) {
       << run.err();
   EXPECT_NE(run.err().find("saa: interrupted by SIGINT"), std::string::npos) << run.err();
   EXPECT_FALSE(std::filesystem::exists(dir + "/e.json")) << "an estimate cut short writes no report";
-  const auto entries = std::distance(std::filesystem::directory_iterator(dir), std::filesystem::directory_iterator());
-  EXPECT_EQ(entries, 1) << "only the journal: the report's temporary file was removed";
+  EXPECT_EQ(saa::testing::Entries(dir), 1) << "only the journal: the report's temporary file was removed";
   const std::size_t batches = Lines(dir + "/e.journal").size() - 1;
   EXPECT_GE(batches, 1u);
   EXPECT_LT(batches, 2u) << "the signal came before the end";

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <vector>
 
 namespace saa::testing {
 
@@ -15,6 +16,14 @@ inline std::string Slurp(const std::string& path) {
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+/// A file's lines, without their newlines.
+inline std::vector<std::string> Lines(const std::string& path) {
+  std::vector<std::string> out;
+  std::istringstream in(Slurp(path));
+  for (std::string line; std::getline(in, line);) out.push_back(line);
+  return out;
 }
 
 /// A fresh, empty directory under the test temporary directory.
