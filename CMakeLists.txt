@@ -14,6 +14,12 @@ set(SAA_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address;undefin
 option(SAA_BUILD_TESTS "Build the test suite" ON)
 option(SAA_BUILD_BENCH "Build the benchmarks" ON)
 option(SAA_FUZZ "Build the libFuzzer targets (clang; see the fuzz preset)" OFF)
+# The instruction set the code is generated for (docs/performance.md, "Instruction set"):
+# sse2 is x86-64's baseline and runs on any x86-64 processor; avx2 adds AVX2 without FMA, which
+# gives the same results to the bit and runs about 5 % faster; auto is avx2 when the processor
+# building saa has AVX2, else sse2. A build for avx2 refuses to start on a processor without it.
+set(SAA_SIMD auto CACHE STRING "Instruction set: auto, sse2 or avx2")
+set_property(CACHE SAA_SIMD PROPERTY STRINGS auto sse2 avx2)
 if(SAA_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "SAA_FUZZ needs clang (libFuzzer): configure with the fuzz preset")
 endif()

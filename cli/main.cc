@@ -48,6 +48,21 @@ namespace {
 constexpr int kExitFailure = 1;
 constexpr int kExitBadInput = 2;
 
+#if defined(SAA_SIMD_AVX2)
+// A build for AVX2 (SAA_SIMD) on a processor without it would die of SIGILL at its first AVX
+// instruction, which may come in any static constructor. This one runs before them (priority
+// 101, before the default) and is itself compiled for the baseline, so it can say why instead.
+[[gnu::target("no-avx,no-avx2"), gnu::constructor(101)]] void RefuseAProcessorWithoutAvx2() {
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx2")) return;
+  static const char kMessage[] =
+      "saa: this build of saa uses AVX2 instructions, which this processor does not have; build it on this "
+      "machine (cmake -DSAA_SIMD=auto, the default) or for any x86-64 processor (cmake -DSAA_SIMD=sse2)\n";
+  [[maybe_unused]] const ssize_t n = write(STDERR_FILENO, kMessage, sizeof kMessage - 1);
+  _exit(kExitFailure);
+}
+#endif
+
 // stdout, every write checked: a full disk or a closed pipe is an error, never exit 0.
 void Out(std::string_view s) { saa::reports::WriteAll(STDOUT_FILENO, s, "stdout"); }
 

@@ -9,6 +9,16 @@
 
 namespace saa::reports {
 
+const char* InstructionSet() {
+#if defined(SAA_SIMD_AVX2)
+  return "x86-64 with AVX2, without FMA (SAA_SIMD)";
+#elif defined(__x86_64__)
+  return "x86-64 baseline (SAA_SIMD)";
+#else
+  return "this target's baseline";
+#endif
+}
+
 std::string VersionText() {
   const auto num = [](int v) { return std::to_string(v); };
   std::string boost = BOOST_LIB_VERSION;  // "1_74"
@@ -16,7 +26,7 @@ std::string VersionText() {
   return "saa " + ToolVersion() + " (commit " + ToolCommit() + ")\n" + "  Eigen " + num(EIGEN_WORLD_VERSION) + "." +
          num(EIGEN_MAJOR_VERSION) + "." + num(EIGEN_MINOR_VERSION) + "\n" + avoiders::SolverVersions() + "  Boost " + boost +
          "\n" + "  nlohmann-json " + num(NLOHMANN_JSON_VERSION_MAJOR) + "." + num(NLOHMANN_JSON_VERSION_MINOR) + "." +
-         num(NLOHMANN_JSON_VERSION_PATCH) + "\n";
+         num(NLOHMANN_JSON_VERSION_PATCH) + "\n" + "  code for " + InstructionSet() + "\n";
 }
 
 }  // namespace saa::reports

@@ -8,6 +8,10 @@ namespace saa::reports {
 /// checkout), as in report files.
 const char* ToolCommit();
 
+/// The instruction set the code was generated for (the SAA_SIMD build option): results are the
+/// same bits for each.
+const char* InstructionSet();
+
 /// What `saa --version` prints: the version, the commit and the libraries saa was built with.
 std::string VersionText();
 
