@@ -52,6 +52,31 @@ Allocation Mixer::Allocate(const Inputs& demanded) const {
   const double t = std::clamp(collective, s_min - lo, s_max - hi);
   if (t != collective) out.thrust_clipped = true;
   collective = t;
+#if defined(__AVX__)
+  // The four rotors in the lanes of one register: the same operations per rotor as one at a
+  // time, so the same bits.
+  using V = Double4;
+  const V lo4 = {s_min, s_min, s_min, s_min}, hi4 = {s_max, s_max, s_max, s_max};
+  const V sign = {kYawSign[0], kYawSign[1], kYawSign[2], kYawSign[3]};
+  const V s4 = collective + V{roll_pitch[0], roll_pitch[1], roll_pitch[2], roll_pitch[3]};
+
+  // Yaw last: the largest fraction of the demanded yaw that still fits on every rotor. A
+  // rotor that takes its full share within limits needs no division.
+  double k = 1.0;
+  const V delta = yaw * sign, full = s4 + delta;
+  const Int4 outside = std::bit_cast<Int4>(full > hi4) | std::bit_cast<Int4>(full < lo4);
+  if ((outside[0] | outside[1] | outside[2] | outside[3]) != 0) {  // rotor by rotor, from the lanes' values
+    for (int i = 0; i < 4; ++i) {
+      if (full[i] > s_max || full[i] < s_min) k = std::min(k, LargestFeasibleScale(s4[i], delta[i], s_min, s_max));
+    }
+  }
+  if (k < 1.0) out.yaw_reduced = true;
+  const double y = k * yaw;
+  // std::clamp(v, s_min, s_max), lane by lane: v < lo ? lo : (hi < v ? hi : v).
+  const V v = s4 + y * sign;
+  const V w = Sqrt(Select(std::bit_cast<Int4>(v < lo4), lo4, Select(std::bit_cast<Int4>(hi4 < v), hi4, v)));
+  out.rotor_speeds_radps = {w[0], w[1], w[2], w[3]};
+#else
   // Rotors 0 and 1 in the lanes of one register, 2 and 3 in another: the same operations per
   // rotor as one at a time, so the same bits.
   using V = Double2;
@@ -76,6 +101,7 @@ Allocation Mixer::Allocate(const Inputs& demanded) const {
   const auto clamp = [&](V v) { return Select(std::bit_cast<Int2>(v < lo2), lo2, Select(std::bit_cast<Int2>(hi2 < v), hi2, v)); };
   const V w01 = Sqrt(clamp(s01 + y * sign)), w23 = Sqrt(clamp(s23 + y * sign));
   out.rotor_speeds_radps = {w01[0], w01[1], w23[0], w23[1]};
+#endif
   out.applied = InputsFromRotorSpeeds(b_, d_, out.rotor_speeds_radps);
   return out;
 }

@@ -12,7 +12,9 @@
 #include <cstdint>
 #include <cstring>
 
-#if defined(__SSE2__)
+#if defined(__AVX__)
+#include <immintrin.h>
+#elif defined(__SSE2__)
 #include <emmintrin.h>
 #endif
 
@@ -20,6 +22,25 @@ namespace saa::engine {
 
 using Double2 = double __attribute__((vector_size(16)));
 using Int2 = std::int64_t __attribute__((vector_size(16)));
+/// Four lanes: one AVX register in a build for AVX2 (SAA_SIMD). Without AVX the compiler
+/// emulates them element by element, several times slower than two Double2: kernels use them
+/// only under `#if defined(__AVX__)`.
+using Double4 = double __attribute__((vector_size(32)));
+using Int4 = std::int64_t __attribute__((vector_size(32)));
+
+/// The integer vector of a double vector's lanes, and how many there are.
+template <typename V>
+struct Lanes;
+template <>
+struct Lanes<Double2> {
+  using Int = Int2;
+  static constexpr int kCount = 2;
+};
+template <>
+struct Lanes<Double4> {
+  using Int = Int4;
+  static constexpr int kCount = 4;
+};
 
 /// Correctly rounded square root of each lane (sqrtpd), as std::sqrt of each.
 [[gnu::always_inline]] inline Double2 Sqrt(Double2 v) {
@@ -30,9 +51,16 @@ using Int2 = std::int64_t __attribute__((vector_size(16)));
 #endif
 }
 
+#if defined(__AVX__)
+/// Correctly rounded square root of each of four lanes (vsqrtpd).
+[[gnu::always_inline]] inline Double4 Sqrt(Double4 v) { return _mm256_sqrt_pd(v); }
+#endif
+
 /// Lanes where mask is all ones from a, the others from b.
-[[gnu::always_inline]] inline Double2 Select(Int2 mask, Double2 a, Double2 b) {
-  return std::bit_cast<Double2>((std::bit_cast<Int2>(a) & mask) | (std::bit_cast<Int2>(b) & ~mask));
+template <typename V>
+[[gnu::always_inline]] inline V Select(typename Lanes<V>::Int mask, V a, V b) {
+  using I = typename Lanes<V>::Int;
+  return std::bit_cast<V>((std::bit_cast<I>(a) & mask) | (std::bit_cast<I>(b) & ~mask));
 }
 
 /// Whether every entry of a fixed-size vector of doubles is finite: Eigen's allFinite(),

@@ -97,23 +97,33 @@ template <typename T>
   }
 }
 
-/// FastSinCos of two angles at once, lane by lane: the same operations on each lane, so the
-/// same bits as two calls (tests/engine/trig_test.cc checks them bit for bit), in about the time
-/// of one.
-[[gnu::always_inline]] inline void FastSinCos2(Double2 x, Double2& sin, Double2& cos) {
-  if (!(std::abs(x[0]) <= kFastSinCosMaxRad && std::abs(x[1]) <= kFastSinCosMaxRad)) {
-    const SinCos s0 = FastSinCos(x[0]), s1 = FastSinCos(x[1]);
-    sin = Double2{s0.sin, s1.sin}, cos = Double2{s0.cos, s1.cos};
+/// FastSinCos of two or four angles at once (V = Double2, Double4), lane by lane: the same
+/// operations on each lane, so the same bits as one call per lane (tests/engine/trig_test.cc
+/// checks them bit for bit), in about the time of one.
+template <typename V>
+[[gnu::always_inline]] inline void FastSinCosLanes(V x, V& sin, V& cos) {
+  using I = typename Lanes<V>::Int;
+  constexpr int kLanes = Lanes<V>::kCount;
+  bool in_range = true;
+  for (int i = 0; i < kLanes; ++i) in_range = in_range && std::abs(x[i]) <= kFastSinCosMaxRad;
+  if (!in_range) {
+    for (int i = 0; i < kLanes; ++i) {
+      const SinCos s = FastSinCos(x[i]);
+      sin[i] = s.sin, cos[i] = s.cos;
+    }
     return;
   }
-  const trig_internal::Reduced<Double2> k = trig_internal::ReduceAndKernels(x);
+  const trig_internal::Reduced<V> k = trig_internal::ReduceAndKernels(x);
   // The quadrant n & 3 as FastSinCos's switch uses it: odd swaps sin and cos; sin is negated in
   // quadrants 2 and 3, cos in 1 and 2 (a sign-bit flip is exactly unary minus).
-  const Int2 q = std::bit_cast<Int2>(k.t) & 3;
-  const Int2 swap = -(q & 1);
-  sin = std::bit_cast<Double2>(std::bit_cast<Int2>(Select(swap, k.cos_r, k.sin_r)) ^ ((q & 2) << 62));
-  cos = std::bit_cast<Double2>(std::bit_cast<Int2>(Select(swap, k.sin_r, k.cos_r)) ^ (((q + 1) & 2) << 62));
+  const I q = std::bit_cast<I>(k.t) & 3;
+  const I swap = -(q & 1);
+  sin = std::bit_cast<V>(std::bit_cast<I>(Select(swap, k.cos_r, k.sin_r)) ^ ((q & 2) << 62));
+  cos = std::bit_cast<V>(std::bit_cast<I>(Select(swap, k.sin_r, k.cos_r)) ^ (((q + 1) & 2) << 62));
 }
+
+/// FastSinCosLanes of two angles.
+[[gnu::always_inline]] inline void FastSinCos2(Double2 x, Double2& sin, Double2& cos) { FastSinCosLanes(x, sin, cos); }
 
 /// sin and cos of (a + d) from those of a: the angle-addition formulas, with sin d and
 /// cos d − 1 from their Taylor series. RK4's inner stages move each Euler angle by h·rate, a few
@@ -140,18 +150,28 @@ inline SinCos SinCosOfSum(const SinCos& a, double a_rad, double d) {
   return s;
 }
 
-/// SinCosOfSum of two angles at once, lane by lane, the same bits as two calls. Both increments
-/// within kShortSeriesMaxRad (the usual case) take the short series in two lanes; otherwise each
-/// lane goes through SinCosOfSum.
-[[gnu::always_inline]] inline void SinCosOfSum2(Double2 a_sin, Double2 a_cos, Double2 a_rad, Double2 d, Double2& sin,
-                                                Double2& cos) {
-  if (!(std::abs(d[0]) <= kShortSeriesMaxRad && std::abs(d[1]) <= kShortSeriesMaxRad)) {
-    const SinCos s0 = SinCosOfSum({a_sin[0], a_cos[0]}, a_rad[0], d[0]);
-    const SinCos s1 = SinCosOfSum({a_sin[1], a_cos[1]}, a_rad[1], d[1]);
-    sin = Double2{s0.sin, s1.sin}, cos = Double2{s0.cos, s1.cos};
+/// SinCosOfSum of two or four angles at once (V = Double2, Double4), lane by lane, the same
+/// bits as one call per lane. Every increment within kShortSeriesMaxRad (the usual case) takes
+/// the short series in the lanes; otherwise each lane goes through SinCosOfSum.
+template <typename V>
+[[gnu::always_inline]] inline void SinCosOfSumLanes(V a_sin, V a_cos, V a_rad, V d, V& sin, V& cos) {
+  constexpr int kLanes = Lanes<V>::kCount;
+  bool short_series = true;
+  for (int i = 0; i < kLanes; ++i) short_series = short_series && std::abs(d[i]) <= kShortSeriesMaxRad;
+  if (!short_series) {
+    for (int i = 0; i < kLanes; ++i) {
+      const SinCos s = SinCosOfSum({a_sin[i], a_cos[i]}, a_rad[i], d[i]);
+      sin[i] = s.sin, cos[i] = s.cos;
+    }
     return;
   }
   trig_internal::ShortSeriesSum(a_sin, a_cos, d, sin, cos);
+}
+
+/// SinCosOfSumLanes of two angles.
+[[gnu::always_inline]] inline void SinCosOfSum2(Double2 a_sin, Double2 a_cos, Double2 a_rad, Double2 d, Double2& sin,
+                                                Double2& cos) {
+  SinCosOfSumLanes(a_sin, a_cos, a_rad, d, sin, cos);
 }
 
 /// Largest error of ApproxAtan2, in radians (tests/engine/trig_test.cc measures it).

@@ -74,6 +74,64 @@ StateVector Dynamics::Step(const StateVector& x, const RotorSpeeds& w, const Inp
   }
   const double half = 0.5 * dt_s, g = p_.gravity_mps2;
 
+  StateVector next;
+#if defined(__AVX__)
+  // x, y and z (roll, pitch and yaw for the attitude) share the lanes of a Double4, the fourth
+  // lane zero. Each lane does the scalar expression's operations in its order, so the result is
+  // the same bits: x − y is computed as x + (−y), (−c)·y as −(c·y), both exact; a lane's extra
+  // terms are exact zeros (0 · p g(u) in ṙ, 0 · s_y in v̇_z, and 0 in place of g in v̇_x, v̇_y),
+  // which change a result only by the sign of a zero.
+  using V = Double4;
+
+  // Rows 7–12: the Euler angles' derivatives are the rates; the rates' depend on rates only.
+  // ṗ = q r i1 − (J_r/I_x) q g(u) + τ_x,  q̇ = p r i2 + (J_r/I_y) p g(u) + τ_y,  ṙ = p q i3 + τ_z.
+  const V inertia = {i1_, i2_, i3_, 0.0}, gyro = {-gyro_x_, gyro_y_, 0.0, 0.0}, torque = {torque_x, torque_y, torque_z, 0.0};
+  const auto rates_dot = [&](V r) -> V {
+    const V qpp = {r[1], r[0], r[0], 0.0}, rrq = {r[2], r[2], r[1], 0.0};
+    return ((qpp * rrq) * inertia + (gyro * qpp) * g_u) + torque;
+  };
+  const V w0 = {x[kRollRate], x[kPitchRate], x[kYawRate], 0.0};
+  const V wd0 = rates_dot(w0);
+  const V w1 = w0 + half * wd0, wd1 = rates_dot(w1);
+  const V w2 = w0 + half * wd1, wd2 = rates_dot(w2);
+  const V w3 = w0 + dt_s * wd2, wd3 = rates_dot(w3);
+
+  // The attitude at each stage, angle + h · (the previous stage's rate), as sines and cosines.
+  const V att = {x[kRoll], x[kPitch], x[kYaw], 0.0};
+  V sin0, cos0, sin1, cos1, sin2, cos2, sin3, cos3;
+  FastSinCosLanes(att, sin0, cos0);
+  SinCosOfSumLanes(sin0, cos0, att, half * w0, sin1, cos1);
+  SinCosOfSumLanes(sin0, cos0, att, half * w1, sin2, cos2);
+  SinCosOfSumLanes(sin0, cos0, att, dt_s * w2, sin3, cos3);
+
+  // Rows 4–6: thrust along the body z axis, gravity, the external force.
+  // v̇_x = −(c_r s_p c_y + s_r s_y) a + f_x,  v̇_y = −(c_r s_p s_y − s_r c_y) a + f_y,
+  // v̇_z = g − c_r c_p a + f_z.
+  const V gravity = {0.0, 0.0, g, 0.0}, f = {fx, fy, fz, 0.0};
+  const auto accel = [&](V s, V c) {
+    const double cr_sp = c[0] * s[1];
+    const V p = V{cr_sp, cr_sp, c[0] * c[1], 0.0} * V{c[2], s[2], 1.0, 0.0};
+    const V q = V{s[0], s[0], 0.0, 0.0} * V{s[2], -c[2], 0.0, 0.0};
+    return (gravity - (p + q) * a) + f;
+  };
+  const V a0 = accel(sin0, cos0), a1 = accel(sin1, cos1), a2 = accel(sin2, cos2), a3 = accel(sin3, cos3);
+  // Rows 1–3: the stages' velocities.
+  const V v0 = {x[kVx], x[kVy], x[kVz], 0.0};
+  const V v1 = v0 + half * a0, v2 = v0 + half * a1, v3 = v0 + dt_s * a2;
+
+  const double sixth = dt_s / 6.0;
+  const auto combine = [sixth](V x0, V k1, V k2, V k3, V k4) {
+    return x0 + sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4);  // as Eigen evaluates the textbook sum
+  };
+  const V pos = combine(V{x[kX], x[kY], x[kZ], 0.0}, v0, v1, v2, v3), vel = combine(v0, a0, a1, a2, a3);
+  const V angle = combine(att, w0, w1, w2, w3), rate = combine(w0, wd0, wd1, wd2, wd3);
+  next[kX] = pos[0], next[kY] = pos[1], next[kZ] = pos[2];
+  next[kVx] = vel[0], next[kVy] = vel[1], next[kVz] = vel[2];
+  next[kRoll] = angle[0], next[kPitch] = angle[1], next[kYaw] = angle[2];
+  next[kRollRate] = rate[0], next[kPitchRate] = rate[1], next[kYawRate] = rate[2];
+#else
+  // Without AVX a four-lane vector is emulated, element by element, and the step takes 2.7 times
+  // as long: there, the form below.
   // The x and y components (roll and pitch for the attitude) share the two lanes of a Double2,
   // z (yaw) stays scalar. Each lane does the scalar expression's operations in its order, so the
   // result is the same bits: x − y is computed as x + (−y), and (−c)·y as −(c·y), both exact.
@@ -136,7 +194,6 @@ StateVector Dynamics::Step(const StateVector& x, const RotorSpeeds& w, const Inp
   };
   const V pos = combine(V{x[kX], x[kY]}, v0, v1, v2, v3), vel = combine(v0, a0, a1, a2, a3);
   const V angle = combine(att, w0.xy, w1.xy, w2.xy, w3.xy), rate = combine(w0.xy, wd0.xy, wd1.xy, wd2.xy, wd3.xy);
-  StateVector next;
   next[kX] = pos[0], next[kY] = pos[1];
   next[kZ] = combine(x[kZ], v0z, v1z, v2z, v3z);
   next[kVx] = vel[0], next[kVy] = vel[1];
@@ -145,6 +202,7 @@ StateVector Dynamics::Step(const StateVector& x, const RotorSpeeds& w, const Inp
   next[kYaw] = combine(yaw, w0.z, w1.z, w2.z, w3.z);
   next[kRollRate] = rate[0], next[kPitchRate] = rate[1];
   next[kYawRate] = combine(w0.z, wd0.z, wd1.z, wd2.z, wd3.z);
+#endif
   return next;
 }
 

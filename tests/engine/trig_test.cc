@@ -8,6 +8,7 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#include <iterator>
 #include <limits>
 #include <numbers>
 #include <random>
@@ -177,6 +178,37 @@ TEST(Trig, SinCosOfSum2GivesTheBitsOfTwoSinCosOfSumCallsInEverySeriesRegime) {
     SinCosOfSum2(Double2{b.sin, b.sin}, Double2{b.cos, b.cos}, Double2{0.7, 0.7}, Double2{d, 1e-4}, sin, cos);
     EXPECT_TRUE(SameBits({sin[0], cos[0]}, SinCosOfSum(b, 0.7, d))) << d;
     EXPECT_TRUE(SameBits({sin[1], cos[1]}, SinCosOfSum(b, 0.7, 1e-4))) << d;
+  }
+}
+
+TEST(Trig, FourLanesGiveTheBitsOfOneCallPerLaneInEveryQuadrantAndSeriesRegime) {
+  // Dynamics::Step's form: roll, pitch, yaw and a zero lane. Each lane in each quadrant and each
+  // series regime, next to lanes in the others, and each out-of-range value in each lane.
+  std::mt19937_64 rng(23);
+  std::uniform_real_distribution<double> turns(-20.0, 20.0), unit(-1.0, 1.0);
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  const double special[] = {std::nextafter(kFastSinCosMaxRad, 1e300), -3e9, nan, inf, -inf, -0.0, 0.0};
+  const double limits[] = {kShortSeriesMaxRad, kMaxSmallAngleRad, 1.0};
+  for (int i = 0; i < 200000; ++i) {
+    Double4 x;
+    for (int l = 0; l < 4; ++l) x[l] = (i + l) % 5 == 0 ? (i / 5 % 17 - 8) * (std::numbers::pi / 4) : turns(rng);
+    if (i % 97 == 0) x[i / 97 % 4] = special[i / 388 % std::size(special)];
+    Double4 sin, cos;
+    FastSinCosLanes(x, sin, cos);
+    for (int l = 0; l < 4; ++l) ASSERT_TRUE(SameBits({sin[l], cos[l]}, FastSinCos(x[l]))) << "lane " << l << ": " << x[l];
+
+    Double4 d, a_sin, a_cos;
+    for (int l = 0; l < 4; ++l) {
+      d[l] = (i % 4 == 0 ? limits[(i / 4 + l) % 3] : kShortSeriesMaxRad) * unit(rng);
+      const SinCos b = SinCosOf(x[l]);
+      a_sin[l] = b.sin, a_cos[l] = b.cos;
+    }
+    if (i % 89 == 0) d[i / 89 % 4] = i / 356 % 2 ? nan : std::nextafter(kShortSeriesMaxRad, 1.0);
+    SinCosOfSumLanes(a_sin, a_cos, x, d, sin, cos);
+    for (int l = 0; l < 4; ++l) {
+      ASSERT_TRUE(SameBits({sin[l], cos[l]}, SinCosOfSum({a_sin[l], a_cos[l]}, x[l], d[l])))
+          << "lane " << l << ": " << x[l] << " + " << d[l];
+    }
   }
 }
 
