@@ -4,12 +4,14 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
 #include <thread>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -122,6 +124,36 @@ TEST(SaaCli, CampaignGateAndCompareExitCodes) {
 }
 
 using saa::testing::Comparable;
+
+// The default campaign's first encounters, every fast avoider, against the digest of their
+// records as a gcc build for the x86-64 baseline flies them (solve times, the one measured
+// field, left out). A build for AVX2 (SAA_SIMD), or with clang and the sanitizers (the asan
+// preset), must give the same bits: this fails if a build contracts a multiply and an add into
+// an FMA or reorders a sum. It also fails on any change to a result, which must then be shown
+// and the digest renewed (sort the normalised lines below and `sha256sum` them).
+TEST(SaaCli, TheDefaultCampaignFliesToTheReferenceBitsOnEveryBuild) {
+  const std::string dir = saa::testing::FreshDir("reference_bits");
+  const std::string records = dir + "/records.jsonl", normalised = dir + "/normalised.jsonl";
+  const Result r = Saa("campaign --encounters 24 --threads 2 --avoiders none,guidance,field,velocity_limit,vo --records " +
+                       records + " --out " + dir + "/report.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::vector<std::string> lines;
+  for (const std::string& line : saa::testing::Lines(records)) {
+    nlohmann::json j = nlohmann::json::parse(line);
+    j.erase("solve_time_mean_us");
+    j.erase("solve_time_max_us");
+    lines.push_back(j.dump());
+  }
+  ASSERT_EQ(lines.size(), 120u);
+  std::sort(lines.begin(), lines.end());
+  std::string text;
+  for (const std::string& line : lines) text += line + "\n";
+  std::ofstream(normalised) << text;
+  const Result digest = saa::testing::Shell("sha256sum < " + normalised);
+  ASSERT_EQ(digest.exit_code, 0);
+  EXPECT_EQ(digest.output.substr(0, 64), "c54da49aae824b26665f89b85191a0dc2697ca57979031ef546d13b4b2aa9285")
+      << "the records:\n" << text;
+}
 
 TEST(SaaCli, CampaignKilledWithSigkillResumesToTheUninterruptedReport) {
   const std::string dir = ::testing::TempDir();
