@@ -1,5 +1,6 @@
 #include "engine/detection.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include <Eigen/Core>
@@ -94,19 +95,14 @@ bool FitCircle(const Eigen::Vector2d* pts, int n, double sigma_floor_m, CircleFi
     };
     // Two points share one square root and one division (sqrtpd, divpd: each lane correctly
     // rounded, as the scalar instruction); the sums still take the points one at a time, in
-    // order. The divider is what a point costs most of.
-    int i = 0;
-    for (; i + 1 < n; i += 2) {
-      const Double2 d0 = load(i) - c2, d1 = load(i + 1) - c2, sq0 = d0 * d0, sq1 = d1 * d1;
+    // order. The divider is what a point costs most of. An odd count's last point fills both.
+    for (int i = 0; i < n; i += 2) {
+      const int next = std::min(i + 1, n - 1);
+      const Double2 d0 = load(i) - c2, d1 = load(next) - c2, sq0 = d0 * d0, sq1 = d1 * d1;
       const Double2 dist = Sqrt(Double2{sq0[0], sq1[0]} + Double2{sq0[1], sq1[1]});
       const Double2 inv_dist = 1.0 / dist;
       accumulate(d0, dist[0], inv_dist[0]);
-      accumulate(d1, dist[1], inv_dist[1]);
-    }
-    if (i < n) {
-      const Double2 d = load(i) - c2, sq = d * d;
-      const double dist = std::sqrt(sq[0] + sq[1]);
-      accumulate(d, dist, 1.0 / dist);
+      if (next != i) accumulate(d1, dist[1], inv_dist[1]);
     }
     inv = SymmetricInverse3(s_xx_yy[0], sxy, s_x_y[0], s_xx_yy[1], s_x_y[1], used);
     const double rx = r_x_y[0], ry = r_x_y[1];

@@ -17,6 +17,17 @@ double LargestFeasibleScale(double base, double delta, double lo, double hi) {
   return 1.0;
 }
 
+// The largest fraction of the yaw share delta_i that fits on every rotor i, whose squared speed
+// is s_i before yaw and full_i = s_i + delta_i with all of it: rotor by rotor, for those that
+// cannot take their full share (the rest need no division).
+double YawFraction(const double (&s)[4], const double (&full)[4], const double (&delta)[4], double lo, double hi) {
+  double k = 1.0;
+  for (int i = 0; i < 4; ++i) {
+    if (full[i] > hi || full[i] < lo) k = std::min(k, LargestFeasibleScale(s[i], delta[i], lo, hi));
+  }
+  return k;
+}
+
 }  // namespace
 
 Mixer::Mixer(const VehicleParams& p)
@@ -66,9 +77,8 @@ Allocation Mixer::Allocate(const Inputs& demanded) const {
   const V delta = yaw * sign, full = s4 + delta;
   const Int4 outside = std::bit_cast<Int4>(full > hi4) | std::bit_cast<Int4>(full < lo4);
   if ((outside[0] | outside[1] | outside[2] | outside[3]) != 0) {  // rotor by rotor, from the lanes' values
-    for (int i = 0; i < 4; ++i) {
-      if (full[i] > s_max || full[i] < s_min) k = std::min(k, LargestFeasibleScale(s4[i], delta[i], s_min, s_max));
-    }
+    k = YawFraction({s4[0], s4[1], s4[2], s4[3]}, {full[0], full[1], full[2], full[3]},
+                    {delta[0], delta[1], delta[2], delta[3]}, s_min, s_max);
   }
   if (k < 1.0) out.yaw_reduced = true;
   const double y = k * yaw;
@@ -90,10 +100,8 @@ Allocation Mixer::Allocate(const Inputs& demanded) const {
   const Int2 outside = (std::bit_cast<Int2>(full01 > hi2) | std::bit_cast<Int2>(full01 < lo2)) |
                        (std::bit_cast<Int2>(full23 > hi2) | std::bit_cast<Int2>(full23 < lo2));
   if ((outside[0] | outside[1]) != 0) {  // rotor by rotor, from the lanes' values
-    const double s[4] = {s01[0], s01[1], s23[0], s23[1]}, full[4] = {full01[0], full01[1], full23[0], full23[1]};
-    for (int i = 0; i < 4; ++i) {
-      if (full[i] > s_max || full[i] < s_min) k = std::min(k, LargestFeasibleScale(s[i], delta[i % 2], s_min, s_max));
-    }
+    k = YawFraction({s01[0], s01[1], s23[0], s23[1]}, {full01[0], full01[1], full23[0], full23[1]},
+                    {delta[0], delta[1], delta[0], delta[1]}, s_min, s_max);
   }
   if (k < 1.0) out.yaw_reduced = true;
   const double y = k * yaw;
