@@ -76,6 +76,28 @@ MpcModel::MpcModel(const MpcConfig& c)
   p_ = Rows::Zero(n_ + 1, 2);
   v_ = Rows::Zero(n_ + 1, 2);
   held_.assign(static_cast<std::size_t>(2 * n_), 0.0);
+  // The objective's Hessian per axis, halved: 1 + w_s (2, or 1 for the last command) on the
+  // diagonal, −w_s beside it.
+  Eigen::MatrixXd a = Eigen::MatrixXd::Zero(n_, n_);
+  for (int k = 0; k < n_; ++k) {
+    a(k, k) = 1.0 + w_s_ * (k + 1 < n_ ? 2.0 : 1.0);
+    if (k > 0) a(k, k - 1) = a(k - 1, k) = -w_s_;
+  }
+  objective_llt_.compute(a);
+  rhs_ = Rows::Zero(n_, 2);
+  // The prediction's coefficients: v_k = (1 − α)^k v_0 + Σ_{j<k} α (1 − α)^{k−1−j} u_j, and
+  // p_{k+1} = p_k + (h − τα) u_k + τα v_k. So c_{k+1} = c_k + τα (1 − α)^k, and the u weights
+  // add h − τα for u_k and τα α Σ_{j<k} (1 − α)^{k−1−j} for the earlier ones.
+  reach_v0_.assign(static_cast<std::size_t>(n_ + 1), 0.0);
+  reach_u_.assign(static_cast<std::size_t>(n_ + 1), 0.0);
+  double decay = 1.0, v_from_u = 0.0;  // (1 − α)^k, Σ_{j<k} α (1 − α)^{k−1−j}
+  for (int k = 0; k < n_; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    reach_v0_[i + 1] = reach_v0_[i] + tau_alpha_ * decay;
+    reach_u_[i + 1] = reach_u_[i] + (h_ - tau_alpha_) + tau_alpha_ * v_from_u;
+    v_from_u = (1.0 - alpha_) * v_from_u + alpha_;
+    decay *= 1.0 - alpha_;
+  }
 }
 
 void MpcModel::Set(const AvoiderInput& in, const Eigen::Vector2d& applied_command) {
@@ -332,6 +354,28 @@ double MpcModel::HeldClearance(const Eigen::Vector2d& u) const {
   return worst;
 }
 
+void MpcModel::UnconstrainedCommands(double* u) const {
+  rhs_.rowwise() = pilot_.transpose();
+  rhs_.row(0) += w_s_ * applied_.transpose();
+  objective_llt_.solveInPlace(rhs_);
+  for (int k = 0; k < n_; ++k) u[2 * k] = rhs_(k, 0), u[2 * k + 1] = rhs_(k, 1);
+}
+
+bool MpcModel::CertainlyInfeasible(double tolerance) const {
+  // An accepted plan keeps ‖u_k‖ ≤ r_max + tolerance. Rounding: the bound is computed in another
+  // order than Simulate's recursion; 1e-9 m covers it.
+  const double speed = r_max_ + tolerance;
+  for (int k = 1; k <= n_; ++k) {
+    const auto kk = static_cast<std::size_t>(k);
+    const Eigen::Vector2d centre = p0_ + reach_v0_[kk] * v0_;
+    const double reach = speed * reach_u_[kk];
+    for (int i = 0; i < threats_; ++i) {
+      if ((centre - Obstacle(i, k)).norm() + reach < rho_[static_cast<std::size_t>(i)] - tolerance - 1e-9) return true;
+    }
+  }
+  return false;
+}
+
 // ---------------------------------------------------------------------------------------------
 // Ipopt.
 
@@ -496,7 +540,7 @@ struct MpcAvoider::Impl {
   std::vector<double> held;                                       // the plan shifted, 2N commands
   Eigen::Vector2d applied = Eigen::Vector2d::Zero();
   bool applied_valid = false;  // false: nothing commanded yet this encounter
-  std::array<engine::SolverStatusCount, kStatusNames.size() + 2> statuses{};
+  std::array<engine::SolverStatusCount, kStatusNames.size() + 4> statuses{};
   int iterations = 0;
   std::string_view status = "none";
 
@@ -511,6 +555,8 @@ struct MpcAvoider::Impl {
     tnlp = new MpcTnlp(model, start, solution);
     for (std::size_t i = 0; i < kStatusNames.size(); ++i) statuses[i].status = kStatusNames[i].second;
     statuses[kStatusNames.size()].status = "no_threats";
+    statuses[kStatusNames.size() + 1].status = "unconstrained";
+    statuses[kStatusNames.size() + 2].status = "certainly_infeasible";
     statuses.back().status = "held_plan";
     KeepFreedMemoryForIpopt();
     const std::lock_guard<std::mutex> lock(IpoptMutex());
@@ -610,6 +656,94 @@ struct MpcAvoider::Impl {
     return true;
   }
 
+  /// The objective's own minimiser, if it keeps every constraint (see
+  /// MpcModel::UnconstrainedCommands): then it is the optimum, exactly, and Ipopt is not asked.
+  /// Every constraint is inactive there, so the plan's multipliers are zero.
+  bool Unconstrained(const AvoiderInput& in, AvoiderOutput& out) {
+    solution.Resize(static_cast<std::size_t>(model.variables()), static_cast<std::size_t>(model.constraints()));
+    model.UnconstrainedCommands(solution.x.data());
+    if (!(model.MaxViolation(solution.x.data()) <= 0.0)) return false;
+    model.CompleteStates(solution.x.data());
+    std::fill(solution.z_l.begin(), solution.z_l.end(), 0.0);
+    std::fill(solution.z_u.begin(), solution.z_u.end(), 0.0);
+    std::fill(solution.lambda.begin(), solution.lambda.end(), 0.0);
+    out.velocity_mps = {solution.x[0], solution.x[1]};
+    out.status = SolveStatus::kOk;
+    status = "unconstrained";
+    Count(status);
+    Keep(in.t_s);
+    applied = out.velocity_mps;
+    applied_valid = true;
+    return true;
+  }
+
+  /// Ipopt from the warm start; its plan if it is feasible, else the fallback.
+  void Solve(const AvoiderInput& in, AvoiderOutput& out) {
+    const bool dual_warm_start = Start(in);
+
+    Ipopt::ApplicationReturnStatus result = Ipopt::Internal_Error;
+    bool finalized = false;
+    {
+      const std::lock_guard<std::mutex> lock(IpoptMutex());
+      try {
+        Ipopt::OptionsList& o = *app->Options();
+        // With the previous multipliers the iterate is already near-central for a small μ.
+        o.SetStringValue("warm_start_init_point", dual_warm_start ? "yes" : "no");
+        o.SetNumericValue("mu_init", dual_warm_start ? 1e-4 : 0.1);
+        // Same sparsity as the last solve (same threat count): re-optimise, which keeps Ipopt's
+        // algorithm objects. Reset() forces a fresh build, so that a result never depends on an
+        // earlier encounter.
+        const Ipopt::SmartPtr<Ipopt::TNLP> problem(Ipopt::GetRawPtr(tnlp));
+        tnlp->Begin();
+        result = structure == model.threats() ? app->ReOptimizeTNLP(problem) : app->OptimizeTNLP(problem);
+        structure = model.threats();
+        finalized = tnlp->finalized();
+        if (Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app->Statistics(); Ipopt::IsValid(stats)) {
+          iterations = stats->IterationCount();
+        }
+      } catch (...) {
+        result = Ipopt::NonIpopt_Exception_Thrown;
+      }
+    }
+    status = "Internal_Error";
+    for (const auto& [code, name] : kStatusNames) {
+      if (code == result) status = name;
+    }
+    Count(status);
+    out.evaluations = iterations;
+
+    const bool feasible = finalized && model.MaxViolation(solution.x.data()) <= kFeasibilityTol;
+    const bool success =
+        result == Ipopt::Solve_Succeeded || result == Ipopt::Solved_To_Acceptable_Level || result == Ipopt::Feasible_Point_Found;
+    const bool stopped = result == Ipopt::Maximum_Iterations_Exceeded || result == Ipopt::Maximum_CpuTime_Exceeded ||
+                         result == Ipopt::Search_Direction_Becomes_Too_Small || result == Ipopt::User_Requested_Stop;
+    if (feasible && (success || stopped)) {
+      out.status = success ? SolveStatus::kOk : SolveStatus::kStopped;
+      out.velocity_mps = {solution.x[0], solution.x[1]};
+      Keep(in.t_s);
+    } else {
+      Fallback(in, out);
+    }
+  }
+
+  /// The best command held over the horizon (see the class comment).
+  void Fallback(const AvoiderInput& in, AvoiderOutput& out) {
+    out.status = SolveStatus::kFallback;
+    const Eigen::Vector2d pilot = in.pilot_velocity_mps;
+    double best_clear = -std::numeric_limits<double>::infinity(), best_dev = std::numeric_limits<double>::infinity();
+    Eigen::Vector2d best = Eigen::Vector2d::Zero();
+    for (int h = -1; h < c.fallback_headings; ++h) {
+      const double psi = 2.0 * std::numbers::pi * h / c.fallback_headings;
+      const Eigen::Vector2d u =
+          h < 0 ? Eigen::Vector2d::Zero() : Eigen::Vector2d(in.r_max_mps * std::cos(psi), in.r_max_mps * std::sin(psi));
+      const double clear = std::min(model.HeldClearance(u), 0.0);  // all safe candidates tie on 0
+      const double dev = (u - pilot).squaredNorm();
+      if (clear > best_clear || (clear == best_clear && dev < best_dev)) best_clear = clear, best_dev = dev, best = u;
+    }
+    out.velocity_mps = best;
+    plan_time_s = std::numeric_limits<double>::quiet_NaN();  // nothing to warm-start from
+  }
+
   void Keep(double t_s) {
     plan.x = solution.x, plan.z_l = solution.z_l, plan.z_u = solution.z_u, plan.lambda = solution.lambda;
     plan_time_s = t_s;
@@ -653,65 +787,13 @@ AvoiderOutput MpcAvoider::Command(const AvoiderInput& in) {
     s.Count(s.status);
     return out;
   }
-  if (s.HoldPlan(in, out)) return out;
-  const bool dual_warm_start = s.Start(in);
-
-  Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
-  bool finalized = false;
-  {
-    const std::lock_guard<std::mutex> lock(IpoptMutex());
-    try {
-      Ipopt::OptionsList& o = *s.app->Options();
-      // With the previous multipliers the iterate is already near-central for a small μ.
-      o.SetStringValue("warm_start_init_point", dual_warm_start ? "yes" : "no");
-      o.SetNumericValue("mu_init", dual_warm_start ? 1e-4 : 0.1);
-      // Same sparsity as the last solve (same threat count): re-optimise, which keeps Ipopt's
-      // algorithm objects. Reset() forces a fresh build, so that a result never depends on an
-      // earlier encounter.
-      const Ipopt::SmartPtr<Ipopt::TNLP> problem(Ipopt::GetRawPtr(s.tnlp));
-      s.tnlp->Begin();
-      status = s.structure == s.model.threats() ? s.app->ReOptimizeTNLP(problem) : s.app->OptimizeTNLP(problem);
-      s.structure = s.model.threats();
-      finalized = s.tnlp->finalized();
-      if (Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = s.app->Statistics(); Ipopt::IsValid(stats)) {
-        s.iterations = stats->IterationCount();
-      }
-    } catch (...) {
-      status = Ipopt::NonIpopt_Exception_Thrown;
-    }
-  }
-  s.status = "Internal_Error";
-  for (const auto& [code, name] : kStatusNames) {
-    if (code == status) s.status = name;
-  }
-  s.Count(s.status);
-  out.evaluations = s.iterations;
-
-  const bool feasible = finalized && s.model.MaxViolation(s.solution.x.data()) <= kFeasibilityTol;
-  const bool success =
-      status == Ipopt::Solve_Succeeded || status == Ipopt::Solved_To_Acceptable_Level || status == Ipopt::Feasible_Point_Found;
-  const bool stopped = status == Ipopt::Maximum_Iterations_Exceeded || status == Ipopt::Maximum_CpuTime_Exceeded ||
-                       status == Ipopt::Search_Direction_Becomes_Too_Small || status == Ipopt::User_Requested_Stop;
-  if (feasible && (success || stopped)) {
-    out.status = success ? SolveStatus::kOk : SolveStatus::kStopped;
-    out.velocity_mps = {s.solution.x[0], s.solution.x[1]};
-    s.Keep(in.t_s);
+  if (s.HoldPlan(in, out) || s.Unconstrained(in, out)) return out;
+  if (s.model.CertainlyInfeasible(kFeasibilityTol)) {  // Ipopt's answer would be refused below
+    s.status = "certainly_infeasible";
+    s.Count(s.status);
+    s.Fallback(in, out);
   } else {
-    // Fallback: the best command held over the horizon (see the class comment).
-    out.status = SolveStatus::kFallback;
-    const Eigen::Vector2d pilot = in.pilot_velocity_mps;
-    double best_clear = -std::numeric_limits<double>::infinity(), best_dev = std::numeric_limits<double>::infinity();
-    Eigen::Vector2d best = Eigen::Vector2d::Zero();
-    for (int h = -1; h < s.c.fallback_headings; ++h) {
-      const double psi = 2.0 * std::numbers::pi * h / s.c.fallback_headings;
-      const Eigen::Vector2d u =
-          h < 0 ? Eigen::Vector2d::Zero() : Eigen::Vector2d(in.r_max_mps * std::cos(psi), in.r_max_mps * std::sin(psi));
-      const double clear = std::min(s.model.HeldClearance(u), 0.0);  // all safe candidates tie on 0
-      const double dev = (u - pilot).squaredNorm();
-      if (clear > best_clear || (clear == best_clear && dev < best_dev)) best_clear = clear, best_dev = dev, best = u;
-    }
-    out.velocity_mps = best;
-    s.plan_time_s = std::numeric_limits<double>::quiet_NaN();  // nothing to warm-start from
+    s.Solve(in, out);
   }
   s.applied = out.velocity_mps;
   s.applied_valid = true;

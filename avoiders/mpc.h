@@ -4,6 +4,7 @@
 #include <memory>
 #include <vector>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Core>
 
 #include "avoiders/avoider.h"
@@ -102,6 +103,19 @@ class MpcModel {
   /// Smallest predicted clearance ‖p_k − q_ik‖ − ρ_i over threats and steps when the command
   /// `u` is held over the whole horizon (+inf without threats).
   double HeldClearance(const Eigen::Vector2d& u) const;
+  /// The minimiser of the objective alone, every constraint ignored, into `u` (2N commands):
+  /// per axis the N × N system (I + w_s D) u = v_pilot 1 + w_s u_{−1} e_0, with D the
+  /// second-difference matrix of the smoothness term, factorised once. If it keeps every
+  /// constraint it is the problem's global optimum: J is strictly convex, and no feasible point
+  /// can do better than its unconstrained minimum.
+  void UnconstrainedCommands(double* u) const;
+  /// True if every command sequence this avoider would accept from a solver, i.e. one with
+  /// ‖u_k‖ ≤ r_max to within `tolerance`, breaks some separation by more than `tolerance`
+  /// metres. The test is a sufficient one: p_k = p_0 + c_k v_0 + Σ_j a_kj u_j with every
+  /// a_kj > 0, so p_k lies in the disc about p_0 + c_k v_0 of radius (r_max + tolerance) Σ_j a_kj,
+  /// and it asks whether that disc lies inside a threat's required separation at some step. That
+  /// happens once the UAV is well inside a margin, within the first steps' reach.
+  bool CertainlyInfeasible(double tolerance) const;
 
  private:
   int U(int k, int d) const { return 2 * k + d; }                   // k = 0 … N − 1
@@ -122,6 +136,9 @@ class MpcModel {
   double r_max_ = 1.5;
   mutable Rows p_, v_;  // scratch for Simulate
   mutable std::vector<double> held_;  // scratch: a held command, 2N
+  std::vector<double> reach_v0_, reach_u_;     // c_k and Σ_j a_kj, k = 0 … N (CertainlyInfeasible)
+  Eigen::LLT<Eigen::MatrixXd> objective_llt_;  // I + w_s D, for UnconstrainedCommands
+  mutable Rows rhs_;                           // scratch: its right-hand sides, N × 2
 };
 
 /// A model-predictive avoider solved with Ipopt through its TNLP interface, in the spirit of the
@@ -129,6 +146,11 @@ class MpcModel {
 /// replan_period_s and holds the shifted plan in between (see MpcConfig). Each solve is
 /// warm-started from the previous plan shifted by the time elapsed (primal warm start) and
 /// bounded by max_iterations.
+///
+/// Two exact tests come before Ipopt. If the objective's own minimiser keeps every constraint, it
+/// is the optimum: its first command, status kOk, solver status "unconstrained". If no command
+/// sequence can keep some separation to within 1 mm (MpcModel::CertainlyInfeasible), no plan
+/// Ipopt returned would be accepted: the fallback at once, solver status "certainly_infeasible".
 ///
 /// Outcomes: Ipopt's success (or acceptable level) → the plan's first command, status kOk.
 /// Iteration limit or a stalled search with a feasible point → that point, kStopped. Anything

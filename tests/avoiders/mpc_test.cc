@@ -160,6 +160,163 @@ TEST(MpcModel, PredictionMatchesTheClosedLoopVehicle) {
   // A model that ignored the lag (α = 1) would be off by about v τ_v = 0.1 m.
 }
 
+TEST(MpcModel, UnconstrainedCommandsZeroTheObjectiveGradient) {
+  // The objective is strictly convex in u and does not depend on p or v, so its minimiser is
+  // where the u part of the gradient vanishes; from there every step raises J.
+  for (const double w_s : {1.0, 0.1, 7.0}) {
+    for (std::uint64_t k = 0; k < 10; ++k) {
+      const Problem prob = RandomProblem(2, 500 + k);
+      MpcConfig cfg;
+      cfg.smoothness_weight = w_s;
+      MpcModel m(cfg);
+      const Eigen::Vector2d applied(0.1 * static_cast<double>(k) - 0.5, 0.7);
+      m.Set(prob.in, applied);
+      std::vector<double> x(static_cast<std::size_t>(m.variables())), grad(x.size());
+      m.UnconstrainedCommands(x.data());
+      m.Gradient(x.data(), grad.data());
+      for (int j = 0; j < 2 * m.steps(); ++j)
+        EXPECT_NEAR(grad[static_cast<std::size_t>(j)], 0.0, 1e-12) << "w_s " << w_s << ", u entry " << j;
+      const double j0 = m.Objective(x.data());
+      for (int j = 0; j < 2 * m.steps(); ++j) {
+        for (const double d : {-1e-3, 1e-3}) {
+          std::vector<double> y = x;
+          y[static_cast<std::size_t>(j)] += d;
+          EXPECT_GT(m.Objective(y.data()), j0) << j;
+        }
+      }
+      // The commands move from the one applied towards the pilot's, monotonically.
+      EXPECT_LT((Eigen::Vector2d(x[0], x[1]) - applied).norm(), (prob.in.pilot_velocity_mps - applied).norm());
+      for (int i = 1; i < m.steps(); ++i) {
+        const auto at = [&](int s) {
+          return Eigen::Vector2d(x[static_cast<std::size_t>(2 * s)], x[static_cast<std::size_t>(2 * s + 1)]);
+        };
+        EXPECT_LE((at(i) - prob.in.pilot_velocity_mps).norm(), (at(i - 1) - prob.in.pilot_velocity_mps).norm() + 1e-15) << i;
+      }
+    }
+  }
+  // Applied = pilot: the pilot's command throughout, exactly the objective's zero.
+  const Problem prob = RandomProblem(1, 7);
+  MpcModel m{MpcConfig{}};
+  m.Set(prob.in, prob.in.pilot_velocity_mps);
+  std::vector<double> x(static_cast<std::size_t>(m.variables()));
+  m.UnconstrainedCommands(x.data());
+  EXPECT_NEAR(m.Objective(x.data()), 0.0, 1e-28);
+}
+
+TEST(MpcModel, CertainlyInfeasibleOnlyWhereEveryCommandBreaksASeparation) {
+  // One object at a random bearing from a UAV, the two closing at random speeds.
+  // - The disc bound is exact: with every command r_max + 1 mm held straight away from the
+  //   object's step-k position, p_k is the disc's farthest point. So the test must say
+  //   infeasible exactly when, at some step, even that command leaves the object within
+  //   ρ − 1 mm. Checked 1e-7 m either side of the range where that changes (found by
+  //   bisection), so every step's bound is tested at its edge, not only the first step's.
+  // - Where it says infeasible, 300 random command sequences within r_max + 1 mm and the 32
+  //   held headings at that speed all break a separation by more than 1 mm.
+  const engine::CounterRng rng(41, 2, engine::Stream::kGeometry);
+  std::uint64_t j = 0;
+  auto u01 = [&] { return engine::UniformOpen01(rng.Words(0, j++)[0]); };
+  const double tol = 1e-3, rho = 1.5, extreme = 1.5 + tol;
+  MpcModel m{MpcConfig{}};
+  const int n = m.steps();
+  std::vector<double> u(static_cast<std::size_t>(2 * n), 0.0);
+  const auto hold = [&](const Eigen::Vector2d& c) {
+    for (int i = 0; i < n; ++i) u[static_cast<std::size_t>(2 * i)] = c.x(), u[static_cast<std::size_t>(2 * i + 1)] = c.y();
+  };
+  std::map<int, int> deciding_step;
+  int edges = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    const Eigen::Vector2d dir(std::cos(6.283 * u01()), std::sin(6.283 * u01())), across(-dir.y(), dir.x());
+    const Eigen::Vector2d v0 = 3.0 * u01() * dir + (u01() - 0.5) * across, w = -2.0 * u01() * dir + (u01() - 0.5) * across;
+    std::vector<engine::Threat> t(1);
+    AvoiderInput in;
+    in.uav_radius_m = 0.5;  // ρ = 0.5 + 0.5 + margin 0.5
+    in.uav_velocity_mps = v0;
+    in.pilot_velocity_mps = {1.0, 0.0};
+    in.r_max_mps = 1.5;
+    const auto object = [&](int k) -> Eigen::Vector2d { return t[0].position_m + (0.1 * k) * w; };
+    // Sets the object at `range`; returns whether the extreme commands all fail, and at which step.
+    const auto set = [&](double range, int* step = nullptr) {
+      t[0] = MakeThreat(range * dir, w, 0.5, 1);
+      in.threats = t;
+      m.Set(in, v0);
+      hold(Eigen::Vector2d::Zero());
+      const MpcModel::Rows centre = m.Positions(u.data());  // p_0 + c_k v_0
+      for (int k = 1; k <= n; ++k) {
+        hold(extreme * (centre.row(k - 1).transpose() - object(k)).normalized());
+        if ((m.Positions(u.data()).row(k - 1).transpose() - object(k)).norm() < rho - tol - 1e-9) {
+          if (step != nullptr) *step = k;
+          return true;
+        }
+      }
+      return false;
+    };
+    double lo = 0.0, hi = 6.0;
+    if (!set(lo) || set(hi)) continue;
+    for (int it = 0; it < 60; ++it) (set(0.5 * (lo + hi)) ? lo : hi) = 0.5 * (lo + hi);
+    int step = 0;
+    ASSERT_TRUE(set(lo - 1e-7, &step));
+    EXPECT_TRUE(m.CertainlyInfeasible(tol)) << "trial " << trial << ", range " << lo - 1e-7;
+    ++deciding_step[step];
+    ASSERT_FALSE(set(hi + 1e-7));
+    EXPECT_FALSE(m.CertainlyInfeasible(tol)) << "trial " << trial << ", range " << hi + 1e-7;
+
+    set(lo - 1e-3);
+    ASSERT_TRUE(m.CertainlyInfeasible(tol));
+    ++edges;
+    double best = 1e300;  // the least separation broken, over every sequence tried
+    for (int s = 0; s < 300 + 32; ++s) {
+      for (int k = 0; k < n; ++k) {
+        const double a = s < 300 ? 6.283 * u01() : 6.283 * (s - 300) / 32.0, r = s < 300 ? extreme * std::sqrt(u01()) : extreme;
+        u[static_cast<std::size_t>(2 * k)] = r * std::cos(a), u[static_cast<std::size_t>(2 * k + 1)] = r * std::sin(a);
+      }
+      const MpcModel::Rows p = m.Positions(u.data());
+      double worst = -1e300;
+      for (int k = 1; k <= n; ++k) worst = std::max(worst, rho - (p.row(k - 1).transpose() - object(k)).norm());
+      best = std::min(best, worst);
+    }
+    EXPECT_GT(best, tol) << "trial " << trial;
+  }
+  std::printf("  %d edges; deciding step (count):", edges);
+  for (const auto& [k, count] : deciding_step) std::printf(" %d (%d)", k, count);
+  std::printf("\n");
+  EXPECT_GT(edges, 30);
+  EXPECT_GT(edges - deciding_step[1], 10);  // edges decided beyond the first step
+}
+
+TEST(Mpc, AFeasibleUnconstrainedOptimumIsTakenWithoutIpopt) {
+  // A small object behind the UAV, flying away: the pilot's command keeps every constraint, so
+  // the objective's own minimiser is the answer, and no Ipopt iteration is spent.
+  MpcAvoider a{MpcConfig{}};
+  std::vector<engine::Threat> far = {MakeThreat({-6.0, 0.0}, {-1.0, 0.0}, 0.3, 1)};
+  AvoiderInput in;
+  in.uav_velocity_mps = {0.8, 0.0};
+  in.pilot_velocity_mps = {1.2, 0.3};
+  in.r_max_mps = 1.5;
+  in.threats = far;
+  const AvoiderOutput out = a.Command(in);
+  EXPECT_TRUE(out.solved);
+  EXPECT_EQ(out.status, engine::SolveStatus::kOk);
+  EXPECT_EQ(a.last_status(), "unconstrained");
+  EXPECT_EQ(a.last_iterations(), 0);
+  std::vector<double> u(static_cast<std::size_t>(a.model().variables()));
+  a.model().UnconstrainedCommands(u.data());
+  EXPECT_EQ(out.velocity_mps, Eigen::Vector2d(u[0], u[1]));
+  EXPECT_LE(a.model().MaxViolation(u.data()), 0.0);
+  // The plan's states follow its commands, so it can be held and shifted like a solved one.
+  a.model().CompleteStates(u.data());
+  EXPECT_EQ(a.last_plan(), u);
+
+  // An object ahead, closing: the pilot's command would break the separation, so Ipopt solves.
+  std::vector<engine::Threat> ahead = {MakeThreat({6.0, 1.0}, {-1.0, 0.0}, 0.5, 2)};
+  in.threats = ahead;
+  in.t_s = 1.0;
+  a.Command(in);
+  EXPECT_EQ(a.last_status(), "Solve_Succeeded");
+  EXPECT_GT(a.last_iterations(), 0);
+  a.model().UnconstrainedCommands(u.data());
+  EXPECT_GT(a.model().MaxViolation(u.data()), 0.0);
+}
+
 TEST(Mpc, ConstraintsHoldInItsOwnPredictionWheneverIpoptSucceeds) {
   MpcAvoider a{MpcConfig{}};
   std::map<std::string, int> seen;
@@ -172,10 +329,11 @@ TEST(Mpc, ConstraintsHoldInItsOwnPredictionWheneverIpoptSucceeds) {
       ++seen[std::string(a.last_status())];
       ASSERT_TRUE(out.velocity_mps.allFinite());
       EXPECT_LE(out.velocity_mps.norm(), 1.5 + 1e-6);
-      if (a.last_status() == "Solve_Succeeded") {
+      if (a.last_status() == "Solve_Succeeded" || a.last_status() == "unconstrained") {
         ++successes;
         EXPECT_EQ(out.status, engine::SolveStatus::kOk);
-        EXPECT_LE(a.model().MaxViolation(a.last_plan().data()), 1e-4) << n << " threats, set " << k;
+        EXPECT_LE(a.model().MaxViolation(a.last_plan().data()), a.last_status() == "unconstrained" ? 0.0 : 1e-4)
+            << n << " threats, set " << k;
         EXPECT_EQ(out.velocity_mps, Eigen::Vector2d(a.last_plan()[0], a.last_plan()[1]));
       }
       if (out.status == engine::SolveStatus::kFallback) {  // a hover or r_max candidate
@@ -198,6 +356,7 @@ TEST(Mpc, InfeasibleProblemFallsBackToTheSafestHeldCommand) {
   in.threats = t;
   const AvoiderOutput out = a.Command(in);
   EXPECT_EQ(out.status, engine::SolveStatus::kFallback) << a.last_status();
+  EXPECT_EQ(a.last_status(), "certainly_infeasible");  // so Ipopt was not asked
   EXPECT_NEAR(out.velocity_mps.norm(), 1.5, 1e-9);
   EXPECT_LT(out.velocity_mps.x(), -1.0);  // away from the object
   // Every status is counted, and the counts add up to the calls.
