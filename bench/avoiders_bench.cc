@@ -7,7 +7,8 @@
 //   Issue 5 targets: mpc p50 ≤ 3 ms at N = 20 with 2 threats; field and velocity_limit ≤ 2 µs;
 //   vo ≤ 10 µs.
 // Per-solve times are taken with steady_clock around each call (≈ 20 ns overhead); p50/p99 are
-// reported as counters.
+// reported as counters, over every call and (solver_p50_us, solver_p99_us) over the calls that
+// spent solver iterations, with their share of the calls (solver_share).
 
 #include <algorithm>
 #include <memory>
@@ -144,8 +145,9 @@ void BM_Avoider(benchmark::State& state, const std::string& name) {
   const int n = static_cast<int>(state.range(0));
   std::vector<std::vector<Frame>> episodes;
   for (std::uint64_t k = 0; k < 24; ++k) episodes.push_back(Episode(n, k, lidar));
-  std::vector<double> us;
+  std::vector<double> us, solver_us;  // every call; the calls that spent solver iterations
   us.reserve(1 << 20);
+  solver_us.reserve(1 << 20);
   std::size_t e = 0, s = 0;
   long evaluations = 0, fallbacks = 0, stopped = 0;
   for (auto _ : state) {
@@ -158,7 +160,9 @@ void BM_Avoider(benchmark::State& state, const std::string& name) {
     evaluations += out.evaluations;
     fallbacks += out.status == engine::SolveStatus::kFallback;
     stopped += out.status == engine::SolveStatus::kStopped;
-    if (us.size() < us.capacity()) us.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+    const double call_us = std::chrono::duration<double, std::micro>(t1 - t0).count();
+    if (us.size() < us.capacity()) us.push_back(call_us);
+    if (out.evaluations > 0 && solver_us.size() < solver_us.capacity()) solver_us.push_back(call_us);
     if (++s == episodes[e].size()) s = 0, e = (e + 1) % episodes.size();
   }
   std::sort(us.begin(), us.end());
@@ -168,6 +172,12 @@ void BM_Avoider(benchmark::State& state, const std::string& name) {
   state.counters["evals"] = static_cast<double>(evaluations) / iterations;
   state.counters["fallback"] = static_cast<double>(fallbacks) / iterations;
   state.counters["stopped"] = static_cast<double>(stopped) / iterations;
+  if (!solver_us.empty()) {  // what a solve costs when one runs (for mpc: Ipopt, not a held plan or a shortcut)
+    std::sort(solver_us.begin(), solver_us.end());
+    state.counters["solver_p50_us"] = solver_us[solver_us.size() / 2];
+    state.counters["solver_p99_us"] = solver_us[solver_us.size() * 99 / 100];
+    state.counters["solver_share"] = static_cast<double>(solver_us.size()) / static_cast<double>(us.size());
+  }
 }
 
 const bool kRegistered = [] {
