@@ -225,7 +225,8 @@ TEST(MpcModel, CertainlyInfeasibleOnlyWhereEveryCommandBreaksASeparation) {
   std::map<int, int> deciding_step;
   int edges = 0;
   for (int trial = 0; trial < 60; ++trial) {
-    const Eigen::Vector2d dir(std::cos(6.283 * u01()), std::sin(6.283 * u01())), across(-dir.y(), dir.x());
+    const double bearing = 6.283 * u01();
+    const Eigen::Vector2d dir(std::cos(bearing), std::sin(bearing)), across(-dir.y(), dir.x());
     const Eigen::Vector2d v0 = 3.0 * u01() * dir + (u01() - 0.5) * across, w = -2.0 * u01() * dir + (u01() - 0.5) * across;
     std::vector<engine::Threat> t(1);
     AvoiderInput in;
