@@ -651,8 +651,6 @@ struct MpcAvoider::Impl {
     out.solved = false;
     status = "held_plan";
     Count(status);
-    applied = out.velocity_mps;
-    applied_valid = true;
     return true;
   }
 
@@ -672,8 +670,6 @@ struct MpcAvoider::Impl {
     status = "unconstrained";
     Count(status);
     Keep(in.t_s);
-    applied = out.velocity_mps;
-    applied_valid = true;
     return true;
   }
 
@@ -787,13 +783,14 @@ AvoiderOutput MpcAvoider::Command(const AvoiderInput& in) {
     s.Count(s.status);
     return out;
   }
-  if (s.HoldPlan(in, out) || s.Unconstrained(in, out)) return out;
-  if (s.model.CertainlyInfeasible(kFeasibilityTol)) {  // Ipopt's answer would be refused below
-    s.status = "certainly_infeasible";
-    s.Count(s.status);
-    s.Fallback(in, out);
-  } else {
-    s.Solve(in, out);
+  if (!s.HoldPlan(in, out) && !s.Unconstrained(in, out)) {
+    if (s.model.CertainlyInfeasible(kFeasibilityTol)) {  // Ipopt's answer would be refused
+      s.status = "certainly_infeasible";
+      s.Count(s.status);
+      s.Fallback(in, out);
+    } else {
+      s.Solve(in, out);
+    }
   }
   s.applied = out.velocity_mps;
   s.applied_valid = true;

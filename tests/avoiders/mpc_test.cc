@@ -185,11 +185,11 @@ TEST(MpcModel, UnconstrainedCommandsZeroTheObjectiveGradient) {
         }
       }
       // The commands move from the one applied towards the pilot's, monotonically.
-      EXPECT_LT((Eigen::Vector2d(x[0], x[1]) - applied).norm(), (prob.in.pilot_velocity_mps - applied).norm());
+      const auto at = [&](int s) {
+        return Eigen::Vector2d(x[static_cast<std::size_t>(2 * s)], x[static_cast<std::size_t>(2 * s + 1)]);
+      };
+      EXPECT_LT((at(0) - applied).norm(), (prob.in.pilot_velocity_mps - applied).norm());
       for (int i = 1; i < m.steps(); ++i) {
-        const auto at = [&](int s) {
-          return Eigen::Vector2d(x[static_cast<std::size_t>(2 * s)], x[static_cast<std::size_t>(2 * s + 1)]);
-        };
         EXPECT_LE((at(i) - prob.in.pilot_velocity_mps).norm(), (at(i - 1) - prob.in.pilot_velocity_mps).norm() + 1e-15) << i;
       }
     }
