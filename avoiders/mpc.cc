@@ -34,9 +34,15 @@ MpcConfig MpcFromJson(engine::config_internal::ObjectReader r) {
   r.Number("smoothness_weight", c.smoothness_weight, Ge(0.0), "w_s on ‖u_k − u_{k−1}‖², against 1 on ‖u_k − v_pilot‖²");
   r.Integer("max_iterations", c.max_iterations, Between(1, 10000), "Ipopt's max_iter: the effort bound per solve");
   r.Number("tolerance", c.tolerance, Gt(0.0), "Ipopt's tol");
-  r.Bool("warm_start", c.warm_start, "start from the previous primal-dual solution shifted by the time elapsed");
+  r.Bool("warm_start", c.warm_start,
+         "start from the previous primal-dual solution shifted by the time elapsed (after a fallback: the command applied); "
+         "false: the pilot's");
   r.Number("replan_period_s", c.replan_period_s, Ge(0.0),
            "replan at most this often, holding the plan shifted by the time elapsed in between while it stays feasible; 0: every call");
+  r.Integer("terminal_steps", c.terminal_steps, Between(0, 200),
+            "E: steps past the horizon over which the last command, held, must keep every separation (cover replan_period_s)");
+  r.Number("hold_tolerance_m", c.hold_tolerance_m, Ge(0.0),
+           "a plan is held between replans while its predicted violation stays within this (m, m/s)");
   r.Enum("hessian", c.hessian, {{"exact", MpcConfig::Hessian::kExact}, {"limited_memory", MpcConfig::Hessian::kLimitedMemory}},
          "\"exact\" Hessian or \"limited_memory\" (Ipopt's L-BFGS)");
   r.Integer("fallback_headings", c.fallback_headings, Between(1, 3600),
@@ -56,6 +62,8 @@ nlohmann::ordered_json MpcToJson(const MpcConfig& c) {
           {"tolerance", c.tolerance},
           {"warm_start", c.warm_start},
           {"replan_period_s", c.replan_period_s},
+          {"terminal_steps", c.terminal_steps},
+          {"hold_tolerance_m", c.hold_tolerance_m},
           {"hessian", c.hessian == MpcConfig::Hessian::kExact ? "exact" : "limited_memory"},
           {"fallback_headings", c.fallback_headings}};
 }
@@ -65,6 +73,7 @@ nlohmann::ordered_json MpcToJson(const MpcConfig& c) {
 
 MpcModel::MpcModel(const MpcConfig& c)
     : n_(c.horizon_steps),
+      e_(c.terminal_steps),
       h_(c.step_s),
       alpha_(-std::expm1(-c.step_s / c.response_time_s)),
       accel_bound_sq_(0.0),
@@ -73,8 +82,8 @@ MpcModel::MpcModel(const MpcConfig& c)
       margin_(c.margin_m),
       accel_(c.max_accel_mps2 > 0.0) {
   if (accel_) accel_bound_sq_ = std::pow(c.max_accel_mps2 * h_ / alpha_, 2);
-  p_ = Rows::Zero(n_ + 1, 2);
-  v_ = Rows::Zero(n_ + 1, 2);
+  p_ = Rows::Zero(n_ + e_ + 1, 2);
+  v_ = Rows::Zero(n_ + e_ + 1, 2);
   held_.assign(static_cast<std::size_t>(2 * n_), 0.0);
   // The objective's Hessian per axis, halved: 1 + w_s (2, or 1 for the last command) on the
   // diagonal, −w_s beside it.
@@ -87,15 +96,26 @@ MpcModel::MpcModel(const MpcConfig& c)
   rhs_ = Rows::Zero(n_, 2);
   // The prediction's coefficients: v_k = (1 − α)^k v_0 + Σ_{j<k} α (1 − α)^{k−1−j} u_j, and
   // p_{k+1} = p_k + (h − τα) u_k + τα v_k. So c_{k+1} = c_k + τα (1 − α)^k, and the u weights
-  // add h − τα for u_k and τα α Σ_{j<k} (1 − α)^{k−1−j} for the earlier ones.
-  reach_v0_.assign(static_cast<std::size_t>(n_ + 1), 0.0);
-  reach_u_.assign(static_cast<std::size_t>(n_ + 1), 0.0);
+  // add h − τα for u_k and τα α Σ_{j<k} (1 − α)^{k−1−j} for the earlier ones. Past N the same
+  // command is held, so the sum of its weights grows by the same recursion.
+  reach_v0_.assign(static_cast<std::size_t>(n_ + e_ + 1), 0.0);
+  reach_u_.assign(static_cast<std::size_t>(n_ + e_ + 1), 0.0);
   double decay = 1.0, v_from_u = 0.0;  // (1 − α)^k, Σ_{j<k} α (1 − α)^{k−1−j}
-  for (int k = 0; k < n_; ++k) {
+  for (int k = 0; k < n_ + e_; ++k) {
     const auto i = static_cast<std::size_t>(k);
     reach_v0_[i + 1] = reach_v0_[i] + tau_alpha_ * decay;
     reach_u_[i + 1] = reach_u_[i] + (h_ - tau_alpha_) + tau_alpha_ * v_from_u;
     v_from_u = (1.0 - alpha_) * v_from_u + alpha_;
+    decay *= 1.0 - alpha_;
+  }
+  // The terminal steps from (p_N, v_N) with u_{N−1} held: c_{e+1} = c_e + τα (1 − α)^e.
+  tail_v_.assign(static_cast<std::size_t>(e_ + 1), 0.0);
+  tail_u_.assign(static_cast<std::size_t>(e_ + 1), 0.0);
+  decay = 1.0;
+  for (int e = 0; e < e_; ++e) {
+    const auto i = static_cast<std::size_t>(e);
+    tail_v_[i + 1] = tail_v_[i] + tau_alpha_ * decay;
+    tail_u_[i + 1] = (e + 1) * h_ - tail_v_[i + 1];
     decay *= 1.0 - alpha_;
   }
 }
@@ -130,26 +150,28 @@ void MpcModel::Set(const AvoiderInput& in, const Eigen::Vector2d& applied_comman
 
 int MpcModel::jacobian_nonzeros() const {
   // Dynamics: 2 rows × (3 + 4 entries) per step, less the fixed state at k = 0 (2 × 3).
-  return 14 * n_ - 6 + 2 * threats_ * n_ + 2 * n_ + (accel_ ? 4 * n_ - 2 : 0);
+  return 14 * n_ - 6 + 2 * threats_ * n_ + 2 * n_ + (accel_ ? 4 * n_ - 2 : 0) + 6 * threats_ * e_;
 }
 
 int MpcModel::hessian_nonzeros() const {
-  // u diagonal and sub-diagonal, p diagonal, v diagonal, and the v_k–u_k coupling of ‖u_k − v_k‖².
-  return 2 * n_ + 2 * (n_ - 1) + 2 * n_ + 2 * n_ + 2 * (n_ - 1);
+  // u diagonal and sub-diagonal, p diagonal, v diagonal, the v_k–u_k coupling of ‖u_k − v_k‖²,
+  // and the terminal steps' coupling of p_N, v_N and u_{N−1}.
+  return 2 * n_ + 2 * (n_ - 1) + 2 * n_ + 2 * n_ + 2 * (n_ - 1) + (e_ > 0 ? 6 : 0);
 }
 
-void MpcModel::Simulate(const double* u, Rows& p, Rows& v) const {
+void MpcModel::Simulate(const double* u, Rows& p, Rows& v, int steps) const {
   p.row(0) = p0_.transpose();
   v.row(0) = v0_.transpose();
-  for (int k = 0; k < n_; ++k) {
-    const Eigen::RowVector2d uk(u[2 * k], u[2 * k + 1]);
+  for (int k = 0; k < steps; ++k) {
+    const int j = std::min(k, n_ - 1);
+    const Eigen::RowVector2d uk(u[2 * j], u[2 * j + 1]);
     p.row(k + 1) = p.row(k) + h_ * uk + tau_alpha_ * (v.row(k) - uk);
     v.row(k + 1) = v.row(k) + alpha_ * (uk - v.row(k));
   }
 }
 
 void MpcModel::CompleteStates(double* x) const {
-  Simulate(x, p_, v_);
+  Simulate(x, p_, v_, n_);
   for (int k = 1; k <= n_; ++k) {
     for (int d = 0; d < 2; ++d) x[P(k, d)] = p_(k, d), x[V(k, d)] = v_(k, d);
   }
@@ -174,6 +196,10 @@ void MpcModel::Bounds(double* x_l, double* x_u, double* g_l, double* g_u) const 
   for (int k = 0; k < n_; ++k, ++r) g_l[r] = -kInfinity, g_u[r] = r_max_ * r_max_;
   if (accel_) {
     for (int k = 0; k < n_; ++k, ++r) g_l[r] = -kInfinity, g_u[r] = accel_bound_sq_;
+  }
+  for (int i = 0; i < threats_; ++i) {
+    const double rho = rho_[static_cast<std::size_t>(i)];
+    for (int e = 1; e <= e_; ++e, ++r) g_l[r] = rho * rho, g_u[r] = kInfinity;
   }
 }
 
@@ -220,6 +246,15 @@ void MpcModel::Constraints(const double* x, double* g) const {
       g[r++] = (Eigen::Vector2d(x[U(k, 0)], x[U(k, 1)]) - v).squaredNorm();
     }
   }
+  for (int i = 0; i < threats_; ++i) {
+    for (int e = 1; e <= e_; ++e) g[r++] = TerminalOffset(x, i, e).squaredNorm();
+  }
+}
+
+Eigen::Vector2d MpcModel::TerminalOffset(const double* x, int i, int e) const {
+  const auto j = static_cast<std::size_t>(e);
+  const Eigen::Vector2d p(x[P(n_, 0)], x[P(n_, 1)]), v(x[V(n_, 0)], x[V(n_, 1)]), u(x[U(n_ - 1, 0)], x[U(n_ - 1, 1)]);
+  return p + tail_v_[j] * v + tail_u_[j] * u - Obstacle(i, n_ + e);
 }
 
 void MpcModel::JacobianStructure(int* rows, int* cols) const {
@@ -243,6 +278,11 @@ void MpcModel::JacobianStructure(int* rows, int* cols) const {
     for (int k = 0; k < n_; ++k, ++r) {
       add(r, U(k, 0)), add(r, U(k, 1));
       if (k > 0) add(r, V(k, 0)), add(r, V(k, 1));
+    }
+  }
+  for (int i = 0; i < threats_; ++i) {
+    for (int s = 1; s <= e_; ++s, ++r) {
+      add(r, P(n_, 0)), add(r, P(n_, 1)), add(r, V(n_, 0)), add(r, V(n_, 1)), add(r, U(n_ - 1, 0)), add(r, U(n_ - 1, 1));
     }
   }
 }
@@ -272,6 +312,14 @@ void MpcModel::JacobianValues(const double* x, double* values) const {
       if (k > 0) values[e++] = -e2.x(), values[e++] = -e2.y();
     }
   }
+  for (int i = 0; i < threats_; ++i) {
+    for (int s = 1; s <= e_; ++s) {
+      const Eigen::Vector2d d2 = 2.0 * TerminalOffset(x, i, s);
+      const double c = tail_v_[static_cast<std::size_t>(s)], d = tail_u_[static_cast<std::size_t>(s)];
+      values[e++] = d2.x(), values[e++] = d2.y(), values[e++] = c * d2.x(), values[e++] = c * d2.y();
+      values[e++] = d * d2.x(), values[e++] = d * d2.y();
+    }
+  }
 }
 
 void MpcModel::HessianStructure(int* rows, int* cols) const {
@@ -290,6 +338,9 @@ void MpcModel::HessianStructure(int* rows, int* cols) const {
       if (k < n_) add(V(k, d), U(k, d));
     }
   }
+  if (e_ > 0) {
+    for (int d = 0; d < 2; ++d) add(P(n_, d), U(n_ - 1, d)), add(V(n_, d), U(n_ - 1, d)), add(V(n_, d), P(n_, d));
+  }
 }
 
 void MpcModel::HessianValues(double obj_factor, const double* lambda, double* values) const {
@@ -297,10 +348,20 @@ void MpcModel::HessianValues(double obj_factor, const double* lambda, double* va
   const double* sep = lambda + 4 * n_;
   const double* speed = sep + threats_ * n_;
   const double* accel = speed + n_;
+  const double* terminal = accel + (accel_ ? n_ : 0);
+  // The terminal steps' curvature, 2 λ AᵀA per axis with A = (1, c_e, e h − c_e) on (p_N, v_N, u_{N−1}).
+  double pp = 0.0, vv = 0.0, uu = 0.0, vp = 0.0, up = 0.0, vu = 0.0;
+  for (int i = 0; i < threats_; ++i) {
+    for (int s = 1; s <= e_; ++s) {
+      const double l = 2.0 * terminal[i * e_ + (s - 1)];
+      const double c = tail_v_[static_cast<std::size_t>(s)], d = tail_u_[static_cast<std::size_t>(s)];
+      pp += l, vv += l * c * c, uu += l * d * d, vp += l * c, up += l * d, vu += l * c * d;
+    }
+  }
   int e = 0;
   for (int k = 0; k < n_; ++k) {
-    const double diag =
-        obj_factor * 2.0 * (1.0 + w_s_ * (k + 1 < n_ ? 2.0 : 1.0)) + 2.0 * speed[k] + (accel_ ? 2.0 * accel[k] : 0.0);
+    const double diag = obj_factor * 2.0 * (1.0 + w_s_ * (k + 1 < n_ ? 2.0 : 1.0)) + 2.0 * speed[k] +
+                        (accel_ ? 2.0 * accel[k] : 0.0) + (k + 1 == n_ ? uu : 0.0);
     for (int d = 0; d < 2; ++d) {
       values[e++] = diag;
       if (k > 0) values[e++] = -2.0 * obj_factor * w_s_;
@@ -309,27 +370,32 @@ void MpcModel::HessianValues(double obj_factor, const double* lambda, double* va
   for (int k = 1; k <= n_; ++k) {
     double w = 0.0;
     for (int i = 0; i < threats_; ++i) w += sep[i * n_ + (k - 1)];
-    values[e++] = 2.0 * w, values[e++] = 2.0 * w;
+    const double diag = 2.0 * w + (k == n_ ? pp : 0.0);
+    values[e++] = diag, values[e++] = diag;
   }
   for (int k = 1; k <= n_; ++k) {
     const double nu = accel_ && k < n_ ? accel[k] : 0.0;
     for (int d = 0; d < 2; ++d) {
-      values[e++] = 2.0 * nu;
+      values[e++] = 2.0 * nu + (k == n_ ? vv : 0.0);
       if (k < n_) values[e++] = -2.0 * nu;
     }
   }
+  if (e_ > 0) {
+    for (int d = 0; d < 2; ++d) values[e++] = up, values[e++] = vu, values[e++] = vp;
+  }
 }
 
-double MpcModel::MaxViolation(const double* u) const {
-  Simulate(u, p_, v_);
+double MpcModel::MaxViolation(const double* u, int steps) const {
+  const int last = steps < 0 ? n_ + e_ : std::clamp(steps, 1, n_ + e_);
+  Simulate(u, p_, v_, last);
   double worst = -std::numeric_limits<double>::infinity();
   for (int i = 0; i < threats_; ++i) {
-    for (int k = 1; k <= n_; ++k) {
+    for (int k = 1; k <= last; ++k) {
       worst = std::max(worst, rho_[static_cast<std::size_t>(i)] - (p_.row(k).transpose() - Obstacle(i, k)).norm());
     }
   }
   const double accel_bound = std::sqrt(accel_bound_sq_);
-  for (int k = 0; k < n_; ++k) {
+  for (int k = 0; k < std::min(last, n_); ++k) {
     const Eigen::Vector2d uk(u[2 * k], u[2 * k + 1]);
     worst = std::max(worst, uk.norm() - r_max_);
     if (accel_) worst = std::max(worst, (uk - v_.row(k).transpose()).norm() - accel_bound);
@@ -338,15 +404,15 @@ double MpcModel::MaxViolation(const double* u) const {
 }
 
 MpcModel::Rows MpcModel::Positions(const double* u) const {
-  Simulate(u, p_, v_);
-  return p_.bottomRows(n_);
+  Simulate(u, p_, v_, n_ + e_);
+  return p_.bottomRows(n_ + e_);
 }
 
 double MpcModel::HeldClearance(const Eigen::Vector2d& u) const {
   for (int k = 0; k < n_; ++k) held_[static_cast<std::size_t>(2 * k)] = u.x(), held_[static_cast<std::size_t>(2 * k + 1)] = u.y();
-  Simulate(held_.data(), p_, v_);
+  Simulate(held_.data(), p_, v_, n_ + e_);
   double worst = std::numeric_limits<double>::infinity();
-  for (int k = 1; k <= n_; ++k) {
+  for (int k = 1; k <= n_ + e_; ++k) {
     for (int i = 0; i < threats_; ++i) {
       worst = std::min(worst, (p_.row(k).transpose() - Obstacle(i, k)).norm() - rho_[static_cast<std::size_t>(i)]);
     }
@@ -365,7 +431,7 @@ bool MpcModel::CertainlyInfeasible(double tolerance) const {
   // An accepted plan keeps ‖u_k‖ ≤ r_max + tolerance. Rounding: the bound is computed in another
   // order than Simulate's recursion; 1e-9 m covers it.
   const double speed = r_max_ + tolerance;
-  for (int k = 1; k <= n_; ++k) {
+  for (int k = 1; k <= n_ + e_; ++k) {
     const auto kk = static_cast<std::size_t>(k);
     const Eigen::Vector2d centre = p0_ + reach_v0_[kk] * v0_;
     const double reach = speed * reach_u_[kk];
@@ -525,7 +591,7 @@ void ShiftFamily(const std::vector<double>& old, std::vector<double>& out, int b
 
 }  // namespace
 
-constexpr double kFeasibilityTol = 1e-3;  // m, m/s: what we accept from a stopped solve or a held plan
+constexpr double kFeasibilityTol = 1e-3;  // m, m/s: what we accept from Ipopt (held plans: hold_tolerance_m)
 
 struct MpcAvoider::Impl {
   MpcConfig c;
@@ -546,7 +612,8 @@ struct MpcAvoider::Impl {
 
   explicit Impl(const MpcConfig& config) : c(config), model(config) {
     const std::size_t n = static_cast<std::size_t>(model.variables());
-    const std::size_t m = static_cast<std::size_t>(4 * c.horizon_steps + (MpcModel::kMaxThreats + 2) * c.horizon_steps);
+    const std::size_t m = static_cast<std::size_t>(4 * c.horizon_steps + (MpcModel::kMaxThreats + 2) * c.horizon_steps +
+                                                   MpcModel::kMaxThreats * c.terminal_steps);
     for (Iterate* it : {&start, &solution, &plan}) {
       it->x.reserve(n), it->z_l.reserve(n), it->z_u.reserve(n), it->lambda.reserve(m);
       it->Resize(n, 0);
@@ -591,15 +658,18 @@ struct MpcAvoider::Impl {
   }
 
   /// Fills `start` for the current model: the plan shifted by the time elapsed, else the
-  /// pilot's command clipped to r_max. Returns true if the plan's multipliers carried over too
-  /// (same threats in the same order).
+  /// command now applied held, clipped to r_max; without warm starts, or before any command this
+  /// encounter, the pilot's. After a fallback the command applied is the fallback's, which keeps
+  /// the separations if any candidate does, where the pilot's would start Ipopt deep inside
+  /// them. Returns true if the plan's multipliers carried over too (same threats in the same
+  /// order).
   bool Start(const AvoiderInput& in) {
     const int n = c.horizon_steps, t = model.threats();
     start.Resize(static_cast<std::size_t>(model.variables()), static_cast<std::size_t>(model.constraints()));
     const bool have_plan =
         c.warm_start && std::isfinite(plan_time_s) && in.t_s >= plan_time_s && in.t_s - plan_time_s < n * c.step_s;
     if (!have_plan) {
-      const Eigen::Vector2d u = engine::ClipSpeed(in.pilot_velocity_mps, in.r_max_mps);
+      const Eigen::Vector2d u = engine::ClipSpeed(c.warm_start && applied_valid ? applied : in.pilot_velocity_mps, in.r_max_mps);
       for (int k = 0; k < n; ++k)
         start.x[static_cast<std::size_t>(2 * k)] = u.x(), start.x[static_cast<std::size_t>(2 * k + 1)] = u.y();
       model.CompleteStates(start.x.data());
@@ -616,7 +686,9 @@ struct MpcAvoider::Impl {
     ShiftFamily(plan.lambda, start.lambda, 0, 4, n, shift);                                          // dynamics
     for (int i = 0; i < t; ++i) ShiftFamily(plan.lambda, start.lambda, 4 * n + i * n, 1, n, shift);  // separation
     ShiftFamily(plan.lambda, start.lambda, 4 * n + t * n, 1, n, shift);                              // speed
-    if (model.constraints() > 4 * n + t * n + n) ShiftFamily(plan.lambda, start.lambda, 4 * n + t * n + n, 1, n, shift);
+    const int terminal = model.constraints() - t * model.terminal_steps();                           // first terminal row
+    if (terminal > 4 * n + t * n + n) ShiftFamily(plan.lambda, start.lambda, 4 * n + t * n + n, 1, n, shift);  // acceleration
+    std::copy(plan.lambda.begin() + terminal, plan.lambda.begin() + model.constraints(), start.lambda.begin() + terminal);
     return true;
   }
 
@@ -632,7 +704,7 @@ struct MpcAvoider::Impl {
   /// Between replans: the plan held and shifted, i.e. its command for the step the time
   /// elapsed falls in (each held for one step h, as the prediction assumes), if the same threats
   /// are in view and the rest of the plan, from that step on with its last command held, still
-  /// keeps every constraint predicted from the current state.
+  /// keeps every constraint predicted from the current state to within hold_tolerance_m.
   bool HoldPlan(const AvoiderInput& in, AvoiderOutput& out) {
     if (!(c.replan_period_s > 0.0) || !std::isfinite(plan_time_s)) return false;
     const double age = in.t_s - plan_time_s;
@@ -645,7 +717,10 @@ struct MpcAvoider::Impl {
       const std::size_t from = static_cast<std::size_t>(2 * std::min(k + shift, n - 1));
       held[static_cast<std::size_t>(2 * k)] = plan.x[from], held[static_cast<std::size_t>(2 * k + 1)] = plan.x[from + 1];
     }
-    if (model.MaxViolation(held.data()) > kFeasibilityTol) return false;
+    // Steps 1 … N from now, and past them as far as the plan looked ahead: step k of the held
+    // plan ends at now + k h, and the plan kept its constraints to plan_time + (N + E) h.
+    const int covered = std::max(n, n + c.terminal_steps - static_cast<int>(std::ceil(age / c.step_s - 1e-9)));
+    if (model.MaxViolation(held.data(), covered) > c.hold_tolerance_m) return false;
     out.velocity_mps = {held[0], held[1]};
     out.status = SolveStatus::kOk;
     out.solved = false;
@@ -770,6 +845,7 @@ std::span<const engine::SolverStatusCount> MpcAvoider::solver_statuses() const {
 int MpcAvoider::last_iterations() const { return impl_->iterations; }
 std::string_view MpcAvoider::last_status() const { return impl_->status; }
 const std::vector<double>& MpcAvoider::last_plan() const { return impl_->solution.x; }
+const std::vector<double>& MpcAvoider::last_start() const { return impl_->start.x; }
 const MpcModel& MpcAvoider::model() const { return impl_->model; }
 
 AvoiderOutput MpcAvoider::Command(const AvoiderInput& in) {

@@ -29,12 +29,27 @@ struct MpcConfig {
   /// 40 halves the mean solve time at no cost in collisions (README, "Baselines").
   int max_iterations = 15;
   double tolerance = 1e-6;         ///< Ipopt tol
-  bool warm_start = true;          ///< start from the previous plan shifted by the time elapsed
+  /// Start from the previous plan shifted by the time elapsed, or without one (after a
+  /// fallback) from the command applied; false: from the pilot's command every time.
+  bool warm_start = true;
   /// Replan at most this often. In between, the plan is held and shifted (the command of the
   /// step the time elapsed falls in, each held for h as the prediction assumes) while the same
   /// threats are in view and the shifted plan still keeps every constraint predicted from the
-  /// current state; otherwise it replans at once. 0: solve at every evaluation.
+  /// current state, to within hold_tolerance_m; otherwise it replans at once. 0: solve at every
+  /// evaluation.
   double replan_period_s = 0.3;
+  /// How far the held plan's prediction may break a constraint before a replan (m for
+  /// separation, m/s for speed and acceleration). A plan resting on a separation breaks it at
+  /// the next evaluation by the track's noise and the model's error (median 25 mm on the default
+  /// campaign); 30 mm is 6 % of the default margin, and the plan is replaced within
+  /// replan_period_s regardless.
+  double hold_tolerance_m = 0.03;
+  /// Steps past the horizon over which the last command, held, must keep every separation
+  /// too. A plan is held for up to replan_period_s, and the hold is checked over the N steps
+  /// from the current time, so the plan should cover N h + replan_period_s: without this, a plan
+  /// whose last step touches a separation fails the check at the next evaluation and forces a
+  /// replan. 0: the horizon alone.
+  int terminal_steps = 3;
   enum class Hessian { kExact, kLimitedMemory } hessian = Hessian::kExact;
   int fallback_headings = 32;      ///< fallback candidates: r_max at this many headings, plus hover
 
@@ -52,8 +67,11 @@ nlohmann::ordered_json MpcToJson(const MpcConfig& c);
 /// Objective:
 ///   J = Σ_k ‖u_k − v_pilot‖² + w_s Σ_k ‖u_k − u_{k−1}‖²     (u_{−1}: the command now applied).
 /// Constraints, all smooth:
-///   ‖p_k − q_i − w_i k h‖² ≥ (γ4 + λ_i + margin)²   every threat i, k = 1 … N (constant velocity),
+///   ‖p_k − q_i − w_i k h‖² ≥ (γ4 + λ_i + margin)²   every threat i, k = 1 … N + E (constant velocity),
 ///   ‖u_k‖² ≤ r_max²,   ‖u_k − v_k‖² ≤ (a_max h / α)²  (i.e. ‖v_{k+1} − v_k‖ ≤ a_max h).
+/// The E terminal steps N + 1 … N + E hold the last command u_{N−1}: there
+/// p_{N+e} = p_N + c_e v_N + (e h − c_e) u_{N−1}, c_e = τ α Σ_{j<e} (1 − α)^j, and no more
+/// variables are needed. (Their acceleration is bounded by the last step's.)
 ///
 /// The problem is posed in multiple-shooting form: the variables are
 /// x = (u_0 … u_{N−1}, p_1 … p_N, v_1 … v_N) ∈ R^{6N} and the prediction enters as 4N linear
@@ -77,7 +95,8 @@ class MpcModel {
   int variables() const { return 6 * n_; }
   int threats() const { return threats_; }
   int threat_id(int i) const { return ids_[static_cast<std::size_t>(i)]; }  ///< track id of threat slot i
-  int constraints() const { return 4 * n_ + threats_ * n_ + n_ + (accel_ ? n_ : 0); }
+  int terminal_steps() const { return e_; }
+  int constraints() const { return 4 * n_ + threats_ * n_ + n_ + (accel_ ? n_ : 0) + threats_ * e_; }
   int jacobian_nonzeros() const;
   int hessian_nonzeros() const;
   double r_max() const { return r_max_; }
@@ -96,12 +115,13 @@ class MpcModel {
   void CompleteStates(double* x) const;
   /// Largest violation at the commands u (the first 2N entries of a point), the states
   /// predicted from them: in metres for separation, m/s for speed and for ‖u_k − v_k‖; ≤ 0 when
-  /// feasible.
-  double MaxViolation(const double* u) const;
-  /// Predicted positions p_1 … p_N (row k − 1) for the commands u.
+  /// feasible. Only steps 1 … `steps` count (separation at p_1 … p_steps, speed and
+  /// acceleration of the commands before them); −1: all N + E.
+  double MaxViolation(const double* u, int steps = -1) const;
+  /// Predicted positions p_1 … p_{N+E} (row k − 1) for the commands u, u_{N−1} held past N.
   Rows Positions(const double* u) const;
-  /// Smallest predicted clearance ‖p_k − q_ik‖ − ρ_i over threats and steps when the command
-  /// `u` is held over the whole horizon (+inf without threats).
+  /// Smallest predicted clearance ‖p_k − q_ik‖ − ρ_i over threats and steps 1 … N + E when the
+  /// command `u` is held throughout (+inf without threats).
   double HeldClearance(const Eigen::Vector2d& u) const;
   /// The minimiser of the objective alone, every constraint ignored, into `u` (2N commands):
   /// per axis the N × N system (I + w_s D) u = v_pilot 1 + w_s u_{−1} e_0, with D the
@@ -121,10 +141,12 @@ class MpcModel {
   int U(int k, int d) const { return 2 * k + d; }                   // k = 0 … N − 1
   int P(int k, int d) const { return 2 * n_ + 2 * (k - 1) + d; }    // k = 1 … N
   int V(int k, int d) const { return 4 * n_ + 2 * (k - 1) + d; }    // k = 1 … N
-  void Simulate(const double* u, Rows& p, Rows& v) const;          // rows 0 … N
+  // Rows 0 … steps (at most N + E), u_{N−1} held past N.
+  void Simulate(const double* u, Rows& p, Rows& v, int steps) const;
+  Eigen::Vector2d TerminalOffset(const double* x, int i, int e) const;  // p_{N+e} − q_i at N + e, from x
   Eigen::Vector2d Obstacle(int i, int k) const { return q_[static_cast<std::size_t>(i)] + (k * h_) * w_[static_cast<std::size_t>(i)]; }
 
-  int n_;
+  int n_, e_;
   double h_, alpha_, accel_bound_sq_, tau_alpha_, w_s_, margin_;
   bool accel_;
   Eigen::Vector2d p0_ = Eigen::Vector2d::Zero(), v0_ = Eigen::Vector2d::Zero();
@@ -136,7 +158,8 @@ class MpcModel {
   double r_max_ = 1.5;
   mutable Rows p_, v_;  // scratch for Simulate
   mutable std::vector<double> held_;  // scratch: a held command, 2N
-  std::vector<double> reach_v0_, reach_u_;     // c_k and Σ_j a_kj, k = 0 … N (CertainlyInfeasible)
+  std::vector<double> reach_v0_, reach_u_;     // c_k and Σ_j a_kj, k = 0 … N + E (CertainlyInfeasible)
+  std::vector<double> tail_v_, tail_u_;        // c_e and e h − c_e, e = 0 … E: the terminal steps' coefficients
   Eigen::LLT<Eigen::MatrixXd> objective_llt_;  // I + w_s D, for UnconstrainedCommands
   mutable Rows rhs_;                           // scratch: its right-hand sides, N × 2
 };
@@ -144,8 +167,9 @@ class MpcModel {
 /// A model-predictive avoider solved with Ipopt through its TNLP interface, in the spirit of the
 /// paper's reference [6] (see MpcModel for the problem). It replans at most every
 /// replan_period_s and holds the shifted plan in between (see MpcConfig). Each solve is
-/// warm-started from the previous plan shifted by the time elapsed (primal warm start) and
-/// bounded by max_iterations.
+/// warm-started from the previous plan shifted by the time elapsed (primal-dual when the threats
+/// are the same), or with no plan (after a fallback) from the command applied, and bounded by
+/// max_iterations.
 ///
 /// Two exact tests come before Ipopt. If the objective's own minimiser keeps every constraint, it
 /// is the optimum: its first command, status kOk, solver status "unconstrained". If no command
@@ -156,9 +180,9 @@ class MpcModel {
 /// Iteration limit or a stalled search with a feasible point → that point, kStopped. Anything
 /// else, or a returned point that violates the constraints by more than 1 mm (infeasibility,
 /// restoration failure, ...) → the fallback, kFallback: among hover and r_max at
-/// fallback_headings headings, each held over the horizon, the one nearest the pilot's command
-/// that keeps every predicted separation; if none does, the one with the largest smallest
-/// clearance. Every Ipopt return status is counted (solver_statuses()).
+/// fallback_headings headings, each held over the horizon and its terminal steps, the one
+/// nearest the pilot's command that keeps every predicted separation; if none does, the one with
+/// the largest smallest clearance. Every Ipopt return status is counted (solver_statuses()).
 ///
 /// MUMPS, Ipopt's linear solver in Debian, is not thread-safe, so solves from different threads
 /// are serialised by a process-wide mutex: a campaign's other avoiders still run in parallel.
@@ -176,6 +200,8 @@ class MpcAvoider final : public Avoider {
   int last_iterations() const;
   std::string_view last_status() const;
   const std::vector<double>& last_plan() const;
+  /// The point Ipopt was last started from (6N values, as last_plan()).
+  const std::vector<double>& last_start() const;
   const MpcModel& model() const;
   struct Impl;
 
