@@ -46,7 +46,7 @@ BENCHMARK_CAPTURE(BM_SampleEncounter, nominal, std::string("configs/campaign_nom
 
 const bool kRegistered = [] {
   for (const std::string& name : avoiders::AvoiderNames()) {
-    // mpc costs seconds per encounter: fewer of them, once.
+    // mpc costs a quarter of a second per encounter: fewer of them, once.
     auto* b = benchmark::RegisterBenchmark(("BM_Campaign/" + name).c_str(), BM_Campaign, name)->Unit(benchmark::kMillisecond);
     if (name == "mpc") b->Arg(10)->Iterations(1);
     else b->Arg(40);
