@@ -586,10 +586,10 @@ TEST(Mpc, AfterAFallbackIpoptStartsFromTheCommandApplied) {
 }
 
 TEST(Mpc, APlanIsHeldWhileItsPredictedViolationIsWithinTheHoldTolerance) {
-  // A plan resting on a separation, then the object found nearer by δ at the next evaluation
-  // (the UAV where it was, a frozen world as in the test above): the plan is held while the
-  // violation predicted for it, computed here by hand over the steps the hold checks (N + E − 1
-  // at half a step's age), is within hold_tolerance_m, and replaced beyond.
+  // A plan resting on a separation, then the object moved on and found nearer by δ at the next
+  // evaluation (the UAV's state as at the solve): the plan is held while the violation
+  // predicted for it, computed here by hand over the steps the hold checks (N + E − 1 at half a
+  // step's age), is within hold_tolerance_m, and replaced beyond.
   const MpcConfig cfg;  // hold_tolerance_m = 0.03
   const Eigen::Vector2d object(6.0, 1.0), velocity(-0.5, 0.0);
   AvoiderInput in;
