@@ -40,9 +40,9 @@ struct MpcConfig {
   double replan_period_s = 0.3;
   /// How far the held plan's prediction may break a constraint before a replan (m for
   /// separation, m/s for speed and acceleration). A plan resting on a separation breaks it at
-  /// the next evaluation by the track's noise and the model's error (median 25 mm over 30
-  /// default encounters); 30 mm is 6 % of the default margin, and the plan is replaced within
-  /// replan_period_s regardless.
+  /// the next evaluation by the track's noise and the model's error. With 1 mm, the failed holds
+  /// broke their plans by a median of 25 mm over 30 default encounters; 30 mm is 6 % of the
+  /// default margin, and the plan is replaced within replan_period_s regardless.
   double hold_tolerance_m = 0.03;
   /// Steps past the horizon over which the last command, held, must keep every separation
   /// too. A plan is held for up to replan_period_s, and the hold is checked over the N steps
