@@ -108,16 +108,6 @@ MpcModel::MpcModel(const MpcConfig& c)
     v_from_u = (1.0 - alpha_) * v_from_u + alpha_;
     decay *= 1.0 - alpha_;
   }
-  // The terminal steps from (p_N, v_N) with u_{N−1} held: c_{e+1} = c_e + τα (1 − α)^e.
-  tail_v_.assign(static_cast<std::size_t>(e_ + 1), 0.0);
-  tail_u_.assign(static_cast<std::size_t>(e_ + 1), 0.0);
-  decay = 1.0;
-  for (int e = 0; e < e_; ++e) {
-    const auto i = static_cast<std::size_t>(e);
-    tail_v_[i + 1] = tail_v_[i] + tau_alpha_ * decay;
-    tail_u_[i + 1] = (e + 1) * h_ - tail_v_[i + 1];
-    decay *= 1.0 - alpha_;
-  }
 }
 
 void MpcModel::Set(const AvoiderInput& in, const Eigen::Vector2d& applied_command) {
@@ -252,9 +242,8 @@ void MpcModel::Constraints(const double* x, double* g) const {
 }
 
 Eigen::Vector2d MpcModel::TerminalOffset(const double* x, int i, int e) const {
-  const auto j = static_cast<std::size_t>(e);
   const Eigen::Vector2d p(x[P(n_, 0)], x[P(n_, 1)]), v(x[V(n_, 0)], x[V(n_, 1)]), u(x[U(n_ - 1, 0)], x[U(n_ - 1, 1)]);
-  return p + tail_v_[j] * v + tail_u_[j] * u - Obstacle(i, n_ + e);
+  return p + TailV(e) * v + TailU(e) * u - Obstacle(i, n_ + e);
 }
 
 void MpcModel::JacobianStructure(int* rows, int* cols) const {
@@ -315,7 +304,7 @@ void MpcModel::JacobianValues(const double* x, double* values) const {
   for (int i = 0; i < threats_; ++i) {
     for (int s = 1; s <= e_; ++s) {
       const Eigen::Vector2d d2 = 2.0 * TerminalOffset(x, i, s);
-      const double c = tail_v_[static_cast<std::size_t>(s)], d = tail_u_[static_cast<std::size_t>(s)];
+      const double c = TailV(s), d = TailU(s);
       values[e++] = d2.x(), values[e++] = d2.y(), values[e++] = c * d2.x(), values[e++] = c * d2.y();
       values[e++] = d * d2.x(), values[e++] = d * d2.y();
     }
@@ -354,7 +343,7 @@ void MpcModel::HessianValues(double obj_factor, const double* lambda, double* va
   for (int i = 0; i < threats_; ++i) {
     for (int s = 1; s <= e_; ++s) {
       const double l = 2.0 * terminal[i * e_ + (s - 1)];
-      const double c = tail_v_[static_cast<std::size_t>(s)], d = tail_u_[static_cast<std::size_t>(s)];
+      const double c = TailV(s), d = TailU(s);
       pp += l, vv += l * c * c, uu += l * d * d, vp += l * c, up += l * d, vu += l * c * d;
     }
   }

@@ -144,6 +144,9 @@ class MpcModel {
   // Rows 0 … steps (at most N + E), u_{N−1} held past N.
   void Simulate(const double* u, Rows& p, Rows& v, int steps) const;
   Eigen::Vector2d TerminalOffset(const double* x, int i, int e) const;  // p_{N+e} − q_i at N + e, from x
+  // The terminal steps' weights on v_N and u_{N−1}: c_e is the prediction's v_0 weight after e steps.
+  double TailV(int e) const { return reach_v0_[static_cast<std::size_t>(e)]; }
+  double TailU(int e) const { return e * h_ - TailV(e); }
   Eigen::Vector2d Obstacle(int i, int k) const { return q_[static_cast<std::size_t>(i)] + (k * h_) * w_[static_cast<std::size_t>(i)]; }
 
   int n_, e_;
@@ -159,7 +162,6 @@ class MpcModel {
   mutable Rows p_, v_;  // scratch for Simulate
   mutable std::vector<double> held_;  // scratch: a held command, 2N
   std::vector<double> reach_v0_, reach_u_;     // c_k and Σ_j a_kj, k = 0 … N + E (CertainlyInfeasible)
-  std::vector<double> tail_v_, tail_u_;        // c_e and e h − c_e, e = 0 … E: the terminal steps' coefficients
   Eigen::LLT<Eigen::MatrixXd> objective_llt_;  // I + w_s D, for UnconstrainedCommands
   mutable Rows rhs_;                           // scratch: its right-hand sides, N × 2
 };
