@@ -95,24 +95,32 @@ double NloptObjective(unsigned, const double* x, double* grad, void* data) {
   return j;
 }
 
-// The maximum of the sinusoid J(r, ψ) on [lo, hi], where no |·| term changes sign: J is
-// α cos ψ + β sin ψ + const there, so the stationary point atan2(β, α) is the maximum if inside.
-double PieceArgmaxExact(const GuidanceProblem& p, double r, double lo, double hi) {
-  const double mid = 0.5 * (lo + hi);
-  double alpha = 0.0, beta = 0.0;
+// J at r on a piece where every |·| keeps the sign it has at `mid`: the sinusoid
+// c + α cos ψ + β sin ψ, with cos σ_i and sin σ_i given.
+struct Sinusoid {
+  double c, alpha, beta;
+  double scale;  // Σ of the terms' magnitudes: what rounding in J is relative to
+};
+Sinusoid PieceSinusoid(const GuidanceProblem& p, const double* cos_sigma, const double* sin_sigma, double r, double mid) {
+  Sinusoid s{0.0, 0.0, 0.0, 0.0};
   for (int i = 0; i < p.n; ++i) {
     const double sign = p.a[i] - r * std::sin(mid - p.sigma[i]) >= 0.0 ? 1.0 : -1.0;
-    // ± ζ (a − r sin(ψ − σ)) / R − η r cos(ψ − σ), expanded in cos ψ and sin ψ.
+    // ± ζ (a − r sin(ψ − σ)) / R + η (b − r cos(ψ − σ)), expanded in cos ψ and sin ψ.
     const double ks = -sign * p.w_sigma[i] * r / p.range[i], kc = -p.w_range[i] * r;
-    const double cs = std::cos(p.sigma[i]), sn = std::sin(p.sigma[i]);
+    const double cs = cos_sigma[i], sn = sin_sigma[i];
     // sin(ψ − σ) = sin ψ cos σ − cos ψ sin σ; cos(ψ − σ) = cos ψ cos σ + sin ψ sin σ.
-    alpha += ks * -sn + kc * cs;
-    beta += ks * cs + kc * sn;
+    s.alpha += ks * -sn + kc * cs;
+    s.beta += ks * cs + kc * sn;
+    const double c = sign * p.w_sigma[i] * p.a[i] / p.range[i] + p.w_range[i] * p.b[i];
+    s.c += c;
+    s.scale += std::abs(c) + std::abs(ks) + std::abs(kc);
   }
-  const double star = std::atan2(beta, alpha);
-  const double candidate = mid + engine::WrapAngle(star - mid);
-  return candidate > lo && candidate < hi ? candidate : mid;
+  return s;
 }
+
+// The sinusoid's maximiser nearest `mid`: the representative of atan2(β, α) within π of it.
+// A piece is shorter than π, so no other representative can lie inside it.
+double SinusoidPeak(const Sinusoid& s, double mid) { return mid + engine::WrapAngle(std::atan2(s.beta, s.alpha) - mid); }
 
 }  // namespace
 
@@ -175,17 +183,32 @@ GuidanceAvoider::Solution GuidanceAvoider::Solve(const GuidanceProblem& p, doubl
   };
   for (int k = 0; k < n_cuts; ++k) consider(cuts[k]);
 
+  double cos_sigma[GuidanceProblem::kMaxThreats], sin_sigma[GuidanceProblem::kMaxThreats];
+  for (int i = 0; i < p.n; ++i) cos_sigma[i] = std::cos(p.sigma[i]), sin_sigma[i] = std::sin(p.sigma[i]);
+
   SolveStatus status = SolveStatus::kOk;
   nlopt_->problem = &p;
   nlopt_->r = r_max;
   for (int k = 0; k + 1 < n_cuts; ++k) {
     const double a = cuts[k], b = cuts[k + 1];
     if (b - a < 1e-12) continue;
+    double x = 0.5 * (a + b), f = 0.0;
+    const Sinusoid piece = PieceSinusoid(p, cos_sigma, sin_sigma, r_max, x);
+    const double peak = SinusoidPeak(piece, x);
     if (c_.solver == GuidanceConfig::Solver::kExact) {
-      consider(PieceArgmaxExact(p, r_max, a, b));
+      consider(peak > a && peak < b ? peak : x);
       continue;
     }
-    double x = 0.5 * (a + b), f = 0.0;
+    // A piece that cannot hold the answer is not searched. Where the sinusoid peaks outside
+    // the piece (by more than NLopt's tolerance), J is highest at one of its ends, which were
+    // scored with the cuts. Where even the peak, with a margin far above rounding, falls short
+    // of the best so far, nothing in the piece can beat that. Searched anyway, such a piece
+    // returns its end or a point a few ulps inside it, whose J beats the end's by rounding at
+    // most: skipping it moves the answer by no more than that.
+    const double reach = c_.xtol_rad;
+    const bool peak_outside = peak < a - reach || peak > b + reach;
+    const double bound = piece.c + std::hypot(piece.alpha, piece.beta) + 1e-9 * piece.scale;
+    if (peak_outside || bound < best.value) continue;
     for (int i = 0; i < p.n; ++i) nlopt_->sign[i] = p.a[i] - r_max * std::sin(x - p.sigma[i]) >= 0.0 ? 1.0 : -1.0;
     nlopt_set_lower_bound(nlopt_->opt, 0, a);
     nlopt_set_upper_bound(nlopt_->opt, 0, b);

@@ -48,7 +48,9 @@ struct GuidanceProblem {
 /// kinks where some σ̇_i = 0, and a sinusoid on an interval no longer than π has at most one
 /// interior maximum. So the global maximum is the best of: r = 0; the kinks and box ends; and
 /// the local maximum of each piece, which a bounded local solver (NLopt SLSQP) reaches from any
-/// start in the piece. solver = kExact takes each piece's maximum in closed form instead.
+/// start in the piece. NLopt is asked only on a piece that can hold the answer: one where J's
+/// sinusoid peaks inside and that peak could beat the best point so far. solver = kExact takes
+/// each piece's maximum in closed form instead.
 class GuidanceAvoider final : public Avoider {
  public:
   explicit GuidanceAvoider(const GuidanceConfig& c);

@@ -106,6 +106,25 @@ TEST(Guidance, StaticObjectDeadAheadIsAvoidedAbeamAtFullSpeed) {
   EXPECT_NEAR(s.value, 6.25 * 1.5 / 10.0, 1e-12);
 }
 
+TEST(Guidance, OnlyPiecesThatCanHoldTheAnswerAreSearched) {
+  // A static object dead ahead, ψ0 = σ = 0: the kink at ψ = 0 splits the box in two pieces, and
+  // on each J = ζ r |sin ψ| / R − r cos ψ rises all the way to the box end. Its sinusoid peaks at
+  // ±atan2(ζ/R, −1), outside both: the answer is a box end, scored with the cuts (one
+  // evaluation at r = 0 and three cuts), and NLopt is not asked.
+  GuidanceAvoider g{GuidanceConfig{}};
+  const GuidanceProblem p = One(0.0, {0, 0}, 10.0);
+  const GuidanceAvoider::Solution ahead = g.Solve(p, 1.5, 0.0);
+  EXPECT_EQ(ahead.evaluations, 4);
+  EXPECT_EQ(std::abs(ahead.psi), kPi / 2);
+  EXPECT_DOUBLE_EQ(ahead.value, 6.25 * 1.5 / 10.0);
+  // Centred on ψ0 = π/2, the box [0, π] is one piece, which holds the peak ψ* = atan2(ζ/R, −1):
+  // NLopt searches it and finds ψ*.
+  const GuidanceAvoider::Solution turned = g.Solve(p, 1.5, kPi / 2);
+  EXPECT_GT(turned.evaluations, 3);
+  EXPECT_NEAR(turned.psi, std::atan2(6.25 / 10.0, -1.0), 1e-7);
+  EXPECT_NEAR(turned.value, 1.5 * std::hypot(6.25 / 10.0, 1.0), 1e-12);
+}
+
 TEST(Guidance, ObjectAbeamIsLeftBehind) {
   // An object at rest abeam (σ = ψ0 + π/2) on the edge of the box: fly away from it, inside the box.
   GuidanceAvoider g{GuidanceConfig{}};

@@ -151,7 +151,7 @@ TEST(SaaCli, TheDefaultCampaignFliesToTheReferenceBitsOnEveryBuild) {
   std::ofstream(normalised) << text;
   const Result digest = saa::testing::Shell("sha256sum < " + normalised);
   ASSERT_EQ(digest.exit_code, 0);
-  EXPECT_EQ(digest.output.substr(0, 64), "c54da49aae824b26665f89b85191a0dc2697ca57979031ef546d13b4b2aa9285")
+  EXPECT_EQ(digest.output.substr(0, 64), "1a9022961420306fc5505ccb1372c7434d966bbcb7da258441fc5483a6c080dd")
       << "the records:\n" << text;
 }
 
