@@ -95,16 +95,17 @@ double NloptObjective(unsigned, const double* x, double* grad, void* data) {
   return j;
 }
 
-// J at r on a piece where every |·| keeps the sign it has at `mid`: the sinusoid
-// c + α cos ψ + β sin ψ, with cos σ_i and sin σ_i given.
+// J at r on a piece where every |·| keeps the sign it has at `mid` (written to `sign_out`): the
+// sinusoid c + α cos ψ + β sin ψ, with cos σ_i and sin σ_i given.
 struct Sinusoid {
   double c, alpha, beta;
   double scale;  // Σ of the terms' magnitudes: what rounding in J is relative to
 };
-Sinusoid PieceSinusoid(const GuidanceProblem& p, const double* cos_sigma, const double* sin_sigma, double r, double mid) {
+Sinusoid PieceSinusoid(const GuidanceProblem& p, const double* cos_sigma, const double* sin_sigma, double r, double mid,
+                       double* sign_out) {
   Sinusoid s{0.0, 0.0, 0.0, 0.0};
   for (int i = 0; i < p.n; ++i) {
-    const double sign = p.a[i] - r * std::sin(mid - p.sigma[i]) >= 0.0 ? 1.0 : -1.0;
+    const double sign = sign_out[i] = p.a[i] - r * std::sin(mid - p.sigma[i]) >= 0.0 ? 1.0 : -1.0;
     // ± ζ (a − r sin(ψ − σ)) / R + η (b − r cos(ψ − σ)), expanded in cos ψ and sin ψ.
     const double ks = -sign * p.w_sigma[i] * r / p.range[i], kc = -p.w_range[i] * r;
     const double cs = cos_sigma[i], sn = sin_sigma[i];
@@ -193,7 +194,7 @@ GuidanceAvoider::Solution GuidanceAvoider::Solve(const GuidanceProblem& p, doubl
     const double a = cuts[k], b = cuts[k + 1];
     if (b - a < 1e-12) continue;
     double x = 0.5 * (a + b), f = 0.0;
-    const Sinusoid piece = PieceSinusoid(p, cos_sigma, sin_sigma, r_max, x);
+    const Sinusoid piece = PieceSinusoid(p, cos_sigma, sin_sigma, r_max, x, nlopt_->sign);
     const double peak = SinusoidPeak(piece, x);
     if (c_.solver == GuidanceConfig::Solver::kExact) {
       consider(peak > a && peak < b ? peak : x);
@@ -209,7 +210,6 @@ GuidanceAvoider::Solution GuidanceAvoider::Solve(const GuidanceProblem& p, doubl
     const bool peak_outside = peak < a - reach || peak > b + reach;
     const double bound = piece.c + std::hypot(piece.alpha, piece.beta) + 1e-9 * piece.scale;
     if (peak_outside || bound < best.value) continue;
-    for (int i = 0; i < p.n; ++i) nlopt_->sign[i] = p.a[i] - r_max * std::sin(x - p.sigma[i]) >= 0.0 ? 1.0 : -1.0;
     nlopt_set_lower_bound(nlopt_->opt, 0, a);
     nlopt_set_upper_bound(nlopt_->opt, 0, b);
     nlopt_->evaluations = 0;
