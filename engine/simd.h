@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 
 #if defined(__AVX__)
 #include <immintrin.h>
@@ -61,6 +62,24 @@ template <typename V>
 [[gnu::always_inline]] inline V Select(typename Lanes<V>::Int mask, V a, V b) {
   using I = typename Lanes<V>::Int;
   return std::bit_cast<V>((std::bit_cast<I>(a) & mask) | (std::bit_cast<I>(b) & ~mask));
+}
+
+/// Whether |v| <= limit in every lane (false for a NaN lane): one compare and one movemask,
+/// where a loop over the lanes would store the register and load its lanes back one by one.
+template <typename V>
+[[gnu::always_inline]] inline bool AllLanesAbsAtMost(V v, double limit) {
+  using I = typename Lanes<V>::Int;
+  const V magnitude = std::bit_cast<V>(std::bit_cast<I>(v) & std::numeric_limits<std::int64_t>::max());
+  const I within = magnitude <= limit;
+#if defined(__AVX__)
+  if constexpr (Lanes<V>::kCount == 4) return _mm256_movemask_pd(std::bit_cast<__m256d>(within)) == 0xF;
+#endif
+#if defined(__SSE2__)
+  if constexpr (Lanes<V>::kCount == 2) return _mm_movemask_pd(std::bit_cast<__m128d>(within)) == 0x3;
+#endif
+  bool all = true;
+  for (int i = 0; i < Lanes<V>::kCount; ++i) all = all && within[i] != 0;
+  return all;
 }
 
 /// Whether every entry of a fixed-size vector of doubles is finite: Eigen's allFinite(),

@@ -103,11 +103,8 @@ template <typename T>
 template <typename V>
 [[gnu::always_inline]] inline void FastSinCosLanes(V x, V& sin, V& cos) {
   using I = typename Lanes<V>::Int;
-  constexpr int kLanes = Lanes<V>::kCount;
-  bool in_range = true;
-  for (int i = 0; i < kLanes; ++i) in_range = in_range && std::abs(x[i]) <= kFastSinCosMaxRad;
-  if (!in_range) {
-    for (int i = 0; i < kLanes; ++i) {
+  if (!AllLanesAbsAtMost(x, kFastSinCosMaxRad)) {
+    for (int i = 0; i < Lanes<V>::kCount; ++i) {
       const SinCos s = FastSinCos(x[i]);
       sin[i] = s.sin, cos[i] = s.cos;
     }
@@ -155,11 +152,8 @@ inline SinCos SinCosOfSum(const SinCos& a, double a_rad, double d) {
 /// the short series in the lanes; otherwise each lane goes through SinCosOfSum.
 template <typename V>
 [[gnu::always_inline]] inline void SinCosOfSumLanes(V a_sin, V a_cos, V a_rad, V d, V& sin, V& cos) {
-  constexpr int kLanes = Lanes<V>::kCount;
-  bool short_series = true;
-  for (int i = 0; i < kLanes; ++i) short_series = short_series && std::abs(d[i]) <= kShortSeriesMaxRad;
-  if (!short_series) {
-    for (int i = 0; i < kLanes; ++i) {
+  if (!AllLanesAbsAtMost(d, kShortSeriesMaxRad)) {
+    for (int i = 0; i < Lanes<V>::kCount; ++i) {
       const SinCos s = SinCosOfSum({a_sin[i], a_cos[i]}, a_rad[i], d[i]);
       sin[i] = s.sin, cos[i] = s.cos;
     }

@@ -108,10 +108,15 @@ StateVector Dynamics::Step(const StateVector& x, const RotorSpeeds& w, const Inp
   // v̇_x = −(c_r s_p c_y + s_r s_y) a + f_x,  v̇_y = −(c_r s_p s_y − s_r c_y) a + f_y,
   // v̇_z = g − c_r c_p a + f_z.
   const V gravity = {0.0, 0.0, g, 0.0}, f = {fx, fy, fz, 0.0};
+  // The lanes are gathered by shuffles (one or two instructions each), not element by element.
+  // Lane 2 of q is 0 · s_y = ±0, which leaves c_r c_p unchanged (never zero below 90° tilt).
+  const V zero = {0.0, 0.0, 0.0, 0.0}, one_zero = {1.0, 0.0, 1.0, 0.0};
   const auto accel = [&](V s, V c) {
-    const double cr_sp = c[0] * s[1];
-    const V p = V{cr_sp, cr_sp, c[0] * c[1], 0.0} * V{c[2], s[2], 1.0, 0.0};
-    const V q = V{s[0], s[0], 0.0, 0.0} * V{s[2], -c[2], 0.0, 0.0};
+    const V cr = __builtin_shufflevector(c, c, 0, 0, 0, 0), sp_cp = __builtin_shufflevector(s, c, 1, 1, 5, 5);
+    const V cy_sy = __builtin_shufflevector(c, s, 2, 6, 2, 6);
+    const V p = (cr * sp_cp) * __builtin_shufflevector(cy_sy, one_zero, 0, 1, 4, 5);  // (c_r s_p c_y, c_r s_p s_y, c_r c_p)
+    // (s_r s_y, −s_r c_y, 0)
+    const V q = __builtin_shufflevector(s, zero, 0, 0, 4, 4) * __builtin_shufflevector(s, -c, 2, 6, 2, 6);
     return (gravity - (p + q) * a) + f;
   };
   const V a0 = accel(sin0, cos0), a1 = accel(sin1, cos1), a2 = accel(sin2, cos2), a3 = accel(sin3, cos3);
