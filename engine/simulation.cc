@@ -114,6 +114,7 @@ Simulation::Simulation(const Config& config, Avoider* avoider)
   velocity_.Reset(x_[state::kYaw]);
   paths_.reserve(config.scenario.objects.size());
   for (const ObjectConfig& o : config.scenario.objects) paths_.emplace_back(o);
+  for (std::size_t i = 0; i < paths_.size(); ++i) objects_[i] = paths_[i].At(0.0);  // what Observe() updates
   metrics_.objects.resize(config.scenario.objects.size());
   metrics_.events.reserve(kEventCapacity);
   const auto max_tracks = static_cast<std::size_t>(std::max<int>(config.perception.tracking.max_tracks,
@@ -321,8 +322,15 @@ void Simulation::Observe() {
   // not decrease as their squares grow (SeparationRdOfSquared), so a step whose square does not
   // beat the best square so far cannot beat the best value either, and is passed over. A step
   // that does is evaluated exactly as before, so the metrics are the same bits.
-  for (std::size_t i = 0; i < objects_.size(); ++i) {
-    const ObjectState& o = objects_[i] = paths_[i].At(t);
+  const std::size_t n = objects_.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    ObjectState& o = objects_[i];
+    // On a straight path only the centre moves: it is written alone, in place.
+    if (paths_[i].straight()) {
+      o.center_m = paths_[i].CenterOnLine(t);
+    } else {
+      o = paths_[i].At(t);
+    }
     const double d2 = (p - o.center_m).squaredNorm();
     if (!(d2 < nearest_d2_[i])) continue;  // also NaN, which never lowers a minimum
     nearest_d2_[i] = d2;

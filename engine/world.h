@@ -28,9 +28,13 @@ class ObjectPath {
   explicit ObjectPath(const ObjectConfig& o);
   /// Inline for the straight path, the common case, which the simulation asks for every step.
   ObjectState At(double t_s) const {
-    if (straight_) return {o_.position_m + t_s * o_.velocity_mps, o_.velocity_mps, o_.radius_m};
+    if (straight_) return {CenterOnLine(t_s), o_.velocity_mps, o_.radius_m};
     return AtOnCurve(t_s);
   }
+  /// Whether the path is a straight line at constant velocity: then only the centre changes.
+  bool straight() const { return straight_; }
+  /// At(t_s).center_m of a straight path.
+  Eigen::Vector2d CenterOnLine(double t_s) const { return o_.position_m + t_s * o_.velocity_mps; }
 
  private:
   ObjectState AtOnCurve(double t_s) const;  // turning or accelerating
