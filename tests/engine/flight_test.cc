@@ -9,6 +9,7 @@
 
 #include "engine/angles.h"
 #include "engine/simulation.h"
+#include "engine/world.h"
 #include "testing/flight.h"
 
 namespace saa::engine {
@@ -188,6 +189,31 @@ TEST(Flight, PaperScenarioWithoutAvoidanceCollidesWithObjectOneAtSevenAndAHalfSe
   EXPECT_FALSE(m.objects[1].collided());
   EXPECT_TRUE(m.collision());
   EXPECT_NEAR(m.first_collision_s(), 7.5, 0.01);
+}
+
+TEST(Flight, TheTruthAtEveryStepIsEachObjectsClosedFormState) {
+  // Observe() writes only a straight object's centre, its velocity and radius once at
+  // construction: at every step each object's whole state (centre, velocity, radius) must be
+  // the closed form's at that time, bit for bit, for straight, turning and accelerating paths.
+  Config c;
+  c.scenario.objects.push_back({{12.0, 6.0}, {-0.5, -0.8}, 0.7, 25.0, 0.0});
+  c.scenario.objects.push_back({{18.0, -3.0}, {-0.6, 0.0}, 1.2, 0.0, 0.05});
+  c.scenario.objects.push_back({{-6.0, 9.0}, {0.0, 0.0}, 0.4, 0.0, 0.0});
+  Simulation sim(c);
+  const auto check = [&] {
+    for (std::size_t i = 0; i < c.scenario.objects.size(); ++i) {
+      const ObjectState truth = ObjectAt(c.scenario.objects[i], sim.time_s()), &o = sim.objects()[i];
+      ASSERT_EQ(o.center_m, truth.center_m) << "object " << i << " at " << sim.time_s();
+      ASSERT_EQ(o.velocity_mps, truth.velocity_mps) << "object " << i << " at " << sim.time_s();
+      ASSERT_EQ(o.radius_m, truth.radius_m) << "object " << i << " at " << sim.time_s();
+    }
+  };
+  check();
+  while (!sim.done()) {
+    sim.Step();
+    check();
+    if (::testing::Test::HasFatalFailure()) return;
+  }
 }
 
 TEST(Flight, SeparationAndSpeedExtremaAreThoseOfEveryStepEvaluated) {
