@@ -5,7 +5,7 @@ target_link_libraries(perception_bench PRIVATE saa::engine benchmark::benchmark 
 add_executable(avoiders_bench avoiders_bench.cc)
 target_link_libraries(avoiders_bench PRIVATE saa::avoiders benchmark::benchmark saa_warnings)
 add_executable(campaign_bench campaign_bench.cc)
-target_link_libraries(campaign_bench PRIVATE saa::reports saa::avoiders saa::sampler benchmark::benchmark saa_warnings)
+target_link_libraries(campaign_bench PRIVATE saa::runner saa::avoiders saa::sampler benchmark::benchmark saa_warnings)
 target_compile_definitions(campaign_bench PRIVATE SAA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_executable(trig_bench trig_bench.cc)
 target_link_libraries(trig_bench PRIVATE saa::engine benchmark::benchmark saa_warnings)

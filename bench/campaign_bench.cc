@@ -9,7 +9,7 @@
 #include <benchmark/benchmark.h>
 
 #include "avoiders/avoider.h"
-#include "reports/campaign.h"
+#include "runner/executor.h"
 #include "sampler/sampler.h"
 
 namespace saa {
@@ -23,8 +23,10 @@ void BM_Campaign(benchmark::State& state, const std::string& avoider) {
     for (std::uint64_t k = 0; k < encounters; ++k) {
       engine::Config e = sampler::SampleEncounter(c, k);
       e.avoider.name = avoider;
-      const reports::EncounterRecord r = reports::RunEncounter(e, k, 0);
-      if (r.outcome != "ok") state.SkipWithError(("encounter " + std::to_string(k) + ": " + r.outcome).c_str());
+      const runner::EncounterRecord r = runner::RunEncounter(e, k, 0);
+      if (r.outcome != runner::Outcome::kOk) {
+        state.SkipWithError(("encounter " + std::to_string(k) + ": " + std::string(runner::ToString(r.outcome))).c_str());
+      }
       simulated_s += r.simulated_s;
     }
   }

@@ -1,6 +1,6 @@
 # `cmake --install build --prefix P`: bin/saa, the public headers in include/saa, the static
 # libraries in lib, and the CMake package in lib/cmake/saa, so that another project's
-# find_package(saa CONFIG REQUIRED) gives saa::engine, saa::avoiders, saa::sampler,
+# find_package(saa CONFIG REQUIRED) gives saa::engine, saa::avoiders, saa::sampler, saa::runner,
 # saa::reports, saa::plugin (for avoider plugins), saa::saa (the executable) and
 # saa_add_avoider_plugin().
 include(CMakePackageConfigHelpers)
@@ -10,7 +10,7 @@ install(TARGETS saa_engine EXPORT saaTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   FILE_SET HEADERS DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/saa
   FILE_SET generated_headers DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/saa)
-install(TARGETS saa saa_avoiders saa_sampler saa_reports saa_plugin
+install(TARGETS saa saa_avoiders saa_sampler saa_runner saa_reports saa_plugin
   EXPORT saaTargets
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

@@ -18,7 +18,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "reports/output_file.h"
+#include "runner/output_file.h"
 
 extern char** environ;
 
@@ -145,12 +145,12 @@ std::vector<std::string> ExportFigures(const Page& page, const std::string& dir,
     for (const std::string& format : options.formats) {
       const std::string path = dir + "/" + id + "." + format;
       if (format == "svg") {
-        reports::WriteOutputFile(path, f["svg"].get<std::string>());
+        runner::WriteOutputFile(path, f["svg"].get<std::string>());
       } else if (format == "png") {
         const std::string url = f["png"];
         const std::string prefix = "data:image/png;base64,";
         if (url.rfind(prefix, 0) != 0) throw std::runtime_error(id + ": the browser gave no PNG");
-        reports::WriteOutputFile(path, Base64Decode(url.substr(prefix.size())));
+        runner::WriteOutputFile(path, Base64Decode(url.substr(prefix.size())));
       } else {
         throw std::runtime_error("unknown figure format " + format + " (png or svg)");
       }

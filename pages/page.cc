@@ -5,8 +5,7 @@
 #include <stdexcept>
 
 #include "pages/assets.h"
-#include "reports/replay.h"
-#include "reports/versions.h"
+#include "runner/versions.h"
 
 namespace saa::pages {
 namespace {
@@ -142,7 +141,7 @@ void Page::AddData(const json& datasets) {
 
 std::string Page::Html(bool export_figures, double png_scale) const {
   std::string h = "<!doctype html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>" + Escape(title_) +
-                  "</title>\n<meta name=\"generator\" content=\"saa " + reports::ToolVersion() + "\">\n<style>" + kStyle +
+                  "</title>\n<meta name=\"generator\" content=\"saa " + runner::ToolVersion() + "\">\n<style>" + kStyle +
                   "</style>\n";
   std::string versions;
   const Library* libs = Libraries();
@@ -167,7 +166,7 @@ std::string Page::Html(bool export_figures, double png_scale) const {
     }
     h += s.html_after + "</section>\n";
   }
-  h += "<footer>Written by saa " + Escape(reports::ToolVersion()) + " (" + Escape(reports::ToolCommit()) +
+  h += "<footer>Written by saa " + Escape(runner::ToolVersion()) + " (" + Escape(runner::ToolCommit()) +
        "). Drawn by " + Escape(versions) + ", inlined: the page needs no network.</footer>\n";
   const json doc = {{"datasets", datasets_}, {"figures", figures}};
   h += "<script type=\"application/json\" id=\"saa-data\">" + ScriptSafe(doc.dump()) + "</script>\n";

@@ -10,7 +10,9 @@
 #include "engine/json_input.h"
 #include "pages/flight.h"
 #include "reports/campaign.h"
-#include "reports/report_reader.h"
+#include "reports/report.h"
+#include "runner/campaign.h"
+#include "runner/record.h"
 #include "sampler/sampler.h"
 
 namespace saa::pages {
@@ -113,7 +115,7 @@ json IntervalSpec(const std::string& data, const std::string& mark, const std::s
 struct Worst {
   std::uint64_t encounter = 0;
   double min_rd_m = std::nan("");
-  std::string outcome = "ok";
+  runner::Outcome outcome = runner::Outcome::kOk;
   bool collision = false;
 };
 
@@ -139,7 +141,10 @@ std::map<std::string, std::vector<Worst>> ReadRecords(const std::string& path, c
     w.encounter = Count(r, "encounter", where, "");
     w.min_rd_m = Number(r, "min_rd_m", where, "");
     if (std::isnan(w.min_rd_m)) w.min_rd_m = INFINITY;  // null: nothing in the scene (or no value); never the worst
-    w.outcome = At(r, "outcome", where, "").is_string() ? r["outcome"].get<std::string>() : "?";
+    const std::optional<runner::Outcome> outcome =
+        runner::ParseOutcome(At(r, "outcome", where, "").is_string() ? r["outcome"].get<std::string>() : "");
+    if (!outcome) Fail(where, "/outcome", "must be \"ok\", \"diverged\" or \"error\"");
+    w.outcome = *outcome;
     w.collision = At(r, "collision", where, "").is_boolean() && r["collision"].get<bool>();
     if (!seen.insert({avoider, w.encounter}).second) {
       Fail(where, "/encounter", std::to_string(w.encounter) + " for " + avoider + " twice: not one campaign's records");
@@ -155,7 +160,7 @@ std::map<std::string, std::vector<Worst>> ReadRecords(const std::string& path, c
   }
   for (auto& [name, list] : by) {
     std::stable_sort(list.begin(), list.end(), [](const Worst& a, const Worst& b) {
-      const bool fa = a.outcome != "ok", fb = b.outcome != "ok";
+      const bool fa = a.outcome != runner::Outcome::kOk, fb = b.outcome != runner::Outcome::kOk;
       if (fa != fb) return fa;
       if (fa) return a.encounter < b.encounter;
       return a.min_rd_m < b.min_rd_m || (a.min_rd_m == b.min_rd_m && a.encounter < b.encounter);
@@ -185,7 +190,7 @@ std::string Rate(double v) { return std::isfinite(v) ? Num(v, 4) : "–"; }
 Page CampaignPage(const njson& r, const ReportPageOptions& o) {
   const std::string& src = o.source;
   const sampler::CampaignConfig campaign = sampler::CampaignFromJson(At(r, "config", src, ""), src + " (its config)");
-  if (reports::CampaignHash(campaign) != r["campaign_hash"].get<std::string>()) {
+  if (runner::CampaignHash(campaign) != r["campaign_hash"].get<std::string>()) {
     Fail(src, "/campaign_hash", "does not match the report's config: the report was edited");
   }
   const std::string perception(engine::ToString(campaign.base.perception.mode));
@@ -318,7 +323,7 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
     for (const std::string& name : names) {
       for (const njson& k : avoiders[name]["collided_encounters"]) {
         if (worst[name].size() >= static_cast<std::size_t>(o.listed)) break;
-        worst[name].push_back({k.get<std::uint64_t>(), std::nan(""), "ok", true});
+        worst[name].push_back({k.get<std::uint64_t>(), std::nan(""), runner::Outcome::kOk, true});
       }
     }
   }
@@ -342,7 +347,7 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
     for (const Worst& w : list) {
       const std::string k = std::to_string(w.encounter);
       h += "<tr><td>" + k + "</td><td>" + Num(w.min_rd_m, 5) + "</td><td>" +
-           Escape(w.outcome == "ok" ? (w.collision ? "collision" : "ok") : w.outcome) + "</td><td class=\"cmd\">saa sample " +
+           Escape(w.outcome == runner::Outcome::kOk ? (w.collision ? "collision" : "ok") : std::string(runner::ToString(w.outcome))) + "</td><td class=\"cmd\">saa sample " +
            Escape(Quote(src)) + " --encounter " + k + " &gt; encounter_" + k + ".json &amp;&amp; saa replay encounter_" + k +
            ".json --avoider " + Escape(Quote(name)) + " --html encounter_" + k + ".html</td></tr>\n";
     }
@@ -472,24 +477,12 @@ std::vector<CdfPoint> HistogramCdf(const njson& h, const std::string& source, co
   return out;
 }
 
-njson ReadPageInput(const std::string& path) {
-  njson j = engine::ReadJsonFile(path, engine::kReportLimits);
-  const std::string schema = j.is_object() && j.contains("schema") && j["schema"].is_string() ? j["schema"].get<std::string>() : "";
-  if (schema == "saa.report") {
-    reports::CheckReport(j, path);
-  } else if (schema == "saa.estimate") {
-    reports::CheckEstimateReport(j, path);
-  } else {
-    throw InputError(path + ": /schema: " + (schema.empty() ? std::string("missing") : "\"" + schema + "\"") +
-                     ": saa report draws saa.report (campaign) and saa.estimate files");
-  }
-  return j;
-}
+reports::AnyReport ReadPageInput(const std::string& path) { return reports::ReadAnyReport(path, "saa report draws"); }
 
-Page ReportPage(const njson& report, const ReportPageOptions& options) {
+Page ReportPage(const reports::AnyReport& report, const ReportPageOptions& options) {
   try {
-    if (report["schema"] == "saa.estimate") return EstimatePage(report, options);
-    return CampaignPage(report, options);
+    if (const auto* estimate = std::get_if<reports::EstimateReport>(&report)) return EstimatePage(estimate->document, options);
+    return CampaignPage(std::get<reports::CampaignReport>(report).document, options);
   } catch (const njson::exception& e) {  // a field of the wrong kind the checks above did not name
     throw InputError(options.source + ": not a report this saa can draw: " + e.what());
   }

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "pages/page.h"
+#include "reports/report.h"
 
 namespace saa::pages {
 
@@ -21,13 +22,14 @@ struct ReportPageOptions {
   double replay_rate_hz = 20.0;
 };
 
-/// Reads a report file for a page: a saa.report or saa.estimate of version 1, checked. Throws
-/// engine::InputError naming the file (and the field) for anything else, truncated or damaged.
-nlohmann::json ReadPageInput(const std::string& path);
+/// Reads a report file for a page: a saa.report or saa.estimate of version 1, checked
+/// (reports::ReadAnyReport). Throws engine::InputError naming the file (and the field) for
+/// anything else, truncated or damaged.
+reports::AnyReport ReadPageInput(const std::string& path);
 
 /// The page. Throws engine::InputError when a field the page draws is missing or malformed, or
 /// when the records are not this campaign's.
-Page ReportPage(const nlohmann::json& report, const ReportPageOptions& options);
+Page ReportPage(const reports::AnyReport& report, const ReportPageOptions& options);
 
 /// The points of an empirical CDF drawn from a report histogram ({lo, width, log10, counts,
 /// underflow, overflow}): (x, F) at every bin edge where F changes or stops changing, with F

@@ -1,16 +1,10 @@
-# The commit saa is built from, refreshed at every build.
-add_custom_target(saa_git_commit
-  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/git_commit.cc
-          -P ${PROJECT_SOURCE_DIR}/cmake/GitCommit.cmake
-  BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/git_commit.cc
-  COMMENT "Reading the git commit")
-add_library(saa_reports output_file.cc journal.cc merge.cc report_reader.cc config_doc.cc campaign.cc estimate.cc falsify.cc replay.cc statistics.cc
-  versions.cc ${CMAKE_CURRENT_BINARY_DIR}/git_commit.cc)
-add_dependencies(saa_reports saa_git_commit)
+# What runs sum to: aggregates, statistics, the report documents and their one typed reader,
+# merging, the gate and compare verdicts, replays' summaries and the generated config reference.
+add_library(saa_reports aggregate.cc campaign.cc config_doc.cc estimate.cc falsify.cc merge.cc replay.cc report.cc
+  statistics.cc text.cc verdict.cc)
 add_library(saa::reports ALIAS saa_reports)
-target_link_libraries(saa_reports PUBLIC saa::engine saa::avoiders saa::sampler nlohmann_json::nlohmann_json
-  PRIVATE Boost::headers OpenMP::OpenMP_CXX $<BUILD_INTERFACE:saa_warnings>)
+target_link_libraries(saa_reports PUBLIC saa::runner saa::sampler saa::engine nlohmann_json::nlohmann_json
+  PRIVATE saa::avoiders Boost::headers $<BUILD_INTERFACE:saa_warnings>)
 target_sources(saa_reports PUBLIC FILE_SET HEADERS BASE_DIRS ${PROJECT_SOURCE_DIR}
-  FILES campaign.h config_doc.h estimate.h falsify.h journal.h merge.h output_file.h replay.h report_reader.h statistics.h versions.h)
+  FILES aggregate.h campaign.h config_doc.h estimate.h falsify.h merge.h replay.h report.h statistics.h text.h verdict.h)
 set_target_properties(saa_reports PROPERTIES EXPORT_NAME reports)
-target_compile_definitions(saa_reports PRIVATE SAA_VERSION="${PROJECT_VERSION}")

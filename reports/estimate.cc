@@ -1,7 +1,5 @@
 #include "reports/estimate.h"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -12,18 +10,21 @@
 
 #include "engine/config.h"
 #include "reports/campaign.h"
-#include "reports/replay.h"
-#include "reports/versions.h"
+#include "runner/campaign.h"
+#include "runner/versions.h"
 
 namespace saa::reports {
 
 using json = nlohmann::ordered_json;
+using runner::EncounterRecord;
+using runner::NumberOrNull;
+using runner::Outcome;
 
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-// One run as text, for a BatchRunner: its record and the coordinates its score depended on.
+// One run as the estimate journal keeps it: its record and the coordinates its score depended on.
 // min R_d goes beside the record as text too: it is +inf for an encounter with nothing in it,
 // which JSON's null would turn into a failure.
 std::string RunText(const EncounterRecord& r, const std::vector<char>& active, const std::string& avoider) {
@@ -31,12 +32,12 @@ std::string RunText(const EncounterRecord& r, const std::vector<char>& active, c
   for (std::size_t i = 0; i < active.size(); ++i) mask[i] = active[i] ? '1' : '0';
   char rd[32];
   std::snprintf(rd, sizeof rd, "%a", r.min_rd_m);  // hexadecimal: exact, and inf or nan when so
-  return json{{"record", RecordToJson(r, {avoider})}, {"min_rd_m", rd}, {"active", mask}}.dump();
+  return json{{"record", runner::RecordToJson(r, {avoider})}, {"min_rd_m", rd}, {"active", mask}}.dump();
 }
 
 void ParseRunText(const std::string& text, const std::string& avoider, EncounterRecord& r, std::vector<char>& active) {
   const nlohmann::json j = nlohmann::json::parse(text);
-  r = RecordFromJson(j.at("record"), {avoider});
+  r = runner::RecordFromJson(j.at("record"), {avoider});
   const std::string rd = j.at("min_rd_m").get<std::string>();
   char* end = nullptr;
   r.min_rd_m = std::strtod(rd.c_str(), &end);
@@ -49,8 +50,8 @@ void ParseRunText(const std::string& text, const std::string& avoider, Encounter
 
 }  // namespace
 
-double RunScore(double min_rd_m, const std::string& outcome) {
-  if (outcome != "ok" || std::isnan(min_rd_m)) return -kInf;
+double RunScore(double min_rd_m, Outcome outcome) {
+  if (outcome != Outcome::kOk || std::isnan(min_rd_m)) return -kInf;
   return min_rd_m;
 }
 
@@ -67,75 +68,62 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
   result.aggregate.name = avoider;
   std::vector<EncounterRecord> batch;  // the batch scored last, for `weighted`
   std::uint64_t batch_first = 0;
-  const auto cancelled = [&] { return run.cancel && run.cancel->load(std::memory_order_relaxed); };
-  // Flies a batch of runs in parallel, or reads it from the journal; `make(i)` builds run
-  // first + i's encounter.
+  runner::ThreadExecutor threads(result.threads, run.cancel);
+  runner::Executor& executor = run.executor ? *run.executor : threads;
+  // Flies a batch of runs (or reads it from the journal); `make(i)` builds run first + i's
+  // encounter.
   const auto fly = [&](std::uint64_t first, std::uint64_t n, const auto& make) {
-    std::vector<sampler::Evaluation> out(n);
-    std::vector<EncounterRecord> records(n);
-    // Run first + i: its encounter built, flown and scored on its own.
-    const auto fly_one = [&](std::size_t i, EncounterRecord& r, std::vector<char>& active) {
-      try {
-        sampler::Encounter e = make(i);
-        e.config.avoider.name = avoider;
-        active = sampler::ActiveInSpaceOrder(layout, e.x.active);
-        r = RunEncounter(e.config, first + i, 0);
-      } catch (const std::exception& ex) {  // building the encounter failed: still an outcome
-        r.encounter = first + i, r.outcome = "error", r.reason = ex.what();
-      }
+    // The coordinates each run's score depends on, noted where this process builds the
+    // encounter, and found again for runs built elsewhere (other ranks, the journal).
+    std::vector<std::vector<char>> active(n);
+    std::vector<char> noted(n, 0);
+    const auto note = [&](std::uint64_t i, const sampler::Encounter& e) {
+      active[i] = sampler::ActiveInSpaceOrder(layout, e.x.active);
+      noted[i] = 1;
     };
     std::vector<std::string> texts;
+    std::vector<EncounterRecord> known;
     const bool journaled = run.journal && run.journal->Read(first, n, texts);
-    if (run.runner) {
-      // Every rank calls the runner for every batch; rank 0 hands a journaled batch to all.
-      texts = run.runner(
-          n,
-          [&](std::uint64_t i) {
-            EncounterRecord r;
-            std::vector<char> active;
-            fly_one(static_cast<std::size_t>(i), r, active);
-            return RunText(r, active, avoider);
-          },
-          journaled ? texts : std::vector<std::string>{});
-    } else if (!journaled) {
-      if (cancelled()) throw EstimateInterrupted();
-      // With a journal, every run goes through its text, as a resumed estimate reads it.
-      if (run.journal) texts.assign(n, std::string());
-      std::uint64_t skipped = 0;
-#pragma omp parallel for schedule(dynamic, 1) num_threads(result.threads) reduction(+ : skipped)
-      for (std::int64_t t = 0; t < static_cast<std::int64_t>(n); ++t) {
-        if (cancelled()) {
-          ++skipped;
-          continue;
-        }
-        const auto i = static_cast<std::size_t>(t);
-        EncounterRecord r;
-        std::vector<char> active;
-        fly_one(i, r, active);
-        if (run.journal) {
-          texts[i] = RunText(r, active, avoider);
-        } else {
-          out[i] = {RunScore(r.min_rd_m, r.outcome), std::move(active)};
-          records[i] = std::move(r);
-        }
-      }
-      if (skipped > 0) throw EstimateInterrupted();  // the batch in flight is dropped
+    if (journaled) {
+      known.resize(n);
+      std::vector<char> ignored;
+      for (std::size_t i = 0; i < n; ++i) ParseRunText(texts.at(i), avoider, known[i], ignored);
     }
-    if (journaled) result.journaled_runs += n;
-    if (!texts.empty()) {
-      for (std::size_t i = 0; i < n; ++i) {
-        std::vector<char> active;
-        ParseRunText(texts.at(i), avoider, records[i], active);
-        out[i] = {RunScore(records[i].min_rd_m, records[i].outcome), std::move(active)};
+    runner::Batch b;
+    b.size = n;
+    b.id = [first](std::uint64_t i) { return std::pair<std::uint64_t, int>(first + i, 0); };
+    b.make = [&](std::uint64_t i) {
+      sampler::Encounter e = make(static_cast<std::size_t>(i));
+      note(i, e);
+      e.config.avoider.name = avoider;
+      return e.config;
+    };
+    b.known = journaled ? &known : nullptr;
+    std::vector<EncounterRecord> records;
+    if (!executor.Fly(b, records)) throw EstimateInterrupted();  // the batch in flight is dropped
+    std::vector<sampler::Evaluation> out(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!noted[i]) {
+        try {
+          note(i, make(i));
+        } catch (const std::exception&) {  // not built: the run is an error, scored as a failure
+        }
       }
-      if (run.journal && !journaled) run.journal->Append(first, texts);
+      out[i] = {RunScore(records[i].min_rd_m, records[i].outcome), std::move(active[i])};
+    }
+    if (journaled) {
+      result.journaled_runs += n;
+    } else if (run.journal) {
+      texts.resize(n);
+      for (std::size_t i = 0; i < n; ++i) texts[i] = RunText(records[i], out[i].active, avoider);
+      run.journal->Append(first, texts);
     }
     // Runs are asked for in order: their outcomes extend the run table.
     if (result.outcomes.size() != first) throw std::logic_error("estimator runs out of order");
     for (const EncounterRecord& r : records) {
       result.outcomes.push_back(r.outcome);
-      result.diverged += r.outcome == "diverged";
-      result.errors += r.outcome == "error";
+      result.diverged += r.outcome == Outcome::kDiverged;
+      result.errors += r.outcome == Outcome::kError;
       result.simulated_s += r.simulated_s;
       if (!journaled) result.flown_simulated_s += r.simulated_s;
     }
@@ -161,10 +149,10 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
 json EstimateJournalHeader(const sampler::CampaignConfig& c, const std::string& avoider, const sampler::EstimateOptions& o) {
   json h = {{"journal", "saa.estimate"},
             {"version", 1},
-            {"campaign_hash", CampaignHash(c)},
+            {"campaign_hash", runner::CampaignHash(c)},
             {"avoider", avoider},
             {"estimator",
-             {{"method", o.method},
+             {{"method", std::string(sampler::ToString(o.method))},
               {"seed", o.seed},
               {"relative_error", o.relative_error},
               {"max_runs", o.max_runs},
@@ -182,7 +170,7 @@ json EstimateJournalHeader(const sampler::CampaignConfig& c, const std::string& 
               {"keep_worst", o.keep_worst}}}};
   // A plugin avoider is known by its name and the SHA-256 of its file, wherever the file lies.
   json plugins = json::array();
-  for (json p : PluginsJson({avoider})) {
+  for (json p : runner::PluginsJson({avoider})) {
     p.erase("path");
     plugins.push_back(std::move(p));
   }
@@ -217,11 +205,11 @@ json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avo
   for (const sampler::ScoredRun& w : e.worst) {
     const sampler::Encounter enc = EstimateRunEncounter(c, w);
     const json config = EncounterConfigJson(
-        c, enc, w.run, "run " + std::to_string(w.run) + " of saa estimate (" + e.method + ", " + avoider + "); replay with saa replay FILE",
+        c, enc, w.run, "run " + std::to_string(w.run) + " of saa estimate (" + std::string(sampler::ToString(e.method)) + ", " + avoider + "); replay with saa replay FILE",
         avoider);
     worst.push_back({{"run", w.run},
                      {"score", NumberOrNull(w.score)},
-                     {"outcome", r.outcomes.at(w.run)},
+                     {"outcome", std::string(runner::ToString(r.outcomes.at(w.run)))},
                      {"log_p", enc.x.log_p},
                      {"x", sampler::ParametersToJson(layout, enc.x)},
                      {"config", config}});
@@ -235,9 +223,9 @@ json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avo
   }
   return {{"schema", "saa.estimate"},
           {"version", 1},
-          {"tool_version", ToolVersion()},
-          {"tool_commit", ToolCommit()},
-          {"method", e.method},
+          {"tool_version", runner::ToolVersion()},
+          {"tool_commit", runner::ToolCommit()},
+          {"method", std::string(sampler::ToString(e.method))},
           {"avoider", avoider},
           {"perception", std::string(engine::ToString(c.base.perception.mode))},
           {"p", NumberOrNull(e.p)},
@@ -262,8 +250,8 @@ json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avo
           {"stages", stages},
           {"aggregate", aggregate},
           {"worst", worst},
-          {"plugins", PluginsJson({avoider})},
-          {"model", {{"hash", CampaignHash(c)}, {"components", layout.components.size()}, {"config", sampler::CampaignToJson(c)}}}};
+          {"plugins", runner::PluginsJson({avoider})},
+          {"model", {{"hash", runner::CampaignHash(c)}, {"components", layout.components.size()}, {"config", sampler::CampaignToJson(c)}}}};
 }
 
 }  // namespace saa::reports

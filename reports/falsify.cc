@@ -9,17 +9,18 @@
 #include "engine/config.h"
 #include "reports/campaign.h"
 #include "reports/estimate.h"
-#include "reports/replay.h"
-#include "reports/versions.h"
+#include "runner/campaign.h"
+#include "runner/executor.h"
+#include "runner/versions.h"
 
 namespace saa::reports {
 
 using json = nlohmann::ordered_json;
+using runner::NumberOrNull;
 
 namespace {
 
 constexpr std::uint64_t kNoiseEncounter = 0;  // every evaluation flies under encounter 0's noise
-
 
 }  // namespace
 
@@ -39,22 +40,32 @@ EncounterFalsification FalsifyEncounters(const sampler::CampaignConfig& c, const
   EncounterFalsification out;
   const sampler::Layout layout = sampler::ModelLayout(c.distribution);
   std::atomic<double> simulated{0.0};
+  // The search's instances run on the threads, each evaluating one point at a time: a point's
+  // avoiders are one batch, flown in order on the instance's thread.
   const sampler::FalsifyObjective objective = [&](const sampler::StandardPoint& s, std::uint64_t) {
     sampler::FalsifyValue v;
-    double flown = 0.0;
     sampler::Encounter e;
-    try {
-      e = sampler::EncounterAt(c, kNoiseEncounter, s);
-      v.log_p = e.x.log_p;
-      for (const std::string& name : search.avoiders) {
-        engine::Config config = e.config;
-        config.avoider.name = name;
-        const EncounterRecord r = RunEncounter(config, kNoiseEncounter, 0);
-        v.scores.push_back(RunScore(r.min_rd_m, r.outcome));
-        flown += r.simulated_s;
+    bool built = false;
+    runner::Batch batch;
+    batch.size = search.avoiders.size();
+    batch.id = [](std::uint64_t) { return std::pair<std::uint64_t, int>(kNoiseEncounter, 0); };
+    batch.make = [&](std::uint64_t i) {
+      if (!built) {
+        e = sampler::EncounterAt(c, kNoiseEncounter, s);  // may throw: every avoider's run is then an error
+        v.log_p = e.x.log_p;
+        built = true;
       }
-    } catch (const std::exception&) {  // building the encounter failed: the worst outcome
-      v.scores.assign(search.avoiders.size(), -std::numeric_limits<double>::infinity());
+      engine::Config config = e.config;
+      config.avoider.name = search.avoiders[i];
+      return config;
+    };
+    runner::ThreadExecutor serial(1);
+    std::vector<runner::EncounterRecord> records;
+    serial.Fly(batch, records);
+    double flown = 0.0;
+    for (const runner::EncounterRecord& r : records) {
+      v.scores.push_back(RunScore(r.min_rd_m, r.outcome));  // a run that failed is the worst outcome
+      flown += r.simulated_s;
     }
     double now = simulated.load();
     while (!simulated.compare_exchange_weak(now, now + flown)) {
@@ -77,7 +88,7 @@ json FalsifyReportJson(const sampler::CampaignConfig& c, const FalsifySearch& se
     const sampler::Encounter enc = sampler::EncounterAt(c, kNoiseEncounter, w.point);
     const json config = EncounterConfigJson(
         c, enc, kNoiseEncounter,
-        "falsify rank " + std::to_string(++rank) + " (" + r.result.method + ", evaluation " + std::to_string(w.run) +
+        "falsify rank " + std::to_string(++rank) + " (" + std::string(sampler::ToString(r.result.method)) + ", evaluation " + std::to_string(w.run) +
             "); replay with saa replay FILE" + (search.differential ? " --avoider " + search.avoiders[1] + " for the other" : ""),
         search.avoiders[0]);
     json scores = json::object();
@@ -98,9 +109,9 @@ json FalsifyReportJson(const sampler::CampaignConfig& c, const FalsifySearch& se
   const double best = r.result.worst.empty() ? NAN : r.result.worst.front().value.objective;
   return {{"schema", "saa.falsify"},
           {"version", 1},
-          {"tool_version", ToolVersion()},
-          {"tool_commit", ToolCommit()},
-          {"method", r.result.method},
+          {"tool_version", runner::ToolVersion()},
+          {"tool_commit", runner::ToolCommit()},
+          {"method", std::string(sampler::ToString(r.result.method))},
           {"avoiders", search.avoiders},
           {"differential", search.differential},
           {"objective", search.differential ? "score(A) if A passes, else score(A) - score(B): lowest where A collides and B passes "
@@ -122,8 +133,8 @@ json FalsifyReportJson(const sampler::CampaignConfig& c, const FalsifySearch& se
           {"simulated_s", r.simulated_s},
           {"curve", {{"every", r.result.curve_step}, {"best_objective", curve}}},
           {"worst", worst},
-          {"plugins", PluginsJson(search.avoiders)},
-          {"model", {{"hash", CampaignHash(c)}, {"components", layout.components.size()}, {"config", sampler::CampaignToJson(c)}}}};
+          {"plugins", runner::PluginsJson(search.avoiders)},
+          {"model", {{"hash", runner::CampaignHash(c)}, {"components", layout.components.size()}, {"config", sampler::CampaignToJson(c)}}}};
 }
 
 }  // namespace saa::reports

@@ -10,13 +10,18 @@
 #include <map>
 
 #include "engine/json_input.h"
-#include "reports/report_reader.h"
+#include "reports/aggregate.h"
+#include "reports/report.h"
 
 namespace saa::reports {
 namespace {
 
 using engine::InputError;
 using ojson = nlohmann::ordered_json;
+using runner::AddRange;
+using runner::DescribeRanges;
+using runner::Ranges;
+using runner::RangesCount;
 
 struct Part {
   std::string path;
@@ -69,7 +74,7 @@ std::string FirstChange(const nlohmann::json& from, const nlohmann::json& to) {
 Part ReadPart(const std::string& path) {
   const std::string text = ReadText(path);
   const nlohmann::json strict = engine::ParseJsonStrictly(text, path, engine::kReportLimits);
-  CheckReport(strict, path);
+  ParseCampaignReport(strict, path);  // the fields every reader needs, checked
   Part p;
   p.path = path;
   p.report = ojson::parse(text);
@@ -157,15 +162,6 @@ void CheckSameCampaign(const Part& a, const Part& b) {
 }
 
 }  // namespace
-
-std::string DescribeRanges(const Ranges& ranges, std::size_t limit) {
-  std::string out;
-  for (std::size_t i = 0; i < ranges.size() && i < limit; ++i) {
-    out += (i ? ", [" : "[") + std::to_string(ranges[i].first) + ", " + std::to_string(ranges[i].second) + ")";
-  }
-  if (ranges.size() > limit) out += " and " + std::to_string(ranges.size() - limit) + " more";
-  return out.empty() ? "none" : out;
-}
 
 MergeResult MergeReports(const std::vector<std::string>& paths, bool allow_partial) {
   if (paths.empty()) throw InputError("merge: give the reports to merge");

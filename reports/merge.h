@@ -2,7 +2,7 @@
 
 // saa merge: campaign reports of disjoint encounter sets (shards, --first ranges, merged
 // reports) combined into the report one run over their union writes. Every statistic of a
-// report merges exactly (reports/campaign.h: counts, histograms, exact sums, maxima, sorted
+// report merges exactly (reports/aggregate.h: counts, histograms, exact sums, maxima, sorted
 // lists), so the merged report equals the single run's field for field, timing aside.
 
 #include <cstdint>
@@ -11,13 +11,13 @@
 
 #include <nlohmann/json.hpp>
 
-#include "reports/campaign.h"
+#include "runner/ranges.h"
 
 namespace saa::reports {
 
 struct MergeResult {
   nlohmann::ordered_json report;
-  Ranges covered, missing;  ///< of the campaign's [first, first + encounters_requested)
+  runner::Ranges covered, missing;  ///< of the campaign's [first, first + encounters_requested)
 };
 
 /// Merges the reports in `paths`. Throws engine::InputError, naming the file and why, when a
@@ -28,8 +28,5 @@ struct MergeResult {
 /// campaign are missing (listed). With allow_partial the report is marked incomplete and lists
 /// the ranges it covers.
 MergeResult MergeReports(const std::vector<std::string>& paths, bool allow_partial);
-
-/// "[a, b), [c, d) …" with at most `limit` ranges shown.
-std::string DescribeRanges(const Ranges& ranges, std::size_t limit = 8);
 
 }  // namespace saa::reports

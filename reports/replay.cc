@@ -8,18 +8,17 @@
 
 #include "avoiders/avoider.h"
 #include "engine/angles.h"
-#include "reports/versions.h"
+#include "runner/record.h"
+#include "runner/versions.h"
 
 namespace saa::reports {
 
 using engine::RunMetrics;
 using json = nlohmann::ordered_json;
-
-std::string ToolVersion() { return SAA_VERSION; }
+using runner::NumberOrNull;
+using runner::SolverStatusesJson;
 
 namespace {
-
-json NumberOrNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 
 void AppendNumber(std::string& out, double v) {
   char buf[32];
@@ -110,12 +109,6 @@ void TraceRecorder::Record(const engine::Simulation& sim) {
   ++rows_;
 }
 
-json SolverStatusesJson(const std::vector<std::pair<std::string, std::int64_t>>& statuses) {
-  json j = json::object();
-  for (const auto& [status, count] : statuses) j[status] = count;
-  return j;
-}
-
 RunMetrics RunReplay(const engine::Config& config, const std::function<void(const engine::Simulation&)>& observe) {
   const std::unique_ptr<engine::Avoider> avoider = avoiders::MakeAvoider(config.avoider.name, config);
   engine::Simulation sim(config, avoider.get());
@@ -189,8 +182,8 @@ json ReplaySummaryJson(const engine::Config& config, const RunMetrics& m) {
   return {
       {"schema", "saa.replay"},
       {"version", 1},
-      {"tool_version", ToolVersion()},
-      {"tool_commit", ToolCommit()},
+      {"tool_version", runner::ToolVersion()},
+      {"tool_commit", runner::ToolCommit()},
       {"avoider", config.avoider.name},
       {"perception", std::string(engine::ToString(config.perception.mode))},
       {"collision", m.collision()},

@@ -13,9 +13,6 @@
 
 namespace saa::reports {
 
-/// The tool's version, as in the report files.
-std::string ToolVersion();
-
 /// A recorder's schedule: a sample every `rate_hz` (rounded to whole steps of `dt_s`, at least
 /// one step), at the start and at the end.
 class SampleSchedule {
@@ -53,9 +50,6 @@ engine::RunMetrics RunReplay(const engine::Config& config, TraceRecorder* trace 
 
 /// Runs the scenario like RunReplay, calling `observe` at the start and after every step.
 engine::RunMetrics RunReplay(const engine::Config& config, const std::function<void(const engine::Simulation&)>& observe);
-
-/// {status: count, ...} of an avoider's raw solver statuses, as replays, records and reports write them.
-nlohmann::ordered_json SolverStatusesJson(const std::vector<std::pair<std::string, std::int64_t>>& statuses);
 
 /// The replay summary document ("schema": "saa.replay", "version": 1).
 nlohmann::ordered_json ReplaySummaryJson(const engine::Config& config, const engine::RunMetrics& m);

@@ -1,5 +1,7 @@
 #include "sampler/estimate.h"
 
+#include "engine/names.h"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -111,9 +113,6 @@ std::vector<Evaluation> Score(const Problem& problem, const std::vector<Standard
 }
 
 void Validate(const Problem& problem, const EstimateOptions& o) {
-  if (o.method != "mc" && o.method != "ce" && o.method != "ams") {
-    throw std::invalid_argument("method must be mc, ce or ams, not \"" + o.method + "\"");
-  }
   if (!(o.relative_error > 0.0)) throw std::invalid_argument("relative error must be > 0");
   if (o.max_runs == 0) throw std::invalid_argument("the run budget must be > 0");
   if (o.batch < 1 || o.ce_samples < 10 || !(o.ce_rho > 0.0 && o.ce_rho < 1.0) ||
@@ -581,11 +580,32 @@ std::vector<char> ActiveInSpaceOrder(const Layout& layout, const std::vector<cha
 
 Estimate RunEstimate(const Problem& problem, const EstimateOptions& options) {
   Validate(problem, options);
-  Estimate e = options.method == "mc"   ? MonteCarlo(problem, options)
-               : options.method == "ce" ? CrossEntropy(problem, options)
-                                        : MultilevelSplitting(problem, options);
+  Estimate e;
+  switch (options.method) {
+    case EstimateMethod::kMc:
+      e = MonteCarlo(problem, options);
+      break;
+    case EstimateMethod::kCe:
+      e = CrossEntropy(problem, options);
+      break;
+    case EstimateMethod::kAms:
+      e = MultilevelSplitting(problem, options);
+      break;
+  }
   e.method = options.method;
   return e;
+}
+
+namespace {
+constexpr engine::Names<EstimateMethod, 3> kEstimateMethods(
+    {{{EstimateMethod::kMc, "mc"}, {EstimateMethod::kCe, "ce"}, {EstimateMethod::kAms, "ams"}}});
+}  // namespace
+
+std::string_view ToString(EstimateMethod m) { return kEstimateMethods.Of(m); }
+
+EstimateMethod EstimateMethodFromName(std::string_view name) {
+  if (const auto m = kEstimateMethods.Find(name)) return *m;
+  throw std::invalid_argument("\"" + std::string(name) + "\" is not an estimate method; valid: " + kEstimateMethods.Choices());
 }
 
 }  // namespace saa::sampler

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "sampler/model.h"
@@ -52,8 +53,16 @@ struct Problem {
   std::function<void(std::uint64_t run, double weight)> weighted;
 };
 
+/// How p is estimated: naive Monte Carlo, cross-entropy importance sampling, or adaptive
+/// multilevel splitting.
+enum class EstimateMethod { kMc, kCe, kAms };
+/// "mc", "ce" or "ams": the names the command line and reports use.
+std::string_view ToString(EstimateMethod m);
+/// The method of that name; throws std::invalid_argument naming the choices for any other.
+EstimateMethod EstimateMethodFromName(std::string_view name);
+
 struct EstimateOptions {
-  std::string method = "mc";  ///< "mc", "ce" or "ams"
+  EstimateMethod method = EstimateMethod::kMc;
   double relative_error = 0.2;
   std::uint64_t max_runs = 100000;
   std::uint64_t seed = 1;
@@ -97,7 +106,7 @@ struct EstimateStage {
 };
 
 struct Estimate {
-  std::string method;
+  EstimateMethod method = EstimateMethod::kMc;
   double p = 0.0, std_error = 0.0, relative_error = 0.0;
   double ci_lo = 0.0, ci_hi = 0.0;
   double upper95 = 1.0;  ///< one-sided 95 % upper bound, of the same kind as the interval (for gates)

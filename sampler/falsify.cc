@@ -1,5 +1,7 @@
 #include "sampler/falsify.h"
 
+#include "engine/names.h"
+
 #include <nlopt.h>
 
 #include <algorithm>
@@ -49,19 +51,34 @@ double Callback(unsigned n, const double* x, double* grad, void* data) {
   return static_cast<Instance*>(data)->Evaluate(x);
 }
 
-nlopt_algorithm Algorithm(const std::string& method) {
-  if (method == "crs2") return NLOPT_GN_CRS2_LM;
-  if (method == "isres") return NLOPT_GN_ISRES;
-  if (method == "direct") return NLOPT_GN_DIRECT_L;
-  return NLOPT_G_MLSL_LDS;  // mlsl
+nlopt_algorithm Algorithm(FalsifyMethod method) {
+  switch (method) {
+    case FalsifyMethod::kCrs2:
+      return NLOPT_GN_CRS2_LM;
+    case FalsifyMethod::kIsres:
+      return NLOPT_GN_ISRES;
+    case FalsifyMethod::kDirect:
+      return NLOPT_GN_DIRECT_L;
+    case FalsifyMethod::kMlsl:
+      return NLOPT_G_MLSL_LDS;
+    case FalsifyMethod::kRandom:
+      break;
+  }
+  throw std::logic_error("no NLopt algorithm for the method " + std::string(ToString(method)));
 }
+
+constexpr engine::Names<FalsifyMethod, 5> kFalsifyMethods({{{FalsifyMethod::kCrs2, "crs2"},
+                                                             {FalsifyMethod::kIsres, "isres"},
+                                                             {FalsifyMethod::kMlsl, "mlsl"},
+                                                             {FalsifyMethod::kDirect, "direct"},
+                                                             {FalsifyMethod::kRandom, "random"}}});
 
 void RunInstance(Instance& in, const FalsifyOptions& o) {
   const unsigned d = static_cast<unsigned>(in.space->continuous + static_cast<int>(in.space->discrete.size()));
   engine::UniformSequence draws(o.seed, static_cast<std::uint64_t>(in.index), engine::Stream::kEstimator, kFalsifyPurpose);
   std::vector<double> u(d);
   for (double& v : u) v = draws.Uniform();
-  if (o.method == "random" || d == 0) {
+  if (o.method == FalsifyMethod::kRandom || d == 0) {
     // Uniform points of the box mapped by the prior: draws from p, the baseline to beat.
     in.by_prior = true;
     in.Evaluate(u.data());
@@ -75,18 +92,18 @@ void RunInstance(Instance& in, const FalsifyOptions& o) {
   nlopt_srand(static_cast<unsigned long>(o.seed * 1000003ULL + static_cast<std::uint64_t>(in.index)));
   nlopt_opt opt = nlopt_create(Algorithm(o.method), d);
   nlopt_opt local = nullptr;
-  if (!opt) throw std::runtime_error("NLopt could not create " + o.method);
+  if (!opt) throw std::runtime_error("NLopt could not create " + std::string(ToString(o.method)));
   const std::vector<double> lo(d, 0.0), hi(d, 1.0);
   nlopt_set_lower_bounds(opt, lo.data());
   nlopt_set_upper_bounds(opt, hi.data());
   nlopt_set_min_objective(opt, Callback, &in);
   nlopt_set_maxeval(opt, static_cast<int>(std::min<std::uint64_t>(in.budget, 1u << 30)));
-  if (o.method == "crs2" || o.method == "isres") {
+  if (o.method == FalsifyMethod::kCrs2 || o.method == FalsifyMethod::kIsres) {
     // The default populations (10 and 20 × (d + 1)) would spend a small budget on the first
     // generation alone; 2 (d + 1), at least 20, leaves room to converge.
     nlopt_set_population(opt, static_cast<unsigned>(std::max<unsigned>(20, 2 * (d + 1))));
   }
-  if (o.method == "mlsl") {
+  if (o.method == FalsifyMethod::kMlsl) {
     local = nlopt_create(NLOPT_LN_BOBYQA, d);
     nlopt_set_xtol_rel(local, 1e-4);
     nlopt_set_maxeval(local, static_cast<int>(std::max<std::uint64_t>(4 * (d + 1), in.budget / 10)));
@@ -121,13 +138,17 @@ StandardPoint FromUnitBox(const Space& space, const std::vector<double>& u, bool
   return s;
 }
 
+std::string_view ToString(FalsifyMethod m) { return kFalsifyMethods.Of(m); }
+
+FalsifyMethod FalsifyMethodFromName(std::string_view name) {
+  if (const auto m = kFalsifyMethods.Find(name)) return *m;
+  throw std::invalid_argument("\"" + std::string(name) + "\" is not a falsification method; valid: " + kFalsifyMethods.Choices());
+}
+
 FalsifyResult Falsify(const Space& space, const FalsifyObjective& objective, const FalsifyOptions& o, int threads) {
-  if (o.method != "crs2" && o.method != "isres" && o.method != "direct" && o.method != "mlsl" && o.method != "random") {
-    throw std::invalid_argument("method must be crs2, isres, mlsl, direct or random, not \"" + o.method + "\"");
-  }
   if (o.budget == 0) throw std::invalid_argument("the budget must be > 0");
   if (o.starts < 1) throw std::invalid_argument("starts must be >= 1");
-  const int starts = o.method == "direct" ? 1 : static_cast<int>(std::min<std::uint64_t>(o.starts, o.budget));
+  const int starts = o.method == FalsifyMethod::kDirect ? 1 : static_cast<int>(std::min<std::uint64_t>(o.starts, o.budget));
   const std::uint64_t per = (o.budget + static_cast<std::uint64_t>(starts) - 1) / static_cast<std::uint64_t>(starts);
   std::vector<Instance> instances(static_cast<std::size_t>(starts));
   for (int i = 0; i < starts; ++i) {

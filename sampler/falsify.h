@@ -16,14 +16,23 @@
 #include <functional>
 #include <limits>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "sampler/estimate.h"
 
 namespace saa::sampler {
 
+/// The search: NLopt's CRS2 with local mutation, ISRES, MLSL (with BOBYQA locally) or DIRECT-L,
+/// or uniform draws from p, the baseline to beat.
+enum class FalsifyMethod { kCrs2, kIsres, kMlsl, kDirect, kRandom };
+/// "crs2", "isres", "mlsl", "direct" or "random": the names the command line and reports use.
+std::string_view ToString(FalsifyMethod m);
+/// The method of that name; throws std::invalid_argument naming the choices for any other.
+FalsifyMethod FalsifyMethodFromName(std::string_view name);
+
 struct FalsifyOptions {
-  std::string method = "crs2";  ///< crs2, isres, mlsl, direct (NLopt) or random (draws from p)
+  FalsifyMethod method = FalsifyMethod::kCrs2;
   std::uint64_t budget = 2000;  ///< evaluations in all, split evenly over the instances
   std::uint64_t seed = 1;
   int starts = 4;  ///< independent instances (direct, being deterministic, runs one)
@@ -54,7 +63,7 @@ struct FalsifyEvaluation {
 };
 
 struct FalsifyResult {
-  std::string method;
+  FalsifyMethod method = FalsifyMethod::kCrs2;
   std::uint64_t runs = 0;
   int starts = 1;
   std::vector<FalsifyEvaluation> worst;  ///< lowest objective first (ties: earlier run)

@@ -14,8 +14,8 @@
 
 #include "engine/json_input.h"
 #include "reports/estimate.h"
-#include "reports/journal.h"
-#include "reports/output_file.h"
+#include "runner/journal.h"
+#include "runner/output_file.h"
 
 namespace {
 
@@ -40,7 +40,7 @@ const saa::sampler::CampaignConfig& EstimateModel() {
 const saa::sampler::EstimateOptions& EstimateOptions() {
   static const saa::sampler::EstimateOptions o = [] {
     saa::sampler::EstimateOptions x;
-    x.method = "ce", x.ce_samples = 10, x.max_runs = 20, x.seed = EstimateModel().seed;
+    x.method = saa::sampler::EstimateMethod::kCe, x.ce_samples = 10, x.max_runs = 20, x.seed = EstimateModel().seed;
     return x;
   }();
   return o;
@@ -54,7 +54,7 @@ void ReadAsEstimateJournal(const std::uint8_t* data, std::size_t size) {
   const auto check = [](const std::string& text, std::uint64_t run) { saa::reports::CheckEstimateRunText(text, "none", run); };
   try {
     static const nlohmann::ordered_json header = saa::reports::EstimateJournalHeader(EstimateModel(), "none", EstimateOptions());
-    const saa::reports::EstimateJournal journal(path, header, true, check);
+    const saa::runner::EstimateJournal journal(path, header, true, check);
     std::vector<std::string> texts;
     for (std::uint64_t first = 0, n = 0; first < journal.journaled_runs(); first += n) {
       n = journal.BatchSize(first);  // batches lie end to end from run 0
@@ -76,13 +76,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const saa::sampler::CampaignConfig& c = Campaign();
   const std::uint64_t n_blocks = 4;
   try {
-    const saa::reports::JournalIndex index = saa::reports::ScanJournal(fd, "fuzz.journal", c, n_blocks);
+    const saa::runner::JournalIndex index = saa::runner::ScanJournal(fd, "fuzz.journal", c, n_blocks);
     if (index.good_bytes < 0 || static_cast<std::size_t>(index.good_bytes) > size) std::abort();
     const std::string_view text(reinterpret_cast<const char*>(data), size);
     for (std::uint64_t b = 0; b < n_blocks; ++b) {
       const auto& line = index.blocks[b];
       if (line.offset < 0) continue;
-      const auto records = saa::reports::ParseJournalBlock(
+      const auto records = saa::runner::ParseJournalBlock(
           text.substr(static_cast<std::size_t>(line.offset), static_cast<std::size_t>(line.length)), b, "block", c);
       if (records.size() != 2 * c.avoiders.size()) std::abort();
     }

@@ -7,21 +7,23 @@
 #include <string_view>
 
 #include "engine/json_input.h"
-#include "reports/report_reader.h"
+#include "reports/report.h"
 #include "reports/statistics.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   try {
     const nlohmann::json report = saa::engine::ParseJsonStrictly(text, "fuzz.json", saa::engine::kReportLimits);
-    saa::reports::CheckReport(report, "fuzz.json");
-    for (const auto& [name, a] : report["avoiders"].items()) {
-      const auto n = a["runs"].get<std::uint64_t>() - a["errors"].get<std::uint64_t>();
-      const auto k = a["collisions"].get<std::uint64_t>();
-      const double upper = saa::reports::ClopperPearsonUpper(k, n, 0.95);
+    const saa::reports::CampaignReport r = saa::reports::ParseCampaignReport(report, "fuzz.json");
+    if (r.avoiders.size() != report["avoiders"].size()) std::abort();
+    for (const saa::reports::AvoiderCounts& a : r.avoiders) {
+      // The typed fields are the document's, and the statistics accept them.
+      const auto& entry = report["avoiders"][a.name];
+      if (entry["runs"].get<std::uint64_t>() != a.runs || entry["errors"].get<std::uint64_t>() != a.errors) std::abort();
+      const double upper = saa::reports::ClopperPearsonUpper(a.collisions, a.flights(), 0.95);
       if (!(upper >= 0.0 && upper <= 1.0)) std::abort();
-      const auto list = a["collided_encounters"].get<std::vector<std::uint64_t>>();
-      if (list.size() != k) std::abort();
+      if (a.collided_encounters.size() != a.collisions) std::abort();
+      if (entry["collided_encounters"].get<std::vector<std::uint64_t>>() != a.collided_encounters) std::abort();
     }
   } catch (const saa::engine::InputError&) {
   }

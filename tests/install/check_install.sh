@@ -12,7 +12,7 @@ fail() { echo "check_install: $*" >&2; exit 1; }
 
 cmake --install "$build" --prefix "$prefix" > "$work/install.log"
 for f in bin/saa include/saa/avoiders/plugin.h include/saa/avoiders/avoider.h include/saa/engine/avoidance.h \
-         include/saa/engine/version.h lib/libsaa_engine.a lib/libsaa_avoiders.a lib/libsaa_sampler.a lib/libsaa_reports.a \
+         include/saa/engine/version.h lib/libsaa_engine.a lib/libsaa_avoiders.a lib/libsaa_sampler.a lib/libsaa_runner.a lib/libsaa_reports.a \
          lib/cmake/saa/saaConfig.cmake lib/cmake/saa/saaConfigVersion.cmake lib/cmake/saa/saaTargets.cmake \
          lib/cmake/saa/saaPlugin.cmake; do
   [ -e "$prefix/$f" ] || fail "missing $f"

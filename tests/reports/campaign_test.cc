@@ -12,6 +12,10 @@
 namespace saa::reports {
 namespace {
 
+using runner::EncounterRecord;
+using runner::RecordFromJson;
+using runner::RunEncounter;
+
 sampler::CampaignConfig Small(std::uint64_t encounters = 24) {
   sampler::CampaignConfig c;
   c.encounters = encounters;

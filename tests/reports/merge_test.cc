@@ -7,13 +7,20 @@
 #include <gtest/gtest.h>
 
 #include "engine/json_input.h"
-#include "reports/output_file.h"
+#include "reports/campaign.h"
+#include "runner/output_file.h"
 #include "testing/files.h"
 #include "testing/reports.h"
 
 namespace saa::reports {
 namespace {
 
+using runner::EncounterRecord;
+using runner::OutputFile;
+using runner::ParseShard;
+using runner::Shard;
+using runner::ShardBlocks;
+using runner::Ranges;
 using saa::testing::Comparable;
 using saa::testing::FreshDir;
 using saa::testing::Slurp;
@@ -79,7 +86,7 @@ TEST(Merge, AggregatesOfDisjointPartsMergeIntoTheAggregateOfTheirUnion) {
   for (std::uint64_t k = 0; k < 3000; ++k) {
     EncounterRecord r;
     r.encounter = k;
-    r.outcome = u(rng) < 0.01 ? "error" : u(rng) < 0.01 ? "diverged" : "ok";
+    r.outcome = u(rng) < 0.01 ? runner::Outcome::kError : u(rng) < 0.01 ? runner::Outcome::kDiverged : runner::Outcome::kOk;
     r.collision = u(rng) < 0.1;
     r.min_rd_m = -5.0 + 60.0 * u(rng) * u(rng);  // reaches both overflow and underflow bins
     r.max_speed_in_avoid_mps = u(rng) < 0.5 ? 3.0 * u(rng) : std::numeric_limits<double>::quiet_NaN();

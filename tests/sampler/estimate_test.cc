@@ -60,7 +60,7 @@ Coverage Repeat(const Toy& toy, EstimateOptions o, int seeds) {
   for (int s = 0; s < seeds; ++s) {
     o.seed = 1000 + static_cast<std::uint64_t>(s);
     const Estimate e = RunEstimate(problem, o);
-    EXPECT_TRUE(std::isfinite(e.p)) << o.method << " seed " << o.seed;
+    EXPECT_TRUE(std::isfinite(e.p)) << ToString(o.method) << " seed " << o.seed;
     estimates.push_back(e.p);
     c.covered += e.ci_lo <= exact && exact <= e.ci_hi;
     c.mean_runs += e.runs / static_cast<std::uint64_t>(seeds);
@@ -75,7 +75,7 @@ Coverage Repeat(const Toy& toy, EstimateOptions o, int seeds) {
 void ExpectCalibratedAndUnbiased(const std::string& method, double level, int seeds) {
   const Toy toy = AtLevel(level);
   EstimateOptions o;
-  o.method = method;
+  o.method = EstimateMethodFromName(method);
   o.relative_error = 0.2;
   o.max_runs = 400000;
   const Coverage c = Repeat(toy, o, seeds);
@@ -121,7 +121,7 @@ TEST(Estimate, EstimatesStayCalibratedWithTwoFailureModesAndIrrelevantCoordinate
     const int seeds = 30;
     for (int seed = 0; seed < seeds; ++seed) {
       EstimateOptions o;
-      o.method = method;
+      o.method = EstimateMethodFromName(method);
       o.seed = 500 + static_cast<std::uint64_t>(seed);
       o.max_runs = 100000;
       const Estimate e = RunEstimate(problem, o);
@@ -154,7 +154,7 @@ TEST(Estimate, TheSameSeedGivesTheSameEstimate) {
   const Toy toy = AtLevel(1e-2);
   for (const char* method : {"mc", "ce", "ams"}) {
     EstimateOptions o;
-    o.method = method;
+    o.method = EstimateMethodFromName(method);
     o.max_runs = 20000;
     const Estimate a = RunEstimate(toy.AsProblem(), o), b = RunEstimate(toy.AsProblem(), o);
     EXPECT_EQ(a.p, b.p) << method;
@@ -169,7 +169,7 @@ TEST(Estimate, TheSameSeedGivesTheSameEstimate) {
 TEST(Estimate, WorstRunsAreTheLowestScoresInOrder) {
   const Toy toy = AtLevel(1e-2);
   EstimateOptions o;
-  o.method = "ce";
+  o.method = EstimateMethod::kCe;
   o.keep_worst = 5;
   const Problem problem = toy.AsProblem();
   const Estimate e = RunEstimate(problem, o);
@@ -190,7 +190,7 @@ TEST(Estimate, ImportanceWeightsGiveTheNominalLowerTail) {
   // they have under p: mean(w 1{score < a}) estimates P_p(score < a) = Σ π_c P(N(0,1) > t_c − a).
   const Toy toy = AtLevel(1e-4);
   EstimateOptions o;
-  o.method = "ce";
+  o.method = EstimateMethod::kCe;
   o.relative_error = 0.05;
   o.max_runs = 200000;
   const Estimate e = RunEstimate(toy.AsProblem(), o);
@@ -218,9 +218,8 @@ TEST(Estimate, BadOptionsAreRefusedBeforeAnyRun) {
   const auto inner = problem.score;
   problem.score = [&](const std::vector<StandardPoint>& p, std::uint64_t r) { ++calls; return inner(p, r); };
   EstimateOptions o;
-  o.method = "is";
-  EXPECT_THROW(RunEstimate(problem, o), std::invalid_argument);
-  o.method = "ams";
+  EXPECT_THROW(EstimateMethodFromName("is"), std::invalid_argument);
+  o.method = EstimateMethod::kAms;
   o.ams_kill = o.ams_particles;
   EXPECT_THROW(RunEstimate(problem, o), std::invalid_argument);
   EXPECT_EQ(calls, 0);

@@ -37,7 +37,7 @@ TEST(Falsify, EachGlobalMethodFindsTheKnownMinimumAndBeatsRandom) {
     const int seeds = 6;
     for (int seed = 0; seed < seeds; ++seed) {
       FalsifyOptions o;
-      o.method = method;
+      o.method = FalsifyMethodFromName(method);
       o.budget = 4000;
       o.seed = 10 + static_cast<std::uint64_t>(seed);
       o.starts = 2;
@@ -60,7 +60,7 @@ TEST(Falsify, EachGlobalMethodFindsTheKnownMinimumAndBeatsRandom) {
 TEST(Falsify, DirectIsDeterministicAndSearchesTheDiscreteChoice) {
   const Toy toy;
   FalsifyOptions o;
-  o.method = "direct";
+  o.method = FalsifyMethod::kDirect;
   o.budget = 3000;
   const FalsifyResult r = Falsify(toy.space, toy.Objective(), o, 2);
   EXPECT_EQ(r.starts, 1);
@@ -72,7 +72,7 @@ TEST(Falsify, TheSameSeedGivesTheSameResultForAnyThreadCount) {
   const Toy toy;
   for (const char* method : {"crs2", "isres", "mlsl", "random"}) {
     FalsifyOptions o;
-    o.method = method;
+    o.method = FalsifyMethodFromName(method);
     o.budget = 600;
     o.starts = 3;
     const FalsifyResult a = Falsify(toy.space, toy.Objective(), o, 1), b = Falsify(toy.space, toy.Objective(), o, 2);

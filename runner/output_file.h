@@ -6,7 +6,7 @@
 #include <string>
 #include <string_view>
 
-namespace saa::reports {
+namespace saa::runner {
 
 /// A write that failed: what() is "FILE: reason" (e.g. "report.json: write failed: No space
 /// left on device"). The CLI maps it to exit code 1.
@@ -74,4 +74,4 @@ void WriteAll(int fd, std::string_view data, const std::string& name);
 /// signal handler that is about to _exit().
 void RemoveTemporaryFilesFromSignalHandler() noexcept;
 
-}  // namespace saa::reports
+}  // namespace saa::runner

@@ -1,13 +1,14 @@
-#include "reports/versions.h"
+#include "runner/versions.h"
 
 #include <Eigen/Core>
 #include <boost/version.hpp>
 #include <nlohmann/json.hpp>
 
 #include "avoiders/avoider.h"
-#include "reports/replay.h"
 
-namespace saa::reports {
+namespace saa::runner {
+
+std::string ToolVersion() { return SAA_VERSION; }
 
 const char* InstructionSet() {
 #if defined(SAA_SIMD_AVX2)
@@ -29,4 +30,4 @@ std::string VersionText() {
          num(NLOHMANN_JSON_VERSION_PATCH) + "\n" + "  code for " + InstructionSet() + "\n";
 }
 
-}  // namespace saa::reports
+}  // namespace saa::runner

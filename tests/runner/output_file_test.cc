@@ -1,4 +1,4 @@
-#include "reports/output_file.h"
+#include "runner/output_file.h"
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
@@ -16,7 +16,7 @@
 
 #include "testing/files.h"
 
-namespace saa::reports {
+namespace saa::runner {
 namespace {
 
 namespace fs = std::filesystem;
@@ -177,4 +177,4 @@ TEST(OutputFile, WriteAllReportsTheDescriptorsError) {
 }
 
 }  // namespace
-}  // namespace saa::reports
+}  // namespace saa::runner

@@ -1,4 +1,4 @@
-#include "reports/output_file.h"
+#include "runner/output_file.h"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -9,7 +9,7 @@
 #include <climits>
 #include <cstring>
 
-namespace saa::reports {
+namespace saa::runner {
 namespace {
 
 constexpr std::size_t kBufferBytes = std::size_t{1} << 20;
@@ -190,4 +190,4 @@ void RemoveTemporaryFilesFromSignalHandler() noexcept {
   }
 }
 
-}  // namespace saa::reports
+}  // namespace saa::runner

@@ -1,4 +1,4 @@
-#include "reports/journal.h"
+#include "runner/journal.h"
 
 #include <fcntl.h>
 #include <gtest/gtest.h>
@@ -9,11 +9,15 @@
 #include <sstream>
 
 #include "engine/json_input.h"
+#include "reports/campaign.h"
 #include "testing/files.h"
 #include "testing/reports.h"
 
+// Journals as campaigns use them: written by real (stopped) runs, resumed by reports::RunCampaign.
 namespace saa::reports {
 namespace {
+
+using runner::JournalHeader;
 
 sampler::CampaignConfig Small(std::uint64_t encounters = 12) {
   sampler::CampaignConfig c;

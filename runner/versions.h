@@ -1,8 +1,14 @@
 #pragma once
 
+// What built this saa: the version, the commit and the libraries, as report files and
+// journals record them.
+
 #include <string>
 
-namespace saa::reports {
+namespace saa::runner {
+
+/// The tool's version, as in the report files.
+std::string ToolVersion();
 
 /// The git commit saa was built from ("…-dirty" with uncommitted changes, "unknown" outside a
 /// checkout), as in report files.
@@ -15,4 +21,4 @@ const char* InstructionSet();
 /// What `saa --version` prints: the version, the commit and the libraries saa was built with.
 std::string VersionText();
 
-}  // namespace saa::reports
+}  // namespace saa::runner

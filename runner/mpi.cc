@@ -1,12 +1,12 @@
-#include "cluster/mpi.h"
+#include "runner/mpi.h"
 
 #include <mpi.h>
 
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <deque>
 #include <exception>
 #include <map>
@@ -15,14 +15,13 @@
 #include <thread>
 
 #include "engine/config.h"
-#include "reports/journal.h"
-#include "reports/replay.h"
-#include "reports/versions.h"
+#include "runner/campaign.h"
+#include "runner/journal.h"
+#include "runner/versions.h"
 
-namespace saa::cluster {
+namespace saa::runner {
 namespace {
 
-using reports::EncounterRecord;
 using Clock = std::chrono::steady_clock;
 
 // Every MPI call goes through its PMPI_ name, the MPI standard's profiling interface, which
@@ -69,9 +68,31 @@ void ReceiveEmpty(const MPI_Status& probed) {
   PMPI_Recv(nullptr, 0, MPI_BYTE, probed.MPI_SOURCE, probed.MPI_TAG, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
 }
 
+// Strings framed by their lengths, for one message or one broadcast.
+std::string Pack(const std::vector<std::string>& items) {
+  std::string out;
+  for (const std::string& s : items) {
+    const auto n = static_cast<std::uint64_t>(s.size());
+    out.append(reinterpret_cast<const char*>(&n), sizeof n).append(s);
+  }
+  return out;
+}
+std::vector<std::string> Unpack(const std::string& packed) {
+  std::vector<std::string> out;
+  for (std::size_t at = 0; at + sizeof(std::uint64_t) <= packed.size();) {
+    std::uint64_t n = 0;
+    std::memcpy(&n, packed.data() + at, sizeof n);
+    at += sizeof n;
+    if (n > packed.size() - at) throw std::runtime_error("a truncated batch message");
+    out.emplace_back(packed.substr(at, n));
+    at += n;
+  }
+  return out;
+}
+
 }  // namespace
 
-Session::Session() {
+MpiSession::MpiSession() {
   int provided = 0;
   PMPI_Init_thread(nullptr, nullptr, MPI_THREAD_SERIALIZED, &provided);
   if (provided < MPI_THREAD_SERIALIZED) {
@@ -82,46 +103,48 @@ Session::Session() {
   PMPI_Comm_size(MPI_COMM_WORLD, &size_);
 }
 
-Session::~Session() {
+MpiSession::~MpiSession() {
   if (!abandoned_) PMPI_Finalize();
 }
 
-std::string Identity(const sampler::CampaignConfig& c) {
+std::string MpiIdentity(const sampler::CampaignConfig& c) {
   nlohmann::ordered_json plugins = nlohmann::ordered_json::array();
-  for (const auto& p : reports::PluginsJson(c.avoiders)) {
+  for (const auto& p : PluginsJson(c.avoiders)) {
     plugins.push_back({{"name", p["name"]}, {"sha256", p["sha256"]}});  // the file may lie elsewhere on each node
   }
-  return nlohmann::ordered_json{{"tool_version", reports::ToolVersion()},
-                                {"tool_commit", reports::ToolCommit()},
-                                {"campaign_hash", reports::CampaignHash(c)},
-                                {"first", c.first},
-                                {"encounters", c.encounters},
-                                {"plugins", plugins}}
+  return nlohmann::ordered_json{{"tool_version", ToolVersion()},    {"tool_commit", ToolCommit()},
+                                {"campaign_hash", CampaignHash(c)}, {"first", c.first},
+                                {"encounters", c.encounters},       {"plugins", plugins}}
       .dump();
 }
 
-struct Coordinator::State {
-  State(Session& s, const sampler::CampaignConfig& cc, int t, const std::atomic<bool>* stop)
-      : session(s), c(cc), threads(t), cancel(stop), assigned(static_cast<std::size_t>(s.size())),
+struct MpiExecutor::State {
+  State(MpiSession& s, int t, const std::atomic<bool>* stop)
+      : session(s),
+        threads(std::max(1, t)),
+        cancel(stop),
+        local(t, stop),
+        assigned(static_cast<std::size_t>(s.size())),
         flown(static_cast<std::size_t>(s.size()), 0) {}
-  Session& session;
-  const sampler::CampaignConfig& c;
+  MpiSession& session;
   int threads;
   const std::atomic<bool>* cancel;
-  std::function<void(std::uint64_t, const std::vector<EncounterRecord>&)> journal;
+  ThreadExecutor local;  // what this rank flies itself
+  const sampler::CampaignConfig* c = nullptr;
+  BlockSink journal;
 
   std::mutex m;
   std::condition_variable arrived;
-  std::deque<std::uint64_t> queue;                       // not yet assigned, in reduction order
+  std::deque<std::uint64_t> queue;                             // not yet assigned, in reduction order
   std::map<std::uint64_t, std::vector<EncounterRecord>> done;  // flown, not yet reduced
-  std::vector<std::deque<std::uint64_t>> assigned;       // per rank: blocks it is flying
-  std::vector<std::uint64_t> flown;                      // per rank: blocks flown
-  std::exception_ptr error;                              // from the communication thread
+  std::vector<std::deque<std::uint64_t>> assigned;             // per rank: blocks it is flying
+  std::vector<std::uint64_t> flown;                            // per rank: blocks flown
+  std::exception_ptr error;                                    // from the communication thread
   double overhead_s = 0.0;
   std::uint64_t overhead_blocks = 0;
 
   std::atomic<bool> shutdown{false}, abandon{false};
-  bool finished = false;
+  bool started = false, finished = false;
   std::thread comm;
 
   bool cancelled() const { return cancel && cancel->load(std::memory_order_relaxed); }
@@ -165,7 +188,8 @@ struct Coordinator::State {
           const std::lock_guard<std::mutex> lock(m);
           std::deque<std::uint64_t>& mine = assigned[static_cast<std::size_t>(from)];
           if (mine.empty()) {
-            error = std::make_exception_ptr(std::runtime_error("MPI rank " + std::to_string(from) + " sent a block it was not given"));
+            error = std::make_exception_ptr(
+                std::runtime_error("MPI rank " + std::to_string(from) + " sent a block it was not given"));
             arrived.notify_all();
             continue;
           }
@@ -174,7 +198,7 @@ struct Coordinator::State {
         }
         try {
           std::vector<EncounterRecord> records =
-              reports::ParseJournalBlock(line, b, "MPI rank " + std::to_string(from) + ": block " + std::to_string(b), c);
+              ParseJournalBlock(line, b, "MPI rank " + std::to_string(from) + ": block " + std::to_string(b), *c);
           journal(b, records);
           const std::lock_guard<std::mutex> lock(m);
           done[b] = std::move(records);
@@ -201,10 +225,24 @@ struct Coordinator::State {
   }
 };
 
-Coordinator::Coordinator(Session& session, const sampler::CampaignConfig& c, int threads, const std::atomic<bool>* cancel)
-    : s_(std::make_unique<State>(session, c, threads, cancel)) {
+MpiExecutor::MpiExecutor(MpiSession& session, int threads, const std::atomic<bool>* cancel)
+    : s_(std::make_unique<State>(session, threads, cancel)) {}
+
+MpiExecutor::~MpiExecutor() {
+  if (s_->started && !s_->finished) {
+    // A failure on rank 0: the workers still wait for work. Leave them to mpirun, which ends
+    // the job when rank 0 exits non-zero; finalizing now could wait for them forever.
+    s_->abandon = true;
+    if (s_->comm.joinable()) s_->comm.join();
+    s_->session.Abandon();
+  }
+}
+
+void MpiExecutor::Greet(const sampler::CampaignConfig& c) {
+  MpiSession& session = s_->session;
+  s_->c = &c;
   // Every worker says who it is before any work: the same tool, campaign and plugins.
-  const std::string mine = Identity(c);
+  const std::string mine = MpiIdentity(c);
   std::vector<std::string> refusals;
   Poller poll;
   for (int seen = 0; seen < session.size() - 1;) {
@@ -227,24 +265,15 @@ Coordinator::Coordinator(Session& session, const sampler::CampaignConfig& c, int
   }
 }
 
-Coordinator::~Coordinator() {
-  if (!s_->finished) {
-    // A failure on rank 0: the workers still wait for work. Leave them to mpirun, which ends
-    // the job when rank 0 exits non-zero; finalizing now could wait for them forever.
-    s_->abandon = true;
-    if (s_->comm.joinable()) s_->comm.join();
-    s_->session.Abandon();
-  }
-}
-
-void Coordinator::Start(const std::vector<std::uint64_t>& blocks,
-                        std::function<void(std::uint64_t, const std::vector<EncounterRecord>&)> journal) {
+void MpiExecutor::Start(const sampler::CampaignConfig& c, const std::vector<std::uint64_t>& blocks, BlockSink journal) {
+  s_->c = &c;
   s_->queue.assign(blocks.begin(), blocks.end());
   s_->journal = std::move(journal);
+  s_->started = true;
   s_->comm = std::thread([state = s_.get()] { state->Communicate(); });
 }
 
-bool Coordinator::Next(std::uint64_t block, std::vector<EncounterRecord>& records) {
+bool MpiExecutor::Next(std::uint64_t block, std::vector<EncounterRecord>& records) {
   State& s = *s_;
   std::unique_lock<std::mutex> lock(s.m);
   for (;;) {
@@ -262,7 +291,7 @@ bool Coordinator::Next(std::uint64_t block, std::vector<EncounterRecord>& record
       s.queue.pop_front();
       lock.unlock();
       std::vector<EncounterRecord> flown;
-      if (!reports::FlyBlock(s.c, mine, s.threads, s.cancel, flown)) return false;
+      if (!s.local.Fly(BlockBatch(*s.c, mine), flown)) return false;
       s.journal(mine, flown);
       lock.lock();
       s.done[mine] = std::move(flown);
@@ -273,11 +302,11 @@ bool Coordinator::Next(std::uint64_t block, std::vector<EncounterRecord>& record
   }
 }
 
-std::string Coordinator::Describe() const {
-  return std::to_string(s_->session.size()) + " MPI rank(s)";
-}
+std::string MpiExecutor::Describe() const { return std::to_string(s_->session.size()) + " MPI rank(s)"; }
 
-std::vector<std::uint64_t> Coordinator::Finish(bool cancelled) {
+int MpiExecutor::threads() const { return s_->threads; }
+
+std::vector<std::uint64_t> MpiExecutor::Finish(bool cancelled) {
   if (cancelled) {
     s_->abandon = true;  // ranks may be gone: neither stop them nor wait (mpirun ends the job)
   } else {
@@ -289,147 +318,127 @@ std::vector<std::uint64_t> Coordinator::Finish(bool cancelled) {
   return s_->flown;
 }
 
-double Coordinator::overhead_per_block_us() const {
+double MpiExecutor::overhead_per_block_us() const {
   return s_->overhead_blocks ? 1e6 * s_->overhead_s / static_cast<double>(s_->overhead_blocks) : 0.0;
 }
 
 namespace {
 
-// Tasks [lo, hi) on `threads` threads, their results in order.
-std::vector<std::string> RunTasks(std::uint64_t lo, std::uint64_t hi, int threads,
-                                  const std::function<std::string(std::uint64_t)>& task) {
-  std::vector<std::string> out(hi - lo);
-#pragma omp parallel for schedule(dynamic, 1) num_threads(std::max(1, threads))
-  for (std::int64_t t = 0; t < static_cast<std::int64_t>(hi - lo); ++t) {
-    out[static_cast<std::size_t>(t)] = task(lo + static_cast<std::uint64_t>(t));
-  }
-  return out;
-}
-
-// Strings framed by their lengths, for one message or one broadcast.
-std::string Pack(const std::vector<std::string>& items) {
-  std::string out;
-  for (const std::string& s : items) {
-    const auto n = static_cast<std::uint64_t>(s.size());
-    out.append(reinterpret_cast<const char*>(&n), sizeof n).append(s);
-  }
-  return out;
-}
-std::vector<std::string> Unpack(const std::string& packed) {
+// Runs [lo, hi) of a batch on this rank's threads, as wire texts.
+std::vector<std::string> FlyChunk(ThreadExecutor& local, const Batch& batch, std::uint64_t lo, std::uint64_t hi) {
+  std::vector<EncounterRecord> records;
+  local.Fly(Slice(batch, lo, hi), records);  // no cancel: every rank must take the same steps
   std::vector<std::string> out;
-  for (std::size_t at = 0; at + sizeof(std::uint64_t) <= packed.size();) {
-    std::uint64_t n = 0;
-    std::memcpy(&n, packed.data() + at, sizeof n);
-    at += sizeof n;
-    if (n > packed.size() - at) throw std::runtime_error("a truncated batch message");
-    out.emplace_back(packed.substr(at, n));
-    at += n;
-  }
+  out.reserve(records.size());
+  for (const EncounterRecord& r : records) out.push_back(RecordToWire(r));
   return out;
 }
 
 }  // namespace
 
-std::vector<std::string> RunBatch(Session& session, int threads, std::uint64_t n,
-                                  const std::function<std::string(std::uint64_t)>& task, const std::vector<std::string>& known) {
-  if (n == 0) return {};
-  if (session.rank() == 0 && !known.empty() && known.size() != n)
-    throw std::logic_error("RunBatch: known results of another size");
+namespace {
+
+// Rank 0's part of a batch: chunks out to whichever worker asks, chunks flown here too, every
+// result into `wire`, and the end of the batch to each worker that asks when none is left.
+void CoordinateBatch(MpiSession& session, ThreadExecutor& local, const Batch& batch, std::uint64_t chunk,
+                     std::vector<std::string>& wire) {
+  const std::uint64_t n = batch.size;
   const int workers = session.size() - 1;
-  if (workers == 0) return known.empty() ? RunTasks(0, n, threads, task) : known;
-  // Chunks small enough to balance (about 8 per rank), large enough to keep every thread busy.
-  const std::uint64_t chunk =
-      std::max<std::uint64_t>(1, std::min<std::uint64_t>(4 * static_cast<std::uint64_t>(std::max(1, threads)),
-                                                         n / (8 * static_cast<std::uint64_t>(session.size()))));
-  std::vector<std::string> results(n);
-  if (session.rank() == 0) {
-    std::mutex m;
-    std::condition_variable arrived;
-    std::uint64_t next = 0, done = 0;
-    if (!known.empty()) results = known, next = n, done = n;  // nothing to fly: each worker is told the batch ended
-    const auto take = [&](std::uint64_t& lo, std::uint64_t& hi) {
-      const std::lock_guard<std::mutex> lock(m);
-      if (next >= n) return false;
-      lo = next, hi = std::min(n, next + chunk), next = hi;
-      return true;
-    };
-    // The communication thread: chunks out, results in, and the end of the batch to each worker
-    // that asks when none is left.
-    std::exception_ptr error;
-    std::thread comm([&] {
-      int ended = 0;
-      Poller poll;
-      try {
-        while (ended < workers) {
-          MPI_Status st;
-          if (!poll.Probe(MPI_ANY_SOURCE, MPI_ANY_TAG, st)) {
-            continue;
-          }
-          if (st.MPI_TAG == kChunkResult) {
-            const std::vector<std::string> parts = Unpack(ReceiveText(st));
-            const std::uint64_t lo = std::stoull(parts.at(0));
-            if (lo >= n || parts.size() - 1 > n - lo) throw std::runtime_error("a batch result out of range");
-            const std::lock_guard<std::mutex> lock(m);
-            for (std::size_t i = 1; i < parts.size(); ++i) results[lo + i - 1] = parts[i];
-            done += parts.size() - 1;
-            arrived.notify_all();
-          } else if (st.MPI_TAG == kRequest) {
-            ReceiveEmpty(st);
-          } else {
-            (void)ReceiveText(st);
-            continue;
-          }
-          std::uint64_t lo = 0, hi = 0;
-          if (take(lo, hi)) {
-            const std::uint64_t range[2] = {lo, hi};
-            PMPI_Send(range, 2, MPI_UINT64_T, st.MPI_SOURCE, kChunk, MPI_COMM_WORLD);
-          } else {
-            SendEmpty(st.MPI_SOURCE, kBatchEnd);
-            ++ended;
-          }
-        }
-      } catch (...) {
-        const std::lock_guard<std::mutex> lock(m);
-        error = std::current_exception();
-        arrived.notify_all();
-      }
-    });
-    for (std::uint64_t lo = 0, hi = 0; take(lo, hi);) {
-      std::vector<std::string> mine = RunTasks(lo, hi, threads, task);
-      const std::lock_guard<std::mutex> lock(m);
-      for (std::uint64_t i = lo; i < hi; ++i) results[i] = std::move(mine[i - lo]);
-      done += hi - lo;
-    }
-    {
-      std::unique_lock<std::mutex> lock(m);
-      arrived.wait(lock, [&] { return done == n || error; });
-    }
-    comm.join();
-    if (error) {
-      session.Abandon();
-      std::rethrow_exception(error);
-    }
-  } else {
-    SendEmpty(0, kRequest);
-    Poller poll;
-    for (;;) {
-      MPI_Status st;
-      if (!poll.Probe(0, MPI_ANY_TAG, st)) {
-        continue;
-      }
-      if (st.MPI_TAG == kBatchEnd) {
-        ReceiveEmpty(st);
-        break;
-      }
-      std::uint64_t range[2] = {0, 0};
-      PMPI_Recv(range, 2, MPI_UINT64_T, 0, kChunk, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-      std::vector<std::string> parts = RunTasks(range[0], range[1], threads, task);
-      parts.insert(parts.begin(), std::to_string(range[0]));
-      SendText(0, kChunkResult, Pack(parts));
-    }
+  std::mutex m;
+  std::condition_variable arrived;
+  std::uint64_t next = 0, done = 0;
+  if (batch.known) {  // nothing to fly: each worker is told the batch ended
+    for (std::uint64_t i = 0; i < n; ++i) wire[i] = RecordToWire((*batch.known)[i]);
+    next = n, done = n;
   }
-  // Every rank gets every result: rank 0's broadcast, its size first.
-  std::string all = session.rank() == 0 ? Pack(results) : std::string();
+  const auto take = [&](std::uint64_t& lo, std::uint64_t& hi) {
+    const std::lock_guard<std::mutex> lock(m);
+    if (next >= n) return false;
+    lo = next, hi = std::min(n, next + chunk), next = hi;
+    return true;
+  };
+  // The communication thread: chunks out, results in, and the end of the batch to each worker
+  // that asks when none is left.
+  std::exception_ptr error;
+  std::thread comm([&] {
+    int ended = 0;
+    Poller poll;
+    try {
+      while (ended < workers) {
+        MPI_Status st;
+        if (!poll.Probe(MPI_ANY_SOURCE, MPI_ANY_TAG, st)) {
+          continue;
+        }
+        if (st.MPI_TAG == kChunkResult) {
+          const std::vector<std::string> parts = Unpack(ReceiveText(st));
+          const std::uint64_t lo = std::stoull(parts.at(0));
+          if (lo >= n || parts.size() - 1 > n - lo) throw std::runtime_error("a batch result out of range");
+          const std::lock_guard<std::mutex> lock(m);
+          for (std::size_t i = 1; i < parts.size(); ++i) wire[lo + i - 1] = parts[i];
+          done += parts.size() - 1;
+          arrived.notify_all();
+        } else if (st.MPI_TAG == kRequest) {
+          ReceiveEmpty(st);
+        } else {
+          (void)ReceiveText(st);
+          continue;
+        }
+        std::uint64_t lo = 0, hi = 0;
+        if (take(lo, hi)) {
+          const std::uint64_t range[2] = {lo, hi};
+          PMPI_Send(range, 2, MPI_UINT64_T, st.MPI_SOURCE, kChunk, MPI_COMM_WORLD);
+        } else {
+          SendEmpty(st.MPI_SOURCE, kBatchEnd);
+          ++ended;
+        }
+      }
+    } catch (...) {
+      const std::lock_guard<std::mutex> lock(m);
+      error = std::current_exception();
+      arrived.notify_all();
+    }
+  });
+  for (std::uint64_t lo = 0, hi = 0; take(lo, hi);) {
+    std::vector<std::string> mine = FlyChunk(local, batch, lo, hi);
+    const std::lock_guard<std::mutex> lock(m);
+    for (std::uint64_t i = lo; i < hi; ++i) wire[i] = std::move(mine[i - lo]);
+    done += hi - lo;
+  }
+  {
+    std::unique_lock<std::mutex> lock(m);
+    arrived.wait(lock, [&] { return done == n || error; });
+  }
+  comm.join();
+  if (error) {
+    session.Abandon();
+    std::rethrow_exception(error);
+  }
+}
+
+// A worker's part of a batch: flies the chunks rank 0 hands out until it says the batch ended.
+void ServeBatch(ThreadExecutor& local, const Batch& batch) {
+  SendEmpty(0, kRequest);
+  Poller poll;
+  for (;;) {
+    MPI_Status st;
+    if (!poll.Probe(0, MPI_ANY_TAG, st)) {
+      continue;
+    }
+    if (st.MPI_TAG == kBatchEnd) {
+      ReceiveEmpty(st);
+      break;
+    }
+    std::uint64_t range[2] = {0, 0};
+    PMPI_Recv(range, 2, MPI_UINT64_T, 0, kChunk, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+    std::vector<std::string> parts = FlyChunk(local, batch, range[0], range[1]);
+    parts.insert(parts.begin(), std::to_string(range[0]));
+    SendText(0, kChunkResult, Pack(parts));
+  }
+}
+
+// Every rank gets every record: rank 0's broadcast of `wire`, its size first.
+void BroadcastWire(MpiSession& session, std::uint64_t n, std::vector<std::string>& wire) {
+  std::string all = session.rank() == 0 ? Pack(wire) : std::string();
   std::uint64_t size = all.size();
   PMPI_Bcast(&size, 1, MPI_UINT64_T, 0, MPI_COMM_WORLD);
   all.resize(size);
@@ -439,20 +448,45 @@ std::vector<std::string> RunBatch(Session& session, int threads, std::uint64_t n
     PMPI_Bcast(all.data() + at, piece, MPI_CHAR, 0, MPI_COMM_WORLD);
   }
   if (session.rank() != 0) {
-    results = Unpack(all);
-    if (results.size() != n) throw std::runtime_error("rank 0 broadcast a batch of another size");
+    wire = Unpack(all);
+    if (wire.size() != n) throw std::runtime_error("rank 0 broadcast a batch of another size");
   }
-  return results;
 }
 
-int RunWorker(Session& session, const sampler::CampaignConfig& c, int threads, const std::atomic<bool>* cancel) {
-  const auto cancelled = [&] { return cancel && cancel->load(std::memory_order_relaxed); };
-  SendText(0, kHello, Identity(c));
+}  // namespace
+
+bool MpiExecutor::Fly(const Batch& batch, std::vector<EncounterRecord>& records) {
+  MpiSession& session = s_->session;
+  const std::uint64_t n = batch.size;
+  ThreadExecutor local(s_->threads);
+  records.assign(n, EncounterRecord{});
+  if (n == 0) return true;
+  if (session.rank() == 0 && batch.known && batch.known->size() != n)
+    throw std::logic_error("MpiExecutor::Fly: known records of another size");
+  if (session.size() == 1) return local.Fly(batch, records);
+  // Chunks small enough to balance (about 8 per rank), large enough to keep every thread busy.
+  const std::uint64_t chunk = std::max<std::uint64_t>(
+      1,
+      std::min<std::uint64_t>(4 * static_cast<std::uint64_t>(s_->threads), n / (8 * static_cast<std::uint64_t>(session.size()))));
+  std::vector<std::string> wire(n);
+  if (session.rank() == 0) {
+    CoordinateBatch(session, local, batch, chunk, wire);
+  } else {
+    ServeBatch(local, batch);
+  }
+  BroadcastWire(session, n, wire);
+  for (std::uint64_t i = 0; i < n; ++i) records[i] = RecordFromWire(wire[i]);
+  return true;
+}
+
+int MpiExecutor::Serve(const sampler::CampaignConfig& c) {
+  MpiSession& session = s_->session;
+  SendText(0, kHello, MpiIdentity(c));
   SendEmpty(0, kRequest);
   Poller poll;
   std::vector<EncounterRecord> records;
   for (;;) {
-    if (cancelled()) {
+    if (s_->cancelled()) {
       session.Abandon();
       return -1;
     }
@@ -463,11 +497,11 @@ int RunWorker(Session& session, const sampler::CampaignConfig& c, int threads, c
     if (st.MPI_TAG == kAssign) {
       std::uint64_t b = 0;
       PMPI_Recv(&b, 1, MPI_UINT64_T, 0, kAssign, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-      if (!reports::FlyBlock(c, b, threads, cancel, records)) {
+      if (!s_->local.Fly(BlockBatch(c, b), records)) {
         session.Abandon();
         return -1;
       }
-      SendText(0, kResult, reports::JournalBlockLine(b, records, c.avoiders));
+      SendText(0, kResult, JournalBlockLine(b, records, c.avoiders));
     } else if (st.MPI_TAG == kStop) {
       ReceiveEmpty(st);
       SendEmpty(0, kBye);
@@ -483,4 +517,4 @@ int RunWorker(Session& session, const sampler::CampaignConfig& c, int threads, c
   }
 }
 
-}  // namespace saa::cluster
+}  // namespace saa::runner

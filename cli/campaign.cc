@@ -1,0 +1,190 @@
+// saa campaign and saa merge.
+
+#include "reports/campaign.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+
+#include "cli/cli.h"
+#include "reports/merge.h"
+#include "runner/output_file.h"
+
+namespace saa::cli {
+namespace {
+
+// Progress on stderr: a bar on a terminal, a line per tenth of the campaign otherwise.
+std::function<void(std::uint64_t, std::uint64_t)> ProgressPrinter() {
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  const auto start = std::chrono::steady_clock::now();
+  auto last_decile = std::make_shared<std::uint64_t>(0);
+  return [=](std::uint64_t done, std::uint64_t total) {
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double rate = elapsed > 0 ? static_cast<double>(done) / elapsed : 0.0;
+    const double eta = rate > 0 ? static_cast<double>(total - done) / rate : 0.0;
+    if (tty) {
+      const int width = 30, filled = static_cast<int>(width * done / std::max<std::uint64_t>(total, 1));
+      std::fprintf(stderr, "\r[%s%s] %llu/%llu  %.1f enc/s  ETA %.0f s ", std::string(filled, '#').c_str(),
+                   std::string(width - filled, ' ').c_str(), static_cast<unsigned long long>(done),
+                   static_cast<unsigned long long>(total), rate, eta);
+      if (done == total) std::fputc('\n', stderr);
+    } else if (const std::uint64_t decile = 10 * done / std::max<std::uint64_t>(total, 1);
+               decile > *last_decile || done == total) {
+      *last_decile = decile;
+      std::fprintf(stderr, "campaign: %llu/%llu encounters, %.1f enc/s, ETA %.0f s\n", static_cast<unsigned long long>(done),
+                   static_cast<unsigned long long>(total), rate, eta);
+    }
+  };
+}
+
+// What the campaign is about to fly: its size, its shard, its plugins.
+void PrintPlan(const sampler::CampaignConfig& c, const reports::RunOptions& o) {
+  Out(Format("campaign: %llu encounters from %llu, seed %llu, avoiders %s, %s perception, %d thread(s)%s\n",
+             static_cast<unsigned long long>(c.encounters), static_cast<unsigned long long>(c.first),
+             static_cast<unsigned long long>(c.seed), JoinCommas(c.avoiders).c_str(),
+             std::string(engine::ToString(c.base.perception.mode)).c_str(), o.threads,
+             o.executor ? (" per rank, " + o.executor->Describe()).c_str() : ""));
+  if (!o.shard.whole()) {
+    const std::uint64_t n_blocks = runner::CampaignBlocks(c);
+    Out(Format("shard %s: %zu of %llu blocks of %d encounters; merge the parts with saa merge\n",
+               runner::ShardName(o.shard).c_str(), runner::ShardBlocks(o.shard, n_blocks).size(),
+               static_cast<unsigned long long>(n_blocks), c.block_size));
+  }
+  for (const auto& p : runner::PluginsJson(c.avoiders)) {
+    Out(Format("plugin: %s from %s, sha256 %s\n", p["name"].get<std::string>().c_str(), p["path"].get<std::string>().c_str(),
+               p["sha256"].get<std::string>().c_str()));
+  }
+}
+
+// The table and the throughput.
+void PrintSummary(const sampler::CampaignConfig& c, const reports::CampaignResult& r) {
+  Out(reports::CampaignSummaryTable(c, r));
+  double simulated = 0.0;
+  for (const auto& agg : r.avoiders) simulated += agg.simulated_s.Value();
+  Out(Format("%llu encounters (%llu from the journal) in %.2f s wall: %.1f encounter-runs/s, %.0fx real time\n",
+             static_cast<unsigned long long>(r.encounters_done), static_cast<unsigned long long>(r.resumed_encounters),
+             r.wall_time_s, static_cast<double>((r.encounters_done - r.resumed_encounters) * c.avoiders.size()) / r.wall_time_s,
+             simulated / r.wall_time_s));
+}
+
+// Where the report went, and how to resume a partial run.
+void PrintWhere(const sampler::CampaignConfig& c, const CampaignArgs& a, const reports::RunOptions& o,
+                const reports::CampaignResult& r, const std::vector<std::string>& argv) {
+  const bool shard_done = !o.shard.whole() && r.encounters_done == runner::ShardEncounters(c, o.shard);
+  const bool partial = r.encounters_done < c.encounters && !shard_done;
+  std::string note;
+  if (shard_done) {
+    note = Format(" (shard %s: encounters %s)", runner::ShardName(o.shard).c_str(), runner::DescribeRanges(r.covered, 4).c_str());
+  } else if (partial) {
+    note = Format(" (partial: encounters %s of [%llu, %llu))", runner::DescribeRanges(r.covered, 4).c_str(),
+                  static_cast<unsigned long long>(c.first), static_cast<unsigned long long>(c.first + c.encounters));
+  }
+  Out(Format("report: %s%s\n", a.out.c_str(), note.c_str()));
+  if (!a.records.empty()) Out(Format("records: %s\n", a.records.c_str()));
+  if (!partial) return;
+  if (a.journal.empty()) {
+    Out("no --journal was given, so the finished encounters are only in this report; add --journal FILE to make a "
+        "campaign resumable\n");
+  } else {
+    Out("resume with: " + ResumeCommand(argv) + "\n");
+  }
+}
+
+int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
+  // Under mpirun: rank 0 runs the campaign as below, with the other ranks flying blocks for it.
+  Ranks ranks("campaign");
+  if (!ranks.speaks()) return ranks.Serve(LoadCampaign(a), a.Threads());
+  CheckDistinctOutputs({{"--out", a.out}, {"--records", a.records}, {"--journal", a.journal}});
+  const sampler::CampaignConfig c = LoadCampaign(a);
+  runner::OutputFile report(a.out);  // before any work: an unwritable report fails now
+  reports::RunOptions options;
+  options.threads = a.Threads();
+  if (!a.shard.empty()) options.shard = runner::ParseShard(a.shard);
+  InstallStopHandlers(Stopping::kCampaign);
+  options.executor = ranks.Executor(options.threads, StopFlag());
+  ranks.Greet(c);  // every rank says hello
+  options.journal = a.journal, options.resume = a.resume, options.records = a.records, options.stop_after = a.stop_after;
+  options.cancel = StopFlag();
+  options.warn = [](const std::string& w) { std::fprintf(stderr, "saa: warning: %s\n", w.c_str()); };
+  options.progress = ProgressPrinter();
+  PrintPlan(c, options);
+  const reports::CampaignResult r = reports::RunCampaign(c, options);
+  Out(ranks.Finish(StopRequested()));
+  PrintSummary(c, r);
+  report.Write(reports::CampaignReportJson(c, r).dump(2) + "\n");
+  report.Commit();
+  PrintWhere(c, a, options, r, argv);
+  return r.interrupted ? ExitForSignal() : 0;
+}
+
+int Merge(const std::vector<std::string>& parts, const std::string& out, bool allow_partial) {
+  std::vector<std::pair<std::string, std::string>> files{{"--out", out}};
+  for (const std::string& p : parts) files.emplace_back("PART", p);
+  CheckDistinctOutputs(files);     // a part named twice, or the report over a part, is refused
+  runner::OutputFile report(out);  // before any work: an unwritable report fails now
+  const reports::MergeResult m = reports::MergeReports(parts, allow_partial);
+  const std::uint64_t requested = m.report["encounters_requested"].get<std::uint64_t>();
+  const std::uint64_t first = m.report["first_encounter"].get<std::uint64_t>();
+  Out(Format("merge: %zu part(s) of campaign %s (seed %llu): encounters %s of [%llu, %llu)\n", parts.size(),
+             m.report["campaign_hash"].get<std::string>().c_str(),
+             static_cast<unsigned long long>(m.report["seed"].get<std::uint64_t>()), runner::DescribeRanges(m.covered, 4).c_str(),
+             static_cast<unsigned long long>(first), static_cast<unsigned long long>(first + requested)));
+  Out(reports::CampaignSummaryTable(m.report));
+  report.Write(m.report.dump(2) + "\n");
+  report.Commit();
+  Out(Format("report: %s%s\n", out.c_str(),
+             m.missing.empty() ? ""
+                               : Format(" (incomplete: %llu encounters missing: %s)",
+                                        static_cast<unsigned long long>(runner::RangesCount(m.missing)),
+                                        runner::DescribeRanges(m.missing, 4).c_str())
+                                     .c_str()));
+  return 0;
+}
+
+}  // namespace
+
+Command AddCampaign(CLI::App& app, const std::vector<std::string>& argv) {
+  auto a = std::make_shared<CampaignArgs>();
+  CLI::App* sub = app.add_subcommand("campaign", "Fly every avoider through many sampled encounters; report");
+  sub->add_option("CONFIG", a->config, "Campaign config; default: the built-in default campaign")->check(CLI::ExistingFile);
+  sub->add_option("--encounters", a->encounters, "Number of encounters")->check(CLI::PositiveNumber);
+  sub->add_option_function<std::uint64_t>(
+      "--first", [a](std::uint64_t v) { a->first = v, a->has_first = true; }, "First encounter index (run any range alone)");
+  sub->add_option_function<std::uint64_t>(
+      "--seed", [a](std::uint64_t v) { a->seed = v, a->has_seed = true; }, "Campaign seed");
+  sub->add_option("--avoiders", a->avoiders, "Comma-separated avoiders (" + AvoiderNamesText() + ")");
+  sub->add_option("--perception", a->perception, "lidar or ground_truth")->check(CLI::IsMember({"lidar", "ground_truth"}));
+  sub->add_option("--threads", a->threads, "Worker threads (default: all cores)")->check(CLI::Range(1, 1024));
+  sub->add_option("--out", a->out, "Report file (JSON, written atomically)");
+  sub->add_option("--records", a->records, "Per-encounter records (JSON lines)");
+  sub->add_option("--journal", a->journal, "Append finished blocks here, for --resume");
+  sub->add_flag("--resume", a->resume, "Continue the campaign in --journal")->needs("--journal");
+  sub->add_option("--stop-after", a->stop_after, "Run at most this many new encounters now (resume later)");
+  sub->add_option("--shard", a->shard,
+                  "Run only part I of N (I/N, from 0; :interleaved blocks, the default, or :contiguous) and write a "
+                  "partial report for saa merge");
+  Command c{sub, [a, &argv] { return Campaign(*a, argv); }};
+  c.mpi = true;
+  return c;
+}
+
+Command AddMerge(CLI::App& app) {
+  struct Args {
+    std::vector<std::string> parts;
+    std::string out = "saa_report.json";
+    bool allow_partial = false;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* sub = app.add_subcommand("merge", "Combine the reports of disjoint parts of one campaign into its report");
+  sub->add_option("PART", a->parts, "Reports of shards or encounter ranges of one campaign")
+      ->required()
+      ->check(CLI::ExistingFile);
+  sub->add_option("--out", a->out, "Merged report (JSON, written atomically)");
+  sub->add_flag("--allow-partial", a->allow_partial, "Merge even when encounters are missing; the report is marked incomplete");
+  Command c{sub, [a] { return Merge(a->parts, a->out, a->allow_partial); }};
+  c.plugins = false;
+  return c;
+}
+
+}  // namespace saa::cli

@@ -1,0 +1,254 @@
+// The commands that draw from a campaign's encounter model: saa estimate, saa falsify and
+// saa sample.
+
+#include <cmath>
+#include <cstdio>
+
+#include "cli/cli.h"
+#include "engine/json_input.h"
+#include "reports/campaign.h"
+#include "reports/estimate.h"
+#include "reports/falsify.h"
+#include "reports/report.h"
+#include "runner/journal.h"
+#include "runner/output_file.h"
+
+namespace saa::cli {
+namespace {
+
+struct EstimateArgs {
+  CampaignArgs campaign;
+  std::string avoider, method = "mc", out = "saa_estimate.json";
+  sampler::EstimateOptions options;
+};
+
+// The estimate's journal (rank 0 alone keeps one), read whole, every line checked, before any run.
+std::unique_ptr<runner::EstimateJournal> OpenEstimateJournal(const EstimateArgs& a, const sampler::CampaignConfig& c) {
+  if (a.campaign.journal.empty()) return nullptr;
+  auto journal = std::make_unique<runner::EstimateJournal>(
+      a.campaign.journal, reports::EstimateJournalHeader(c, a.avoider, a.options), a.campaign.resume,
+      [&](const std::string& text, std::uint64_t k) { reports::CheckEstimateRunText(text, a.avoider, k); });
+  for (const std::string& w : journal->warnings()) std::fprintf(stderr, "saa: warning: %s\n", w.c_str());
+  return journal;
+}
+
+// An estimate cut short is not an estimate of p: no report, and what was flown is journaled.
+int EstimateStopped(const runner::EstimateJournal* journal, const std::vector<std::string>& argv) {
+  if (journal) {
+    Out(
+        Format("estimate: stopped before it finished, so no report was written; %llu runs in %llu batches are in the "
+               "journal\nresume with: %s\n",
+               static_cast<unsigned long long>(journal->journaled_runs()),
+               static_cast<unsigned long long>(journal->journaled_batches()), ResumeCommand(argv).c_str()));
+  } else {
+    Out("estimate: stopped before it finished, so no report was written; add --journal FILE to make an estimate resumable\n");
+  }
+  return ExitForSignal();
+}
+
+void PrintEstimate(const reports::EncounterEstimate& r) {
+  const sampler::Estimate& e = r.estimate;
+  Out(Format("p = %.4g  95%% CI [%.4g, %.4g]  relative error %.3f%s  (%s, %llu runs, %llu failures)\n", e.p, e.ci_lo, e.ci_hi,
+             e.relative_error, e.target_reached ? "" : " (target not reached)", std::string(sampler::ToString(e.method)).c_str(),
+             static_cast<unsigned long long>(e.runs), static_cast<unsigned long long>(e.failures)));
+  if (!e.worst.empty()) {
+    const double low = e.worst.front().score;
+    Out(Format("lowest score: %s (run %llu)\n",
+               std::isfinite(low) ? Format("%.3f m", low).c_str() : "a run that diverged or failed",
+               static_cast<unsigned long long>(e.worst.front().run)));
+  }
+  const std::uint64_t flown = e.runs - std::min(e.runs, r.journaled_runs);
+  Out(Format("%llu runs (%llu from the journal) in %.1f s wall: %.1f runs/s, %.0fx real time\n",
+             static_cast<unsigned long long>(e.runs), static_cast<unsigned long long>(r.journaled_runs), r.wall_time_s,
+             static_cast<double>(flown) / r.wall_time_s, r.flown_simulated_s / r.wall_time_s));
+}
+
+int Estimate(EstimateArgs a, const std::vector<std::string>& argv) {
+  if (a.avoider.find(',') != std::string::npos)
+    throw engine::ConfigError("--avoider " + a.avoider + ": one avoider per estimate");
+  if (a.options.ams_kill >= a.options.ams_particles) {
+    throw engine::ConfigError("--kill " + std::to_string(a.options.ams_kill) + ": must be less than --particles " +
+                              std::to_string(a.options.ams_particles));
+  }
+  a.options.method = sampler::EstimateMethodFromName(a.method);
+  a.campaign.avoiders = a.avoider;
+  // Under mpirun every rank runs the same estimator; each batch's runs are spread over the ranks
+  // and every rank gets every record, so all of them take the same next step.
+  Ranks ranks("estimate");
+  if (ranks.speaks()) CheckDistinctOutputs({{"--out", a.out}, {"--journal", a.campaign.journal}});
+  const sampler::CampaignConfig c = LoadCampaign(a.campaign);
+  a.options.seed = c.seed;  // one seed: the model's noise and the estimator's draws
+  std::unique_ptr<runner::OutputFile> report;
+  if (ranks.speaks()) report = std::make_unique<runner::OutputFile>(a.out);  // before any work
+  const std::unique_ptr<runner::EstimateJournal> journal = ranks.speaks() ? OpenEstimateJournal(a, c) : nullptr;
+  reports::EstimateRunOptions run;
+  run.threads = a.campaign.Threads();
+  run.executor = ranks.Executor(run.threads, nullptr);
+  run.journal = journal.get();
+  if (ranks.speaks()) {
+    a.options.progress = [](const std::string& line) { std::fprintf(stderr, "estimate: %s\n", line.c_str()); };
+    Out(
+        Format("estimate: P(collision) for %s by %s, target relative error %.3g, at most %llu runs, seed %llu, %s perception, "
+               "%d thread(s)%s\n",
+               a.avoider.c_str(), a.method.c_str(), a.options.relative_error, static_cast<unsigned long long>(a.options.max_runs),
+               static_cast<unsigned long long>(c.seed), std::string(engine::ToString(c.base.perception.mode)).c_str(),
+               run.threads, ranks.active() ? Format(" per rank, %d MPI rank(s)", ranks.size()).c_str() : ""));
+  }
+  if (journal && journal->journaled_batches() > 0) {
+    Out(Format("journal: %llu runs in %llu batches from %s\n", static_cast<unsigned long long>(journal->journaled_runs()),
+               static_cast<unsigned long long>(journal->journaled_batches()), a.campaign.journal.c_str()));
+  }
+  // On one process the first signal stops at the next batch, the journal whole; under MPI
+  // every rank quits at once (the journal is whole then too: each batch is one write).
+  if (!ranks.active()) {
+    run.cancel = StopFlag();
+    InstallStopHandlers(Stopping::kEstimate);
+  }
+  reports::EncounterEstimate r;
+  try {
+    r = reports::EstimateCollisionRate(c, a.avoider, a.options, run);
+  } catch (const reports::EstimateInterrupted&) {
+    return EstimateStopped(journal.get(), argv);
+  }
+  if (!ranks.speaks()) return 0;
+  const nlohmann::ordered_json j = reports::EstimateReportJson(c, a.avoider, a.options, r);
+  for (const auto& w : j["warnings"]) std::fprintf(stderr, "saa: warning: %s\n", w.get<std::string>().c_str());
+  PrintEstimate(r);
+  report->Write(j.dump(2) + "\n");
+  report->Commit();
+  Out(Format("report: %s\n", a.out.c_str()));
+  return 0;
+}
+
+struct FalsifyArgs {
+  CampaignArgs campaign;
+  std::string avoider, differential, method = "crs2", out = "saa_falsify.json";
+  reports::FalsifySearch search;
+};
+
+int Falsify(FalsifyArgs a) {
+  if (a.avoider.empty() == a.differential.empty())
+    throw engine::ConfigError("give --avoider NAME or --differential A,B (one of them)");
+  a.search.differential = !a.differential.empty();
+  a.search.avoiders = a.search.differential ? SplitCommas(a.differential) : std::vector<std::string>{a.avoider};
+  if (a.search.differential && (a.search.avoiders.size() != 2 || a.search.avoiders[0] == a.search.avoiders[1])) {
+    throw engine::ConfigError("--differential " + a.differential + ": must name two different avoiders, A,B");
+  }
+  if (!a.search.differential && a.avoider.find(',') != std::string::npos) {
+    throw engine::ConfigError("--avoider " + a.avoider + ": one avoider (compare two with --differential A,B)");
+  }
+  a.search.options.method = sampler::FalsifyMethodFromName(a.method);
+  a.campaign.avoiders = JoinCommas(a.search.avoiders);
+  const sampler::CampaignConfig c = LoadCampaign(a.campaign);  // validates every avoider
+  a.search.options.seed = c.seed;
+  a.search.threads = a.campaign.Threads();
+  runner::OutputFile report(a.out);  // before any work
+  Out(Format("falsify: %s %s by %s, %llu evaluations in %d instance(s), seed %llu, %d thread(s)\n",
+             a.search.differential ? "differential" : "avoider", a.campaign.avoiders.c_str(), a.method.c_str(),
+             static_cast<unsigned long long>(a.search.options.budget), a.search.options.starts,
+             static_cast<unsigned long long>(c.seed), a.search.threads));
+  const reports::EncounterFalsification r = reports::FalsifyEncounters(c, a.search);
+  const nlohmann::ordered_json j = reports::FalsifyReportJson(c, a.search, r);
+  int shown = 0;
+  for (const auto& w : j["worst"]) {
+    if (shown++ == 5) break;
+    std::string scores;
+    for (const auto& [name, v] : w["scores"].items()) {
+      scores += Format("%s%s %s", scores.empty() ? "" : ", ", name.c_str(),
+                       v.is_number() ? Format("%+.3f m", v.get<double>()).c_str() : "diverged");
+    }
+    Out(Format("  #%d  evaluation %llu: %s, log p %.1f\n", w["rank"].get<int>(),
+               static_cast<unsigned long long>(w["run"].get<std::uint64_t>()), scores.c_str(), w["log_p"].get<double>()));
+  }
+  Out(Format("%llu evaluations in %.1f s wall (%.0fx real time)\n", static_cast<unsigned long long>(r.result.runs), r.wall_time_s,
+             r.simulated_s / r.wall_time_s));
+  report.Write(j.dump(2) + "\n");
+  report.Commit();
+  Out(Format("report: %s\n", a.out.c_str()));
+  return 0;
+}
+
+// Encounter k of a campaign (or of a campaign report's config) as a replayable config.
+int Sample(const std::string& path, std::uint64_t k) {
+  CampaignArgs sa;
+  sa.config = path;
+  // A campaign report holds its campaign's config: its encounters can be drawn from it.
+  const nlohmann::json probe = path.empty() ? nlohmann::json() : engine::ReadJsonFile(path, engine::kReportLimits);
+  const bool from_report = probe.is_object() && probe.value("schema", std::string()) == "saa.report";
+  if (from_report) reports::ParseCampaignReport(probe, path);
+  const sampler::CampaignConfig c =
+      from_report ? sampler::CampaignFromJson(probe["config"], path + " /config") : LoadCampaign(sa);
+  const nlohmann::ordered_json j =
+      reports::EncounterConfigJson(c, sampler::DrawEncounter(c, k), k,
+                                   "encounter " + std::to_string(k) + " of campaign " + runner::CampaignHash(c) + " (seed " +
+                                       std::to_string(c.seed) + "); replay with saa replay FILE --avoider NAME");
+  Out(j.dump(2) + "\n");
+  return 0;
+}
+
+}  // namespace
+
+Command AddEstimate(CLI::App& app, const std::vector<std::string>& argv) {
+  auto a = std::make_shared<EstimateArgs>();
+  sampler::EstimateOptions& o = a->options;
+  CLI::App* sub = app.add_subcommand("estimate", "Estimate an avoider's collision probability per encounter (rare events)");
+  AddModelOptions(sub, a->campaign, "Seed of the noise and the estimator");
+  sub->add_option("--avoider", a->avoider, "Avoider (" + AvoiderNamesText() + ")")->required();
+  sub->add_option("--method", a->method,
+                  "mc (naive Monte Carlo, the default), ce (cross-entropy importance sampling) or ams (adaptive multilevel "
+                  "splitting)")
+      ->check(CLI::IsMember({"mc", "ce", "ams"}));
+  sub->add_option("--relative-error", o.relative_error, "Stop at this relative error (default 0.2)")
+      ->check(CLI::Range(1e-6, 10.0));
+  sub->add_option("--max-runs", o.max_runs, "Stop after this many runs in all (default 100000)")
+      ->check(CLI::Range(std::uint64_t{1}, sampler::kMaxEncounters));
+  sub->add_option("--out", a->out, "Report file (JSON, written atomically; default saa_estimate.json)");
+  sub->add_option("--journal", a->campaign.journal, "Append every scored batch here, for --resume");
+  sub->add_flag("--resume", a->campaign.resume, "Continue the estimate in --journal (the same config and options)")
+      ->needs("--journal");
+  sub->add_option("--keep", o.keep_worst, "Keep this many lowest-scoring runs (default 10)")->check(CLI::Range(0, 10000));
+  sub->add_option("--ce-samples", o.ce_samples, "Runs per cross-entropy stage (default 1000)")->check(CLI::Range(10, 10000000));
+  sub->add_option("--particles", o.ams_particles, "Splitting particles (default 200)")->check(CLI::Range(2, 10000000));
+  sub->add_option("--kill", o.ams_kill, "Particles killed per splitting level (default 20)")->check(CLI::Range(1, 10000000));
+  sub->add_option("--moves", o.ams_moves, "Metropolis-Hastings moves per clone and level (default 5)")
+      ->check(CLI::Range(1, 1000));
+  Command c{sub, [a, &argv] { return Estimate(*a, argv); }};
+  c.mpi = true;
+  return c;
+}
+
+Command AddFalsify(CLI::App& app) {
+  auto a = std::make_shared<FalsifyArgs>();
+  sampler::FalsifyOptions& o = a->search.options;
+  CLI::App* sub = app.add_subcommand("falsify", "Search the encounter model for the worst encounters of an avoider");
+  AddModelOptions(sub, a->campaign, "Seed of the search");
+  sub->add_option("--avoider", a->avoider, "Avoider whose lowest min R_d to find (" + AvoiderNamesText() + ")");
+  sub->add_option("--differential", a->differential, "A,B: encounters where A collides and B passes clearest");
+  sub->add_option("--method", a->method, "crs2 (the default), isres, mlsl, direct (NLopt) or random (draws from p)")
+      ->check(CLI::IsMember({"crs2", "isres", "mlsl", "direct", "random"}));
+  sub->add_option("--budget", o.budget, "Evaluations in all (default 2000)")
+      ->check(CLI::Range(std::uint64_t{1}, sampler::kMaxEncounters));
+  sub->add_option("--starts", o.starts, "Independent search instances, run in parallel (default 4)")->check(CLI::Range(1, 4096));
+  sub->add_option("--out", a->out, "Report file (JSON, written atomically; default saa_falsify.json)");
+  sub->add_option("--keep", o.keep, "Keep this many worst encounters (default 10)")->check(CLI::Range(0, 10000));
+  sub->add_option("--min-log-density", o.min_log_density,
+                  "Penalise encounters below this log p(x), to stay among plausible ones");
+  sub->add_option("--density-penalty", o.density_penalty, "Metres of score per nat below it (default 0.5)")
+      ->check(CLI::Range(0.0, 1e6));
+  return {sub, [a] { return Falsify(*a); }};
+}
+
+Command AddSample(CLI::App& app) {
+  struct Args {
+    std::string path;
+    std::uint64_t k = 0;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* sub = app.add_subcommand("sample", "Print encounter K of a campaign as a replayable config");
+  sub->add_option("CONFIG", a->path, "Campaign config, or a campaign report (its config); default: the built-in default campaign")
+      ->check(CLI::ExistingFile);
+  sub->add_option("--encounter", a->k, "Encounter index")->required();
+  return {sub, [a] { return Sample(a->path, a->k); }};
+}
+
+}  // namespace saa::cli

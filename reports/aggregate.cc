@@ -1,0 +1,351 @@
+#include "reports/aggregate.h"
+
+#include <algorithm>
+#include <cmath>
+#include <iterator>
+#include <stdexcept>
+
+namespace saa::reports {
+
+using json = nlohmann::ordered_json;
+using runner::EncounterRecord;
+using runner::NumberOrNull;
+using runner::Outcome;
+
+void Histogram::Add(double x, double weight) {
+  if (std::isnan(x)) return;
+  if (weight != 1.0 && !weighted) {
+    weighted = true;  // the mass so far is the count so far
+    mass.assign(counts.begin(), counts.end());
+    underflow_mass = static_cast<double>(underflow), overflow_mass = static_cast<double>(overflow);
+  }
+  if (log10) x = x > 0.0 ? std::log10(x) : -std::numeric_limits<double>::infinity();
+  const double pos = (x - lo) / width;
+  if (pos < 0.0) {
+    ++underflow;
+    if (weighted) underflow_mass += weight;
+  } else if (pos >= static_cast<double>(counts.size())) {
+    ++overflow;
+    if (weighted) overflow_mass += weight;
+  } else {
+    ++counts[static_cast<std::size_t>(pos)];
+    if (weighted) mass[static_cast<std::size_t>(pos)] += weight;
+  }
+}
+
+std::int64_t Histogram::total() const {
+  std::int64_t n = underflow + overflow;
+  for (std::int64_t c : counts) n += c;
+  return n;
+}
+
+double Histogram::total_mass() const {
+  if (!weighted) return static_cast<double>(total());
+  double m = underflow_mass + overflow_mass;
+  for (double v : mass) m += v;
+  return m;
+}
+
+double Histogram::Quantile(double q, double normaliser) const {
+  const double n = normaliser > 0.0 ? normaliser : total_mass();
+  if (!(n > 0.0) || total() == 0) return std::numeric_limits<double>::quiet_NaN();
+  const double target = q * n;
+  double seen = weighted ? underflow_mass : static_cast<double>(underflow);
+  const auto unlog = [&](double v) { return log10 ? std::pow(10.0, v) : v; };
+  if (target <= seen) return unlog(lo);
+  for (std::size_t i = 0; i < counts.size(); ++i) {
+    const double c = weighted ? mass[i] : static_cast<double>(counts[i]);
+    if (c > 0 && seen + c >= target) return unlog(lo + width * (static_cast<double>(i) + (target - seen) / c));
+    seen += c;
+  }
+  if (normaliser > 0.0 && seen + (weighted ? overflow_mass : static_cast<double>(overflow)) < target) {
+    return std::numeric_limits<double>::quiet_NaN();  // the weights never reach q of the normaliser
+  }
+  return unlog(lo + width * static_cast<double>(counts.size()));
+}
+
+json Histogram::ToJson() const {
+  json j = {{"lo", lo}, {"width", width}, {"log10", log10}, {"counts", counts}, {"underflow", underflow}, {"overflow", overflow}};
+  if (weighted) j["mass"] = mass, j["underflow_mass"] = underflow_mass, j["overflow_mass"] = overflow_mass;
+  return j;
+}
+
+void Histogram::Merge(const Histogram& o) {
+  if (o.lo != lo || o.width != width || o.log10 != log10 || o.counts.size() != counts.size()) {
+    throw std::invalid_argument("histograms with different bins do not merge");
+  }
+  if (o.weighted && !weighted) {
+    weighted = true;
+    mass.assign(counts.begin(), counts.end());
+    underflow_mass = static_cast<double>(underflow), overflow_mass = static_cast<double>(overflow);
+  }
+  for (std::size_t i = 0; i < counts.size(); ++i) {
+    counts[i] += o.counts[i];
+    if (weighted) mass[i] += o.weighted ? o.mass[i] : static_cast<double>(o.counts[i]);
+  }
+  underflow += o.underflow, overflow += o.overflow;
+  if (weighted) {
+    underflow_mass += o.weighted ? o.underflow_mass : static_cast<double>(o.underflow);
+    overflow_mass += o.weighted ? o.overflow_mass : static_cast<double>(o.overflow);
+  }
+}
+
+Histogram Histogram::FromJson(const nlohmann::json& j, const Histogram& like) {
+  if (!j.is_object()) throw std::runtime_error("must be a histogram object");
+  if (j.contains("mass")) throw std::runtime_error("a weighted histogram does not merge");
+  const auto number = [&](const char* key) {
+    if (!j.contains(key) || !j[key].is_number()) throw std::runtime_error(std::string("/") + key + ": must be a number");
+    return j[key].get<double>();
+  };
+  const auto count = [&](const nlohmann::json& v, const std::string& at) {
+    if (!v.is_number_unsigned() ||
+        v.get<std::uint64_t>() > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
+      throw std::runtime_error(at + ": must be a count");
+    }
+    return v.get<std::int64_t>();
+  };
+  if (number("lo") != like.lo || number("width") != like.width || !j.contains("log10") || j["log10"] != like.log10 ||
+      !j.contains("counts") || !j["counts"].is_array() || j["counts"].size() != like.counts.size()) {
+    throw std::runtime_error("has other bins than this saa's (" + std::to_string(like.counts.size()) + " from " +
+                             std::to_string(like.lo) + " by " + std::to_string(like.width) + ")");
+  }
+  Histogram h = like;
+  for (std::size_t i = 0; i < h.counts.size(); ++i) h.counts[i] = count(j["counts"][i], "/counts/" + std::to_string(i));
+  h.underflow = count(j.value("underflow", nlohmann::json()), "/underflow");
+  h.overflow = count(j.value("overflow", nlohmann::json()), "/overflow");
+  return h;
+}
+
+void AvoiderAggregate::Add(const EncounterRecord& r, double r_max_mps, double weight) {
+  ++runs;
+  weighted = weighted || weight != 1.0;
+  weight_sum.Add(weight);
+  if (r.outcome == Outcome::kDiverged) ++diverged;
+  if (r.outcome == Outcome::kError) {
+    ++errors;
+    return;  // no flight metrics
+  }
+  if (r.collision) ++collisions, collided_encounters.push_back(r.encounter), collision_weight.Add(weight);
+  if (std::isfinite(r.min_rd_m)) {
+    min_rd_sum_m.Add(r.min_rd_m), min_rd_weighted_sum_m.Add(weight * r.min_rd_m);
+    min_rd_m.Add(r.min_rd_m, weight);
+  }
+  if (std::isfinite(r.max_speed_in_avoid_mps)) {
+    const double over = r.max_speed_in_avoid_mps - r_max_mps;
+    ++avoid_runs;
+    avoid_weight.Add(weight);
+    overshoot_sum_mps.Add(over);
+    overshoot_weighted_sum_mps.Add(weight * over);
+    overshoot_max_mps = std::max(overshoot_max_mps, over);
+    overshoot_mps.Add(over, weight);
+  }
+  if (std::isfinite(r.time_in_avoid_s)) time_in_avoid_sum_s.Add(r.time_in_avoid_s);
+  interventions_sum += static_cast<std::uint64_t>(r.interventions);
+  if (r.solves > 0) solve_time_us.Add(r.solve_time_mean_us);
+  solve_time_max_us = std::max(solve_time_max_us, r.solve_time_max_us);
+  solver_failures += static_cast<std::uint64_t>(r.solver_failures);
+  solver_stopped += static_cast<std::uint64_t>(r.solver_stopped);
+  for (const auto& [status, count] : r.solver_statuses) solver_statuses[status] += static_cast<std::uint64_t>(count);
+  if (std::isfinite(r.simulated_s)) simulated_s.Add(r.simulated_s);
+}
+
+void AvoiderAggregate::Merge(const AvoiderAggregate& o) {
+  runs += o.runs, collisions += o.collisions, diverged += o.diverged, errors += o.errors;
+  induced += o.induced, resolved += o.resolved;
+  min_rd_sum_m.Add(o.min_rd_sum_m);
+  min_rd_m.Merge(o.min_rd_m);
+  avoid_runs += o.avoid_runs;
+  overshoot_sum_mps.Add(o.overshoot_sum_mps);
+  overshoot_max_mps = std::max(overshoot_max_mps, o.overshoot_max_mps);
+  overshoot_mps.Merge(o.overshoot_mps);
+  time_in_avoid_sum_s.Add(o.time_in_avoid_sum_s);
+  interventions_sum += o.interventions_sum;
+  solve_time_us.Merge(o.solve_time_us);
+  solve_time_max_us = std::max(solve_time_max_us, o.solve_time_max_us);
+  solver_failures += o.solver_failures, solver_stopped += o.solver_stopped;
+  for (const auto& [status, count] : o.solver_statuses) solver_statuses[status] += count;
+  std::vector<std::uint64_t> both;
+  both.reserve(collided_encounters.size() + o.collided_encounters.size());
+  std::merge(collided_encounters.begin(), collided_encounters.end(), o.collided_encounters.begin(), o.collided_encounters.end(),
+             std::back_inserter(both));
+  collided_encounters = std::move(both);
+  simulated_s.Add(o.simulated_s);
+  weighted = weighted || o.weighted;
+  weight_sum.Add(o.weight_sum), collision_weight.Add(o.collision_weight), min_rd_weighted_sum_m.Add(o.min_rd_weighted_sum_m);
+  avoid_weight.Add(o.avoid_weight), overshoot_weighted_sum_mps.Add(o.overshoot_weighted_sum_mps);
+}
+
+json AvoiderAggregateJson(const AvoiderAggregate& a) {
+  const std::uint64_t n = a.runs - a.errors;  // flights with metrics
+  const Interval wilson = WilsonInterval(a.collisions, n);
+  json entry = {
+      {"runs", a.runs},
+      {"collisions", a.collisions},
+      {"collision_rate", n ? json(static_cast<double>(a.collisions) / static_cast<double>(n)) : json(nullptr)},
+      {"collision_rate_ci95", {wilson.lo, wilson.hi}},
+      {"collision_rate_upper95", ClopperPearsonUpper(a.collisions, n, 0.95)},
+      {"min_rd_m",
+       {{"mean", a.min_rd_m.total() ? json(a.min_rd_sum_m.Value() / static_cast<double>(a.min_rd_m.total())) : json(nullptr)},
+        {"p01", NumberOrNull(a.min_rd_m.Quantile(0.01))},
+        {"p05", NumberOrNull(a.min_rd_m.Quantile(0.05))},
+        {"p50", NumberOrNull(a.min_rd_m.Quantile(0.50))},
+        {"p95", NumberOrNull(a.min_rd_m.Quantile(0.95))},
+        {"histogram", a.min_rd_m.ToJson()}}},
+      {"velocity_overshoot_mps",
+       {{"runs_with_avoid", a.avoid_runs},
+        {"mean", a.avoid_runs ? json(a.overshoot_sum_mps.Value() / static_cast<double>(a.avoid_runs)) : json(nullptr)},
+        {"p95", NumberOrNull(a.overshoot_mps.Quantile(0.95))},
+        {"max", a.avoid_runs ? json(a.overshoot_max_mps) : json(nullptr)},
+        {"histogram", a.overshoot_mps.ToJson()}}},
+      {"time_in_avoid_s", {{"mean", n ? json(a.time_in_avoid_sum_s.Value() / static_cast<double>(n)) : json(nullptr)}}},
+      {"interventions", {{"mean", n ? json(static_cast<double>(a.interventions_sum) / static_cast<double>(n)) : json(nullptr)}}},
+      {"solve_time_us",
+       {{"p50", NumberOrNull(a.solve_time_us.Quantile(0.50))},
+        {"p99", NumberOrNull(a.solve_time_us.Quantile(0.99))},
+        {"max", a.solve_time_max_us},
+        {"histogram", a.solve_time_us.ToJson()}}},
+      {"solver_failures", a.solver_failures},
+      {"solver_stopped", a.solver_stopped},
+      {"solver_statuses", a.solver_statuses},
+      {"diverged", a.diverged},
+      {"errors", a.errors},
+      {"collided_encounters", a.collided_encounters},
+      // Exact sums (canonical expansions: their sum is the exact total) for merging reports.
+      {"sums",
+       {{"min_rd_m", a.min_rd_sum_m.Canonical()},
+        {"velocity_overshoot_mps", a.overshoot_sum_mps.Canonical()},
+        {"time_in_avoid_s", a.time_in_avoid_sum_s.Canonical()},
+        {"interventions", a.interventions_sum},
+        {"simulated_s", a.simulated_s.Canonical()}}},
+  };
+  if (a.weighted) {
+    // Each run counts weight / runs: sums estimate expectations under p (unbiasedly; the total
+    // weight is near 1, not exactly), and the percentiles are those of that distribution.
+    const double runs = static_cast<double>(a.runs);
+    json& w = entry["weighted"];
+    w["weight_total"] = a.weight_sum.Value() / runs;
+    w["collision_rate"] = a.collision_weight.Value() / runs;
+    w["min_rd_m"] = {{"mean", a.min_rd_weighted_sum_m.Value() / runs},
+                     {"p01", NumberOrNull(a.min_rd_m.Quantile(0.01, runs))},
+                     {"p05", NumberOrNull(a.min_rd_m.Quantile(0.05, runs))},
+                     {"p50", NumberOrNull(a.min_rd_m.Quantile(0.50, runs))}};
+    w["velocity_overshoot_mps"] = {
+        {"p_avoid", a.avoid_weight.Value() / runs},
+        {"mean_given_avoid",
+         a.avoid_weight.Value() > 0.0 ? json(a.overshoot_weighted_sum_mps.Value() / a.avoid_weight.Value()) : json(nullptr)},
+        {"p95_given_avoid", NumberOrNull(a.overshoot_mps.Quantile(0.95))}};
+  }
+  return entry;
+}
+
+AvoiderAggregate AvoiderAggregateFromJson(const nlohmann::json& e, const std::string& name) {
+  const std::string at = "/avoiders/" + name;
+  const auto fail = [&](const std::string& where, const std::string& why) -> std::runtime_error {
+    return std::runtime_error(at + where + ": " + why);
+  };
+  const auto get = [&](const nlohmann::json& parent, const std::string& where, const char* key) -> const nlohmann::json& {
+    if (!parent.is_object() || !parent.contains(key))
+      throw fail(where + "/" + key, "missing (a report written by a saa without merge data?)");
+    return parent.at(key);
+  };
+  const auto count = [&](const nlohmann::json& parent, const std::string& where, const char* key) {
+    const nlohmann::json& v = get(parent, where, key);
+    if (!v.is_number_unsigned()) throw fail(where + "/" + key, "must be an integer >= 0");
+    return v.get<std::uint64_t>();
+  };
+  const auto number_or = [&](const nlohmann::json& parent, const std::string& where, const char* key, double null_value) {
+    const nlohmann::json& v = get(parent, where, key);
+    if (v.is_null()) return null_value;
+    if (!v.is_number()) throw fail(where + "/" + key, "must be a number or null");
+    return v.get<double>();
+  };
+  const auto sum = [&](const nlohmann::json& sums, const char* key) {
+    const nlohmann::json& v = get(sums, "/sums", key);
+    if (!v.is_array()) throw fail(std::string("/sums/") + key, "must be an array of numbers");
+    std::vector<double> terms;
+    for (const nlohmann::json& t : v) {
+      if (!t.is_number() || !std::isfinite(t.get<double>()))
+        throw fail(std::string("/sums/") + key, "must be an array of numbers");
+      terms.push_back(t.get<double>());
+    }
+    return ExactSum::FromTerms(terms);
+  };
+  const auto histogram = [&](const nlohmann::json& parent, const std::string& where, const Histogram& like) {
+    try {
+      return Histogram::FromJson(get(parent, where, "histogram"), like);
+    } catch (const std::runtime_error& ex) {
+      throw fail(where + "/histogram", ex.what());
+    }
+  };
+  if (e.contains("weighted")) throw fail("/weighted", "a weighted (importance-sampled) aggregate does not merge");
+  AvoiderAggregate a;
+  a.name = name;
+  a.runs = count(e, "", "runs"), a.collisions = count(e, "", "collisions"), a.diverged = count(e, "", "diverged");
+  a.errors = count(e, "", "errors");
+  if (e.contains("induced_collisions"))
+    a.induced = count(e, "", "induced_collisions"), a.resolved = count(e, "", "resolved_collisions");
+  const nlohmann::json& rd = get(e, "", "min_rd_m");
+  a.min_rd_m = histogram(rd, "/min_rd_m", a.min_rd_m);
+  const nlohmann::json& over = get(e, "", "velocity_overshoot_mps");
+  a.avoid_runs = count(over, "/velocity_overshoot_mps", "runs_with_avoid");
+  a.overshoot_max_mps = number_or(over, "/velocity_overshoot_mps", "max", -std::numeric_limits<double>::infinity());
+  a.overshoot_mps = histogram(over, "/velocity_overshoot_mps", a.overshoot_mps);
+  const nlohmann::json& solve = get(e, "", "solve_time_us");
+  a.solve_time_max_us = number_or(solve, "/solve_time_us", "max", 0.0);
+  a.solve_time_us = histogram(solve, "/solve_time_us", a.solve_time_us);
+  a.solver_failures = count(e, "", "solver_failures"), a.solver_stopped = count(e, "", "solver_stopped");
+  const nlohmann::json& statuses = get(e, "", "solver_statuses");
+  if (!statuses.is_object()) throw fail("/solver_statuses", "must be an object of counts");
+  for (const auto& [status, n] : statuses.items()) {
+    if (!n.is_number_unsigned()) throw fail("/solver_statuses/" + status, "must be an integer >= 0");
+    a.solver_statuses[status] = n.get<std::uint64_t>();
+  }
+  const nlohmann::json& collided = get(e, "", "collided_encounters");
+  if (!collided.is_array()) throw fail("/collided_encounters", "must be an array");
+  for (const nlohmann::json& k : collided) {
+    if (!k.is_number_unsigned()) throw fail("/collided_encounters", "must hold encounter indices");
+    a.collided_encounters.push_back(k.get<std::uint64_t>());
+  }
+  if (!std::is_sorted(a.collided_encounters.begin(), a.collided_encounters.end())) {
+    throw fail("/collided_encounters", "must be in increasing order");
+  }
+  const nlohmann::json& sums = get(e, "", "sums");
+  a.min_rd_sum_m = sum(sums, "min_rd_m");
+  a.overshoot_sum_mps = sum(sums, "velocity_overshoot_mps");
+  a.time_in_avoid_sum_s = sum(sums, "time_in_avoid_s");
+  a.interventions_sum = count(sums, "/sums", "interventions");
+  a.simulated_s = sum(sums, "simulated_s");
+  // The unweighted sums of a campaign: every weight 1.
+  a.weight_sum = ExactSum::FromTerms({static_cast<double>(a.runs)});
+  a.collision_weight = ExactSum::FromTerms({static_cast<double>(a.collisions)});
+  a.min_rd_weighted_sum_m = a.min_rd_sum_m, a.avoid_weight = ExactSum::FromTerms({static_cast<double>(a.avoid_runs)});
+  a.overshoot_weighted_sum_mps = a.overshoot_sum_mps;
+  if (a.collided_encounters.size() != a.collisions) throw fail("/collided_encounters", "must list one encounter per collision");
+  if (static_cast<std::uint64_t>(a.min_rd_m.total()) > a.runs || a.errors > a.runs || a.collisions > a.runs - a.errors) {
+    throw fail("", "its counts disagree (runs, errors, collisions, histogram)");
+  }
+  return a;
+}
+
+json AvoidersReportJson(const std::vector<AvoiderAggregate>& aggregates) {
+  const AvoiderAggregate* none = nullptr;
+  for (const AvoiderAggregate& a : aggregates) {
+    if (a.name == "none") none = &a;
+  }
+  json avoiders = json::object();
+  for (const AvoiderAggregate& a : aggregates) {
+    const std::uint64_t n = a.runs - a.errors;  // flights with metrics
+    json entry = AvoiderAggregateJson(a);
+    if (none && &a != none) {
+      const RiskRatio rr = RiskRatioKatz(a.collisions, n, none->collisions, none->runs - none->errors);
+      entry["risk_ratio_vs_none"] = {{"value", rr.value}, {"ci95", {rr.ci.lo, rr.ci.hi}}};
+      entry["induced_collisions"] = a.induced;
+      entry["resolved_collisions"] = a.resolved;
+      entry["mcnemar_p_vs_none"] = McNemarExactP(a.induced, a.resolved);
+    }
+    avoiders[a.name] = entry;
+  }
+  return avoiders;
+}
+
+}  // namespace saa::reports

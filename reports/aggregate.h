@@ -1,0 +1,92 @@
+#pragma once
+
+// What a set of runs sums to: per avoider, counts, histograms and exact sums that merge
+// exactly, so the aggregate of any encounter ranges merged is that of one run over their union.
+
+#include <cstdint>
+#include <limits>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "reports/statistics.h"
+#include "runner/record.h"
+
+namespace saa::reports {
+
+/// Fixed-bin histogram with integer counts: merges exactly, quantiles to within a bin. Given a
+/// weight other than 1, it also sums each bin's weight (`mass`), and its quantiles are then
+/// those of the weighted distribution: an importance-sampled run's values under the nominal
+/// model.
+struct Histogram {
+  double lo = 0.0, width = 1.0;
+  bool log10 = false;  ///< bins in log10(x) (x > 0)
+  std::vector<std::int64_t> counts;
+  std::int64_t underflow = 0, overflow = 0;
+  bool weighted = false;
+  std::vector<double> mass;  ///< weighted: the sum of weights in each bin
+  double underflow_mass = 0.0, overflow_mass = 0.0;
+
+  Histogram() = default;
+  Histogram(double lo_, double width_, int bins, bool log = false) : lo(lo_), width(width_), log10(log), counts(bins, 0) {}
+  void Add(double x, double weight = 1.0);
+  std::int64_t total() const;
+  double total_mass() const;  ///< the sum of weights (the count when unweighted)
+  /// The q-quantile, interpolated linearly within its bin; NaN when empty. Weighted: of the
+  /// weighted distribution, normalised by `normaliser` (default: the total mass).
+  double Quantile(double q, double normaliser = 0.0) const;
+  nlohmann::ordered_json ToJson() const;
+  /// Adds another histogram's counts (and masses); throws std::invalid_argument unless it has
+  /// the same bins.
+  void Merge(const Histogram& other);
+  /// From ToJson()'s object, which must have `like`'s bins; throws std::runtime_error naming
+  /// what is wrong.
+  static Histogram FromJson(const nlohmann::json& j, const Histogram& like);
+};
+
+/// Everything aggregated for one avoider over the encounters run. Every statistic takes a
+/// weight per run (1 in a campaign; p/q in an importance-sampling stage): counts stay counts,
+/// and the weighted sums beside them give the rates, means and percentiles under p. Every part
+/// merges exactly (integer counts, exact sums, maxima, sorted lists), so aggregates of disjoint
+/// encounter sets merge into the aggregate of their union, whatever the order.
+struct AvoiderAggregate {
+  std::string name;
+  std::uint64_t runs = 0, collisions = 0, diverged = 0, errors = 0;
+  std::uint64_t induced = 0, resolved = 0;  ///< vs `none` on the same encounter (if none flew)
+  ExactSum min_rd_sum_m;
+  Histogram min_rd_m{-5.0, 0.05, 1000};  // −5 … 45 m in 5 cm bins
+  std::uint64_t avoid_runs = 0;          // runs that entered AVOID
+  ExactSum overshoot_sum_mps;
+  double overshoot_max_mps = -std::numeric_limits<double>::infinity();
+  Histogram overshoot_mps{-1.5, 0.01, 700};  // −1.5 … 5.5 m/s in 1 cm/s bins
+  ExactSum time_in_avoid_sum_s;
+  std::uint64_t interventions_sum = 0;
+  Histogram solve_time_us{-2.0, 0.02, 400, true};  // 0.01 µs … 1e6 µs, 50 bins a decade (by run mean)
+  double solve_time_max_us = 0.0;
+  std::uint64_t solver_failures = 0, solver_stopped = 0;
+  std::map<std::string, std::uint64_t> solver_statuses;  ///< summed over runs: merges exactly
+  std::vector<std::uint64_t> collided_encounters;        ///< sparse: which encounters collided (for pairing)
+  ExactSum simulated_s;
+  // Weighted sums (equal to the counts and sums above when every weight is 1).
+  bool weighted = false;
+  ExactSum weight_sum, collision_weight, min_rd_weighted_sum_m, avoid_weight, overshoot_weighted_sum_mps;
+
+  void Add(const runner::EncounterRecord& r, double r_max_mps, double weight = 1.0);
+  /// Adds the aggregate of a disjoint set of encounters of the same campaign.
+  void Merge(const AvoiderAggregate& other);
+};
+
+/// One avoider's entry of a report. Weighted aggregates carry, beside the counts, "weighted":
+/// the rates, means and percentiles under p, each run counting weight / runs. "sums" and the
+/// histograms carry what a merge needs to rebuild the aggregate exactly.
+nlohmann::ordered_json AvoiderAggregateJson(const AvoiderAggregate& a);
+/// The aggregate behind an unweighted report entry (AvoiderAggregateJson's output); throws
+/// std::runtime_error "POINTER: reason" for an entry that does not carry it.
+AvoiderAggregate AvoiderAggregateFromJson(const nlohmann::json& entry, const std::string& name);
+
+/// The report's "avoiders" object: each aggregate's entry, with the comparison against `none`
+/// (risk ratio, induced and resolved collisions, McNemar) when none flew.
+nlohmann::ordered_json AvoidersReportJson(const std::vector<AvoiderAggregate>& aggregates);
+
+}  // namespace saa::reports

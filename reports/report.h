@@ -1,0 +1,72 @@
+#pragma once
+
+// Reading saa's reports back, once and strictly: merge, gate, compare, sample and the pages
+// read a report through these, so a damaged or hand-edited file is a clear input error naming
+// the file, the JSON pointer and the rule, never a crash or a silently wrong number.
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "runner/ranges.h"
+#include "sampler/estimate.h"
+
+namespace saa::reports {
+
+/// One avoider's counts in a campaign report, checked to agree with each other.
+struct AvoiderCounts {
+  std::string name;
+  std::uint64_t runs = 0, errors = 0, collisions = 0;
+  /// Which encounters collided, in the report's order (distinct; one per collision).
+  std::vector<std::uint64_t> collided_encounters;
+  /// Flights with metrics: runs − errors, the denominator of the collision rate.
+  std::uint64_t flights() const { return runs - errors; }
+};
+
+/// A campaign report (saa.report, version 1).
+struct CampaignReport {
+  std::string source;  ///< the file it was read from, for messages
+  std::string campaign_hash;
+  std::uint64_t seed = 0, first_encounter = 0, encounters = 0;
+  /// The encounter ranges it holds: "covered_ranges", or the one range "encounters_covered"
+  /// of a report that has no list.
+  runner::Ranges covered;
+  std::vector<AvoiderCounts> avoiders;  ///< in the report's order
+  nlohmann::json document;              ///< the whole file, for what the fields above do not hold
+
+  /// The avoider of that name; throws engine::InputError "SOURCE: no avoider "NAME" in the
+  /// report" naming the ones it has.
+  const AvoiderCounts& Avoider(const std::string& name) const;
+};
+
+/// An estimate report (saa.estimate, version 1).
+struct EstimateReport {
+  std::string source;
+  std::string avoider;
+  sampler::EstimateMethod method = sampler::EstimateMethod::kMc;
+  std::optional<double> p;  ///< none: the estimate could not be made
+  double upper95 = 1.0;     ///< one-sided 95 % upper bound on p
+  std::uint64_t runs = 0;
+  bool reliable = false;
+  nlohmann::json document;
+};
+
+/// Checks `report` as a campaign report and reads it. Throws engine::InputError
+/// "SOURCE: /json/pointer: rule".
+CampaignReport ParseCampaignReport(const nlohmann::json& report, const std::string& source);
+/// Checks `report` as an estimate report and reads it.
+EstimateReport ParseEstimateReport(const nlohmann::json& report, const std::string& source);
+
+/// Reads a campaign report file (engine::ReadJsonFile with the report limits).
+CampaignReport ReadCampaignReport(const std::string& path);
+
+/// A report of either kind, by its "schema".
+using AnyReport = std::variant<CampaignReport, EstimateReport>;
+/// Reads a campaign or estimate report file; any other file (a falsification report, a
+/// journal) is an engine::InputError naming its schema and what `what` reads.
+AnyReport ReadAnyReport(const std::string& path, const std::string& what);
+
+}  // namespace saa::reports

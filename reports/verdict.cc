@@ -1,0 +1,93 @@
+#include "reports/verdict.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <iterator>
+
+#include "engine/config.h"
+#include "reports/statistics.h"
+#include "reports/text.h"
+
+namespace saa::reports {
+namespace {
+
+// How many of `a` are not in `b` (both as sets of encounter indices).
+std::uint64_t OnlyIn(std::vector<std::uint64_t> a, std::vector<std::uint64_t> b) {
+  std::sort(a.begin(), a.end());
+  std::sort(b.begin(), b.end());
+  std::vector<std::uint64_t> only;
+  std::set_difference(a.begin(), a.end(), b.begin(), b.end(), std::back_inserter(only));
+  return only.size();
+}
+
+}  // namespace
+
+Verdict GateCampaign(const CampaignReport& report, const std::string& avoider, double max_rate, double confidence) {
+  const AvoiderCounts& a = report.Avoider(avoider);
+  const double upper = ClopperPearsonUpper(a.collisions, a.flights(), confidence);
+  Verdict v;
+  v.pass = upper <= max_rate;
+  v.line = Format("gate %s: %s: %llu collision(s) in %llu runs, one-sided %.0f%% upper bound %.5f %s %.5f",
+                  v.pass ? "PASS" : "FAIL", avoider.c_str(), static_cast<unsigned long long>(a.collisions),
+                  static_cast<unsigned long long>(a.flights()), 100 * confidence, upper, v.pass ? "<=" : ">", max_rate);
+  return v;
+}
+
+Verdict GateEstimate(const EstimateReport& report, const std::string& avoider, double max_rate, double confidence) {
+  if (confidence != 0.95) throw engine::InputError("--confidence: an estimate report carries its 95 % bound only");
+  if (report.avoider != avoider) {
+    throw engine::InputError(report.source + ": an estimate for \"" + report.avoider + "\", not \"" + avoider + "\"");
+  }
+  const double upper = report.upper95;
+  Verdict v;
+  v.pass = upper <= max_rate && report.p.has_value();
+  v.line = Format("gate %s: %s: p = %.4g by %s in %llu runs, one-sided 95%% upper bound %.5g %s %.5g%s", v.pass ? "PASS" : "FAIL",
+                  avoider.c_str(), report.p.value_or(NAN), std::string(sampler::ToString(report.method)).c_str(),
+                  static_cast<unsigned long long>(report.runs), upper, upper <= max_rate ? "<=" : ">", max_rate,
+                  report.reliable ? "" : " (the estimate warns: see it)");
+  return v;
+}
+
+Verdict Gate(const AnyReport& report, const std::string& avoider, double max_rate, double confidence) {
+  if (const auto* estimate = std::get_if<EstimateReport>(&report)) return GateEstimate(*estimate, avoider, max_rate, confidence);
+  return GateCampaign(std::get<CampaignReport>(report), avoider, max_rate, confidence);
+}
+
+Comparison CompareCollisions(const CampaignReport& base, const AvoiderCounts& a0, const CampaignReport& fresh,
+                             const AvoiderCounts& a1) {
+  Comparison c;
+  // Paired: the same encounters (two shards of one campaign hold as many encounters, not the same).
+  c.paired = base.campaign_hash == fresh.campaign_hash && base.seed == fresh.seed &&
+             base.first_encounter == fresh.first_encounter && base.encounters == fresh.encounters &&
+             base.covered == fresh.covered;
+  if (c.paired) {
+    c.only_base = OnlyIn(a0.collided_encounters, a1.collided_encounters);
+    c.only_new = OnlyIn(a1.collided_encounters, a0.collided_encounters);
+    c.p_worse = McNemarOneSidedP(c.only_base, c.only_new);
+    c.p_better = McNemarOneSidedP(c.only_new, c.only_base);
+    c.how = "paired, exact McNemar: " + std::to_string(c.only_base) + " encounter(s) collide only in BASE, " +
+            std::to_string(c.only_new) + " only in NEW";
+  } else {
+    c.p_worse = TwoProportionOneSidedP(a0.collisions, a0.flights(), a1.collisions, a1.flights());
+    c.p_better = TwoProportionOneSidedP(a1.collisions, a1.flights(), a0.collisions, a0.flights());
+    c.how = "unpaired, two-proportion z-test: " + std::to_string(a0.collisions) + "/" + std::to_string(a0.flights()) + " vs " +
+            std::to_string(a1.collisions) + "/" + std::to_string(a1.flights());
+  }
+  return c;
+}
+
+Verdict Compare(const CampaignReport& base, const CampaignReport& fresh, const std::string& avoider, std::string base_avoider,
+                double alpha, bool require_better) {
+  if (base_avoider.empty()) base_avoider = avoider;
+  const Comparison c = CompareCollisions(base, base.Avoider(base_avoider), fresh, fresh.Avoider(avoider));
+  const bool worse = c.p_worse < alpha, better = c.p_better < alpha;
+  Verdict v;
+  v.pass = !(worse || (require_better && !better));
+  v.line = Format("compare %s: %s (BASE %s) vs %s (NEW %s); %s; p(NEW worse) = %.4g, p(NEW better) = %.4g, alpha %.3g",
+                  v.pass ? "PASS" : "FAIL", base_avoider.c_str(), base.source.c_str(), avoider.c_str(), fresh.source.c_str(),
+                  c.how.c_str(), c.p_worse, c.p_better, alpha);
+  return v;
+}
+
+}  // namespace saa::reports

@@ -1,0 +1,51 @@
+#pragma once
+
+// The verdicts CI gates on: `saa gate` (is an avoider's collision rate provably low enough?)
+// and `saa compare` (is NEW significantly worse, or better, than BASE?).
+
+#include <cstdint>
+#include <string>
+
+#include "reports/report.h"
+
+namespace saa::reports {
+
+/// A verdict and the one line that explains it (without a newline).
+struct Verdict {
+  bool pass = false;
+  std::string line;
+};
+
+/// Passes when the one-sided Clopper–Pearson upper bound at `confidence` on the avoider's
+/// collision rate (collisions over runs − errors) is at most `max_rate`. Throws
+/// engine::InputError when the report has no such avoider.
+Verdict GateCampaign(const CampaignReport& report, const std::string& avoider, double max_rate, double confidence);
+
+/// Passes when the estimate has a p and its one-sided 95 % upper bound is at most `max_rate`.
+/// Throws engine::InputError when the estimate is of another avoider, or `confidence` is not
+/// 0.95 (an estimate carries its 95 % bound only).
+Verdict GateEstimate(const EstimateReport& report, const std::string& avoider, double max_rate, double confidence);
+
+/// Either gate, by the report's kind.
+Verdict Gate(const AnyReport& report, const std::string& avoider, double max_rate, double confidence);
+
+/// How two avoiders' collisions compare. Paired when both reports hold the same encounters of
+/// the same campaign (hash, seed, first encounter, count and covered ranges): then the exact
+/// McNemar test on the encounters that collide in one only; else a two-proportion z-test.
+struct Comparison {
+  bool paired = false;
+  std::uint64_t only_base = 0, only_new = 0;  ///< paired: discordant encounters
+  double p_worse = 1.0;                       ///< one-sided p-value for "NEW collides more often"
+  double p_better = 1.0;                      ///< one-sided p-value for "NEW collides less often"
+  std::string how;                            ///< the test and its counts, for a person
+};
+Comparison CompareCollisions(const CampaignReport& base, const AvoiderCounts& a0, const CampaignReport& fresh,
+                             const AvoiderCounts& a1);
+
+/// Fails when NEW is significantly worse than BASE at level `alpha`, and, with
+/// `require_better`, also unless it is significantly better. `base_avoider` empty: the same as
+/// `avoider`. Throws engine::InputError when a report lacks its avoider.
+Verdict Compare(const CampaignReport& base, const CampaignReport& fresh, const std::string& avoider, std::string base_avoider,
+                double alpha, bool require_better);
+
+}  // namespace saa::reports

@@ -1,0 +1,98 @@
+#pragma once
+
+// Where runs are flown. Every command that flies encounters (campaign, estimate, falsify)
+// hands its work to an Executor as batches of runs; the executor flies each run through
+// FlyRun, the one place where a run that throws or diverges becomes a recorded outcome. This
+// process's threads (ThreadExecutor) or MPI ranks (runner/mpi.h) fly the same batch to the same
+// records, in index order, so no result depends on who flew what.
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "engine/config.h"
+#include "runner/record.h"
+#include "sampler/sampler.h"
+
+namespace saa::runner {
+
+/// A batch of runs, numbered 0 … size − 1. Both functions are called from several threads at
+/// once and must depend on i alone.
+struct Batch {
+  std::uint64_t size = 0;
+  /// Run i's encounter index and avoider index, as its record names them.
+  std::function<std::pair<std::uint64_t, int>(std::uint64_t i)> id;
+  /// Run i's encounter, with the avoider that flies it set; may throw (the run's outcome is
+  /// then an error).
+  std::function<engine::Config(std::uint64_t i)> make;
+  /// When not null (on the process that coordinates): the batch's records, known already (a
+  /// journaled batch). They are handed to every participant instead of being flown.
+  const std::vector<EncounterRecord>* known = nullptr;
+};
+
+/// Runs [lo, hi) of `batch` as a batch of their own (run i is the batch's run lo + i).
+Batch Slice(const Batch& batch, std::uint64_t lo, std::uint64_t hi);
+
+/// Flies one avoider through one encounter config (the unit of every batch): its metrics, or
+/// a diverged outcome with the reason. Throws nothing: an exception is an error record.
+EncounterRecord RunEncounter(const engine::Config& encounter, std::uint64_t k, int avoider_index);
+
+/// Builds run i of `batch` and flies it: an exception while building is an error record too.
+EncounterRecord FlyRun(const Batch& batch, std::uint64_t i);
+
+/// The runs of block `block` of campaign c, encounter-major and avoider-minor: run t is
+/// encounter BlockFirst + t / n of avoider t % n, sampled from (seed, encounter).
+Batch BlockBatch(const sampler::CampaignConfig& c, std::uint64_t block);
+
+/// Receives a campaign block as soon as it is flown (from any thread, in any order): the
+/// journal's sink.
+using BlockSink = std::function<void(std::uint64_t block, const std::vector<EncounterRecord>& records)>;
+
+class Executor {
+ public:
+  virtual ~Executor() = default;
+
+  /// Flies every run of `batch`, returning the records in index order. Under MPI every rank
+  /// calls it with the same batch and every rank receives every record. False when the run was
+  /// cancelled before the batch was done: the batch is dropped.
+  virtual bool Fly(const Batch& batch, std::vector<EncounterRecord>& records) = 0;
+
+  /// Campaigns: called once, before any Next, with the blocks of c still to fly in the order
+  /// they will be asked for. `journal` receives each as soon as it is flown; an executor may
+  /// fly blocks ahead of the one asked for (spread over ranks).
+  virtual void Start(const sampler::CampaignConfig& c, const std::vector<std::uint64_t>& blocks, BlockSink journal) = 0;
+  /// The records of `block`, the next in Start's order, flown (and journaled) if need be;
+  /// false when the campaign was cancelled first.
+  virtual bool Next(std::uint64_t block, std::vector<EncounterRecord>& records) = 0;
+
+  /// How this executor describes itself in messages ("2 thread(s)", "3 MPI rank(s)").
+  virtual std::string Describe() const = 0;
+  /// Threads per process.
+  virtual int threads() const = 0;
+};
+
+/// This process's threads (OpenMP), one run per task, dynamically scheduled. With one thread
+/// the runs are flown in order on the calling thread. When `cancel` becomes true (a signal),
+/// no new run starts and the batch in flight is dropped.
+class ThreadExecutor final : public Executor {
+ public:
+  explicit ThreadExecutor(int threads, const std::atomic<bool>* cancel = nullptr);
+  bool Fly(const Batch& batch, std::vector<EncounterRecord>& records) override;
+  void Start(const sampler::CampaignConfig& c, const std::vector<std::uint64_t>& blocks, BlockSink journal) override;
+  bool Next(std::uint64_t block, std::vector<EncounterRecord>& records) override;
+  std::string Describe() const override;
+  int threads() const override { return threads_; }
+
+ private:
+  bool cancelled() const { return cancel_ && cancel_->load(std::memory_order_relaxed); }
+
+  int threads_;
+  const std::atomic<bool>* cancel_;
+  const sampler::CampaignConfig* campaign_ = nullptr;
+  BlockSink journal_;
+};
+
+}  // namespace saa::runner

@@ -1,0 +1,170 @@
+#include "runner/record.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <stdexcept>
+
+#include "engine/names.h"
+
+namespace saa::runner {
+
+using json = nlohmann::ordered_json;
+
+namespace {
+
+double NumberOrNan(const nlohmann::json& j) { return j.is_number() ? j.get<double>() : std::numeric_limits<double>::quiet_NaN(); }
+bool SameDouble(double a, double b) { return a == b || (std::isnan(a) && std::isnan(b)); }
+
+constexpr engine::Names<Outcome, 3> kOutcomes(
+    {{{Outcome::kOk, "ok"}, {Outcome::kDiverged, "diverged"}, {Outcome::kError, "error"}}});
+
+// Doubles on the wire: hexadecimal, exact, and "inf" or "nan" when so.
+std::string Hex(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%a", v);
+  return buf;
+}
+double FromHex(const nlohmann::json& j) {
+  const std::string text = j.get<std::string>();
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || end != text.c_str() + text.size()) throw std::invalid_argument("\"" + text + "\" is not a number");
+  return v;
+}
+
+}  // namespace
+
+std::string_view ToString(Outcome o) { return kOutcomes.Of(o); }
+
+std::optional<Outcome> ParseOutcome(std::string_view name) { return kOutcomes.Find(name); }
+
+bool EncounterRecord::operator==(const EncounterRecord& o) const {
+  return encounter == o.encounter && avoider == o.avoider && outcome == o.outcome && reason == o.reason &&
+         collision == o.collision && SameDouble(min_rd_m, o.min_rd_m) && SameDouble(first_collision_s, o.first_collision_s) &&
+         SameDouble(max_speed_in_avoid_mps, o.max_speed_in_avoid_mps) && time_in_avoid_s == o.time_in_avoid_s &&
+         time_in_coast_s == o.time_in_coast_s && interventions == o.interventions && mode_changes == o.mode_changes &&
+         SameDouble(first_trigger_s, o.first_trigger_s) && solves == o.solves && solver_failures == o.solver_failures &&
+         solver_stopped == o.solver_stopped && solver_statuses == o.solver_statuses && simulated_s == o.simulated_s;
+  // Solve times are wall-clock measurements: deliberately not part of equality.
+}
+
+json NumberOrNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+json SolverStatusesJson(const std::vector<std::pair<std::string, std::int64_t>>& statuses) {
+  json j = json::object();
+  for (const auto& [status, count] : statuses) j[status] = count;
+  return j;
+}
+
+json RecordToJson(const EncounterRecord& r, const std::vector<std::string>& avoiders) {
+  return {{"encounter", r.encounter},
+          {"avoider", avoiders.at(static_cast<std::size_t>(r.avoider))},
+          {"outcome", std::string(ToString(r.outcome))},
+          {"reason", r.reason},
+          {"collision", r.collision},
+          {"min_rd_m", NumberOrNull(r.min_rd_m)},
+          {"first_collision_s", NumberOrNull(r.first_collision_s)},
+          {"max_speed_in_avoid_mps", NumberOrNull(r.max_speed_in_avoid_mps)},
+          {"time_in_avoid_s", r.time_in_avoid_s},
+          {"time_in_coast_s", r.time_in_coast_s},
+          {"interventions", r.interventions},
+          {"mode_changes", r.mode_changes},
+          {"first_trigger_s", NumberOrNull(r.first_trigger_s)},
+          {"solves", r.solves},
+          {"solver_failures", r.solver_failures},
+          {"solver_stopped", r.solver_stopped},
+          {"solver_statuses", SolverStatusesJson(r.solver_statuses)},
+          {"solve_time_mean_us", r.solve_time_mean_us},
+          {"solve_time_max_us", r.solve_time_max_us},
+          {"simulated_s", r.simulated_s}};
+}
+
+namespace {
+
+Outcome OutcomeFromJson(const nlohmann::json& j) {
+  const std::string name = j.get<std::string>();
+  const std::optional<Outcome> o = ParseOutcome(name);
+  if (!o) throw std::runtime_error("\"outcome\" \"" + name + "\" is not one of " + kOutcomes.Choices());
+  return *o;
+}
+
+}  // namespace
+
+EncounterRecord RecordFromJson(const nlohmann::json& j, const std::vector<std::string>& avoiders) {
+  EncounterRecord r;
+  if (!j.at("encounter").is_number_unsigned()) throw std::runtime_error("\"encounter\" must be an integer >= 0");
+  r.encounter = j.at("encounter").get<std::uint64_t>();
+  const auto it = std::find(avoiders.begin(), avoiders.end(), j.at("avoider").get<std::string>());
+  if (it == avoiders.end()) throw std::runtime_error("record names an avoider not in the campaign");
+  r.avoider = static_cast<int>(it - avoiders.begin());
+  r.outcome = OutcomeFromJson(j.at("outcome"));
+  r.reason = j.at("reason").get<std::string>();
+  r.collision = j.at("collision").get<bool>();
+  r.min_rd_m = NumberOrNan(j.at("min_rd_m"));
+  r.first_collision_s = NumberOrNan(j.at("first_collision_s"));
+  r.max_speed_in_avoid_mps = NumberOrNan(j.at("max_speed_in_avoid_mps"));
+  r.time_in_avoid_s = j.at("time_in_avoid_s").get<double>();
+  r.time_in_coast_s = j.at("time_in_coast_s").get<double>();
+  r.interventions = j.at("interventions").get<std::int64_t>();
+  r.mode_changes = j.at("mode_changes").get<std::int64_t>();
+  r.first_trigger_s = NumberOrNan(j.at("first_trigger_s"));
+  r.solves = j.at("solves").get<std::int64_t>();
+  r.solver_failures = j.at("solver_failures").get<std::int64_t>();
+  r.solver_stopped = j.at("solver_stopped").get<std::int64_t>();
+  for (const auto& [name, count] : j.at("solver_statuses").items())
+    r.solver_statuses.emplace_back(name, count.get<std::int64_t>());
+  r.solve_time_mean_us = j.at("solve_time_mean_us").get<double>();
+  r.solve_time_max_us = j.at("solve_time_max_us").get<double>();
+  r.simulated_s = j.at("simulated_s").get<double>();
+  return r;
+}
+
+std::string RecordToWire(const EncounterRecord& r) {
+  json statuses = json::array();
+  for (const auto& [status, count] : r.solver_statuses) statuses.push_back({status, count});
+  return json::array({r.encounter,
+                      r.avoider,
+                      std::string(ToString(r.outcome)),
+                      r.reason,
+                      r.collision,
+                      Hex(r.min_rd_m),
+                      Hex(r.first_collision_s),
+                      Hex(r.max_speed_in_avoid_mps),
+                      Hex(r.time_in_avoid_s),
+                      Hex(r.time_in_coast_s),
+                      r.interventions,
+                      r.mode_changes,
+                      Hex(r.first_trigger_s),
+                      r.solves,
+                      r.solver_failures,
+                      r.solver_stopped,
+                      statuses,
+                      Hex(r.solve_time_mean_us),
+                      Hex(r.solve_time_max_us),
+                      Hex(r.simulated_s)})
+      .dump();
+}
+
+EncounterRecord RecordFromWire(std::string_view text) {
+  const nlohmann::json j = nlohmann::json::parse(text);
+  if (!j.is_array() || j.size() != 20) throw std::invalid_argument("not a record on the wire");
+  EncounterRecord r;
+  r.encounter = j[0].get<std::uint64_t>();
+  r.avoider = j[1].get<int>();
+  r.outcome = OutcomeFromJson(j[2]);
+  r.reason = j[3].get<std::string>();
+  r.collision = j[4].get<bool>();
+  r.min_rd_m = FromHex(j[5]), r.first_collision_s = FromHex(j[6]), r.max_speed_in_avoid_mps = FromHex(j[7]);
+  r.time_in_avoid_s = FromHex(j[8]), r.time_in_coast_s = FromHex(j[9]);
+  r.interventions = j[10].get<std::int64_t>(), r.mode_changes = j[11].get<std::int64_t>();
+  r.first_trigger_s = FromHex(j[12]);
+  r.solves = j[13].get<std::int64_t>(), r.solver_failures = j[14].get<std::int64_t>(),
+  r.solver_stopped = j[15].get<std::int64_t>();
+  for (const nlohmann::json& s : j[16]) r.solver_statuses.emplace_back(s.at(0).get<std::string>(), s.at(1).get<std::int64_t>());
+  r.solve_time_mean_us = FromHex(j[17]), r.solve_time_max_us = FromHex(j[18]), r.simulated_s = FromHex(j[19]);
+  return r;
+}
+
+}  // namespace saa::runner

@@ -1,0 +1,68 @@
+#pragma once
+
+// What one flight leaves behind: the record of one avoider through one encounter, the unit
+// every executor returns, every journal keeps and every aggregate sums.
+
+#include <cstdint>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace saa::runner {
+
+/// How a run ended. A diverged run still has metrics up to the divergence; an errored run
+/// (an exception while building or flying it) has none. Neither is ever dropped.
+enum class Outcome { kOk, kDiverged, kError };
+
+/// "ok", "diverged" or "error": the names records and reports write.
+std::string_view ToString(Outcome o);
+/// The outcome of that name; nullopt for any other text.
+std::optional<Outcome> ParseOutcome(std::string_view name);
+
+/// One avoider's flight through one encounter: the metrics of docs/model.md, "Metrics".
+struct EncounterRecord {
+  std::uint64_t encounter = 0;
+  int avoider = 0;  ///< index into the campaign's avoiders
+  Outcome outcome = Outcome::kOk;
+  std::string reason;  ///< why, for diverged and error
+  bool collision = false;
+  double min_rd_m = std::numeric_limits<double>::quiet_NaN();
+  double first_collision_s = std::numeric_limits<double>::quiet_NaN();
+  double max_speed_in_avoid_mps = std::numeric_limits<double>::quiet_NaN();  ///< NaN: never in AVOID
+  double time_in_avoid_s = 0.0, time_in_coast_s = 0.0;
+  std::int64_t interventions = 0, mode_changes = 0;
+  double first_trigger_s = std::numeric_limits<double>::quiet_NaN();
+  std::int64_t solves = 0, solver_failures = 0;  ///< failures: solves that used the avoider's fallback
+  std::int64_t solver_stopped = 0;               ///< solves stopped at an effort limit (best point used)
+  /// The avoider's raw solver statuses (e.g. Ipopt's) with their counts, those seen only.
+  std::vector<std::pair<std::string, std::int64_t>> solver_statuses;
+  double solve_time_mean_us = 0.0, solve_time_max_us = 0.0;
+  double simulated_s = 0.0;
+
+  /// Every field but the solve times, which are wall-clock measurements; NaN equals NaN.
+  bool operator==(const EncounterRecord&) const;
+};
+
+/// A report number: null when not finite (JSON has no NaN or infinity).
+nlohmann::ordered_json NumberOrNull(double v);
+
+/// {status: count, ...} of an avoider's raw solver statuses, as replays, records and reports write them.
+nlohmann::ordered_json SolverStatusesJson(const std::vector<std::pair<std::string, std::int64_t>>& statuses);
+
+/// The record as records files and journals write it, the avoider by its name in `avoiders`.
+nlohmann::ordered_json RecordToJson(const EncounterRecord& r, const std::vector<std::string>& avoiders);
+/// Reads RecordToJson's object back; throws std::exception naming the field that is wrong.
+EncounterRecord RecordFromJson(const nlohmann::json& j, const std::vector<std::string>& avoiders);
+
+/// The record as one exact line of text, for messages between processes: every double is
+/// written in hexadecimal, so an infinite min R_d (an encounter with nothing in it) and every
+/// last bit survive, and the avoider is its index.
+std::string RecordToWire(const EncounterRecord& r);
+/// Reads RecordToWire's text back; throws std::exception when it is not one.
+EncounterRecord RecordFromWire(std::string_view text);
+
+}  // namespace saa::runner

@@ -1,0 +1,130 @@
+#include "runner/executor.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include "runner/campaign.h"
+#include "runner/ranges.h"
+#include "testing/files.h"
+#include "testing/probe_campaign.h"
+
+namespace saa::runner {
+namespace {
+
+using saa::testing::ProbeBatch;
+using saa::testing::ProbeCampaign;
+
+// Solve times are wall-clock: equality leaves them out (EncounterRecord::operator==).
+
+TEST(Executor, AThrowingRunIsAnErrorRecordAndTheOthersFlyOnWhateverTheThreads) {
+  const sampler::CampaignConfig c = ProbeCampaign();
+  const Batch batch = ProbeBatch(c);
+  std::vector<EncounterRecord> one, two;
+  ThreadExecutor serial(1), threads(2);
+  ASSERT_TRUE(serial.Fly(batch, one));
+  ASSERT_TRUE(threads.Fly(batch, two));
+  ASSERT_EQ(one.size(), 9u);
+  EXPECT_EQ(one, two);
+  for (std::uint64_t i = 0; i < batch.size; ++i) {
+    const EncounterRecord& r = one[i];
+    EXPECT_EQ(r.encounter, 20 + i / 3) << i;
+    EXPECT_EQ(r.avoider, static_cast<int>(i % 3)) << i;
+    if (i == 4) {  // building it threw
+      EXPECT_EQ(r.outcome, Outcome::kError);
+      EXPECT_EQ(r.reason, "probe: run 4 cannot be built");
+    } else if (i % 3 == 2) {  // flying it threw: the avoider does not exist
+      EXPECT_EQ(r.outcome, Outcome::kError) << i;
+      EXPECT_NE(r.reason.find("no_such_avoider"), std::string::npos) << r.reason;
+      EXPECT_EQ(r.simulated_s, 0.0);
+    } else {
+      EXPECT_EQ(r.outcome, Outcome::kOk) << i << ": " << r.reason;
+      EXPECT_GT(r.simulated_s, 0.0) << i;
+      // Each run is the one flown alone.
+      EXPECT_EQ(r, RunEncounter(batch.make(i), r.encounter, r.avoider)) << i;
+    }
+  }
+}
+
+TEST(Executor, ABlockIsItsEncountersFlownOneByOneInEncounterMajorOrder) {
+  const sampler::CampaignConfig c = ProbeCampaign();
+  const std::uint64_t last = CampaignBlocks(c) - 1;
+  ASSERT_EQ(BlockEncounters(c, last), 2u) << "the probe's last block is short";
+  std::vector<EncounterRecord> records;
+  ThreadExecutor threads(2);
+  ASSERT_TRUE(threads.Fly(BlockBatch(c, last), records));
+  ASSERT_EQ(records.size(), 2 * c.avoiders.size());
+  for (std::size_t t = 0; t < records.size(); ++t) {
+    const std::uint64_t k = BlockFirst(c, last) + t / 2;
+    engine::Config e = sampler::SampleEncounter(c, k);
+    e.avoider.name = c.avoiders[t % 2];
+    EXPECT_EQ(records[t], RunEncounter(e, k, static_cast<int>(t % 2))) << t;
+  }
+}
+
+TEST(Executor, KnownRecordsAreHandedBackAndACancelledBatchIsDropped) {
+  const sampler::CampaignConfig c = ProbeCampaign();
+  Batch batch = ProbeBatch(c);
+  std::vector<EncounterRecord> known(batch.size);
+  for (std::size_t i = 0; i < known.size(); ++i) known[i].encounter = 1000 + i;
+  batch.known = &known;
+  std::atomic<bool> stop{true};
+  ThreadExecutor cancelled(2, &stop);
+  std::vector<EncounterRecord> records;
+  ASSERT_TRUE(cancelled.Fly(batch, records)) << "a known batch needs no flight";
+  EXPECT_EQ(records, known);
+  batch.known = nullptr;
+  EXPECT_FALSE(cancelled.Fly(batch, records));
+  ThreadExecutor serial(1, &stop);
+  EXPECT_FALSE(serial.Fly(batch, records));
+}
+
+TEST(Executor, ACampaignThroughTheExecutorHandsOnEveryBlockInOrder) {
+  const sampler::CampaignConfig c = ProbeCampaign();
+  FlyOptions o;
+  o.threads = 2;
+  std::vector<std::uint64_t> order;
+  std::vector<EncounterRecord> all;
+  const CampaignRun run = FlyCampaign(c, o, [&](std::uint64_t b, const std::vector<EncounterRecord>& records) {
+    order.push_back(b);
+    all.insert(all.end(), records.begin(), records.end());
+  });
+  EXPECT_EQ(order, (std::vector<std::uint64_t>{0, 1, 2}));
+  EXPECT_EQ(run.encounters_done, c.encounters);
+  EXPECT_EQ(run.covered, (Ranges{{0, 10}}));
+  ASSERT_EQ(all.size(), c.encounters * c.avoiders.size());
+  for (std::size_t t = 0; t < all.size(); ++t) EXPECT_EQ(all[t].encounter, t / 2) << t;
+}
+
+#ifdef SAA_MPIEXEC
+// The batch and the campaign of tests/runner/mpi_probe.cc, flown by 3 MPI ranks, give the
+// records this process's threads give.
+TEST(Executor, MpiRanksFlyTheSameBatchAndBlocksToTheSameRecords) {
+  const std::string out = ::testing::TempDir() + "/mpi_probe.records";
+  const std::string cmd = std::string(
+                              "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+                              "ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0 ") +
+                          SAA_MPIEXEC + " -n 3 --oversubscribe --bind-to none " + SAA_MPI_PROBE + " " + out + " > " + out +
+                          ".log 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << saa::testing::Slurp(out + ".log");
+  const sampler::CampaignConfig c = ProbeCampaign();
+  std::vector<EncounterRecord> expected;
+  ThreadExecutor threads(2);
+  ASSERT_TRUE(threads.Fly(ProbeBatch(c), expected));
+  for (std::uint64_t b = 0; b < CampaignBlocks(c); ++b) {
+    std::vector<EncounterRecord> block;
+    ASSERT_TRUE(threads.Fly(BlockBatch(c, b), block));
+    expected.insert(expected.end(), block.begin(), block.end());
+  }
+  std::istringstream lines(saa::testing::Slurp(out));
+  std::vector<EncounterRecord> got;
+  for (std::string line; std::getline(lines, line);) got.push_back(RecordFromWire(line));
+  EXPECT_EQ(got, expected);
+}
+#endif
+
+}  // namespace
+}  // namespace saa::runner
