@@ -15,7 +15,7 @@
 
 #include "engine/avoidance.h"
 #include "engine/config.h"
-#include "engine/config_reader.h"
+#include "engine/settings.h"
 
 namespace saa::avoiders {
 
@@ -27,14 +27,14 @@ using engine::AvoiderOutput;
 /// call checks its key's type and rule, documents it for `saa defaults --markdown`, and leaves
 /// the default in place when the file has no such key; Finish() rejects every other key,
 /// suggesting the nearest. Errors are engine::ConfigError naming the file and JSON pointer.
-using SettingsReader = engine::config_internal::ObjectReader;
-using engine::config_internal::Any;
-using engine::config_internal::Between;
-using engine::config_internal::Ge;
-using engine::config_internal::Gt;
-using engine::config_internal::Lt;
-using engine::config_internal::OpenBetween;
-using engine::config_internal::Rule;
+using engine::settings::SettingsReader;
+using engine::settings::Any;
+using engine::settings::Between;
+using engine::settings::Ge;
+using engine::settings::Gt;
+using engine::settings::Lt;
+using engine::settings::OpenBetween;
+using engine::settings::Rule;
 
 /// One kind of avoider, as registered: a name, its settings' reader (the validator), their
 /// JSON form (which gives the defaults: write(read of an empty section)) and the factory.
@@ -103,7 +103,7 @@ void ValidateAvoiderConfig(const engine::Config& config, const std::string& file
 std::unique_ptr<Avoider> MakeAvoider(std::string_view name, const engine::Config& config,
                                      const std::string& file = "config");
 
-/// Reads every avoider's section with defaults under the thread's engine::config_internal::
+/// Reads every avoider's section with defaults under the thread's engine::settings::
 /// KeyRecorder (if any), so that the config reference documents them.
 void DocumentAvoiders();
 

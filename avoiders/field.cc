@@ -5,10 +5,10 @@
 
 namespace saa::avoiders {
 
-using engine::config_internal::Ge;
-using engine::config_internal::Gt;
+using engine::settings::Ge;
+using engine::settings::Gt;
 
-FieldConfig FieldFromJson(engine::config_internal::ObjectReader r) {
+FieldConfig FieldFromJson(engine::settings::SettingsReader r) {
   FieldConfig c;
   r.Number("gain", c.gain, Ge(0.0), "Khatib's repulsive gain η, on each track's periphery distance");
   r.Number("influence_m", c.influence_m, Gt(0.0), "influence distance ρ₀: farther objects do not push");

@@ -1,7 +1,7 @@
 #pragma once
 
 #include "avoiders/avoider.h"
-#include "engine/config_reader.h"
+#include "engine/settings.h"
 
 namespace saa::avoiders {
 
@@ -19,7 +19,7 @@ struct FieldConfig {
   bool operator==(const FieldConfig&) const = default;
 };
 
-FieldConfig FieldFromJson(engine::config_internal::ObjectReader r);
+FieldConfig FieldFromJson(engine::settings::SettingsReader r);
 nlohmann::ordered_json FieldToJson(const FieldConfig& c);
 
 /// A repulsive potential field on the separation R_d of every track (threatening or not):

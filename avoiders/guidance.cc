@@ -11,15 +11,15 @@
 namespace saa::avoiders {
 
 using engine::SolveStatus;
-using engine::config_internal::Between;
-using engine::config_internal::Gt;
-using engine::config_internal::ObjectReader;
+using engine::settings::Between;
+using engine::settings::Gt;
+using engine::settings::SettingsReader;
 
 namespace {
 constexpr double kPi = std::numbers::pi;
 }
 
-GuidanceConfig GuidanceFromJson(ObjectReader r) {
+GuidanceConfig GuidanceFromJson(SettingsReader r) {
   GuidanceConfig c;
   r.Number("zeta_over_eta", c.zeta_over_eta, Gt(0.0), "ζ/η of Eq. 26, calibrated on the paper's timeline");
   r.Number("eta", c.eta, Gt(0.0), "η of Eq. 26; ζ = η · ζ/η");

@@ -3,7 +3,7 @@
 #include <memory>
 
 #include "avoiders/avoider.h"
-#include "engine/config_reader.h"
+#include "engine/settings.h"
 
 namespace saa::avoiders {
 
@@ -22,7 +22,7 @@ struct GuidanceConfig {
   bool operator==(const GuidanceConfig&) const = default;
 };
 
-GuidanceConfig GuidanceFromJson(engine::config_internal::ObjectReader r);
+GuidanceConfig GuidanceFromJson(engine::settings::SettingsReader r);
 nlohmann::ordered_json GuidanceToJson(const GuidanceConfig& c);
 
 /// The weighted guidance objective J(r, ψ) = Σ ζ_i |σ̇_i| + Σ η_i Ṙ_i of Eq. 26 for the UAV

@@ -16,15 +16,15 @@
 namespace saa::avoiders {
 
 using engine::SolveStatus;
-using engine::config_internal::Between;
-using engine::config_internal::Ge;
-using engine::config_internal::Gt;
+using engine::settings::Between;
+using engine::settings::Ge;
+using engine::settings::Gt;
 
 namespace {
 constexpr double kInfinity = 2e19;  // beyond Ipopt's nlp_{lower,upper}_bound_inf (±1e19)
 }
 
-MpcConfig MpcFromJson(engine::config_internal::ObjectReader r) {
+MpcConfig MpcFromJson(engine::settings::SettingsReader r) {
   MpcConfig c;
   r.Integer("horizon_steps", c.horizon_steps, Between(1, 200), "N: steps in the horizon");
   r.Number("step_s", c.step_s, Gt(0.0), "h: length of one step (horizon N h)");

@@ -8,7 +8,7 @@
 #include <Eigen/Core>
 
 #include "avoiders/avoider.h"
-#include "engine/config_reader.h"
+#include "engine/settings.h"
 
 namespace saa::avoiders {
 
@@ -56,7 +56,7 @@ struct MpcConfig {
   bool operator==(const MpcConfig&) const = default;
 };
 
-MpcConfig MpcFromJson(engine::config_internal::ObjectReader r);
+MpcConfig MpcFromJson(engine::settings::SettingsReader r);
 nlohmann::ordered_json MpcToJson(const MpcConfig& c);
 
 /// The horizon problem, independent of Ipopt (so that tests check its derivatives directly).

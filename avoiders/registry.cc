@@ -11,13 +11,13 @@
 #include "avoiders/none.h"
 #include "avoiders/velocity_limit.h"
 #include "avoiders/vo.h"
-#include "engine/config_reader.h"
+#include "engine/settings.h"
 #include "engine/json_input.h"
 
 namespace saa::avoiders {
 namespace {
 
-using engine::config_internal::ObjectReader;
+using engine::settings::SettingsReader;
 
 struct NoSettings {};
 
@@ -70,11 +70,11 @@ const nlohmann::json& EmptySection() {
 }
 
 // An avoider's section as absent from the config: every key at its default.
-ObjectReader DefaultsReader(const std::string& name) { return ObjectReader(EmptySection(), "defaults", "/avoider/" + name); }
+SettingsReader DefaultsReader(const std::string& name) { return SettingsReader(EmptySection(), "defaults", "/avoider/" + name); }
 
-ObjectReader SectionReader(const engine::Config& config, std::string_view name, const std::string& file) {
+SettingsReader SectionReader(const engine::Config& config, std::string_view name, const std::string& file) {
   const auto it = config.avoider.sections.find(std::string(name));
-  return ObjectReader(it != config.avoider.sections.end() ? *it : EmptySection(), file, "/avoider/" + std::string(name));
+  return SettingsReader(it != config.avoider.sections.end() ? *it : EmptySection(), file, "/avoider/" + std::string(name));
 }
 
 constexpr const char* kPluginHint = " (a plugin's avoiders need --plugin LIB.so)";
@@ -101,7 +101,7 @@ void CheckAvoiderRegistration(const AvoiderRegistration& r) {
     const AvoiderRegistration::Parsed defaults = r.parse(DefaultsReader(r.name));
     if (!defaults.settings.is_object()) throw std::runtime_error("its settings are not a JSON object");
     const nlohmann::json settings = defaults.settings;
-    const AvoiderRegistration::Parsed again = r.parse(ObjectReader(settings, "its defaults", "/avoider/" + r.name));
+    const AvoiderRegistration::Parsed again = r.parse(SettingsReader(settings, "its defaults", "/avoider/" + r.name));
     if (nlohmann::json(again.settings) != settings) {
       throw std::runtime_error("reading its default settings back gives other settings: " + settings.dump() + " became " +
                                again.settings.dump());
@@ -134,7 +134,7 @@ std::vector<std::string> AvoiderNames() {
 
 void ValidateAvoiderConfig(const engine::Config& config, const std::string& file) {
   if (!FindAvoider(config.avoider.name)) {
-    engine::config_internal::FailAt(file, "/avoider/name", config.avoider.name, "unknown avoider; valid: " + ValidNames() + kPluginHint);
+    engine::settings::FailAt(file, "/avoider/name", config.avoider.name, "unknown avoider; valid: " + ValidNames() + kPluginHint);
   }
   for (const auto& [key, value] : config.avoider.sections.items()) {
     if (!FindAvoider(key)) {
@@ -143,7 +143,7 @@ void ValidateAvoiderConfig(const engine::Config& config, const std::string& file
       for (const AvoiderRegistration& e : Registry()) {
         if (const std::size_t d = engine::EditDistance(key, e.name); d < best) best = d, nearest = e.name;
       }
-      engine::config_internal::FailAt(file, "/avoider/" + key, nlohmann::json(nlohmann::json::value_t::discarded),
+      engine::settings::FailAt(file, "/avoider/" + key, nlohmann::json(nlohmann::json::value_t::discarded),
                                       "unknown key; did you mean \"" + nearest + "\"? (avoiders: " + ValidNames() + ")");
     }
     FindAvoider(key)->parse(SectionReader(config, key, file));  // checks the section
@@ -159,8 +159,8 @@ std::unique_ptr<Avoider> MakeAvoider(std::string_view name, const engine::Config
 }
 
 void DocumentAvoiders() {
-  if (!engine::config_internal::KeyRecorder::Current()) return;
-  ObjectReader avoider(EmptySection(), "defaults", "/avoider");
+  if (!engine::settings::KeyRecorder::Current()) return;
+  SettingsReader avoider(EmptySection(), "defaults", "/avoider");
   for (const AvoiderRegistration& e : Registry()) {
     avoider.Document(e.name, "object", nlohmann::json(nlohmann::json::value_t::discarded), e.summary);
     e.parse(DefaultsReader(e.name));

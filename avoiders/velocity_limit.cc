@@ -9,15 +9,15 @@
 
 namespace saa::avoiders {
 
-using engine::config_internal::Between;
-using engine::config_internal::Ge;
-using engine::config_internal::Gt;
+using engine::settings::Between;
+using engine::settings::Ge;
+using engine::settings::Gt;
 
 namespace {
 constexpr double kNoData = std::numeric_limits<double>::quiet_NaN();
 }  // namespace
 
-VelocityLimitConfig VelocityLimitFromJson(engine::config_internal::ObjectReader r) {
+VelocityLimitConfig VelocityLimitFromJson(engine::settings::SettingsReader r) {
   VelocityLimitConfig c;
   r.Enum("behavior", c.behavior,
          {{"stop", VelocityLimitConfig::Behavior::kStop}, {"slide", VelocityLimitConfig::Behavior::kSlide}},

@@ -3,7 +3,7 @@
 #include <vector>
 
 #include "avoiders/avoider.h"
-#include "engine/config_reader.h"
+#include "engine/settings.h"
 
 namespace saa::avoiders {
 
@@ -26,7 +26,7 @@ struct VelocityLimitConfig {
   bool operator==(const VelocityLimitConfig&) const = default;
 };
 
-VelocityLimitConfig VelocityLimitFromJson(engine::config_internal::ObjectReader r);
+VelocityLimitConfig VelocityLimitFromJson(engine::settings::SettingsReader r);
 nlohmann::ordered_json VelocityLimitToJson(const VelocityLimitConfig& c);
 
 /// The approach of today's autopilots for piloted flight (PX4 Collision Prevention, ArduPilot

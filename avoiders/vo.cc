@@ -6,8 +6,8 @@
 namespace saa::avoiders {
 
 using engine::SolveStatus;
-using engine::config_internal::Ge;
-using engine::config_internal::Gt;
+using engine::settings::Ge;
+using engine::settings::Gt;
 
 namespace {
 
@@ -104,7 +104,7 @@ void LeastViolation(std::span<const Line> lines, std::size_t begin, double radiu
 
 }  // namespace
 
-VoConfig VoFromJson(engine::config_internal::ObjectReader r) {
+VoConfig VoFromJson(engine::settings::SettingsReader r) {
   VoConfig c;
   r.Number("time_horizon_s", c.time_horizon_s, Gt(0.0), "τ: velocities that collide within τ are excluded");
   r.Number("margin_m", c.margin_m, Ge(0.0), "added to γ4 + λ_i");

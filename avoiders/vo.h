@@ -3,7 +3,7 @@
 #include <array>
 
 #include "avoiders/avoider.h"
-#include "engine/config_reader.h"
+#include "engine/settings.h"
 
 namespace saa::avoiders {
 
@@ -15,7 +15,7 @@ struct VoConfig {
   bool operator==(const VoConfig&) const = default;
 };
 
-VoConfig VoFromJson(engine::config_internal::ObjectReader r);
+VoConfig VoFromJson(engine::settings::SettingsReader r);
 nlohmann::ordered_json VoToJson(const VoConfig& c);
 
 /// Optimal reciprocal collision avoidance (van den Berg et al. 2011) against moving circles, with

@@ -1,7 +1,7 @@
 add_library(saa_engine
   avoidance.cc
   config.cc
-  config_reader.cc
+  settings.cc
   controller.cc
   detection.cc
   evaluation.cc

@@ -7,13 +7,13 @@
 #include <numeric>
 #include <sstream>
 
-#include "engine/config_reader.h"
+#include "engine/settings.h"
 
 namespace saa::engine {
 
 using nlohmann::json;
 using nlohmann::ordered_json;
-using namespace config_internal;
+using namespace settings;
 
 std::size_t EditDistance(std::string_view a, std::string_view b) {
   std::vector<std::size_t> row(b.size() + 1);
@@ -33,14 +33,14 @@ std::size_t EditDistance(std::string_view a, std::string_view b) {
 namespace {
 
 // A loop running at rate_hz must fire on whole dynamics steps.
-void CheckDividesDynamicsRate(ObjectReader& r, std::string_view key, double rate_hz, double dt_s) {
+void CheckDividesDynamicsRate(SettingsReader& r, std::string_view key, double rate_hz, double dt_s) {
   const double steps = 1.0 / (rate_hz * dt_s);
   if (steps < 1.0 - 1e-9 || std::abs(steps - std::round(steps)) > 1e-6 * steps) {
     r.Fail(key, rate_hz, "must divide the dynamics rate 1/sim.dt_s = " + std::to_string(1.0 / dt_s) + " Hz into whole steps");
   }
 }
 
-SimConfig ReadSim(ObjectReader r) {
+SimConfig ReadSim(SettingsReader r) {
   SimConfig c;
   r.Number("dt_s", c.dt_s, {kMinDtS, 0.1, false, true},
            "fixed RK4 step; every loop rate must divide 1/dt_s");  // cost: 1/dt steps per simulated second
@@ -54,7 +54,7 @@ SimConfig ReadSim(ObjectReader r) {
   return c;
 }
 
-VehicleParams ReadVehicle(ObjectReader r) {
+VehicleParams ReadVehicle(SettingsReader r) {
   VehicleParams c;
   r.Number("mass_kg", c.mass_kg, Gt(0.0), "vehicle mass m");
   r.Number("arm_length_m", c.arm_length_m, Gt(0.0), "arm length L (centre to rotor)");
@@ -82,7 +82,7 @@ VehicleParams ReadVehicle(ObjectReader r) {
   return c;
 }
 
-ControlConfig ReadControl(ObjectReader r, const SimConfig& sim) {
+ControlConfig ReadControl(SettingsReader r, const SimConfig& sim) {
   ControlConfig c;
   r.Number("attitude_rate_hz", c.attitude_rate_hz, Gt(0.0), "attitude-loop rate (Eq. 7–8); must divide 1/dt_s");
   r.Number("velocity_rate_hz", c.velocity_rate_hz, Gt(0.0), "velocity-loop rate (Eq. 9–17); must divide 1/dt_s");
@@ -110,7 +110,7 @@ ControlConfig ReadControl(ObjectReader r, const SimConfig& sim) {
   return c;
 }
 
-ObjectConfig ReadObject(ObjectReader r) {
+ObjectConfig ReadObject(SettingsReader r) {
   ObjectConfig c;
   r.Vec2("position_m", c.position_m, "start position (x north, y east)");
   r.Vec2("velocity_mps", c.velocity_mps, "velocity at the start; static obstacles have [0, 0]");
@@ -122,7 +122,7 @@ ObjectConfig ReadObject(ObjectReader r) {
   return c;
 }
 
-PilotConfig ReadPilot(ObjectReader r) {
+PilotConfig ReadPilot(SettingsReader r) {
   PilotConfig c;
   r.Enum("model", c.model, {{"constant", PilotModel::kConstant}, {"schedule", PilotModel::kSchedule}},
          "\"constant\": one command for the whole flight; \"schedule\": steps in time order");
@@ -140,7 +140,7 @@ PilotConfig ReadPilot(ObjectReader r) {
     }
     c.steps.clear();
     for (std::size_t i = 0; i < steps->size(); ++i) {
-      ObjectReader s((*steps)[i], r.file(), r.Pointer("steps") + "/" + std::to_string(i));
+      SettingsReader s((*steps)[i], r.file(), r.Pointer("steps") + "/" + std::to_string(i));
       PilotStep step;
       s.Number("t_s", step.t_s, Ge(0.0), "when this step's command starts (at rest before the first step)");
       s.Vec2("velocity_mps", step.velocity_mps, "the command from t_s on");
@@ -155,11 +155,11 @@ PilotConfig ReadPilot(ObjectReader r) {
   return c;
 }
 
-ScenarioConfig ReadScenario(ObjectReader r) {
+ScenarioConfig ReadScenario(SettingsReader r) {
   ScenarioConfig c;
   r.Number("duration_s", c.duration_s, {0.0, kMaxDurationS, true, false}, "simulated time of one run");
   {
-    ObjectReader u = r.Child("uav", "the UAV's initial state (level, body rates zero)");
+    SettingsReader u = r.Child("uav", "the UAV's initial state (level, body rates zero)");
     u.Vec2("position_m", c.uav.position_m, "start position (x north, y east)");
     u.Number("altitude_m", c.uav.altitude_m, Gt(0.0), "held altitude above ground (z_d = −altitude_m)");
     u.Vec2("velocity_mps", c.uav.velocity_mps, "velocity at the start");
@@ -188,14 +188,14 @@ ScenarioConfig ReadScenario(ObjectReader r) {
     }
     c.objects.clear();
     for (std::size_t i = 0; i < objects->size(); ++i) {
-      c.objects.push_back(ReadObject(ObjectReader((*objects)[i], r.file(), r.Pointer("objects") + "/" + std::to_string(i))));
+      c.objects.push_back(ReadObject(SettingsReader((*objects)[i], r.file(), r.Pointer("objects") + "/" + std::to_string(i))));
     }
   }
   r.Finish();
   return c;
 }
 
-ZonesConfig ReadZones(ObjectReader r) {
+ZonesConfig ReadZones(SettingsReader r) {
   ZonesConfig c;
   r.Number("gamma4_m", c.gamma4_m, Gt(0.0),
            "γ4: zone Ω and the collision radius (Eq. 18–21: from the UAV's centre to an object's periphery)");
@@ -211,12 +211,12 @@ ZonesConfig ReadZones(ObjectReader r) {
   return c;
 }
 
-PerceptionConfig ReadPerception(ObjectReader r, const SimConfig& sim) {
+PerceptionConfig ReadPerception(SettingsReader r, const SimConfig& sim) {
   PerceptionConfig c;
   r.Enum("mode", c.mode, {{"lidar", PerceptionMode::kLidar}, {"ground_truth", PerceptionMode::kGroundTruth}},
          "\"lidar\": scans → detections → tracks; \"ground_truth\": exact object states as confirmed tracks");
   {
-    ObjectReader l = r.Child("lidar", "the simulated 2D LIDAR (Hokuyo UTM-30LX)");
+    SettingsReader l = r.Child("lidar", "the simulated 2D LIDAR (Hokuyo UTM-30LX)");
     LidarConfig& x = c.lidar;
     l.Number("fov_deg", x.fov_deg, {0.0, 360.0, true, true}, "field of view, centred on the nose");
     l.Number("resolution_deg", x.resolution_deg, {kMinLidarResolutionDeg, 10.0, false, true},
@@ -234,7 +234,7 @@ PerceptionConfig ReadPerception(ObjectReader r, const SimConfig& sim) {
     CheckDividesDynamicsRate(l, "rate_hz", x.rate_hz, sim.dt_s);
   }
   {
-    ObjectReader d = r.Child("detection", "clustering and circle fitting of each scan");
+    SettingsReader d = r.Child("detection", "clustering and circle fitting of each scan");
     DetectionConfig& x = c.detection;
     d.Number("breakpoint_lambda_deg", x.breakpoint_lambda_deg, OpenBetween(0.0, 90.0),
              "λ of the adaptive breakpoint detector (Borges & Aldon)");
@@ -249,7 +249,7 @@ PerceptionConfig ReadPerception(ObjectReader r, const SimConfig& sim) {
     d.Finish();
   }
   {
-    ObjectReader t = r.Child("tracking", "one constant-velocity Kalman filter per object");
+    SettingsReader t = r.Child("tracking", "one constant-velocity Kalman filter per object");
     TrackingConfig& x = c.tracking;
     t.Number("process_noise_psd_m2ps3", x.process_noise_psd_m2ps3, Ge(0.0),
              "q of the constant-velocity model's white-noise acceleration");
@@ -281,7 +281,7 @@ ordered_json AvoiderJson(const AvoiderSelection& a) {
 }  // namespace
 
 Config ConfigFromJson(const json& j, const std::string& file) {
-  ObjectReader r(j, file, "");
+  SettingsReader r(j, file, "");
   Config c;
   // Free text, allowed at the top level only.
   r.Document("description", "string", "", "free text, allowed at the top level only");
@@ -297,7 +297,7 @@ Config ConfigFromJson(const json& j, const std::string& file) {
   c.zones = ReadZones(r.Child("zones", "the safety zones of Eq. 18–21"));
   c.perception = ReadPerception(r.Child("perception", "sensing and tracking (Section V-A)"), c.sim);
   {
-    ObjectReader e = r.Child("evaluation", "the emergency evaluation (Eq. 18–22)");
+    SettingsReader e = r.Child("evaluation", "the emergency evaluation (Eq. 18–22)");
     e.Number("rate_hz", c.evaluation.rate_hz, Ge(0.0),
              "evaluations per second; 0: every LIDAR scan (lidar) or every velocity-loop step (ground truth)");
     e.Enum("ttc", c.evaluation.ttc, {{"paper", TtcModel::kPaper}, {"first_contact", TtcModel::kFirstContact}},
@@ -309,7 +309,7 @@ Config ConfigFromJson(const json& j, const std::string& file) {
     if (c.evaluation.rate_hz > 0.0) CheckDividesDynamicsRate(e, "rate_hz", c.evaluation.rate_hz, c.sim.dt_s);
   }
   {
-    ObjectReader u = r.Child("supervisor", "who flies: PILOT, AVOID, COAST");
+    SettingsReader u = r.Child("supervisor", "who flies: PILOT, AVOID, COAST");
     u.Enum("handback", c.supervisor.handback, {{"pilot", Handback::kPilot}, {"hover", Handback::kHover}},
            "once no object is within D: \"pilot\" hands back at once (the paper); \"hover\" brakes to hover for handback_hover_s "
            "first");
@@ -317,7 +317,7 @@ Config ConfigFromJson(const json& j, const std::string& file) {
     u.Finish();
   }
   {
-    ObjectReader a = r.Child("avoider", "which avoider flies in AVOID, and each avoider's settings");
+    SettingsReader a = r.Child("avoider", "which avoider flies in AVOID, and each avoider's settings");
     a.Document("name", "avoider", c.avoider.name, "the avoider that flies in AVOID (--avoider overrides)");
     if (const json* name = a.Find("name")) {
       if (!name->is_string() || name->get_ref<const std::string&>().empty()) a.Fail("name", *name, "must be an avoider name");

@@ -12,9 +12,9 @@
 namespace saa::reports {
 namespace {
 
-using engine::config_internal::KeyInfo;
-using engine::config_internal::KeyRecorder;
-using engine::config_internal::Rule;
+using engine::settings::KeyInfo;
+using engine::settings::KeyRecorder;
+using engine::settings::Rule;
 using nlohmann::json;
 using nlohmann::ordered_json;
 

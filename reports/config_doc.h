@@ -1,19 +1,19 @@
 #pragma once
 
 // The config reference and the config's JSON Schema, generated from the config readers
-// themselves (engine::config_internal::KeyRecorder), so that neither can drift from the code.
+// themselves (engine::settings::KeyRecorder), so that neither can drift from the code.
 
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
-#include "engine/config_reader.h"
+#include "engine/settings.h"
 
 namespace saa::reports {
 
 /// Every key a config or campaign file may hold, in reading order, as the readers declare it:
 /// pointer, type, default, rule, choices and meaning.
-std::vector<engine::config_internal::KeyInfo> ConfigKeys();
+std::vector<engine::settings::KeyInfo> ConfigKeys();
 
 /// The unit a key's name says ("_mps" → "m/s", …), or "" when it has none.
 std::string UnitOf(const std::string& key);

@@ -8,7 +8,7 @@
 #include <boost/math/distributions/normal.hpp>
 
 #include "engine/config.h"
-#include "engine/config_reader.h"
+#include "engine/settings.h"
 #include "engine/json_input.h"
 
 namespace saa::sampler {
@@ -96,7 +96,7 @@ nlohmann::ordered_json ParametersToJson(const Layout& layout, const ParameterVec
 
 std::vector<double> ParametersFromJson(const Layout& layout, const nlohmann::json& j, const std::string& file,
                                        const std::string& pointer) {
-  using engine::config_internal::FailAt;
+  using engine::settings::FailAt;
   if (!j.is_object()) FailAt(file, pointer, j, "must be an object {component: value} (saa sample prints one)");
   std::vector<double> values(layout.components.size(), 0.0);
   for (const auto& [key, value] : j.items()) {

@@ -8,19 +8,19 @@
 #include <numbers>
 
 #include "engine/angles.h"
-#include "engine/config_reader.h"
+#include "engine/settings.h"
 #include "engine/rng.h"
 
 namespace saa::sampler {
 
 using engine::ConfigError;
-using engine::config_internal::Any;
-using engine::config_internal::Between;
-using engine::config_internal::FailAt;
-using engine::config_internal::Ge;
-using engine::config_internal::Gt;
-using engine::config_internal::ObjectReader;
-using engine::config_internal::Rule;
+using engine::settings::Any;
+using engine::settings::Between;
+using engine::settings::FailAt;
+using engine::settings::Ge;
+using engine::settings::Gt;
+using engine::settings::SettingsReader;
+using engine::settings::Rule;
 using nlohmann::json;
 using nlohmann::ordered_json;
 
@@ -52,7 +52,7 @@ bool IsPair(const json& x) { return x.is_array() && x.size() == 2 && x[0].is_num
 
 // A continuous distribution: [lo, hi] (uniform), {"uniform": [lo, hi]}, or {"normal": [mean, sd],
 // "within": [lo, hi]} / {"lognormal": [median, sigma], "within": [lo, hi]} (truncated to within).
-void ReadDist(ObjectReader& r, std::string_view key, Dist& v, Rule rule, std::string_view doc) {
+void ReadDist(SettingsReader& r, std::string_view key, Dist& v, Rule rule, std::string_view doc) {
   r.Document(key, "distribution", DistJson(v), doc, rule);
   const json* x = r.Find(key);
   if (!x) return;
@@ -90,7 +90,7 @@ void ReadDist(ObjectReader& r, std::string_view key, Dist& v, Rule rule, std::st
 }
 
 // A count: [lo, hi] whole numbers (uniform) or {"from": lo, "weights": [w_lo, w_lo+1, …]}.
-void ReadCount(ObjectReader& r, std::string_view key, CountDist& v, Rule rule, std::string_view doc) {
+void ReadCount(SettingsReader& r, std::string_view key, CountDist& v, Rule rule, std::string_view doc) {
   r.Document(key, "count_distribution", CountJson(v), doc, rule);
   const json* x = r.Find(key);
   if (!x) return;
@@ -131,10 +131,10 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
   c.base = engine::ConfigFromJson(base, file);
   static const json kEmpty = json::object();
   const auto it = j.find("campaign");
-  ObjectReader(j, file, "")
+  SettingsReader(j, file, "")
       .Document("campaign", "object", json(json::value_t::discarded),
                 "a campaign file: which encounters to fly, which avoiders, drawn from which distribution");
-  ObjectReader r(it != j.end() ? *it : kEmpty, file, "/campaign");
+  SettingsReader r(it != j.end() ? *it : kEmpty, file, "/campaign");
   r.Unsigned("encounters", c.encounters, "encounters in this run: first … first + encounters − 1",
              Between(1, static_cast<double>(kMaxEncounters)));
   r.Unsigned("first", c.first, "first encounter index: any range runs alone");
@@ -169,7 +169,7 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
     }
   }
   {
-    ObjectReader d = r.Child("distribution", "the encounter distribution");
+    SettingsReader d = r.Child("distribution", "the encounter distribution");
     EncounterDistribution& x = c.distribution;
     d.Number("duration_s", x.duration_s, {0.0, engine::kMaxDurationS, true, false}, "simulated time of every encounter");
     ReadDist(d, "uav_speed_mps", x.uav_speed_mps, Ge(0.0), "the pilot's speed; the UAV starts at the origin heading north");
@@ -188,7 +188,7 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
     if (const json* classes = d.Find("object_classes")) {
       if (!classes->is_array()) d.Fail("object_classes", *classes, "must be an array of objects");
       for (std::size_t i = 0; i < classes->size(); ++i) {
-        ObjectReader o((*classes)[i], d.file(), d.Pointer("object_classes") + "/" + std::to_string(i));
+        SettingsReader o((*classes)[i], d.file(), d.Pointer("object_classes") + "/" + std::to_string(i));
         ObjectClass oc;
         oc.name = "class " + std::to_string(i);
         o.Document("name", "string", oc.name, "the class's name, as x labels it");
@@ -230,7 +230,7 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
     d.Number("static_corridor_half_width_m", x.static_corridor_half_width_m, Ge(0.0), "… and within this distance of it");
     d.Number("clear_start_m", x.clear_start_m, Ge(0.0), "… and no closer than this to the start");
     {
-      ObjectReader p = d.Child("pilot", "pilot-model weights (normalised when drawn)");
+      SettingsReader p = d.Child("pilot", "pilot-model weights (normalised when drawn)");
       p.Number("constant", x.pilot.constant, Ge(0.0), "one command for the whole flight");
       p.Number("heading_changes", x.pilot.heading_changes, Ge(0.0),
                "turns by heading_change_deg every heading_change_interval_s");
@@ -251,7 +251,7 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
     if (const json* family = d.Find("family")) {
       if (!family->is_array()) d.Fail("family", *family, "must be an array of objects");
       for (std::size_t i = 0; i < family->size(); ++i) {
-        ObjectReader o((*family)[i], d.file(), d.Pointer("family") + "/" + std::to_string(i));
+        SettingsReader o((*family)[i], d.file(), d.Pointer("family") + "/" + std::to_string(i));
         ObjectVariation v;
         o.Integer("object", v.object, Between(0, 1e6), "the varied object's index in the base scenario's objects");
         ReadDist(o, "speed_mps", v.speed_mps, Ge(0.0), "its speed");

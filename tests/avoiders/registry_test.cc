@@ -8,7 +8,7 @@
 #include <stdexcept>
 
 #include "avoiders/avoider.h"
-#include "engine/config_reader.h"
+#include "engine/settings.h"
 #include "engine/json_input.h"
 
 namespace saa::avoiders {
@@ -88,7 +88,7 @@ TEST(Registry, ARegisteredAvoiderIsConfiguredLikeABuiltIn) {
     EXPECT_NE(std::string(e.what()).find("did you mean \"factor\""), std::string::npos) << e.what();
   }
   // The config reference documents its keys.
-  engine::config_internal::KeyRecorder recorder;
+  engine::settings::KeyRecorder recorder;
   DocumentAvoiders();
   const auto& keys = recorder.keys();
   EXPECT_TRUE(std::any_of(keys.begin(), keys.end(), [](const auto& k) {

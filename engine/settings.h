@@ -1,7 +1,11 @@
 #pragma once
 
-// Internal helper of engine/config.cc: reads one JSON object into typed fields, remembering
-// every key it was asked about so that Finish() can reject the rest.
+// The settings reader: public API, for saa's own config sections and for avoider plugins
+// (avoiders/avoider.h names it SettingsReader). It reads one JSON object into typed fields,
+// each checked against its type and rule, remembers every key it was asked about so that
+// Finish() can reject the rest (suggesting the nearest), and, while a KeyRecorder is alive,
+// documents every key it reads: the generated config reference and JSON Schema come from it.
+// Every error is an engine::ConfigError "FILE: /json/pointer = VALUE: RULE".
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -15,7 +19,7 @@
 
 #include "engine/config.h"
 
-namespace saa::engine::config_internal {
+namespace saa::engine::settings {
 
 /// A numeric range rule, printed as "must be > 0", "must be in [0, 1]", ...
 struct Rule {
@@ -47,7 +51,7 @@ struct KeyInfo {
   std::string items;                 ///< arrays: "object" (elements documented as /KEY/*/...), "string", "unsigned"
 };
 
-/// While one is alive on a thread, every ObjectReader on that thread records each key it
+/// While one is alive on a thread, every SettingsReader on that thread records each key it
 /// reads, with the value it holds before reading (the default). Nests.
 class KeyRecorder {
  public:
@@ -65,10 +69,10 @@ class KeyRecorder {
   KeyRecorder* previous_;
 };
 
-class ObjectReader {
+class SettingsReader {
  public:
   /// `j` must be an object, else ConfigError at `pointer`.
-  ObjectReader(const nlohmann::json& j, const std::string& file, std::string pointer);
+  SettingsReader(const nlohmann::json& j, const std::string& file, std::string pointer);
 
   // Each reads `key` into `v` when the file has it; `doc` is the key's one-line meaning.
   void Number(std::string_view key, double& v, Rule rule, std::string_view doc);
@@ -89,7 +93,7 @@ class ObjectReader {
   void Document(std::string_view key, std::string type, nlohmann::json default_value, std::string_view doc, Rule rule = Any(),
                 std::string items = {}, std::vector<std::string> choices = {}) const;
   /// A sub-object reader for `key` (absent: reads an empty object, so defaults stay).
-  ObjectReader Child(std::string_view key, std::string_view doc);
+  SettingsReader Child(std::string_view key, std::string_view doc);
   /// Rejects every key not asked about, suggesting the nearest known one.
   void Finish() const;
 
@@ -109,7 +113,7 @@ class ObjectReader {
                          const std::string& rule);
 
 template <class E>
-void ObjectReader::Enum(std::string_view key, E& v, std::initializer_list<std::pair<std::string_view, E>> names,
+void SettingsReader::Enum(std::string_view key, E& v, std::initializer_list<std::pair<std::string_view, E>> names,
                         std::string_view doc) {
   if (KeyRecorder::Current()) {
     std::vector<std::string> choices;
@@ -133,4 +137,4 @@ void ObjectReader::Enum(std::string_view key, E& v, std::initializer_list<std::p
   Fail(key, *x, "must be one of " + valid);
 }
 
-}  // namespace saa::engine::config_internal
+}  // namespace saa::engine::settings

@@ -1,10 +1,10 @@
-#include "engine/config_reader.h"
+#include "engine/settings.h"
 
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 
-namespace saa::engine::config_internal {
+namespace saa::engine::settings {
 namespace {
 
 std::string FormatNumber(double v) {
@@ -77,31 +77,31 @@ void KeyRecorder::Add(KeyInfo info) {
   keys_.push_back(std::move(info));
 }
 
-void ObjectReader::Document(std::string_view key, std::string type, nlohmann::json default_value, std::string_view doc, Rule rule,
+void SettingsReader::Document(std::string_view key, std::string type, nlohmann::json default_value, std::string_view doc, Rule rule,
                             std::string items, std::vector<std::string> choices) const {
   if (!g_recorder) return;
   g_recorder->Add({Generic(Pointer(key)), std::move(type), std::move(default_value), rule, std::move(choices), std::string(doc),
                    std::move(items)});
 }
 
-ObjectReader::ObjectReader(const nlohmann::json& j, const std::string& file, std::string pointer)
+SettingsReader::SettingsReader(const nlohmann::json& j, const std::string& file, std::string pointer)
     : j_(j), file_(file), pointer_(std::move(pointer)) {
   if (!j_.is_object()) FailAt(file_, pointer_, j_, "must be an object");
 }
 
-const nlohmann::json* ObjectReader::Find(std::string_view key) {
+const nlohmann::json* SettingsReader::Find(std::string_view key) {
   known_.emplace_back(key);
   const auto it = j_.find(key);
   return it == j_.end() ? nullptr : &*it;
 }
 
-void ObjectReader::Fail(std::string_view key, const nlohmann::json& value, const std::string& rule) const {
+void SettingsReader::Fail(std::string_view key, const nlohmann::json& value, const std::string& rule) const {
   // Echo the value as the file spells it, when the key is in the file.
   const auto it = j_.find(key);
   FailAt(file_, Pointer(key), it != j_.end() ? *it : value, rule);
 }
 
-void ObjectReader::Number(std::string_view key, double& v, Rule rule, std::string_view doc) {
+void SettingsReader::Number(std::string_view key, double& v, Rule rule, std::string_view doc) {
   Document(key, "number", v, doc, rule);
   const nlohmann::json* x = Find(key);
   if (!x) return;
@@ -111,7 +111,7 @@ void ObjectReader::Number(std::string_view key, double& v, Rule rule, std::strin
   v = d;
 }
 
-void ObjectReader::Bool(std::string_view key, bool& v, std::string_view doc) {
+void SettingsReader::Bool(std::string_view key, bool& v, std::string_view doc) {
   Document(key, "boolean", v, doc);
   const nlohmann::json* x = Find(key);
   if (!x) return;
@@ -119,7 +119,7 @@ void ObjectReader::Bool(std::string_view key, bool& v, std::string_view doc) {
   v = x->get<bool>();
 }
 
-void ObjectReader::Integer(std::string_view key, int& v, Rule rule, std::string_view doc) {
+void SettingsReader::Integer(std::string_view key, int& v, Rule rule, std::string_view doc) {
   Document(key, "integer", v, doc, rule);
   const nlohmann::json* x = Find(key);
   if (!x) return;
@@ -131,7 +131,7 @@ void ObjectReader::Integer(std::string_view key, int& v, Rule rule, std::string_
   v = static_cast<int>(d);
 }
 
-void ObjectReader::Unsigned(std::string_view key, std::uint64_t& v, std::string_view doc, Rule rule) {
+void SettingsReader::Unsigned(std::string_view key, std::uint64_t& v, std::string_view doc, Rule rule) {
   Document(key, "unsigned", v, doc, rule);
   const nlohmann::json* x = Find(key);
   if (!x) return;
@@ -140,7 +140,7 @@ void ObjectReader::Unsigned(std::string_view key, std::uint64_t& v, std::string_
   v = x->get<std::uint64_t>();
 }
 
-void ObjectReader::OptionalNumber(std::string_view key, std::optional<double>& v, Rule rule, std::string_view doc) {
+void SettingsReader::OptionalNumber(std::string_view key, std::optional<double>& v, Rule rule, std::string_view doc) {
   Document(key, "number_or_null", v ? nlohmann::json(*v) : nlohmann::json(nullptr), doc, rule);
   const nlohmann::json* x = Find(key);
   if (!x) return;
@@ -154,7 +154,7 @@ void ObjectReader::OptionalNumber(std::string_view key, std::optional<double>& v
   v = d;
 }
 
-void ObjectReader::Vec2(std::string_view key, Eigen::Vector2d& v, std::string_view doc) {
+void SettingsReader::Vec2(std::string_view key, Eigen::Vector2d& v, std::string_view doc) {
   Document(key, "vec2", nlohmann::json::array({v.x(), v.y()}), doc);
   const nlohmann::json* x = Find(key);
   if (!x) return;
@@ -166,13 +166,13 @@ void ObjectReader::Vec2(std::string_view key, Eigen::Vector2d& v, std::string_vi
   v = d;
 }
 
-ObjectReader ObjectReader::Child(std::string_view key, std::string_view doc) {
+SettingsReader SettingsReader::Child(std::string_view key, std::string_view doc) {
   Document(key, "object", nlohmann::json(nlohmann::json::value_t::discarded), doc);
   const nlohmann::json* x = Find(key);
-  return ObjectReader(x ? *x : EmptyObject(), file_, Pointer(key));
+  return SettingsReader(x ? *x : EmptyObject(), file_, Pointer(key));
 }
 
-void ObjectReader::Finish() const {
+void SettingsReader::Finish() const {
   for (const auto& [key, value] : j_.items()) {
     if (std::find(known_.begin(), known_.end(), key) != known_.end()) continue;
     std::string nearest;
@@ -188,4 +188,4 @@ void ObjectReader::Finish() const {
   }
 }
 
-}  // namespace saa::engine::config_internal
+}  // namespace saa::engine::settings
