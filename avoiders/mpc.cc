@@ -634,7 +634,8 @@ struct MpcAvoider::Impl {
     o.SetIntegerValue("mumps_permuting_scaling", 0);
     o.SetIntegerValue("mumps_scaling", 0);
     // Iterative refinement only when the residual asks for it (Ipopt still refines up to
-    // max_refinement_steps then): each refinement is a MUMPS back-solve, about 0.3 ms here.
+    // max_refinement_steps then): each refinement is a MUMPS back-solve (its cost:
+    // docs/performance.md, "Measurements behind the code").
     o.SetIntegerValue("min_refinement_steps", 0);
     std::istringstream no_options_file;  // Initialize() would read ./ipopt.opt: results must not depend on the cwd
     if (app->Initialize(no_options_file) != Ipopt::Solve_Succeeded) throw std::runtime_error("mpc: Ipopt failed to initialise");

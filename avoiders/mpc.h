@@ -12,7 +12,7 @@
 
 namespace saa::avoiders {
 
-/// Settings of the model-predictive avoider (defaults: SPEC §7, issue 5).
+/// Settings of the model-predictive avoider (docs/model.md, "Avoiders"; the defaults and their reasons in docs/avoiders.md).
 struct MpcConfig {
   int horizon_steps = 20;          ///< N
   double step_s = 0.1;             ///< h: the horizon spans N h
@@ -40,9 +40,9 @@ struct MpcConfig {
   double replan_period_s = 0.3;
   /// How far the held plan's prediction may break a constraint before a replan (m for
   /// separation, m/s for speed and acceleration). A plan resting on a separation breaks it at
-  /// the next evaluation by the track's noise and the model's error. With 1 mm, the failed holds
-  /// broke their plans by a median of 25 mm over 30 default encounters; 30 mm is 6 % of the
-  /// default margin, and the plan is replaced within replan_period_s regardless.
+  /// the next evaluation by the track's noise and the model's error; 30 mm is 6 % of the
+  /// default margin, and the plan is replaced within replan_period_s regardless (how far failed
+  /// holds broke their plans: docs/performance.md, "Measurements behind the code").
   double hold_tolerance_m = 0.03;
   /// Steps past the horizon over which the last command, held, must keep every separation
   /// too. A plan is held for up to replan_period_s, and the hold is checked over the N steps
@@ -77,8 +77,7 @@ nlohmann::ordered_json MpcToJson(const MpcConfig& c);
 /// x = (u_0 … u_{N−1}, p_1 … p_N, v_1 … v_N) ∈ R^{6N} and the prediction enters as 4N linear
 /// equality constraints. Every other constraint then touches one or two steps, so the KKT matrix
 /// is banded and its size grows linearly in N and in the threats. (The condensed form, u only,
-/// has a dense KKT matrix; measured at N = 20 before the warm-start and MUMPS tuning, it took
-/// 0.8 ms per iteration against 1.3 ms for this form: MUMPS's fixed costs dominate at this size.)
+/// has a dense KKT matrix; docs/performance.md, "Measurements behind the code", compares them.)
 /// First and second derivatives are exact.
 class MpcModel {
  public:

@@ -1,10 +1,10 @@
 // Avoider solve latency.
-// - BM_Guidance*: the guidance law alone (issue 4 target: p50 ≤ 10 µs with 2 threats).
+// - BM_Guidance*: the guidance law alone (target: p50 ≤ 10 µs with 2 threats).
 // - BM_Avoider/<name>/<threats>: every registered avoider through its full Command(), over
 //   episodes of 40 consecutive calls 25 ms apart (the LIDAR rate) in which the UAV and the
 //   objects move on, so warm starts see what they see in flight; Reset() between episodes.
 //   Inputs (tracks, threats, a LIDAR scan of the objects) are built outside the timed region.
-//   Issue 5 targets: mpc p50 ≤ 3 ms at N = 20 with 2 threats; field and velocity_limit ≤ 2 µs;
+//   Targets: mpc p50 ≤ 3 ms at N = 20 with 2 threats; field and velocity_limit ≤ 2 µs;
 //   vo ≤ 10 µs.
 // Per-solve times are taken with steady_clock around each call (≈ 20 ns overhead); p50/p99 are
 // reported as counters, over every call and (solver_p50_us, solver_p99_us) over the calls that

@@ -1,5 +1,5 @@
 // Benchmarks of the sensing chain. Scenes are built outside the timed loops.
-// Targets (issue 3): one scan and one perception update with 10 objects, ≤ 20 µs each.
+// Targets: one scan and one perception update with 10 objects, ≤ 20 µs each.
 
 #include <cmath>
 #include <vector>

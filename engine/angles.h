@@ -5,7 +5,7 @@
 
 namespace saa::engine {
 
-/// Wraps an angle to (-pi, pi]. Every yaw error goes through this (SPEC §1).
+/// Wraps an angle to (-pi, pi]. Every yaw error goes through this (docs/model.md, "Frames and state").
 inline double WrapAngle(double angle_rad) {
   constexpr double kTwoPi = 2.0 * std::numbers::pi;
   // Within [−π, π] remainder() returns its argument (the quotient rounds to 0, ties to even), so

@@ -26,7 +26,7 @@ struct Threat {
   int track_id = 0;
 };
 
-/// Everything an avoider may use (SPEC §7).
+/// Everything an avoider may use (docs/model.md, "Avoiders").
 struct AvoiderInput {
   double t_s = 0.0;
   Eigen::Vector2d uav_position_m = Eigen::Vector2d::Zero();

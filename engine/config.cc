@@ -204,7 +204,7 @@ ZonesConfig ReadZones(SettingsReader r) {
   r.Number("gamma1_m", c.gamma1_m, Gt(0.0), "γ1: zone D; at least γ2");
   r.Number("ttc_threshold_s", c.ttc_threshold_s, Gt(0.0), "τ: a track in C is a threat when its TTC is below this");
   r.Finish();
-  // SPEC §5: 0 < γ4 < γ3 < γ2 ≤ γ1.
+  // docs/model.md, "Emergency evaluation": 0 < γ4 < γ3 < γ2 ≤ γ1.
   if (!(c.gamma3_m > c.gamma4_m)) r.Fail("gamma3_m", c.gamma3_m, "must be > gamma4_m = " + json(c.gamma4_m).dump());
   if (!(c.gamma2_m > c.gamma3_m)) r.Fail("gamma2_m", c.gamma2_m, "must be > gamma3_m = " + json(c.gamma3_m).dump());
   if (!(c.gamma1_m >= c.gamma2_m)) r.Fail("gamma1_m", c.gamma1_m, "must be >= gamma2_m = " + json(c.gamma2_m).dump());
@@ -292,7 +292,7 @@ Config ConfigFromJson(const json& j, const std::string& file) {
   if (const json* m = r.Find("encounter_model"); m && !m->is_object()) r.Fail("encounter_model", *m, "must be an object");
   c.sim = ReadSim(r.Child("sim", "simulation loop"));
   c.vehicle = ReadVehicle(r.Child("vehicle", "the quadrotor (Bouabdallah & Siegwart's OS4, ICRA 2005)"));
-  c.control = ReadControl(r.Child("control", "the paper's Section IV controller with SPEC §3's limits"), c.sim);
+  c.control = ReadControl(r.Child("control", "the paper's Section IV controller with the limits every flight controller has (docs/model.md)"), c.sim);
   c.scenario = ReadScenario(r.Child("scenario", "the encounter: UAV, pilot, objects, duration"));
   c.zones = ReadZones(r.Child("zones", "the safety zones of Eq. 18–21"));
   c.perception = ReadPerception(r.Child("perception", "sensing and tracking (Section V-A)"), c.sim);

@@ -20,7 +20,7 @@ AttitudeSetpoint VelocityController::Update(const StateVector& x, const Velocity
   // Eq. 11: P on horizontal velocity, PD on altitude.
   Eigen::Vector2d accel(c_.k_vx * (cmd.velocity_mps.x() - x[kVx]), c_.k_vy * (cmd.velocity_mps.y() - x[kVy]));
   const double accel_vertical = c_.k_z * (cmd.z_m - x[kZ]) - c_.k_vz * x[kVz];
-  // SPEC §3: |ũ_1, ũ_2| ≤ g tan φ_max, direction kept.
+  // docs/model.md, "Controller": |ũ_1, ũ_2| ≤ g tan φ_max, direction kept.
   const double accel_max = g * tan_max_tilt_;
   if (const double n = accel.norm(); n > accel_max) {
     accel *= accel_max / n;
@@ -39,7 +39,7 @@ AttitudeSetpoint VelocityController::Update(const StateVector& x, const Velocity
   }
   const double yaw_d = held_yaw_rad_;
 
-  // Eq. 16 as SPEC corrects it: u_1 = m (g − ũ_3), bounded so Eq. 17 never divides by ~0.
+  // Eq. 16 corrected (docs/model.md, "Controller"): u_1 = m (g − ũ_3), bounded so Eq. 17 never divides by ~0.
   double thrust = p_.mass_kg * (g - accel_vertical);
   const double weight = p_.mass_kg * g;
   const double thrust_clamped = std::clamp(thrust, c_.thrust_min_ratio * weight, c_.thrust_max_ratio * weight);

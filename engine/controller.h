@@ -10,14 +10,14 @@
 
 namespace saa::engine {
 
-/// Which yaw Eq. 14 takes α = cos ψ, β = sin ψ from (SPEC §3).
+/// Which yaw Eq. 14 takes α = cos ψ, β = sin ψ from (docs/model.md, "Controller").
 enum class AttitudeFrame {
   kDesiredYaw,  ///< x_9d, as the paper: speed overshoots while the yaw lags in turns
   kActualYaw,   ///< x_9: the tilt is applied in the direction the vehicle really faces
 };
 std::string_view ToString(AttitudeFrame f);
 
-/// Gains, limits and loop rates of the vehicle controller (paper Section IV, SPEC §3).
+/// Gains, limits and loop rates of the vehicle controller (paper Section IV; docs/model.md, "Controller").
 ///
 /// Closed loops of the defaults, with the OS4 parameters:
 ///  roll/pitch  φ̈ = K φ̇ + (L w / I_x)(φ_d − φ): s² + 80 s + 1600, double pole at −40 rad/s;
@@ -68,7 +68,7 @@ struct VelocityLoopFlags {
   bool thrust_limited = false;
 };
 
-/// Outer velocity loop (Eq. 9–17, with SPEC's Eq. 16 correction and SPEC §3 limits).
+/// Outer velocity loop (Eq. 9–17, with Eq. 16 corrected and the limits of docs/model.md, "Controller").
 /// Holds one piece of state: the last desired yaw, kept while the commanded speed is small.
 class VelocityController {
  public:
@@ -82,7 +82,7 @@ class VelocityController {
  private:
   ControlConfig c_;
   VehicleParams p_;
-  double tan_max_tilt_;  // tan φ_max, for the SPEC §3 acceleration limit
+  double tan_max_tilt_;  // tan φ_max, for the horizontal acceleration limit
   double held_yaw_rad_ = 0.0;
   VelocityLoopFlags flags_;
   // The loop's two libm calls, memoised on their arguments' bits: a pilot's or an avoider's

@@ -8,7 +8,7 @@
 
 namespace saa::engine {
 
-/// Segmentation and circle fitting of LIDAR scans (SPEC §4).
+/// Segmentation and circle fitting of LIDAR scans (docs/model.md, "Sensing").
 struct DetectionConfig {
   /// Adaptive breakpoint detector (Borges & Aldon 2004): consecutive returns belong together
   /// while |p_k − p_{k−1}| ≤ r_{k−1} sin Δφ / sin(λ − Δφ) + 3 σ_r.

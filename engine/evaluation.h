@@ -15,7 +15,7 @@ namespace saa::engine {
 enum class Zone { kOmega, kA, kC, kD, kOutside };
 std::string_view ToString(Zone z);
 
-/// How time to collision is estimated (SPEC §5).
+/// How time to collision is estimated (docs/model.md, "Emergency evaluation").
 enum class TtcModel {
   kPaper,         ///< TTC = R_d / (−Ṙ) when Ṙ < 0: ignores the miss distance
   kFirstContact,  ///< exact first time the circles of radius γ4 + λ touch, constant velocities
@@ -51,7 +51,7 @@ Engagement Engage(const Eigen::Vector2d& p_uav, const Eigen::Vector2d& v_uav, co
 /// Zone of an object whose periphery is d_m from the UAV's centre.
 Zone ZoneOf(double d_m, const ZonesConfig& zones);
 
-/// The threat rule (SPEC §5): in Ω or A, or in C with TTC below the threshold.
+/// The threat rule (docs/model.md, "Emergency evaluation"): in Ω or A, or in C with TTC below the threshold.
 bool IsThreat(const Engagement& e, const ZonesConfig& zones);
 
 /// Time until two circles (relative position p, velocity v, sum of radii rho) first touch:

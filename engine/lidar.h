@@ -13,7 +13,7 @@
 
 namespace saa::engine {
 
-/// A 2D scanning LIDAR modelled on the Hokuyo UTM-30LX (SPEC §4): 270° field of view centred on
+/// A 2D scanning LIDAR modelled on the Hokuyo UTM-30LX (docs/model.md, "Sensing"): 270° field of view centred on
 /// the nose, 0.25° steps (1081 beams), 0.1–30 m, 40 Hz. Datasheet accuracy: ±30 mm below 10 m,
 /// ±50 mm to 30 m. Default noise: σ = 0.01 m below 10 m (±30 mm as 3σ) and 0.03 m beyond (a
 /// deliberately pessimistic reading of ±50 mm).

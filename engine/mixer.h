@@ -14,7 +14,7 @@ struct Allocation {
 };
 
 /// Rotor speeds for the demanded inputs, saturating with an autopilot mixer's priorities
-/// (SPEC §2): roll/pitch torque first, then collective thrust, yaw torque last. Works in squared
+/// (docs/model.md, "Mixer"): roll/pitch torque first, then collective thrust, yaw torque last. Works in squared
 /// speeds, where Eq. 5 is linear; `applied` is what the clamped speeds really produce.
 /// Construct once per vehicle; Allocate() is the per-step call.
 class Mixer {

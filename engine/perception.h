@@ -14,7 +14,7 @@ namespace saa::engine {
 
 enum class PerceptionMode {
   kLidar,        ///< scans → detections → tracks: what the onboard stack really knows
-  kGroundTruth,  ///< exact object states as confirmed tracks (validation; SPEC §4); the LIDAR still
+  kGroundTruth,  ///< exact object states as confirmed tracks (validation; docs/model.md, "Sensing"); the LIDAR still
                  ///< scans, for avoiders that read its returns
 };
 std::string_view ToString(PerceptionMode m);

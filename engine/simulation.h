@@ -48,7 +48,7 @@ struct ObjectMetrics {
   double velocity_rmse_mps() const;  ///< NaN if never tracked
 };
 
-/// A time-stamped change in the evaluation or the supervisor (SPEC §6).
+/// A time-stamped change in the evaluation or the supervisor (docs/model.md, "Supervisor").
 enum class EventType { kZone, kThreatOn, kThreatOff, kMode, kCollision };
 std::string_view ToString(EventType t);
 
@@ -92,7 +92,7 @@ struct SaturationCounts {
   std::int64_t mixer_roll_pitch_reduced = 0;
 };
 
-/// Ground-truth metrics of a run (always from ground truth, never from tracks: SPEC §5).
+/// Ground-truth metrics of a run (always from ground truth, never from tracks: docs/model.md, "Collision").
 struct RunMetrics {
   std::vector<ObjectMetrics> objects;
   double min_rd_m = std::numeric_limits<double>::infinity();

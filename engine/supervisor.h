@@ -4,7 +4,7 @@
 
 namespace saa::engine {
 
-/// Who flies (SPEC §6).
+/// Who flies (docs/model.md, "Supervisor").
 enum class Mode {
   kPilot,  ///< the pilot's command passes through
   kAvoid,  ///< the avoider's command replaces it

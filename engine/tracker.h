@@ -10,7 +10,7 @@
 
 namespace saa::engine {
 
-/// Multi-object tracking (SPEC §4, paper Section V-A): one constant-velocity Kalman filter per
+/// Multi-object tracking (paper Section V-A; docs/model.md, "Sensing"): one constant-velocity Kalman filter per
 /// object in the inertial frame.
 ///
 /// Process noise: continuous white-noise acceleration of spectral density q per axis, so over

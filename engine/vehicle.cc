@@ -135,8 +135,8 @@ StateVector Dynamics::Step(const StateVector& x, const RotorSpeeds& w, const Inp
   next[kRoll] = angle[0], next[kPitch] = angle[1], next[kYaw] = angle[2];
   next[kRollRate] = rate[0], next[kPitchRate] = rate[1], next[kYawRate] = rate[2];
 #else
-  // Without AVX a four-lane vector is emulated, element by element, and the step takes 2.7 times
-  // as long: there, the form below.
+  // Without AVX a four-lane vector is emulated, element by element, and the step is much slower
+  // (docs/performance.md, "Measurements behind the code"): there, the form below.
   // The x and y components (roll and pitch for the attitude) share the two lanes of a Double2,
   // z (yaw) stays scalar. Each lane does the scalar expression's operations in its order, so the
   // result is the same bits: x − y is computed as x + (−y), and (−c)·y as −(c·y), both exact.

@@ -6,7 +6,7 @@ namespace saa::engine {
 
 /// Physical parameters of the quadrotor (paper Eq. 1–5). Defaults: the OS4 of Bouabdallah &
 /// Siegwart, "Backstepping and Sliding-mode Techniques Applied to an Indoor Micro Quadrotor",
-/// ICRA 2005 (SPEC §2). Rotor limits default to [0, 2 × hover speed], thrust/weight ≈ 4.
+/// ICRA 2005 (docs/model.md, "Vehicle"). Rotor limits default to [0, 2 × hover speed], thrust/weight ≈ 4.
 struct VehicleParams {
   double mass_kg = 0.65;
   double arm_length_m = 0.23;                ///< L, centre to rotor axis
@@ -23,7 +23,7 @@ struct VehicleParams {
   bool operator==(const VehicleParams&) const = default;
 };
 
-/// The 12-state vector of Eq. 4, NED inertial frame (SPEC §1):
+/// The 12-state vector of Eq. 4, NED inertial frame (docs/model.md, "Frames and state"):
 /// 0–2 position (x, y, z) [m], 3–5 velocity [m/s], 6–8 Euler angles (φ, θ, ψ) [rad],
 /// 9–11 body rates (≈ Euler rates, Eq. 3) [rad/s]. ψ is integrated, not wrapped.
 using StateVector = Eigen::Matrix<double, 12, 1>;
@@ -55,7 +55,7 @@ inline Inputs InputsFromRotorSpeeds(const VehicleParams& p, const RotorSpeeds& w
 /// Rotor speed at which the four rotors together carry the weight: √(m g / 4b).
 double HoverRotorSpeed(const VehicleParams& p);
 
-/// Eq. 4 with the gyroscopic terms (SPEC §2 corrections). Pure: no state, RNG, I/O or allocation.
+/// Eq. 4 with the gyroscopic terms (row 10 corrected: docs/model.md, "Vehicle"). Pure: no state, RNG, I/O or allocation.
 /// `external_force_n` is an optional inertial-frame force (wind), zero by default.
 StateVector Derivative(const VehicleParams& p, const StateVector& x, const RotorSpeeds& w,
                        const Eigen::Vector3d& external_force_n = Eigen::Vector3d::Zero());

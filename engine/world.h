@@ -57,7 +57,7 @@ inline double SeparationRdOfSquared(double distance2_m2, double radius_m, double
   return std::sqrt(distance2_m2) - gamma4_m - radius_m;
 }
 
-/// R_d = ‖P_Q − P_i‖ − γ4 − λ_i (SPEC §5): the gap between the UAV's anti-object zone and the
+/// R_d = ‖P_Q − P_i‖ − γ4 − λ_i (Eq. 18; docs/model.md, "Emergency evaluation"): the gap between the UAV's anti-object zone and the
 /// object's periphery. Negative means collision.
 inline double SeparationRd(const Eigen::Vector2d& uav_m, const Eigen::Vector2d& object_m, double radius_m,
                            double gamma4_m) {

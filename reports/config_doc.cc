@@ -29,7 +29,7 @@ const std::map<std::string, std::string>& SectionNotes() {
        "`campaign` section: the rest is the base config of every encounter."},
       {"/vehicle",
        "Bouabdallah & Siegwart, *Backstepping and Sliding-mode Techniques Applied to an Indoor Micro "
-       "Quadrotor*, ICRA 2005 (SPEC §2). Hover speed √(mg/4b) = 225.7 rad/s; the rotor limits must "
+       "Quadrotor*, ICRA 2005 (docs/model.md, \"Vehicle\"). Hover speed √(mg/4b) = 225.7 rad/s; the rotor limits must "
        "bracket it."},
       {"/control",
        "Closed-loop poles of the defaults with the OS4: roll and pitch s² + 80 s + 1600 (a double pole "

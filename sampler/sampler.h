@@ -37,7 +37,7 @@ struct PilotMix {
   bool operator==(const PilotMix&) const = default;
 };
 
-/// The distribution encounters are drawn from (SPEC §8). The UAV starts at the origin flying
+/// The distribution encounters are drawn from (docs/model.md, "Encounters"). The UAV starts at the origin flying
 /// north at its pilot's speed; moving objects are placed from their closest-point-of-approach
 /// geometry relative to the pilot's intended straight path, as aviation encounter models do.
 /// Every draw is a component of the parameter vector x (sampler/model.h); see ModelLayout.

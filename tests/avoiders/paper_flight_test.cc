@@ -1,4 +1,4 @@
-// The paper's Section VI flight through the whole stack (SPEC §5–7).
+// The paper's Section VI flight through the whole stack (docs/model.md, "Emergency evaluation" to "Avoiders").
 
 #include <cmath>
 
@@ -28,7 +28,7 @@ double FirstThreatOn(const engine::RunMetrics& m, int object) {
 
 TEST(PaperFlight, GroundTruthFirstThreatAtPaperTimeAndGuidanceAvoidsBoth) {
   const engine::RunMetrics m = Fly("guidance", engine::PerceptionMode::kGroundTruth);
-  EXPECT_NEAR(FirstThreatOn(m, 1), 3.112, 0.01);  // SPEC §5: TTC crosses 4 s at 3.112 s
+  EXPECT_NEAR(FirstThreatOn(m, 1), 3.112, 0.01);  // docs/model.md, "Emergency evaluation": TTC crosses 4 s at 3.112 s
   EXPECT_NEAR(m.avoidance.first_trigger_s, 3.112, 0.01);
   EXPECT_FALSE(m.collision());
   EXPECT_GT(m.objects[0].min_rd_m, 0.0);

@@ -134,7 +134,7 @@ TEST(Flight, ReversalInBothFramesStaysWithinLimits) {
 }
 
 TEST(Flight, PaperFrameOvershootsInTheTurnAndActualYawBarelyDoes) {
-  // SPEC §3: with α, β from the desired yaw the tilt is applied in the wrong direction while the
+  // docs/model.md, "Controller": with α, β from the desired yaw the tilt is applied in the wrong direction while the
   // real yaw lags, and the vehicle speeds up before it turns.
   EXPECT_GT(FlyReversal(AttitudeFrame::kDesiredYaw).peak_speed_mps, 2.5);
   EXPECT_LT(FlyReversal(AttitudeFrame::kActualYaw).peak_speed_mps, 1.55);

@@ -25,7 +25,7 @@ TEST(Mixer, HoverGivesEqualSpeedsAtSqrtMgOver4b) {
 }
 
 TEST(Mixer, LargeYawDemandReducesYawTorqueOnly) {
-  // The case SPEC §2 warns about: a naive per-rotor clamp would change thrust and roll/pitch.
+  // The case docs/model.md, "Mixer", warns about: a naive per-rotor clamp would change thrust and roll/pitch.
   const VehicleParams p;
   const Inputs demanded(Weight(p), 0.2, -0.1, 4.0);  // yaw torque far beyond the ~0.15 N m limit
   const Allocation a = Allocate(p, demanded);

@@ -14,7 +14,7 @@ using namespace state;
 TEST(Vehicle, HoverSpeedMatchesOs4Figure) {
   const VehicleParams p;
   EXPECT_NEAR(HoverRotorSpeed(p), std::sqrt(0.65 * 9.81 / (4 * 3.13e-5)), 1e-12);
-  EXPECT_NEAR(HoverRotorSpeed(p), 225.7, 0.1);  // SPEC §2: ≈ 226 rad/s
+  EXPECT_NEAR(HoverRotorSpeed(p), 225.7, 0.1);  // docs/model.md, "Vehicle": 225.7 rad/s
 }
 
 TEST(Vehicle, HoverThrustGivesZeroDerivative) {
@@ -50,7 +50,7 @@ TEST(Vehicle, GyroscopicTermsHaveEq2Signs) {
   x[kRollRate] = 0.0;
   x[kPitchRate] = 0.5;
   dx = Derivative(p, x, w);
-  // Row 10 with the SPEC's correction: I_R / I_x, not I_R / I_R (which would be 1).
+  // Row 10 as corrected (docs/model.md, "Vehicle"): I_R / I_x, not I_R / I_R (which would be 1).
   EXPECT_NEAR(dx[kRollRate], -(p.rotor_inertia_kgm2 / p.inertia_x_kgm2) * 0.5 * g_u, 1e-12);
 }
 

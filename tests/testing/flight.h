@@ -22,7 +22,7 @@ inline engine::Config OpenSky(Eigen::Vector2d v0, Eigen::Vector2d cmd, double du
   return c;
 }
 
-/// Flying north at 1.5 m/s, reversed to south at t = 2 s (SPEC §3's sharp-turn case).
+/// Flying north at 1.5 m/s, reversed to south at t = 2 s (the sharp turn of docs/model.md, "Controller").
 inline engine::Config Reversal(engine::AttitudeFrame frame, double duration_s = 10.0) {
   engine::Config c = OpenSky({1.5, 0.0}, {1.5, 0.0}, duration_s);
   c.control.attitude_frame = frame;
