@@ -22,8 +22,8 @@ message(STATUS "saa: pages inline Vega-Lite from ${SAA_WEB_MODULES}")
 
 add_library(saa_pages assets.cc flight.cc page.cc report_page.cc export.cc)
 add_library(saa::pages ALIAS saa_pages)
-target_link_libraries(saa_pages PUBLIC saa::reports saa::runner saa::sampler saa::engine nlohmann_json::nlohmann_json
-  PRIVATE OpenSSL::Crypto $<BUILD_INTERFACE:saa_warnings>)
+target_link_libraries(saa_pages PUBLIC saa::reports saa::engine nlohmann_json::nlohmann_json
+  PRIVATE saa::runner saa::sampler OpenSSL::Crypto $<BUILD_INTERFACE:saa_warnings>)
 target_compile_definitions(saa_pages PRIVATE ${_saa_web_versions})
 # The bundles are assembled into assets.cc (.incbin): rebuild it when they change.
 set_source_files_properties(assets.cc PROPERTIES OBJECT_DEPENDS "${_saa_web_bundles}")
