@@ -3,6 +3,7 @@
 #include <cmath>
 #include <map>
 #include <numeric>
+#include <stdexcept>
 
 #include <gtest/gtest.h>
 
@@ -111,6 +112,23 @@ TEST(Falsify, TheRelaxationSharesTheBoxAmongTheCategoriesThatCanHappen) {
   EXPECT_EQ(prior, (std::vector<int>{480, 0, 420, 300}));
   EXPECT_EQ(FromUnitBox(space, {0.5, 0.0}).z[0], 0.0);
   EXPECT_TRUE(std::isfinite(FromUnitBox(space, {1.0, 1.0}).z[0]));
+}
+
+TEST(Falsify, EachMethodHasOneNameAndAnUnknownNameIsRefusedListingThem) {
+  for (const FalsifyMethod m :
+       {FalsifyMethod::kCrs2, FalsifyMethod::kIsres, FalsifyMethod::kMlsl, FalsifyMethod::kDirect, FalsifyMethod::kRandom}) {
+    EXPECT_EQ(FalsifyMethodFromName(ToString(m)), m) << ToString(m);
+  }
+  try {
+    FalsifyMethodFromName("MLSL");
+    FAIL() << "an unknown method was taken";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "\"MLSL\" is not a falsification method; valid: crs2, isres, mlsl, direct, random");
+  }
+  for (const EstimateMethod m : {EstimateMethod::kMc, EstimateMethod::kCe, EstimateMethod::kAms}) {
+    EXPECT_EQ(EstimateMethodFromName(ToString(m)), m) << ToString(m);
+  }
+  EXPECT_THROW(EstimateMethodFromName("splitting"), std::invalid_argument);
 }
 
 }  // namespace
