@@ -105,6 +105,7 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
   options.executor = ranks.Executor(options.threads, StopFlag());
   ranks.Greet(c);  // every rank says hello
   options.journal = a.journal, options.resume = a.resume, options.records = a.records, options.stop_after = a.stop_after;
+  options.allow_other_build = a.allow_other_build;
   options.cancel = StopFlag();
   options.warn = [](const std::string& w) { std::fprintf(stderr, "saa: warning: %s\n", w.c_str()); };
   options.progress = ProgressPrinter();
@@ -160,6 +161,9 @@ Command AddCampaign(CLI::App& app, const std::vector<std::string>& argv) {
   sub->add_option("--records", a->records, "Per-encounter records (JSON lines)");
   sub->add_option("--journal", a->journal, "Append finished blocks here, for --resume");
   sub->add_flag("--resume", a->resume, "Continue the campaign in --journal")->needs("--journal");
+  sub->add_flag("--allow-other-build", a->allow_other_build,
+                "Resume a journal that another build of saa began (the report then names every build)")
+      ->needs("--resume");
   sub->add_option("--stop-after", a->stop_after, "Run at most this many new encounters now (resume later)");
   sub->add_option("--shard", a->shard,
                   "Run only part I of N (I/N, from 0; :interleaved blocks, the default, or :contiguous) and write a "

@@ -66,7 +66,7 @@ engine::Config Load(const std::string& path, const Overrides& o);
 struct CampaignArgs {
   std::string config, out = "saa_report.json", records, journal, avoiders, perception, shard;
   std::uint64_t encounters = 0, first = 0, seed = 0, stop_after = 0;
-  bool has_first = false, has_seed = false, resume = false;
+  bool has_first = false, has_seed = false, resume = false, allow_other_build = false;
   int threads = 0;
   /// --threads, or every core.
   int Threads() const;

@@ -27,7 +27,8 @@ std::unique_ptr<runner::EstimateJournal> OpenEstimateJournal(const EstimateArgs&
   if (a.campaign.journal.empty()) return nullptr;
   auto journal = std::make_unique<runner::EstimateJournal>(
       a.campaign.journal, reports::EstimateJournalHeader(c, a.avoider, a.options), a.campaign.resume,
-      [&](const std::string& text, std::uint64_t k) { reports::CheckEstimateRunText(text, a.avoider, k); });
+      [&](const std::string& text, std::uint64_t k) { reports::CheckEstimateRunText(text, a.avoider, k); },
+      a.campaign.allow_other_build);
   for (const std::string& w : journal->warnings()) std::fprintf(stderr, "saa: warning: %s\n", w.c_str());
   return journal;
 }
@@ -206,6 +207,9 @@ Command AddEstimate(CLI::App& app, const std::vector<std::string>& argv) {
   sub->add_option("--journal", a->campaign.journal, "Append every scored batch here, for --resume");
   sub->add_flag("--resume", a->campaign.resume, "Continue the estimate in --journal (the same config and options)")
       ->needs("--journal");
+  sub->add_flag("--allow-other-build", a->campaign.allow_other_build,
+                "Resume a journal that another build of saa began (the report then names every build)")
+      ->needs("--resume");
   sub->add_option("--keep", o.keep_worst, "Keep this many lowest-scoring runs (default 10)")->check(CLI::Range(0, 10000));
   sub->add_option("--ce-samples", o.ce_samples, "Runs per cross-entropy stage (default 1000)")->check(CLI::Range(10, 10000000));
   sub->add_option("--particles", o.ams_particles, "Splitting particles (default 200)")->check(CLI::Range(2, 10000000));

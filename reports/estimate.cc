@@ -141,6 +141,7 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
   problem.weighted = [&](std::uint64_t k, double weight) {
     result.aggregate.Add(batch.at(k - batch_first), c.base.avoider.r_max_mps, weight);
   };
+  if (run.journal) result.builds = run.journal->mixed_builds();
   result.estimate = sampler::RunEstimate(problem, options);
   result.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
@@ -175,6 +176,8 @@ json EstimateJournalHeader(const sampler::CampaignConfig& c, const std::string& 
     plugins.push_back(std::move(p));
   }
   if (!plugins.empty()) h["plugins"] = std::move(plugins);
+  const json build = runner::BuildJson(runner::ThisBuild());  // checked by the journal; outlives the loop
+  for (const auto& [key, value] : build.items()) h[key] = value;
   return h;
 }
 
@@ -221,7 +224,7 @@ json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avo
     warnings.push_back(std::to_string(r.diverged) + " diverged and " + std::to_string(r.errors) +
                        " failed run(s), each counted as a collision");
   }
-  return {{"schema", "saa.estimate"},
+  json report = {{"schema", "saa.estimate"},
           {"version", 1},
           {"tool_version", runner::ToolVersion()},
           {"tool_commit", runner::ToolCommit()},
@@ -252,6 +255,11 @@ json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avo
           {"worst", worst},
           {"plugins", runner::PluginsJson({avoider})},
           {"model", {{"hash", runner::CampaignHash(c)}, {"components", layout.components.size()}, {"config", sampler::CampaignToJson(c)}}}};
+  if (!r.builds.empty()) {  // a journal of other builds was resumed: whose runs these are
+    report["builds"] = json::array();
+    for (const runner::Build& b : r.builds) report["builds"].push_back(runner::BuildJson(b));
+  }
+  return report;
 }
 
 }  // namespace saa::reports

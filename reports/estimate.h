@@ -35,6 +35,8 @@ struct EncounterEstimate {
   double flown_simulated_s = 0.0;    ///< simulated time of the runs flown by this process's run
   int threads = 1;
   double wall_time_s = 0.0, simulated_s = 0.0;
+  /// Every build whose runs the estimate holds (this one last), when its journal holds another's.
+  std::vector<runner::Build> builds;
 };
 
 /// The score of a run: ground-truth min R_d over objects and time; −∞ when the run diverged
@@ -69,7 +71,8 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
                                         const sampler::EstimateOptions& options, const EstimateRunOptions& run);
 
 /// The estimate journal's header: the model (the campaign hash), the avoider and its plugin,
-/// the perception and every estimator option, so that a journal resumes only its own estimate.
+/// the perception and every estimator option, so that a journal resumes only its own estimate,
+/// and this build (which the journal checks apart: runner/journal.h).
 nlohmann::ordered_json EstimateJournalHeader(const sampler::CampaignConfig& c, const std::string& avoider,
                                              const sampler::EstimateOptions& options);
 

@@ -237,6 +237,20 @@ MergeResult MergeReports(const std::vector<std::string>& paths, bool allow_parti
   report["simulated_s"] = simulated;
   report["avoiders"] = AvoidersReportJson(merged);
   report.erase("shard");
+  // The builds whose results the parts hold (each part's "builds", or its own build): named
+  // when there is more than one, as a single run that resumed another build's journal does.
+  ojson builds = ojson::array();
+  for (const Part& p : parts) {
+    const ojson own = {{"tool_version", p.report.value("tool_version", ojson())}, {"tool_commit", p.report.value("tool_commit", ojson())}};
+    for (const ojson& b : p.report.contains("builds") ? p.report["builds"] : ojson::array({own})) {
+      if (std::find(builds.begin(), builds.end(), b) == builds.end()) builds.push_back(b);
+    }
+  }
+  if (builds.size() > 1) {
+    report["builds"] = builds;
+  } else {
+    report.erase("builds");
+  }
   out.report = std::move(report);
   return out;
 }

@@ -23,7 +23,8 @@ CampaignRun FlyCampaign(const sampler::CampaignConfig& c, const FlyOptions& opti
   // The journal is opened before any work: a destination that cannot be written fails now.
   std::unique_ptr<CampaignJournal> journal;
   if (!options.journal.empty()) {
-    journal = std::make_unique<CampaignJournal>(options.journal, c, n_blocks, options.resume);
+    journal = std::make_unique<CampaignJournal>(options.journal, c, n_blocks, options.resume, options.allow_other_build);
+    run.builds = journal->mixed_builds();
     if (options.warn) {
       for (const std::string& w : journal->warnings()) options.warn(w);
     }

@@ -15,6 +15,7 @@
 #include "runner/executor.h"
 #include "runner/ranges.h"
 #include "runner/record.h"
+#include "runner/versions.h"
 #include "sampler/sampler.h"
 
 namespace saa::runner {
@@ -23,6 +24,8 @@ struct FlyOptions {
   int threads = 1;
   std::string journal;  ///< append finished blocks here (and read them with resume)
   bool resume = false;
+  /// Resume a journal that holds another build's results (the run then names every build).
+  bool allow_other_build = false;
   std::uint64_t stop_after = 0;  ///< fly at most this many encounters now (0: all); resume later
   Shard shard;                   ///< fly only this shard's blocks
   /// Called after each block from the calling thread: encounters done, total.
@@ -45,6 +48,8 @@ struct CampaignRun {
   std::uint64_t resumed_encounters = 0;  ///< of them, read from the journal
   Shard shard;                           ///< the part of the campaign asked for
   bool interrupted = false;              ///< stopped early by FlyOptions::cancel
+  /// Every build whose results the run holds (this one last), when they are not all this one's.
+  std::vector<Build> builds;
   int threads = 1;
   double wall_time_s = 0.0;
 };

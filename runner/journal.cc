@@ -133,7 +133,27 @@ std::string ReadJournalLine(int fd, std::int64_t offset, std::int64_t length, co
   return line;
 }
 
+// The build a header or resumed_by object names: both strings, or neither (a journal begun
+// before journals named their build).
+Build BuildOf(const json& j, const std::string& where) {
+  const bool has_version = j.is_object() && j.contains("tool_version"), has_commit = j.is_object() && j.contains("tool_commit");
+  if (!has_version && !has_commit) return {};
+  if (!has_version || !has_commit || !j["tool_version"].is_string() || !j["tool_commit"].is_string() ||
+      j["tool_version"].get_ref<const std::string&>().empty()) {
+    throw InputError(where + ": tool_version and tool_commit must both be non-empty strings");
+  }
+  return {j["tool_version"].get<std::string>(), j["tool_commit"].get<std::string>()};
+}
+
+// The header without the build's fields, which JournalFile checks: what a format compares.
+json WithoutBuild(json h) {
+  if (h.is_object()) h.erase("tool_version"), h.erase("tool_commit");
+  return h;
+}
+
 }  // namespace
+
+nlohmann::ordered_json BuildJson(const Build& b) { return {{"tool_version", b.tool_version}, {"tool_commit", b.tool_commit}}; }
 
 JournalScan ScanJournalFile(int fd, const std::string& path, const JournalFormat& format) {
   JournalScan scan;
@@ -164,15 +184,25 @@ JournalScan ScanJournalFile(int fd, const std::string& path, const JournalFormat
   if (const std::string why = format.check_header(header); !why.empty()) throw InputError(path + ": " + why);
   scan.header_ok = true;
   scan.good_bytes = static_cast<std::int64_t>(line.size()) + 1;
+  scan.builds.push_back(BuildOf(header, path + ": line 1"));
   JournalLine entry;
   while (NextJournalLine(lines, path, entry.value, entry.offset, entry.length, entry.where, scan.warnings, format.unit.c_str())) {
-    format.entry(entry);
+    if (entry.value.is_object() && entry.value.contains("resumed_by")) {
+      // A build that resumed the journal from here on.
+      if (entry.value.size() != 1) throw InputError(entry.where + ": a resumed_by line holds the build alone");
+      const Build b = BuildOf(entry.value["resumed_by"], entry.where + ": /resumed_by");
+      if (b.tool_version.empty()) throw InputError(entry.where + ": /resumed_by: must name a build");
+      if (std::find(scan.builds.begin(), scan.builds.end(), b) == scan.builds.end()) scan.builds.push_back(b);
+    } else {
+      format.entry(entry);
+    }
     scan.good_bytes = entry.offset + entry.length + 1;
   }
   return scan;
 }
 
-JournalFile::JournalFile(const std::string& path, const JournalFormat& format, bool resume) : path_(path) {
+JournalFile::JournalFile(const std::string& path, const JournalFormat& format, bool resume, bool allow_other_build)
+    : path_(path) {
   std::int64_t size = 0;
   fd_ = OpenJournal(path, resume, size);
   try {
@@ -183,11 +213,27 @@ JournalFile::JournalFile(const std::string& path, const JournalFormat& format, b
       scan.warnings.push_back(path + ": no journal yet: starting the " + format.kind + " from the beginning");
     }
     warnings_ = std::move(scan.warnings);
+    // Results of another build would be mixed with this one's in one report: only when asked.
+    const Build mine = ThisBuild();
+    const auto other = std::find_if(scan.builds.begin(), scan.builds.end(), [&](const Build& b) { return !(b == mine); });
+    if (other != scan.builds.end() && !allow_other_build) {
+      throw InputError(path + ": the journal holds results of " + other->Describe() + ", and this is " + mine.Describe() +
+                       ": resuming would mix two builds' results in one " + format.kind +
+                       "; resume with that build, or add --allow-other-build to accept the mix (the report then names every "
+                       "build)");
+    }
     // Drop a torn tail (or a torn header) before appending.
     if (scan.good_bytes != size && ::ftruncate(fd_, scan.good_bytes) != 0) {
       throw OutputError(path + ": cannot drop the journal's torn last line: " + std::strerror(errno));
     }
     if (!scan.header_ok) Append(format.header);
+    if (other != scan.builds.end()) {
+      warnings_.push_back(path + ": holds results of " + other->Describe() + "; this run adds " + mine.Describe() +
+                          "'s (--allow-other-build), and the report names every build");
+      if (!(scan.builds.back() == mine)) Append(nlohmann::ordered_json{{"resumed_by", BuildJson(mine)}}.dump());
+      mixed_builds_ = scan.builds;
+      if (std::find(mixed_builds_.begin(), mixed_builds_.end(), mine) == mixed_builds_.end()) mixed_builds_.push_back(mine);
+    }
   } catch (...) {
     ::close(fd_);
     fd_ = -1;
@@ -216,6 +262,10 @@ std::string JournalHeader(const sampler::CampaignConfig& c) {
                            {"block_size", c.block_size}};
   // Only with plugins: the header of a campaign of built-in avoiders is what it always was.
   if (nlohmann::ordered_json plugins = PluginsJson(c.avoiders); !plugins.empty()) h["plugins"] = std::move(plugins);
+  // The build last, so that a torn header of another build is still a prefix of this one's
+  // for as long as it can be.
+  const nlohmann::ordered_json build = BuildJson(ThisBuild());  // outlives the loop
+  for (const auto& [key, value] : build.items()) h[key] = value;
   return h.dump();
 }
 
@@ -271,7 +321,7 @@ std::string HeaderMismatch(const json& h, const sampler::CampaignConfig& c) {
         std::any_of(mine_plugins.begin(), mine_plugins.end(), [&](const json& p) { return text(q, "name") == text(p, "name"); });
     if (!loaded) return "the journal was written with " + describe(q) + ", which this run does not load (add --plugin)";
   }
-  json h_rest = h, mine_rest = mine;
+  json h_rest = WithoutBuild(h), mine_rest = WithoutBuild(mine);
   h_rest.erase("plugins");
   mine_rest.erase("plugins");
   if (h_rest != mine_rest || (h.contains("plugins") && !h.at("plugins").is_array())) {
@@ -365,8 +415,9 @@ JournalFormat CampaignJournal::Format(std::uint64_t n_blocks) {
   return CampaignFormat(c_, index_);
 }
 
-CampaignJournal::CampaignJournal(const std::string& path, const sampler::CampaignConfig& c, std::uint64_t n_blocks, bool resume)
-    : c_(c), file_(path, Format(n_blocks), resume) {}
+CampaignJournal::CampaignJournal(const std::string& path, const sampler::CampaignConfig& c, std::uint64_t n_blocks, bool resume,
+                                 bool allow_other_build)
+    : c_(c), file_(path, Format(n_blocks), resume, allow_other_build) {}
 
 std::vector<EncounterRecord> CampaignJournal::Read(std::uint64_t block) const {
   const JournalIndex::Line& l = index_.blocks[block];
@@ -410,7 +461,9 @@ JournalFormat EstimateJournal::Format(const nlohmann::ordered_json& header, cons
     if (!theirs.is_object() || !theirs.contains("journal") || theirs["journal"] != "saa.estimate") {
       return "not a saa estimate journal (its first line is not a saa.estimate header)";
     }
-    if (const std::string why = FirstDifference(theirs, header, ""); !why.empty()) {
+    nlohmann::ordered_json mine = header;
+    mine.erase("tool_version"), mine.erase("tool_commit");
+    if (const std::string why = FirstDifference(WithoutBuild(theirs), mine, ""); !why.empty()) {
       const bool model = why.rfind("/campaign_hash", 0) == 0;
       return "the journal of another estimate: " + why + (model ? " (the config, the seed or the perception differ)" : "") +
              "; resume with the same config and options, or start a new journal";
@@ -447,8 +500,8 @@ JournalFormat EstimateJournal::Format(const nlohmann::ordered_json& header, cons
 }
 
 EstimateJournal::EstimateJournal(const std::string& path, const nlohmann::ordered_json& header, bool resume,
-                                 const RunCheck& check)
-    : file_(path, Format(header, check), resume) {}
+                                 const RunCheck& check, bool allow_other_build)
+    : file_(path, Format(header, check), resume, allow_other_build) {}
 
 bool EstimateJournal::Read(std::uint64_t first, std::uint64_t n, std::vector<std::string>& texts) const {
   const auto it = batches_.find(first);

@@ -4,8 +4,11 @@
 // losing or repeating work. One file format serves campaigns and estimates: a header line that
 // names the run, then one JSON line per finished unit (a campaign's block, an estimate's batch).
 // Appending a unit is one write(2) followed by fdatasync, so a kill leaves at most a torn last
-// line, which resuming drops with a warning. JournalFile does the file's part for both;
-// CampaignJournal and EstimateJournal say what their lines hold.
+// line, which resuming drops with a warning. The header names the build of saa that began the
+// journal, and a run of another build that resumes it (only with allow_other_build) first
+// appends {"resumed_by": {"tool_version", "tool_commit"}}: a journal knows every build whose
+// results it holds. JournalFile does the file's part for both kinds; CampaignJournal and
+// EstimateJournal say what their lines hold.
 
 #include <cstdint>
 #include <functional>
@@ -16,6 +19,7 @@
 #include <vector>
 
 #include "runner/record.h"
+#include "runner/versions.h"
 #include "sampler/sampler.h"
 
 namespace saa::runner {
@@ -25,6 +29,9 @@ struct JournalScan {
   bool header_ok = false;       ///< false: empty, or only a torn header (start over)
   std::int64_t good_bytes = 0;  ///< length of the journal up to its last complete line
   std::vector<std::string> warnings;
+  /// The builds whose results the journal holds: its header's, then each resuming build's, each
+  /// once, in the order they came.
+  std::vector<Build> builds;
 };
 
 /// One line of a journal after its header, parsed, with where it lies.
@@ -36,8 +43,9 @@ struct JournalLine {
 
 /// What a journal of one kind checks. `kind` names it in messages ("campaign", "estimate"),
 /// `unit` its lines ("block", "batch"). `check_header` returns "" for this run's header, else
-/// why not (the whole message after "PATH: "); `entry` checks and indexes one line, throwing
-/// engine::InputError when it does not belong.
+/// why not (the whole message after "PATH: "); it compares everything but the build
+/// (tool_version, tool_commit), which the file's part checks. `entry` checks and indexes one
+/// line, throwing engine::InputError when it does not belong.
 struct JournalFormat {
   std::string kind, unit;
   std::string header;  ///< this run's header line, without the newline
@@ -45,20 +53,26 @@ struct JournalFormat {
   std::function<void(const JournalLine& line)> entry;
 };
 
-/// Reads the journal open at `fd` from its start: the header, then every complete line. A last
-/// line without its newline (a write cut by a kill) is dropped with a warning; a torn header
-/// that is a prefix of this run's starts afresh with a warning. Anything else that is wrong
-/// throws engine::InputError "PATH: …". Memory: one line at a time.
+/// Reads the journal open at `fd` from its start: the header, then every complete line (the
+/// resumed_by lines are the file's own; every other goes to format.entry). A last line without
+/// its newline (a write cut by a kill) is dropped with a warning; a torn header that is a prefix
+/// of this run's starts afresh with a warning. Anything else that is wrong throws
+/// engine::InputError "PATH: …". Memory: one line at a time.
 JournalScan ScanJournalFile(int fd, const std::string& path, const JournalFormat& format);
+
+/// This build's fields of a journal header: {"tool_version", "tool_commit"}.
+nlohmann::ordered_json BuildJson(const Build& b);
 
 /// An open journal: opened for appending, scanned when resuming, its torn tail dropped, and
 /// its header written when it had none. Not resuming, the file must not exist or be empty (a
 /// journal is never overwritten); resuming, a missing or empty one starts afresh (with a
-/// warning). The journal must be a regular file. Throws engine::InputError (bad journal) or
-/// OutputError (I/O).
+/// warning). The journal must be a regular file. A journal that holds another build's results
+/// is refused naming both builds, unless `allow_other_build`: then this build is recorded in it
+/// (a resumed_by line) and mixed_builds() names every build. Throws engine::InputError (bad
+/// journal, or another build's) or OutputError (I/O).
 class JournalFile {
  public:
-  JournalFile(const std::string& path, const JournalFormat& format, bool resume);
+  JournalFile(const std::string& path, const JournalFormat& format, bool resume, bool allow_other_build = false);
   ~JournalFile();
   JournalFile(const JournalFile&) = delete;
   JournalFile& operator=(const JournalFile&) = delete;
@@ -69,11 +83,15 @@ class JournalFile {
   void Append(const std::string& line);
   const std::vector<std::string>& warnings() const { return warnings_; }
   const std::string& path() const { return path_; }
+  /// Every build whose results the run that resumed this journal holds, this one last; empty
+  /// when they are all this build's.
+  const std::vector<Build>& mixed_builds() const { return mixed_builds_; }
 
  private:
   std::string path_;
   int fd_ = -1;
   std::vector<std::string> warnings_;
+  std::vector<Build> mixed_builds_;
 };
 
 /// The campaign journal's header line for campaign `c` (without the newline).
@@ -98,15 +116,17 @@ struct JournalIndex : JournalScan {
 };
 
 /// Scans the campaign journal open at `fd` for campaign `c`, run over `n_blocks` blocks: the
-/// header must be this campaign's, every block line a block of it. A block journaled by a run
-/// of another length (its encounter count differs from this run's) is ignored and run again.
+/// header must be this campaign's (of any build: JournalScan::builds names them), every block
+/// line a block of it. A block journaled by a run of another length (its encounter count
+/// differs from this run's) is ignored and run again.
 JournalIndex ScanJournal(int fd, const std::string& path, const sampler::CampaignConfig& c, std::uint64_t n_blocks);
 
 /// A campaign's journal. Resuming reads nothing into memory but the index: a block's records
 /// are read back from the file when the campaign reduces them.
 class CampaignJournal {
  public:
-  CampaignJournal(const std::string& path, const sampler::CampaignConfig& c, std::uint64_t n_blocks, bool resume);
+  CampaignJournal(const std::string& path, const sampler::CampaignConfig& c, std::uint64_t n_blocks, bool resume,
+                  bool allow_other_build = false);
 
   bool Has(std::uint64_t block) const { return index_.blocks[block].offset >= 0; }
   /// The records of a journaled block.
@@ -115,6 +135,7 @@ class CampaignJournal {
   void Append(std::uint64_t block, const std::vector<EncounterRecord>& records);
   /// What resuming found worth telling (a torn line dropped, a fresh start).
   const std::vector<std::string>& warnings() const { return file_.warnings(); }
+  const std::vector<Build>& mixed_builds() const { return file_.mixed_builds(); }
 
  private:
   JournalFormat Format(std::uint64_t n_blocks);
@@ -137,7 +158,8 @@ class EstimateJournal {
   /// Opens `path` for the estimate whose header is `header` (a JSON object). Resuming, every
   /// line is checked (the header must be this estimate's, the batches contiguous from run 0,
   /// every run accepted by `check`), before any run.
-  EstimateJournal(const std::string& path, const nlohmann::ordered_json& header, bool resume, const RunCheck& check);
+  EstimateJournal(const std::string& path, const nlohmann::ordered_json& header, bool resume, const RunCheck& check,
+                  bool allow_other_build = false);
 
   /// The journaled batch of runs first … first + n − 1, read back into `texts`; false when the
   /// journal has no batch starting at `first`. Throws engine::InputError when it holds one of
@@ -153,6 +175,7 @@ class EstimateJournal {
   std::uint64_t journaled_runs() const { return next_run_; }
   std::uint64_t journaled_batches() const { return batch_count_; }
   const std::vector<std::string>& warnings() const { return file_.warnings(); }
+  const std::vector<Build>& mixed_builds() const { return file_.mixed_builds(); }
 
  private:
   struct Batch {

@@ -10,6 +10,13 @@ namespace saa::runner {
 
 std::string ToolVersion() { return SAA_VERSION; }
 
+std::string Build::Describe() const {
+  if (tool_version.empty() && tool_commit.empty()) return "a saa that did not record its build";
+  return "saa " + tool_version + " (commit " + tool_commit + ")";
+}
+
+Build ThisBuild() { return {ToolVersion(), ToolCommit()}; }
+
 const char* InstructionSet() {
 #if defined(SAA_SIMD_AVX2)
   return "x86-64 with AVX2, without FMA (SAA_SIMD)";

@@ -21,4 +21,15 @@ const char* InstructionSet();
 /// What `saa --version` prints: the version, the commit and the libraries saa was built with.
 std::string VersionText();
 
+/// A build of saa as journals and reports name it: its version and commit (both empty for a
+/// journal written before journals named their build).
+struct Build {
+  std::string tool_version, tool_commit;
+  bool operator==(const Build&) const = default;
+  /// "saa 0.1.0 (commit 0123456789ab)", or "a saa that did not record its build".
+  std::string Describe() const;
+};
+/// This build.
+Build ThisBuild();
+
 }  // namespace saa::runner

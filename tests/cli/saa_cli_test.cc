@@ -190,6 +190,50 @@ TEST(SaaCli, CampaignKilledWithSigkillResumesToTheUninterruptedReport) {
   EXPECT_EQ(Comparable(nlohmann::json::parse(Slurp(killed))), Comparable(nlohmann::json::parse(Slurp(whole))));
 }
 
+// A journal begun by another build of saa: --resume refuses it (exit 2, naming both builds),
+// --allow-other-build resumes it, says so, and the report names both builds; the estimate's too.
+TEST(SaaCli, AJournalOfAnotherBuildResumesOnlyWhenAllowedAndTheReportNamesBoth) {
+  const std::string dir = ::testing::TempDir();
+  const std::string config =
+      WriteTemp("other_build.json", R"({"perception": {"mode": "ground_truth"}, "campaign": {"encounters": 8,
+      "block_size": 4, "avoiders": ["none", "field"], "distribution": {"duration_s": 6}}})");
+  const auto as_other_build = [](const std::string& path) {
+    std::istringstream in(Slurp(path));
+    std::string header, rest, line;
+    std::getline(in, header);
+    while (std::getline(in, line)) rest += line + "\n";
+    nlohmann::ordered_json h = nlohmann::ordered_json::parse(header);
+    h["tool_commit"] = "0123456789ab";
+    std::ofstream(path, std::ios::trunc) << h.dump() << "\n" << rest;
+  };
+  for (const std::string& command :
+       {"campaign " + config + " --stop-after 4", "estimate " + config + " --avoider field --method mc --max-runs 8"}) {
+    const std::string journal = dir + "/other_build.journal", out = dir + "/other_build_report.json";
+    std::remove(journal.c_str());
+    std::remove(out.c_str());
+    const Result first = Saa(command + " --journal " + journal + " --out " + out);
+    ASSERT_EQ(first.exit_code, 0) << first.output;
+    as_other_build(journal);
+    std::remove(out.c_str());
+    const Result refused = Saa(command + " --journal " + journal + " --resume --out " + out);
+    EXPECT_EQ(refused.exit_code, 2) << refused.output;
+    EXPECT_NE(refused.output.find("the journal holds results of saa 0.1.0 (commit 0123456789ab), and this is saa"),
+              std::string::npos)
+        << refused.output;
+    EXPECT_NE(refused.output.find("add --allow-other-build"), std::string::npos) << refused.output;
+    EXPECT_FALSE(std::filesystem::exists(out));
+    const Result mixed = Saa(command + " --journal " + journal + " --resume --allow-other-build --out " + out);
+    ASSERT_EQ(mixed.exit_code, 0) << mixed.output;
+    EXPECT_NE(mixed.output.find("(--allow-other-build), and the report names every build"), std::string::npos) << mixed.output;
+    const nlohmann::json report = nlohmann::json::parse(Slurp(out));
+    ASSERT_TRUE(report.contains("builds")) << command;
+    ASSERT_EQ(report["builds"].size(), 2u);
+    EXPECT_EQ(report["builds"][0]["tool_commit"], "0123456789ab");
+    EXPECT_EQ(report["builds"][1]["tool_commit"], report["tool_commit"]);
+  }
+  EXPECT_EQ(Saa("campaign " + config + " --allow-other-build").exit_code, 2) << "the flag needs --resume";
+}
+
 TEST(SaaCli, SampleReplaysACampaignEncounter) {
   const std::string config = ::testing::TempDir() + "/encounter5.json";
   const Result s = Saa("sample --encounter 5");

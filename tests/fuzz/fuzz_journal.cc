@@ -54,7 +54,7 @@ void ReadAsEstimateJournal(const std::uint8_t* data, std::size_t size) {
   const auto check = [](const std::string& text, std::uint64_t run) { saa::reports::CheckEstimateRunText(text, "none", run); };
   try {
     static const nlohmann::ordered_json header = saa::reports::EstimateJournalHeader(EstimateModel(), "none", EstimateOptions());
-    const saa::runner::EstimateJournal journal(path, header, true, check);
+    const saa::runner::EstimateJournal journal(path, header, true, check, /*allow_other_build=*/true);
     std::vector<std::string> texts;
     for (std::uint64_t first = 0, n = 0; first < journal.journaled_runs(); first += n) {
       n = journal.BatchSize(first);  // batches lie end to end from run 0

@@ -119,6 +119,29 @@ TEST(Merge, AggregatesOfDisjointPartsMergeIntoTheAggregateOfTheirUnion) {
   EXPECT_NE(forward, by_parts);
 }
 
+// A part that resumed another build's journal names both builds; the merged report names every
+// build of every part, and none when they all are one.
+TEST(Merge, TheMergedReportNamesEveryBuildOfItsParts) {
+  const std::string dir = FreshDir("merge_builds");
+  const sampler::CampaignConfig c = Small(8);
+  std::vector<std::string> parts;
+  std::vector<nlohmann::ordered_json> reports;
+  for (std::uint64_t i : {0, 1}) {
+    RunOptions o;
+    o.shard = {i, 2, false};
+    reports.push_back(CampaignReportJson(c, RunCampaign(c, o)));
+    parts.push_back(Write(dir + "/part" + std::to_string(i) + ".json", reports.back()));
+  }
+  EXPECT_FALSE(MergeReports(parts, false).report.contains("builds")) << "one build: nothing to name";
+  const nlohmann::ordered_json other = {{"tool_version", "0.1.0"}, {"tool_commit", "0123456789ab"}};
+  const nlohmann::ordered_json mine = {{"tool_version", reports[1]["tool_version"]}, {"tool_commit", reports[1]["tool_commit"]}};
+  reports[1]["builds"] = {other, mine};
+  Write(parts[1], reports[1]);
+  const nlohmann::ordered_json merged = MergeReports(parts, false).report;
+  ASSERT_TRUE(merged.contains("builds"));
+  EXPECT_EQ(merged["builds"], nlohmann::ordered_json({mine, other})) << "each build once, in the parts' order";
+}
+
 TEST(Merge, ShardsAndRangesMergeIntoTheSingleRunsReport) {
   const std::string dir = FreshDir("merge_equal");
   const sampler::CampaignConfig c = Small();

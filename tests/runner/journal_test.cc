@@ -10,6 +10,7 @@
 
 #include "engine/json_input.h"
 #include "reports/campaign.h"
+#include "runner/versions.h"
 #include "testing/files.h"
 #include "testing/reports.h"
 
@@ -216,6 +217,88 @@ TEST(Journal, ResumingWithoutAJournalStartsAfreshWithAWarning) {
   ASSERT_EQ(warnings.size(), 1u);
   EXPECT_EQ(warnings[0], path + ": no journal yet: starting the campaign from the beginning");
   EXPECT_EQ(Lines(path).size(), 2u);
+}
+
+// The journal's header line, as another build of saa would have written it.
+void RewriteBuild(const std::string& path, const nlohmann::json& build) {
+  std::vector<std::string> lines = Lines(path);
+  nlohmann::ordered_json header = nlohmann::ordered_json::parse(lines.at(0));
+  header.erase("tool_version"), header.erase("tool_commit");
+  for (const auto& [key, value] : build.items()) header[key] = value;
+  lines[0] = header.dump();
+  WriteLines(path, lines);
+}
+
+TEST(Journal, AnotherBuildsJournalIsRefusedNamingBothUnlessAllowedAndThenEveryBuildIsNamed) {
+  const sampler::CampaignConfig c = Small();
+  const CampaignResult whole = RunCampaign(c, {});
+  const std::string mine = "saa " + runner::ToolVersion() + " (commit " + runner::ToolCommit() + ")";
+  const std::string path = MakeJournal(c, "other_build.journal", 1);
+  EXPECT_EQ(nlohmann::json::parse(Lines(path).at(0))["tool_commit"], runner::ToolCommit()) << "the header names its build";
+  RewriteBuild(path, {{"tool_version", runner::ToolVersion()}, {"tool_commit", "0123456789ab"}});
+  const std::string refused = ErrorResuming(c, path);
+  EXPECT_EQ(refused, path + ": the journal holds results of saa " + runner::ToolVersion() +
+                         " (commit 0123456789ab), and this is " + mine +
+                         ": resuming would mix two builds' results in one campaign; resume with that build, or add "
+                         "--allow-other-build to accept the mix (the report then names every build)");
+  EXPECT_EQ(Lines(path).size(), 2u) << "a refused journal is left as it was";
+
+  RunOptions o;
+  o.journal = path, o.resume = true, o.allow_other_build = true;
+  const CampaignResult mixed = RunCampaign(c, o);
+  EXPECT_EQ(mixed.resumed_encounters, 4u);
+  ASSERT_EQ(mixed.builds.size(), 2u);
+  EXPECT_EQ(mixed.builds[0].tool_commit, "0123456789ab");
+  EXPECT_EQ(mixed.builds[1], runner::ThisBuild());
+  nlohmann::json report = Comparable(c, mixed);
+  ASSERT_TRUE(report.contains("builds"));
+  EXPECT_EQ(report["builds"][0]["tool_commit"], "0123456789ab");
+  report.erase("builds");
+  EXPECT_EQ(report, Comparable(c, whole)) << "the same results, with every build named";
+  // The journal records the build that resumed it, before that build's blocks.
+  const std::vector<std::string> lines = Lines(path);
+  ASSERT_EQ(lines.size(), 5u) << "header, block 0, resumed_by, blocks 1 and 2";
+  EXPECT_EQ(nlohmann::json::parse(lines[2]), nlohmann::json({{"resumed_by", runner::BuildJson(runner::ThisBuild())}}));
+
+  // Resumed again by this build: nothing more to record, and still both builds.
+  const CampaignResult again = RunCampaign(c, o);
+  EXPECT_EQ(again.builds, mixed.builds);
+  EXPECT_EQ(Lines(path).size(), 5u);
+  // The header alone says the other build: without the flag it is refused still.
+  EXPECT_NE(ErrorResuming(c, path).find("holds results of saa " + runner::ToolVersion() + " (commit 0123456789ab)"),
+            std::string::npos);
+}
+
+TEST(Journal, AJournalThatNamesNoBuildIsAnotherBuilds) {
+  const sampler::CampaignConfig c = Small(4);
+  const std::string path = MakeJournal(c, "no_build.journal", 1);
+  RewriteBuild(path, nlohmann::json::object());  // as journals were before they named their build
+  EXPECT_NE(ErrorResuming(c, path).find(": the journal holds results of a saa that did not record its build, and this is saa"),
+            std::string::npos);
+  RewriteBuild(path, {{"tool_version", 1}, {"tool_commit", "x"}});
+  EXPECT_EQ(ErrorResuming(c, path), path + ": line 1: tool_version and tool_commit must both be non-empty strings");
+}
+
+TEST(Journal, AnEstimateJournalOfAnotherBuildIsRefusedUnlessAllowed) {
+  const std::string path = ::testing::TempDir() + "/estimate_other_build.journal";
+  std::remove(path.c_str());
+  nlohmann::ordered_json header = {{"journal", "saa.estimate"}, {"version", 1}, {"avoider", "none"}};
+  const nlohmann::ordered_json build = runner::BuildJson(runner::ThisBuild());  // outlives the loop
+  for (const auto& [key, value] : build.items()) header[key] = value;
+  const auto any_run = [](const std::string&, std::uint64_t) {};
+  { runner::EstimateJournal(path, header, false, any_run).Append(0, {"run 0", "run 1"}); }
+  RewriteBuild(path, {{"tool_version", runner::ToolVersion()}, {"tool_commit", "fedcba987654"}});
+  try {
+    runner::EstimateJournal journal(path, header, true, any_run);
+    FAIL() << "resumed another build's estimate";
+  } catch (const engine::InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("(commit fedcba987654), and this is saa"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("in one estimate; resume with that build"), std::string::npos) << e.what();
+  }
+  const runner::EstimateJournal journal(path, header, true, any_run, /*allow_other_build=*/true);
+  EXPECT_EQ(journal.journaled_runs(), 2u) << "the other build's batch is read";
+  ASSERT_EQ(journal.mixed_builds().size(), 2u);
+  EXPECT_EQ(journal.mixed_builds()[0].tool_commit, "fedcba987654");
 }
 
 }  // namespace
