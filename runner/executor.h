@@ -19,8 +19,9 @@
 
 namespace saa::runner {
 
-/// A batch of runs, numbered 0 … size − 1. Both functions are called from several threads at
-/// once and must depend on i alone.
+/// A batch of runs, numbered 0 … size − 1. An executor calls each function once per run, from
+/// several threads at once (one at a time with one thread), and what they return must depend
+/// on i alone.
 struct Batch {
   std::uint64_t size = 0;
   /// Run i's encounter index and avoider index, as its record names them.
