@@ -27,7 +27,7 @@ using engine::AvoiderOutput;
 /// call checks its key's type and rule, documents it for `saa defaults --markdown`, and leaves
 /// the default in place when the file has no such key; Finish() rejects every other key,
 /// suggesting the nearest. Errors are engine::ConfigError naming the file and JSON pointer.
-using engine::settings::SettingsReader;
+using SettingsReader = engine::settings::SettingsReader;
 using engine::settings::Any;
 using engine::settings::Between;
 using engine::settings::Ge;

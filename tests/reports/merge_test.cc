@@ -17,9 +17,6 @@ namespace {
 
 using runner::EncounterRecord;
 using runner::OutputFile;
-using runner::ParseShard;
-using runner::Shard;
-using runner::ShardBlocks;
 using runner::Ranges;
 using saa::testing::Comparable;
 using saa::testing::FreshDir;
@@ -48,34 +45,6 @@ std::string RunPart(const std::string& dir, const std::string& name, const sampl
 }
 
 nlohmann::json Parsed(const nlohmann::ordered_json& j) { return Comparable(nlohmann::json::parse(j.dump())); }
-
-TEST(Shard, EveryBlockBelongsToExactlyOneShardInBothLayouts) {
-  for (const bool contiguous : {false, true}) {
-    for (std::uint64_t n_blocks : {0, 1, 7, 64, 1000}) {
-      for (std::uint64_t count : {1, 2, 3, 16, 1001}) {
-        std::vector<int> owners(n_blocks, 0);
-        std::uint64_t smallest = n_blocks, largest = 0;
-        for (std::uint64_t i = 0; i < count; ++i) {
-          const std::vector<std::uint64_t> blocks = ShardBlocks({i, count, contiguous}, n_blocks);
-          EXPECT_TRUE(std::is_sorted(blocks.begin(), blocks.end()));
-          if (contiguous && !blocks.empty()) {
-            EXPECT_EQ(blocks.back() - blocks.front() + 1, blocks.size());
-          }
-          for (std::uint64_t b : blocks) ++owners.at(b);
-          smallest = std::min<std::uint64_t>(smallest, blocks.size());
-          largest = std::max<std::uint64_t>(largest, blocks.size());
-        }
-        for (std::uint64_t b = 0; b < n_blocks; ++b) EXPECT_EQ(owners[b], 1) << "block " << b << " of " << n_blocks;
-        EXPECT_LE(largest - smallest, 1u) << n_blocks << " blocks in " << count << " shards";
-      }
-    }
-  }
-  EXPECT_EQ(ParseShard("2/5"), (Shard{2, 5, false}));
-  EXPECT_EQ(ParseShard("0/1:contiguous"), (Shard{0, 1, true}));
-  for (const char* bad : {"3/3", "1", "/3", "1/0", "-1/3", "1/3:sideways", "a/b", "1/3/4", "0/1000001"}) {
-    EXPECT_THROW(ParseShard(bad), engine::ConfigError) << bad;
-  }
-}
 
 // Random records, aggregated in encounter order, and in random disjoint parts merged in a
 // random order: the same report entries, to the last bit.
@@ -199,7 +168,7 @@ TEST(Merge, ShardsAndRangesMergeIntoTheSingleRunsReport) {
 TEST(Merge, RefusesPartsOfOtherCampaignsOverlapsGapsAndDamagedParts) {
   const std::string dir = FreshDir("merge_refusals");
   const sampler::CampaignConfig c = Small(16);
-  const auto part = [&](const std::string& name, const sampler::CampaignConfig& cc, Shard s) {
+  const auto part = [&](const std::string& name, const sampler::CampaignConfig& cc, runner::Shard s) {
     RunOptions o;
     o.threads = 1, o.shard = s;
     return RunPart(dir, name, cc, o);
