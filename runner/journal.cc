@@ -185,6 +185,7 @@ JournalScan ScanJournalFile(int fd, const std::string& path, const JournalFormat
   scan.header_ok = true;
   scan.good_bytes = static_cast<std::int64_t>(line.size()) + 1;
   scan.builds.push_back(BuildOf(header, path + ": line 1"));
+  scan.last_build = scan.builds.back();
   JournalLine entry;
   while (NextJournalLine(lines, path, entry.value, entry.offset, entry.length, entry.where, scan.warnings, format.unit.c_str())) {
     if (entry.value.is_object() && entry.value.contains("resumed_by")) {
@@ -193,6 +194,7 @@ JournalScan ScanJournalFile(int fd, const std::string& path, const JournalFormat
       const Build b = BuildOf(entry.value["resumed_by"], entry.where + ": /resumed_by");
       if (b.tool_version.empty()) throw InputError(entry.where + ": /resumed_by: must name a build");
       if (std::find(scan.builds.begin(), scan.builds.end(), b) == scan.builds.end()) scan.builds.push_back(b);
+      scan.last_build = b;
     } else {
       format.entry(entry);
     }
@@ -230,9 +232,11 @@ JournalFile::JournalFile(const std::string& path, const JournalFormat& format, b
     if (other != scan.builds.end()) {
       warnings_.push_back(path + ": holds results of " + other->Describe() + "; this run adds " + mine.Describe() +
                           "'s (--allow-other-build), and the report names every build");
-      if (!(scan.builds.back() == mine)) Append(nlohmann::ordered_json{{"resumed_by", BuildJson(mine)}}.dump());
-      mixed_builds_ = scan.builds;
-      if (std::find(mixed_builds_.begin(), mixed_builds_.end(), mine) == mixed_builds_.end()) mixed_builds_.push_back(mine);
+      if (!(scan.last_build == mine)) Append(nlohmann::ordered_json{{"resumed_by", BuildJson(mine)}}.dump());
+      for (const Build& b : scan.builds) {  // the other builds in the order they came, this one last
+        if (!(b == mine)) mixed_builds_.push_back(b);
+      }
+      mixed_builds_.push_back(mine);
     }
   } catch (...) {
     ::close(fd_);

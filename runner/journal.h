@@ -32,6 +32,7 @@ struct JournalScan {
   /// The builds whose results the journal holds: its header's, then each resuming build's, each
   /// once, in the order they came.
   std::vector<Build> builds;
+  Build last_build;  ///< the build whose lines come last: the header's, or the last resumed_by's
 };
 
 /// One line of a journal after its header, parsed, with where it lies.

@@ -269,6 +269,26 @@ TEST(Journal, AnotherBuildsJournalIsRefusedNamingBothUnlessAllowedAndThenEveryBu
             std::string::npos);
 }
 
+// Begun by this build, resumed by another, resumed by this one again: both builds named, the
+// other first, and this build's return recorded, since the last lines were the other's.
+TEST(Journal, ABuildThatReturnsIsRecordedAgainAndNamedLast) {
+  const sampler::CampaignConfig c = Small();
+  const std::string path = MakeJournal(c, "returning_build.journal", 1);
+  const nlohmann::json other = {{"tool_version", runner::ToolVersion()}, {"tool_commit", "0123456789ab"}};
+  std::vector<std::string> lines = Lines(path);
+  lines.push_back(nlohmann::json({{"resumed_by", other}}).dump());
+  WriteLines(path, lines);
+  RunOptions o;
+  o.journal = path, o.resume = true, o.allow_other_build = true;
+  const CampaignResult r = RunCampaign(c, o);
+  ASSERT_EQ(r.builds.size(), 2u);
+  EXPECT_EQ(r.builds[0].tool_commit, "0123456789ab");
+  EXPECT_EQ(r.builds[1], runner::ThisBuild());
+  lines = Lines(path);
+  ASSERT_EQ(lines.size(), 6u) << "header, block 0, the other build, this one again, blocks 1 and 2";
+  EXPECT_EQ(nlohmann::json::parse(lines[3]), nlohmann::json({{"resumed_by", runner::BuildJson(runner::ThisBuild())}}));
+}
+
 TEST(Journal, AJournalThatNamesNoBuildIsAnotherBuilds) {
   const sampler::CampaignConfig c = Small(4);
   const std::string path = MakeJournal(c, "no_build.journal", 1);
