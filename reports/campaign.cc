@@ -5,7 +5,6 @@
 #include <cstdio>
 #include <memory>
 
-#include "runner/journal.h"
 #include "runner/output_file.h"
 #include "runner/versions.h"
 
@@ -91,10 +90,7 @@ json CampaignReportJson(const sampler::CampaignConfig& c, const CampaignResult& 
       {"plugins", runner::PluginsJson(c.avoiders)},
       {"config", sampler::CampaignToJson(c)},
   };
-  if (!r.builds.empty()) {  // a journal of other builds was resumed: whose results these are
-    report["builds"] = json::array();
-    for (const runner::Build& b : r.builds) report["builds"].push_back(runner::BuildJson(b));
-  }
+  if (!r.builds.empty()) report["builds"] = runner::BuildsJson(r.builds);  // a journal of other builds was resumed
   if (!r.shard.whole()) {
     const std::uint64_t shard_encounters = runner::ShardEncounters(c, r.shard);
     report["shard"] = {{"index", r.shard.index},

@@ -255,10 +255,7 @@ json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avo
           {"worst", worst},
           {"plugins", runner::PluginsJson({avoider})},
           {"model", {{"hash", runner::CampaignHash(c)}, {"components", layout.components.size()}, {"config", sampler::CampaignToJson(c)}}}};
-  if (!r.builds.empty()) {  // a journal of other builds was resumed: whose runs these are
-    report["builds"] = json::array();
-    for (const runner::Build& b : r.builds) report["builds"].push_back(runner::BuildJson(b));
-  }
+  if (!r.builds.empty()) report["builds"] = runner::BuildsJson(r.builds);  // a journal of other builds was resumed
   return report;
 }
 

@@ -74,32 +74,29 @@ std::string FirstChange(const nlohmann::json& from, const nlohmann::json& to) {
 Part ReadPart(const std::string& path) {
   const std::string text = ReadText(path);
   const nlohmann::json strict = engine::ParseJsonStrictly(text, path, engine::kReportLimits);
-  ParseCampaignReport(strict, path);  // the fields every reader needs, checked
+  // The fields every reader needs, checked; covered_ranges among them, each a range that starts
+  // after the one before it ends.
+  const CampaignReport checked = ParseCampaignReport(strict, path);
   Part p;
   p.path = path;
   p.report = ojson::parse(text);
   const ojson& r = p.report;
-  if (!r.contains("covered_ranges") || !r["covered_ranges"].is_array()) {
+  if (!r.contains("covered_ranges")) {
     throw InputError(path + ": /covered_ranges: missing: a report written by a saa without merge data (rerun it with this saa)");
   }
-  const std::uint64_t first = Unsigned(r, "first_encounter", path), requested = Unsigned(r, "encounters_requested", path);
-  for (std::size_t i = 0; i < r["covered_ranges"].size(); ++i) {
-    const ojson& range = r["covered_ranges"][i];
-    const std::string at = path + ": /covered_ranges/" + std::to_string(i);
-    if (!range.is_array() || range.size() != 2 || !range[0].is_number_unsigned() || !range[1].is_number_unsigned()) {
-      throw InputError(at + ": must be a range [lo, hi) of encounter indices");
-    }
-    const auto lo = range[0].get<std::uint64_t>(), hi = range[1].get<std::uint64_t>();
+  const std::uint64_t first = checked.first_encounter, requested = Unsigned(r, "encounters_requested", path);
+  for (std::size_t i = 0; i < checked.covered.size(); ++i) {
+    const auto [lo, hi] = checked.covered[i];
     if (lo >= hi || lo < first || hi - first > requested) {
-      throw InputError(at + ": [" + std::to_string(lo) + ", " + std::to_string(hi) + ") is empty or outside the campaign's [" +
-                       std::to_string(first) + ", " + std::to_string(first + requested) + ")");
+      throw InputError(path + ": /covered_ranges/" + std::to_string(i) + ": [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                       ") is empty or outside the campaign's [" + std::to_string(first) + ", " +
+                       std::to_string(first + requested) + ")");
     }
-    if (!p.covered.empty() && lo < p.covered.back().second) throw InputError(at + ": ranges must be sorted and disjoint");
     AddRange(p.covered, lo, hi);
   }
-  if (RangesCount(p.covered) != Unsigned(r, "encounters", path)) {
+  if (RangesCount(p.covered) != checked.encounters) {
     throw InputError(path + ": /covered_ranges: covers " + std::to_string(RangesCount(p.covered)) + " encounters, /encounters says " +
-                     std::to_string(Unsigned(r, "encounters", path)));
+                     std::to_string(checked.encounters));
   }
   for (const auto& [name, entry] : strict["avoiders"].items()) {
     try {

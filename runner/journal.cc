@@ -153,8 +153,6 @@ json WithoutBuild(json h) {
 
 }  // namespace
 
-nlohmann::ordered_json BuildJson(const Build& b) { return {{"tool_version", b.tool_version}, {"tool_commit", b.tool_commit}}; }
-
 JournalScan ScanJournalFile(int fd, const std::string& path, const JournalFormat& format) {
   JournalScan scan;
   LineReader lines(fd, path, engine::kJournalLineLimits.max_bytes);

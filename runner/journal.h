@@ -61,8 +61,6 @@ struct JournalFormat {
 /// engine::InputError "PATH: …". Memory: one line at a time.
 JournalScan ScanJournalFile(int fd, const std::string& path, const JournalFormat& format);
 
-/// This build's fields of a journal header: {"tool_version", "tool_commit"}.
-nlohmann::ordered_json BuildJson(const Build& b);
 
 /// An open journal: opened for appending, scanned when resuming, its torn tail dropped, and
 /// its header written when it had none. Not resuming, the file must not exist or be empty (a

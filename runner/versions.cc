@@ -17,6 +17,14 @@ std::string Build::Describe() const {
 
 Build ThisBuild() { return {ToolVersion(), ToolCommit()}; }
 
+nlohmann::ordered_json BuildJson(const Build& b) { return {{"tool_version", b.tool_version}, {"tool_commit", b.tool_commit}}; }
+
+nlohmann::ordered_json BuildsJson(const std::vector<Build>& builds) {
+  nlohmann::ordered_json out = nlohmann::ordered_json::array();
+  for (const Build& b : builds) out.push_back(BuildJson(b));
+  return out;
+}
+
 const char* InstructionSet() {
 #if defined(SAA_SIMD_AVX2)
   return "x86-64 with AVX2, without FMA (SAA_SIMD)";

@@ -4,6 +4,9 @@
 // journals record them.
 
 #include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
 
 namespace saa::runner {
 
@@ -31,5 +34,9 @@ struct Build {
 };
 /// This build.
 Build ThisBuild();
+/// A build as journals and reports write it: {"tool_version", "tool_commit"}.
+nlohmann::ordered_json BuildJson(const Build& b);
+/// Builds as a report's "builds" lists them.
+nlohmann::ordered_json BuildsJson(const std::vector<Build>& builds);
 
 }  // namespace saa::runner
