@@ -119,12 +119,35 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
   return r.interrupted ? ExitForSignal() : 0;
 }
 
-int Merge(const std::vector<std::string>& parts, const std::string& out, bool allow_partial) {
+struct MergeArgs {
+  std::vector<std::string> parts;
+  std::string out = "saa_report.json";
+  std::string records;                    // the merged records file; none when empty
+  std::vector<std::string> part_records;  // one per part; default: beside each part
+  bool allow_partial = false;
+};
+
+int Merge(const MergeArgs& a) {
+  const std::vector<std::string>& parts = a.parts;
+  const std::string& out = a.out;
+  std::vector<std::string> part_records = a.part_records;
+  if (!a.records.empty() && part_records.empty()) {
+    for (const std::string& p : parts) part_records.push_back(reports::RecordsBeside(p));
+  }
+  if (part_records.size() != (a.records.empty() ? 0 : parts.size())) {
+    throw engine::InputError("merge: --part-records names " + std::to_string(part_records.size()) + " files for " +
+                             std::to_string(parts.size()) + " parts: give one per part, in the parts' order");
+  }
   std::vector<std::pair<std::string, std::string>> files{{"--out", out}};
+  if (!a.records.empty()) files.emplace_back("--records", a.records);
   for (const std::string& p : parts) files.emplace_back("PART", p);
-  CheckDistinctOutputs(files);     // a part named twice, or the report over a part, is refused
+  for (const std::string& p : part_records) files.emplace_back("part records", p);
+  CheckDistinctOutputs(files);     // a part named twice, or an output over an input, is refused
   runner::OutputFile report(out);  // before any work: an unwritable report fails now
-  const reports::MergeResult m = reports::MergeReports(parts, allow_partial);
+  std::unique_ptr<runner::OutputFile> records;
+  if (!a.records.empty()) records = std::make_unique<runner::OutputFile>(a.records);
+  const reports::MergeResult m = reports::MergeReports(parts, a.allow_partial);
+  if (records) reports::MergeRecords(m, parts, part_records, *records);
   const std::uint64_t requested = m.report["encounters_requested"].get<std::uint64_t>();
   const std::uint64_t first = m.report["first_encounter"].get<std::uint64_t>();
   Out(Format("merge: %zu part(s) of campaign %s (seed %llu): encounters %s of [%llu, %llu)\n", parts.size(),
@@ -133,7 +156,9 @@ int Merge(const std::vector<std::string>& parts, const std::string& out, bool al
              static_cast<unsigned long long>(first), static_cast<unsigned long long>(first + requested)));
   Out(reports::CampaignSummaryTable(m.report));
   report.Write(m.report.dump(2) + "\n");
+  if (records) records->Commit();
   report.Commit();
+  if (records) Out(Format("records: %s\n", a.records.c_str()));
   Out(Format("report: %s%s\n", out.c_str(),
              m.missing.empty() ? ""
                                : Format(" (incomplete: %llu encounters missing: %s)",
@@ -174,19 +199,20 @@ Command AddCampaign(CLI::App& app, const std::vector<std::string>& argv) {
 }
 
 Command AddMerge(CLI::App& app) {
-  struct Args {
-    std::vector<std::string> parts;
-    std::string out = "saa_report.json";
-    bool allow_partial = false;
-  };
-  auto a = std::make_shared<Args>();
+  auto a = std::make_shared<MergeArgs>();
   CLI::App* sub = app.add_subcommand("merge", "Combine the reports of disjoint parts of one campaign into its report");
   sub->add_option("PART", a->parts, "Reports of shards or encounter ranges of one campaign")
       ->required()
       ->check(CLI::ExistingFile);
   sub->add_option("--out", a->out, "Merged report (JSON, written atomically)");
+  sub->add_option("--records", a->records,
+                  "Also merge the parts' records into this file (JSON lines, in encounter order); each part's are "
+                  "beside it (part-3.json: part-3.jsonl) unless --part-records names them");
+  sub->add_option("--part-records", a->part_records, "The parts' records files, one per PART, in the same order")
+      ->needs("--records")
+      ->check(CLI::ExistingFile);
   sub->add_flag("--allow-partial", a->allow_partial, "Merge even when encounters are missing; the report is marked incomplete");
-  Command c{sub, [a] { return Merge(a->parts, a->out, a->allow_partial); }};
+  Command c{sub, [a] { return Merge(*a); }};
   c.plugins = false;
   return c;
 }

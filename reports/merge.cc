@@ -7,11 +7,13 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <fstream>
 #include <map>
 
 #include "engine/json_input.h"
 #include "reports/aggregate.h"
 #include "reports/report.h"
+#include "runner/record.h"
 
 namespace saa::reports {
 namespace {
@@ -127,6 +129,22 @@ Part ReadPart(const std::string& path) {
   return p;
 }
 
+// A range of encounters and the part that holds it.
+struct Owned {
+  std::uint64_t lo, hi;
+  std::size_t part;
+};
+
+// Every part's ranges, sorted by their first encounter.
+std::vector<Owned> InEncounterOrder(const std::vector<Ranges>& part_ranges) {
+  std::vector<Owned> all;
+  for (std::size_t i = 0; i < part_ranges.size(); ++i) {
+    for (const auto& [lo, hi] : part_ranges[i]) all.push_back({lo, hi, i});
+  }
+  std::sort(all.begin(), all.end(), [](const Owned& x, const Owned& y) { return x.lo < y.lo; });
+  return all;
+}
+
 // The campaign a part belongs to: every field that must agree, with why.
 void CheckSameCampaign(const Part& a, const Part& b) {
   const auto differ = [&](const std::string& what, const ojson& x, const ojson& y) {
@@ -169,15 +187,9 @@ MergeResult MergeReports(const std::vector<std::string>& paths, bool allow_parti
     if (parts.size() > 1) CheckSameCampaign(parts.front(), parts.back());
   }
   // No encounter twice: sort every part's ranges and look at neighbours.
-  struct Owned {
-    std::uint64_t lo, hi;
-    std::size_t part;
-  };
-  std::vector<Owned> all;
-  for (std::size_t i = 0; i < parts.size(); ++i) {
-    for (const auto& [lo, hi] : parts[i].covered) all.push_back({lo, hi, i});
-  }
-  std::sort(all.begin(), all.end(), [](const Owned& x, const Owned& y) { return x.lo < y.lo; });
+  std::vector<Ranges> part_ranges;
+  for (const Part& p : parts) part_ranges.push_back(p.covered);
+  const std::vector<Owned> all = InEncounterOrder(part_ranges);
   for (std::size_t i = 1; i < all.size(); ++i) {
     const Owned &prev = all[i - 1], &cur = all[i];
     if (cur.lo < prev.hi) {
@@ -188,6 +200,8 @@ MergeResult MergeReports(const std::vector<std::string>& paths, bool allow_parti
   }
   MergeResult out;
   for (const Owned& o : all) AddRange(out.covered, o.lo, o.hi);
+  out.part_ranges = std::move(part_ranges);
+  for (const AvoiderAggregate& a : parts.front().aggregates) out.avoiders.push_back(a.name);
   const ojson& head = parts.front().report;
   const std::uint64_t first = head["first_encounter"].get<std::uint64_t>();
   const std::uint64_t requested = head["encounters_requested"].get<std::uint64_t>();
@@ -250,6 +264,83 @@ MergeResult MergeReports(const std::vector<std::string>& paths, bool allow_parti
   }
   out.report = std::move(report);
   return out;
+}
+
+namespace {
+
+// One part's records file, read line by line as the merge asks for its encounters in order.
+class PartRecords {
+ public:
+  PartRecords(std::string path, std::string part) : path_(std::move(path)), part_(std::move(part)), in_(path_) {
+    if (!in_) throw InputError(path_ + ": cannot open the records of " + part_ + ": " + std::strerror(errno));
+  }
+
+  // Copies the lines of encounter k, one per avoider in the campaign's order, to `out`.
+  void Copy(std::uint64_t k, const std::vector<std::string>& avoiders, runner::OutputFile& out) {
+    for (const std::string& avoider : avoiders) {
+      if (!std::getline(in_, line_)) {
+        Fail("ends before the record of encounter " + std::to_string(k) + " for " + avoider);
+      }
+      ++line_number_;
+      runner::EncounterRecord r;
+      try {
+        r = runner::RecordFromJson(nlohmann::json::parse(line_), avoiders);
+      } catch (const std::exception& e) {
+        Fail(std::string("not a record: ") + e.what());
+      }
+      if (r.encounter != k || avoiders[static_cast<std::size_t>(r.avoider)] != avoider) {
+        Fail("the record of encounter " + std::to_string(r.encounter) + " for " + avoiders[static_cast<std::size_t>(r.avoider)] +
+             " where " + part_ + " has encounter " + std::to_string(k) + " for " + avoider + " next");
+      }
+      out.Write(line_);
+      out.Write("\n");
+    }
+  }
+
+  // Every line read: nothing may follow the part's last encounter.
+  void Finish() {
+    if (std::getline(in_, line_)) {
+      ++line_number_;
+      Fail("a line after the records of every encounter " + part_ + " holds");
+    }
+    if (in_.bad()) Fail("read failed");
+  }
+
+ private:
+  [[noreturn]] void Fail(const std::string& why) const {
+    throw InputError(path_ + ":" + std::to_string(line_number_) + ": " + why + ": not the records of " + part_);
+  }
+
+  std::string path_, part_;
+  std::ifstream in_;
+  std::string line_;
+  std::size_t line_number_ = 0;
+};
+
+}  // namespace
+
+void MergeRecords(const MergeResult& m, const std::vector<std::string>& parts, const std::vector<std::string>& records,
+                  runner::OutputFile& out) {
+  if (parts.size() != records.size() || parts.size() != m.part_ranges.size()) {
+    throw InputError("merge: " + std::to_string(records.size()) + " records files for " + std::to_string(parts.size()) +
+                     " parts: give one per part, in the parts' order");
+  }
+  std::vector<PartRecords> files;
+  files.reserve(parts.size());
+  for (std::size_t i = 0; i < parts.size(); ++i) files.emplace_back(records[i], parts[i]);
+  // The parts' ranges in encounter order; each part's own come in its file's order.
+  for (const Owned& o : InEncounterOrder(m.part_ranges)) {
+    for (std::uint64_t k = o.lo; k < o.hi; ++k) files[o.part].Copy(k, m.avoiders, out);
+  }
+  for (PartRecords& f : files) f.Finish();
+}
+
+std::string RecordsBeside(const std::string& part) {
+  const std::string json = ".json";
+  if (part.size() > json.size() && part.compare(part.size() - json.size(), json.size(), json) == 0) {
+    return part.substr(0, part.size() - json.size()) + ".jsonl";
+  }
+  return part + ".jsonl";
 }
 
 }  // namespace saa::reports

@@ -86,22 +86,100 @@ TEST(SaaShards, ShardsRunAloneResumeAndMergeIntoTheSingleRunsReport) {
   EXPECT_FALSE(std::filesystem::exists(dir + "/bad.json"));
 }
 
+// Records without their wall-clock solve times, in file order.
+std::vector<nlohmann::json> Records(const std::string& path) {
+  std::vector<nlohmann::json> out;
+  std::istringstream lines(Slurp(path));
+  for (std::string line; std::getline(lines, line);) {
+    nlohmann::json r = nlohmann::json::parse(line);
+    r.erase("solve_time_mean_us"), r.erase("solve_time_max_us");
+    out.push_back(r);
+  }
+  return out;
+}
+
+// The records of shards, merged, are the single run's records, line for line (solve times aside):
+// interleaved shards found beside their reports, contiguous ones named in another order.
+TEST(SaaShards, ShardRecordsMergeIntoTheSingleRunsRecordsInEncounterOrder) {
+  const std::string dir = FreshDir("cli_shard_records");
+  const std::string config = SmallCampaign(dir);
+  Result r = Saa("campaign " + config + " --out " + dir + "/single.json --records " + dir + "/single.jsonl");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  ASSERT_EQ(Records(dir + "/single.jsonl").size(), 120u) << "40 encounters, 3 avoiders";
+  std::string interleaved, contiguous, contiguous_records;
+  for (const char* i : {"0", "1", "2"}) {
+    const std::string s = dir + "/i" + i, c = dir + "/c" + i;
+    r = Saa("campaign " + config + " --shard " + i + "/3 --out " + s + ".json --records " + s + ".jsonl");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    r = Saa("campaign " + config + " --shard " + i + "/3:contiguous --out " + c + ".json --records " + c + ".rec");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    interleaved = s + ".json " + interleaved;  // 2, 1, 0: the order given does not matter
+    contiguous = c + ".json " + contiguous, contiguous_records = c + ".rec " + contiguous_records;
+  }
+  // Interleaved shards' records, concatenated, are not in encounter order; merged, they are.
+  EXPECT_EQ(Records(dir + "/i0.jsonl")[24]["encounter"], 24) << "shard 0 holds [0, 8) and [24, 32)";
+  r = Saa("merge " + interleaved + "--out " + dir + "/mi.json --records " + dir + "/mi.jsonl");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("records: " + dir + "/mi.jsonl"), std::string::npos) << r.output;
+  EXPECT_EQ(Records(dir + "/mi.jsonl"), Records(dir + "/single.jsonl"));
+  EXPECT_EQ(Report(dir + "/mi.json"), Report(dir + "/single.json"));
+  r = Saa("merge " + contiguous + "--out " + dir + "/mc.json --records " + dir + "/mc.jsonl --part-records " + contiguous_records);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(Records(dir + "/mc.jsonl"), Records(dir + "/single.jsonl"));
+  // A part without its records beside it, records that are another part's, one line lost, a
+  // line left over, or the records over a part: exit 2, naming the file, and nothing written.
+  std::filesystem::remove(dir + "/mi.json"), std::filesystem::remove(dir + "/mi.jsonl");
+  const std::string out = " --out " + dir + "/mi.json --records " + dir + "/mi.jsonl";
+  r = Saa("merge " + contiguous + out);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("c2.jsonl: cannot open the records of " + dir + "/c2.json"), std::string::npos) << r.output;
+  r = Saa("merge " + dir + "/c0.json " + dir + "/c1.json " + dir + "/c2.json" + out + " --part-records " + dir + "/c1.rec " +
+          dir + "/c0.rec " + dir + "/c2.rec");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("c1.rec:1: the record of encounter 8 for none where " + dir + "/c0.json has encounter 0 for none next"),
+            std::string::npos)
+      << r.output;
+  const std::string whole = Slurp(dir + "/i1.jsonl");
+  std::ofstream(dir + "/i1.jsonl") << whole.substr(0, whole.rfind('\n', whole.size() - 2) + 1);
+  r = Saa("merge " + interleaved + out);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("i1.jsonl:47: ends before the record of encounter 39 for field: not the records of"), std::string::npos)
+      << r.output;
+  std::ofstream(dir + "/i1.jsonl") << whole << whole.substr(0, whole.find('\n') + 1);
+  r = Saa("merge " + interleaved + out);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("i1.jsonl:49: a line after the records of every encounter"), std::string::npos) << r.output;
+  std::ofstream(dir + "/i1.jsonl") << whole.substr(0, 40) << "\n" << whole.substr(whole.find('\n') + 1);
+  r = Saa("merge " + interleaved + out);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("i1.jsonl:1: not a record"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/mi.json"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/mi.jsonl"));
+  r = Saa("merge " + dir + "/c0.json " + dir + "/c1.json " + dir + "/c2.json --out " + dir + "/mc.json --records " + dir +
+          "/c0.rec --part-records " + contiguous_records);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("name the same file"), std::string::npos) << r.output;
+}
+
 // The cluster recipes of examples/cluster, run as they are without Slurm.
 TEST(SaaRecipes, TheJobArrayRecipeRunLocallyGivesTheSingleRunsReportAndResumes) {
   const std::string dir = FreshDir("cli_recipe_array");
   const std::string config = SmallCampaign(dir);
-  Result r = Saa("campaign " + config + " --out " + dir + "/single.json");
+  Result r = Saa("campaign " + config + " --out " + dir + "/single.json --records " + dir + "/single.jsonl");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  const std::string env = "SAA=" SAA_BINARY " SAA_PARTS_DIR=" + dir + "/parts SAA_OUT=" + dir + "/array.json ";
+  const std::string env = "SAA=" SAA_BINARY " SAA_PARTS_DIR=" + dir + "/parts SAA_OUT=" + dir + "/array.json SAA_RECORDS=" + dir +
+                          "/array.jsonl ";
   const std::string recipe = env + "bash " SAA_SOURCE_DIR "/examples/cluster/run_array_locally.sh 3 " + config + " 2>&1";
   r = saa::testing::Shell(recipe);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(Report(dir + "/array.json"), Report(dir + "/single.json"));
+  EXPECT_EQ(Records(dir + "/array.jsonl"), Records(dir + "/single.jsonl"));
   // Run again (a resubmitted array): every task resumes from its journal and flies nothing.
   r = saa::testing::Shell(recipe);
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("16 encounters (16 from the journal)"), std::string::npos) << r.output;
   EXPECT_EQ(Report(dir + "/array.json"), Report(dir + "/single.json"));
+  EXPECT_EQ(Records(dir + "/array.jsonl"), Records(dir + "/single.jsonl")) << "the journal's records, merged";
   // A lost task: the merge job fails, naming what is missing.
   std::filesystem::remove(dir + "/parts/part-1.json");
   r = saa::testing::Shell(env + "bash " SAA_SOURCE_DIR "/examples/cluster/merge.sbatch 2>&1");
@@ -121,18 +199,6 @@ std::string Mpirun(int ranks) {
   return SAA_MPI_ENV SAA_MPIEXEC " -n " + std::to_string(ranks) + " --oversubscribe --bind-to none ";
 }
 Result Sh(const std::string& cmd) { return saa::testing::Shell(cmd + " 2>&1"); }
-
-// Records without their wall-clock solve times, in file order.
-std::vector<nlohmann::json> Records(const std::string& path) {
-  std::vector<nlohmann::json> out;
-  std::istringstream lines(Slurp(path));
-  for (std::string line; std::getline(lines, line);) {
-    nlohmann::json r = nlohmann::json::parse(line);
-    r.erase("solve_time_mean_us"), r.erase("solve_time_max_us");
-    out.push_back(r);
-  }
-  return out;
-}
 
 TEST(SaaMpi, TwoAndThreeRanksWriteTheSingleProcessReportRecordsAndJournal) {
   const std::string dir = FreshDir("cli_mpi");
