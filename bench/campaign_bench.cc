@@ -4,6 +4,7 @@
 // so every avoider is timed on the same encounters; `real_time_factor` is simulated seconds per
 // wall second and `runs_per_s` encounter-runs per second, both per core.
 
+#include <atomic>
 #include <string>
 
 #include <benchmark/benchmark.h>
@@ -19,11 +20,13 @@ void BM_Campaign(benchmark::State& state, const std::string& avoider) {
   const sampler::CampaignConfig c = sampler::DefaultCampaign();
   const auto encounters = static_cast<std::uint64_t>(state.range(0));
   double simulated_s = 0.0;
+  static const std::atomic<bool> never_stop{false};
   for (auto _ : state) {
     for (std::uint64_t k = 0; k < encounters; ++k) {
       engine::Config e = sampler::SampleEncounter(c, k);
       e.avoider.name = avoider;
-      const runner::EncounterRecord r = runner::RunEncounter(e, k, 0);
+      // With a stop flag, as campaigns fly: the simulation reads it every step.
+      const runner::EncounterRecord r = *runner::RunEncounter(e, k, 0, &never_stop);
       if (r.outcome != runner::Outcome::kOk) {
         state.SkipWithError(("encounter " + std::to_string(k) + ": " + std::string(runner::ToString(r.outcome))).c_str());
       }

@@ -173,8 +173,12 @@ void Simulation::Step() {
   Observe();
 }
 
-void Simulation::Run() {
-  while (!done_) Step();
+bool Simulation::Run(const std::atomic<bool>* stop) {
+  while (!done_) {
+    if (stop && stop->load(std::memory_order_relaxed)) return false;
+    Step();
+  }
+  return true;
 }
 
 double Simulation::rd_m(std::size_t object) const {

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -128,8 +129,10 @@ class Simulation {
 
   /// Advances one dynamics step of sim.dt_s. No-op once done().
   void Step();
-  /// Runs Step() until done().
-  void Run();
+  /// Runs Step() until done(), or until `stop` (when given) reads true before a step: false
+  /// then, the flight left unfinished. The flag is read once per step, so a stop takes effect
+  /// within one step's time.
+  bool Run(const std::atomic<bool>* stop = nullptr);
   bool done() const { return done_; }
 
   std::int64_t step_index() const { return step_; }

@@ -19,14 +19,15 @@ Batch Slice(const Batch& batch, std::uint64_t lo, std::uint64_t hi) {
   return s;
 }
 
-EncounterRecord RunEncounter(const engine::Config& encounter, std::uint64_t k, int avoider_index) {
+std::optional<EncounterRecord> RunEncounter(const engine::Config& encounter, std::uint64_t k, int avoider_index,
+                                            const std::atomic<bool>* stop) {
   EncounterRecord r;
   r.encounter = k;
   r.avoider = avoider_index;
   try {
     const std::unique_ptr<engine::Avoider> avoider = avoiders::MakeAvoider(encounter.avoider.name, encounter);
     engine::Simulation sim(encounter, avoider.get());
-    sim.Run();
+    if (!sim.Run(stop)) return std::nullopt;
     const engine::RunMetrics& m = sim.metrics();
     const engine::AvoidanceMetrics& a = m.avoidance;
     r.collision = m.collision();
@@ -59,7 +60,7 @@ EncounterRecord RunEncounter(const engine::Config& encounter, std::uint64_t k, i
   return r;
 }
 
-EncounterRecord FlyRun(const Batch& batch, std::uint64_t i) {
+std::optional<EncounterRecord> FlyRun(const Batch& batch, std::uint64_t i, const std::atomic<bool>* stop) {
   const auto [k, avoider] = batch.id(i);
   engine::Config encounter;
   try {
@@ -73,7 +74,7 @@ EncounterRecord FlyRun(const Batch& batch, std::uint64_t i) {
     r.encounter = k, r.avoider = avoider, r.outcome = Outcome::kError, r.reason = "unknown exception";
     return r;
   }
-  return RunEncounter(encounter, k, avoider);
+  return RunEncounter(encounter, k, avoider, stop);
 }
 
 Batch BlockBatch(const sampler::CampaignConfig& c, std::uint64_t block) {
@@ -100,8 +101,9 @@ bool ThreadExecutor::Fly(const Batch& batch, std::vector<EncounterRecord>& recor
   records.assign(batch.size, EncounterRecord{});
   if (threads_ == 1) {
     for (std::uint64_t i = 0; i < batch.size; ++i) {
-      if (cancelled()) return false;
-      records[i] = FlyRun(batch, i);
+      std::optional<EncounterRecord> r = cancelled() ? std::nullopt : FlyRun(batch, i, cancel_);
+      if (!r) return false;
+      records[i] = std::move(*r);
     }
     return true;
   }
@@ -109,11 +111,13 @@ bool ThreadExecutor::Fly(const Batch& batch, std::vector<EncounterRecord>& recor
   const auto n = static_cast<std::int64_t>(batch.size);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads_) reduction(+ : skipped)
   for (std::int64_t t = 0; t < n; ++t) {
-    if (cancelled()) {  // a stop was asked for: the batch is dropped
+    // A stop asked for before the run starts, or during it: the batch is dropped.
+    std::optional<EncounterRecord> r = cancelled() ? std::nullopt : FlyRun(batch, static_cast<std::uint64_t>(t), cancel_);
+    if (!r) {
       ++skipped;
       continue;
     }
-    records[static_cast<std::size_t>(t)] = FlyRun(batch, static_cast<std::uint64_t>(t));
+    records[static_cast<std::size_t>(t)] = std::move(*r);
   }
   return skipped == 0;
 }

@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -38,11 +39,14 @@ struct Batch {
 Batch Slice(const Batch& batch, std::uint64_t lo, std::uint64_t hi);
 
 /// Flies one avoider through one encounter config (the unit of every batch): its metrics, or
-/// a diverged outcome with the reason. Throws nothing: an exception is an error record.
-EncounterRecord RunEncounter(const engine::Config& encounter, std::uint64_t k, int avoider_index);
+/// a diverged outcome with the reason. Throws nothing: an exception is an error record. When
+/// `stop` (if given) becomes true during the flight, the flight ends within a step and there is
+/// no record (nullopt): a stopped run is flown again, whole, when the work resumes.
+std::optional<EncounterRecord> RunEncounter(const engine::Config& encounter, std::uint64_t k, int avoider_index,
+                                            const std::atomic<bool>* stop = nullptr);
 
 /// Builds run i of `batch` and flies it: an exception while building is an error record too.
-EncounterRecord FlyRun(const Batch& batch, std::uint64_t i);
+std::optional<EncounterRecord> FlyRun(const Batch& batch, std::uint64_t i, const std::atomic<bool>* stop = nullptr);
 
 /// The runs of block `block` of campaign c, encounter-major and avoider-minor: run t is
 /// encounter BlockFirst + t / n of avoider t % n, sampled from (seed, encounter).
@@ -77,7 +81,8 @@ class Executor {
 
 /// This process's threads (OpenMP), one run per task, dynamically scheduled. With one thread
 /// the runs are flown in order on the calling thread. When `cancel` becomes true (a signal),
-/// no new run starts and the batch in flight is dropped.
+/// no new run starts, the runs in flight stop within a simulation step, and the batch in
+/// flight is dropped.
 class ThreadExecutor final : public Executor {
  public:
   explicit ThreadExecutor(int threads, const std::atomic<bool>* cancel = nullptr);

@@ -270,19 +270,45 @@ TEST(SaaHardening, SigintStopsTheCampaignWithAPartialReportAndTheResumeCommand) 
 
 TEST(SaaHardening, SigtermStopsTheCampaignWithAPartialReportAndTheResumeCommand) { InterruptAndResume(SIGTERM, 143, "sigterm"); }
 
+TEST(SaaHardening, ASignalStopsTheEncountersInFlightWhichResumeFliesWhole) {
+  const std::string dir = Dir("in_flight");
+  // One block: an encounter of an hour for each of two avoiders, on two threads. A flight takes
+  // about 0.6 s on the development VM; the signal lands 100 ms into both. Flights that ran on
+  // to their end would finish the block and journal it.
+  const std::string config = WriteTemp("in_flight.json", R"({"campaign": {"encounters": 1, "block_size": 1,
+      "avoiders": ["none", "guidance"], "distribution": {"duration_s": 3600}}})");
+  const std::string journal = dir + "/j.journal", report = dir + "/report.json";
+  Background run({"campaign", config, "--threads", "2", "--journal", journal, "--out", report}, "in_flight");
+  ASSERT_TRUE(WaitForLines(journal, 1)) << "the campaign never began its journal";
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  run.Signal(SIGINT);
+  ASSERT_EQ(run.Wait(), 130) << run.err();
+  EXPECT_NE(run.err().find("saa: interrupted by SIGINT"), std::string::npos) << run.err();
+  const nlohmann::json partial = nlohmann::json::parse(Slurp(report));
+  EXPECT_EQ(partial["interrupted"], true);
+  EXPECT_EQ(partial["encounters"], 0) << "a stopped flight has no record";
+  EXPECT_EQ(saa::testing::LineCount(journal), 1) << "nor a journal entry: only the header";
+  const Result resumed = Saa("campaign " + config + " --journal " + journal + " --resume --out " + report);
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.output;
+  const Result whole = Saa("campaign " + config + " --out " + dir + "/whole.json");
+  ASSERT_EQ(whole.exit_code, 0) << whole.output;
+  EXPECT_EQ(Comparable(nlohmann::json::parse(Slurp(report))), Comparable(nlohmann::json::parse(Slurp(dir + "/whole.json"))));
+}
+
 TEST(SaaHardening, ASecondSignalExitsAtOnceLeavingAValidJournalAndNoTemporaryFiles) {
   const std::string dir = Dir("twice");
-  // Encounters of an hour, the longest a config allows: a block takes about 0.6 s on the
-  // development VM, so both signals land while it flies, with room to spare on a faster machine
-  // (at 15 minutes with two avoiders, a CI machine finished the block between the two).
+  // The records go to a FIFO that nobody reads: the campaign journals its blocks, then blocks
+  // opening the FIFO to write their records, and is still blocked there after the first signal
+  // asked it to stop. So the second signal finds it at work, whatever the machine's speed.
   const std::string config = WriteTemp("twice.json", R"({"campaign": {"encounters": 3, "block_size": 1,
-      "avoiders": ["guidance"], "distribution": {"duration_s": 3600}}})");
+      "avoiders": ["guidance"], "distribution": {"duration_s": 20}}})");
+  const std::string fifo = Dir("twice_fifo") + "/records.pipe";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   const std::string journal = dir + "/j.journal", report = dir + "/report.json";
-  Background run({"campaign", config, "--threads", "1", "--journal", journal, "--out", report}, "twice");
+  Background run({"campaign", config, "--threads", "1", "--journal", journal, "--out", report, "--records", fifo}, "twice");
   ASSERT_TRUE(WaitForLines(journal, 2)) << "the campaign never journaled a block";
-  std::this_thread::sleep_for(std::chrono::milliseconds(100));  // into the next block's flights
   run.Signal(SIGINT);
-  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
   run.Signal(SIGINT);
   EXPECT_EQ(run.Wait(), 130);
   EXPECT_EQ(run.err().find("saa: interrupted by SIGINT"), std::string::npos) << "it finished instead of quitting: " << run.err();

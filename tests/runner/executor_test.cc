@@ -3,10 +3,14 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
+#include "avoiders/avoider.h"
+#include "engine/simulation.h"
 #include "runner/campaign.h"
 #include "runner/ranges.h"
 #include "testing/files.h"
@@ -80,6 +84,65 @@ TEST(Executor, KnownRecordsAreHandedBackAndACancelledBatchIsDropped) {
   EXPECT_FALSE(cancelled.Fly(batch, records));
   ThreadExecutor serial(1, &stop);
   EXPECT_FALSE(serial.Fly(batch, records));
+}
+
+// Asks the run to stop the first time it is asked for a command, as a signal arriving
+// mid-flight would, but at a known step.
+std::atomic<bool> g_stop{false};
+class StopsTheRun final : public engine::Avoider {
+ public:
+  std::string_view name() const override { return "stops_the_run"; }
+  engine::AvoiderOutput Command(const engine::AvoiderInput& in) override {
+    if (!g_stop.exchange(true)) first_t_s = in.t_s;
+    ++calls;
+    return {};  // hover
+  }
+  double first_t_s = std::numeric_limits<double>::quiet_NaN();
+  int calls = 0;
+};
+
+struct NoSettings {};
+
+TEST(Executor, AStopMidFlightEndsTheFlightAtTheNextStepAndLeavesNoRecord) {
+  const engine::Config paper;  // the paper's scenario: the avoider is asked from t1 on
+  g_stop = false;
+  StopsTheRun avoider;
+  engine::Simulation sim(paper, &avoider);
+  EXPECT_FALSE(sim.Run(&g_stop));
+  EXPECT_FALSE(sim.done());
+  EXPECT_EQ(avoider.calls, 1);
+  EXPECT_NEAR(sim.time_s(), avoider.first_t_s + paper.sim.dt_s, 1e-9) << "the step that asked, and no other";
+  EXPECT_LT(sim.time_s(), 0.5 * paper.scenario.duration_s);
+  EXPECT_TRUE(sim.Run()) << "without the flag the flight goes on to its end";
+  EXPECT_TRUE(sim.done());
+
+  // Through the runner: a stopped run has no record, and a batch with one is dropped.
+  avoiders::RegisterAvoider(avoiders::AvoiderType<NoSettings>{
+      "stops_the_run", "asks the run to stop",
+      [](avoiders::SettingsReader r) {
+        r.Finish();
+        return NoSettings{};
+      },
+      [](const NoSettings&) { return nlohmann::ordered_json::object(); },
+      [](const NoSettings&) -> std::unique_ptr<engine::Avoider> { return std::make_unique<StopsTheRun>(); }});
+  engine::Config e = paper;
+  e.avoider.name = "stops_the_run";
+  g_stop = false;
+  EXPECT_EQ(RunEncounter(e, 7, 0, &g_stop), std::nullopt);
+  g_stop = false;
+  const std::optional<EncounterRecord> whole = RunEncounter(e, 7, 0);  // no flag: flown to the end
+  ASSERT_TRUE(whole.has_value());
+  EXPECT_EQ(whole->outcome, Outcome::kOk) << whole->reason;
+  Batch batch;
+  batch.size = 3;
+  batch.id = [](std::uint64_t i) { return std::pair<std::uint64_t, int>(i, 0); };
+  batch.make = [&e](std::uint64_t) { return e; };
+  for (int threads : {1, 2}) {
+    g_stop = false;
+    ThreadExecutor executor(threads, &g_stop);
+    std::vector<EncounterRecord> records;
+    EXPECT_FALSE(executor.Fly(batch, records)) << threads << " thread(s)";
+  }
 }
 
 TEST(Executor, ACampaignThroughTheExecutorHandsOnEveryBlockInOrder) {
