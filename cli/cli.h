@@ -85,7 +85,9 @@ struct FigureArgs {
 void AddFigureOptions(CLI::App* sub, FigureArgs& f);
 /// Checks the figure options before any work: the directory, the formats, the browser.
 pages::ExportOptions CheckFigureArgs(const FigureArgs& f);
-void WriteFigures(const pages::Page& page, const FigureArgs& f, const pages::ExportOptions& o);
+/// Exports the page's figures to f.dir, if given. False when a signal stopped the export (the
+/// browser and its temporary profile are gone): exit with ExitForSignal().
+[[nodiscard]] bool WriteFigures(const pages::Page& page, const FigureArgs& f, const pages::ExportOptions& o);
 
 /// MPI ranks, when mpirun (or mpiexec, srun) started this process; nothing otherwise. Only
 /// campaign and estimate run under mpirun. An error on one rank abandons the session (it must

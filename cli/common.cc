@@ -209,15 +209,32 @@ pages::ExportOptions CheckFigureArgs(const FigureArgs& f) {
   return o;
 }
 
-void WriteFigures(const pages::Page& page, const FigureArgs& f, const pages::ExportOptions& o) {
-  if (f.dir.empty()) return;
+bool WriteFigures(const pages::Page& page, const FigureArgs& f, const pages::ExportOptions& o) {
+  if (f.dir.empty()) return true;
   const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<std::string> written = pages::ExportFigures(page, f.dir, o);
+  // A signal stops the browser, which ExportFigures then ends with its profile, instead of
+  // ending saa at once and leaving both behind.
+  pages::ExportOptions stoppable = o;
+  stoppable.stop = StopFlag();
+  InstallWorkerHandlers();
+  std::vector<std::string> written;
+  try {
+    written = pages::ExportFigures(page, f.dir, stoppable);
+  } catch (const pages::ExportInterrupted&) {
+    InstallQuitHandlers();
+    return false;
+  } catch (...) {
+    InstallQuitHandlers();
+    throw;
+  }
+  InstallQuitHandlers();
+  if (StopRequested()) return false;  // the figures are whole: each was written atomically
   std::string list;
   for (const std::string& w : written) list += "  " + w + "\n";
   Out(Format("figures: %zu files in %.1f s\n", written.size(),
              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()) +
       list);
+  return true;
 }
 
 bool LaunchedByMpi() {

@@ -25,9 +25,11 @@ struct ReplayArgs {
   FigureArgs figures;
 };
 
-// The replay's page: the encounter's figures, written to --html and --figures.
-void DrawReplay(const ReplayArgs& a, const engine::Config& config, const pages::Flight& flight, runner::OutputFile* html,
-                const pages::ExportOptions& export_options, std::chrono::steady_clock::time_point t0) {
+// The replay's page: the encounter's figures, written to --html and --figures. False when a
+// signal stopped the figures' export.
+[[nodiscard]] bool DrawReplay(const ReplayArgs& a, const engine::Config& config, const pages::Flight& flight,
+                              runner::OutputFile* html, const pages::ExportOptions& export_options,
+                              std::chrono::steady_clock::time_point t0) {
   pages::Page page("saa replay: " + (a.config.empty() ? std::string("the paper's Section VI scenario") : a.config),
                    "avoider " + pages::Escape(config.avoider.name) + ", " +
                        pages::Escape(std::string(engine::ToString(config.perception.mode))) + " perception, " +
@@ -42,7 +44,7 @@ void DrawReplay(const ReplayArgs& a, const engine::Config& config, const pages::
     Out(Format("page: %s (%.0f KB, %zu samples, %.2f s)\n", a.figures.html.c_str(), static_cast<double>(text.size()) / 1e3,
                flight.samples.size(), std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()));
   }
-  WriteFigures(page, a.figures, export_options);
+  return WriteFigures(page, a.figures, export_options);
 }
 
 int Replay(const ReplayArgs& a) {
@@ -68,7 +70,7 @@ int Replay(const ReplayArgs& a) {
     flight.metrics = reports::RunReplay(config, a.trace.empty() ? nullptr : &trace);
   }
   Out(reports::ReplaySummaryText(config, flight.metrics));
-  if (drawn) DrawReplay(a, config, flight, html_file.get(), export_options, t0);
+  if (drawn && !DrawReplay(a, config, flight, html_file.get(), export_options, t0)) return ExitForSignal();
   if (trace_file) {
     trace_file->Write(trace.csv());
     trace_file->Commit();
@@ -108,7 +110,7 @@ int Report(ReportArgs a) {
     Out(Format("page: %s (%.0f KB, %.2f s)\n", a.figures.html.c_str(), static_cast<double>(html.size()) / 1e3,
                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()));
   }
-  WriteFigures(page, a.figures, export_options);
+  if (!WriteFigures(page, a.figures, export_options)) return ExitForSignal();
   return 0;
 }
 

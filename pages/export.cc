@@ -14,6 +14,7 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <string_view>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -93,7 +94,7 @@ std::vector<std::string> ExportFigures(const Page& page, const std::string& dir,
   const std::string html = tmp.path() + "/page.html", dom = tmp.path() + "/dom.html", log = tmp.path() + "/chromium.log";
   {
     std::ofstream out(html, std::ios::binary);
-    out << page.Html(true, options.png_scale);
+    out << page.Html(true, options.png_scale);  // for export: without the interactive layers
     if (!out.flush()) throw std::runtime_error(html + ": cannot write the page to draw");
   }
   // Flags as for any headless run on a closed network: no background connections, a fresh profile.
@@ -110,23 +111,52 @@ std::vector<std::string> ExportFigures(const Page& page, const std::string& dir,
   posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
   posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, dom.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
   posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+  // The browser and every process it starts in a process group of their own: a terminal's
+  // Ctrl-C reaches saa alone, and saa ends the whole group, so no renderer outlives the
+  // profile it writes in.
+  posix_spawnattr_t attributes;
+  posix_spawnattr_init(&attributes);
+  posix_spawnattr_setflags(&attributes, POSIX_SPAWN_SETPGROUP);
+  posix_spawnattr_setpgroup(&attributes, 0);
+  // Its own temporary files (org.chromium.Chromium.*) go inside ours too, so that ending it
+  // leaves nothing in the user's $TMPDIR.
+  std::vector<std::string> env_strings = {"TMPDIR=" + tmp.path()};
+  for (char** e = environ; *e; ++e) {
+    if (std::string_view(*e).rfind("TMPDIR=", 0) != 0) env_strings.emplace_back(*e);
+  }
+  std::vector<char*> env;
+  for (std::string& e : env_strings) env.push_back(e.data());
+  env.push_back(nullptr);
   pid_t pid = 0;
-  const int spawned = posix_spawn(&pid, browser.c_str(), &actions, nullptr, argv.data(), environ);
+  const int spawned = posix_spawn(&pid, browser.c_str(), &actions, &attributes, argv.data(), env.data());
   posix_spawn_file_actions_destroy(&actions);
+  posix_spawnattr_destroy(&attributes);
   if (spawned != 0) throw std::runtime_error(browser + ": cannot start it");
+  // Ends the browser's group, then reaps the browser: until it is reaped its pid, which names
+  // the group, cannot be another process's.
   int status = 0;
+  const auto end_browser = [&] {
+    ::kill(-pid, SIGKILL);
+    while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
+  };
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(options.timeout_s);
   for (;;) {
-    const pid_t r = ::waitpid(pid, &status, WNOHANG);
-    if (r == pid) break;
+    siginfo_t info{};
+    const int r = ::waitid(P_PID, static_cast<id_t>(pid), &info, WEXITED | WNOHANG | WNOWAIT);
+    if (r == 0 && info.si_pid == pid) break;  // it exited; not reaped yet
     if (r < 0 && errno != EINTR) throw std::runtime_error(browser + ": lost track of it");
+    if (options.stop && options.stop->load()) {
+      end_browser();
+      throw ExportInterrupted();
+    }
     if (std::chrono::steady_clock::now() > deadline) {
-      ::kill(pid, SIGKILL);
-      ::waitpid(pid, &status, 0);
+      end_browser();
       throw std::runtime_error(browser + ": drew nothing in " + std::to_string(static_cast<int>(options.timeout_s)) + " s");
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
+  end_browser();  // it has exited: this ends what it left behind in its group, and reaps it
   const std::string text = Slurp(dom);
   const std::string key = "data-result=\"";
   const std::size_t at = text.find(key);

@@ -110,9 +110,12 @@ json ObjectScale(const Flight& f) {
 }
 
 // A time-series panel's hover read-out: the nearest sample's values in a tooltip, and a rule.
+// Interactive only (a rule per sample, drawn when the pointer is near it): a static figure
+// keeps one (pages/page.h, kInteractiveOnly).
 json HoverLayers(const std::string& data, const std::string& param, const json& tooltip) {
   return json::array({
-      {{"data", Data(data)},
+      {{kInteractiveOnly, true},
+       {"data", Data(data)},
        {"params", {{{"name", param}, {"select", {{"type", "point"}, {"encodings", {"x"}}, {"nearest", true},
                                                   {"on", "pointerover"}, {"clear", "pointerout"}}}}}},
        {"mark", {{"type", "rule"}, {"color", "#888"}}},
@@ -392,7 +395,8 @@ std::vector<Figure> FlightFigures(const Flight& f, const std::string& id) {
     enc["tooltip"] = json::array({Field("t", "quantitative", "t (s)"), Field("mode", "nominal", "mode"),
                                   Field("speed", "quantitative", "speed (m/s)"), Field("x", "quantitative", "x (m)"),
                                   Field("y", "quantitative", "y (m)")});
-    layers.push_back({{"data", Data(id + "_uav")},
+    layers.push_back({{kInteractiveOnly, true},
+                      {"data", Data(id + "_uav")},
                       {"mark", {{"type", "point"}, {"name", "uav_hover"}, {"opacity", 0}, {"size", 30}}},
                       {"encoding", enc}});
   }

@@ -21,7 +21,8 @@ table { border-collapse: collapse; margin: 12px 0; font-variant-numeric: tabular
 caption { text-align: left; font-weight: 600; padding-bottom: 4px; }
 th, td { border: 1px solid #ddd; padding: 3px 8px; text-align: right; } th { background: #f4f4f4; }
 td:first-child, th:first-child { text-align: left; }
-table.summary td { white-space: nowrap; } .wide { overflow-x: auto; }
+table.summary { font-size: 13px; } table.summary th, table.summary td { padding: 3px 6px; }
+.wide, div.plot { overflow-x: auto; max-width: 100%; }
 td.cmd { text-align: left; font-family: ui-monospace, monospace; font-size: 12px; }
 .verdict.bad { color: #b00; font-weight: 600; } .verdict.good { color: #060; font-weight: 600; }
 .tables { display: flex; flex-wrap: wrap; gap: 24px; align-items: flex-start; }
@@ -105,6 +106,26 @@ void NameUnits(json& node) {
   }
 }
 
+// The spec without the marker of interactive-only layers; for a static figure, those layers
+// keep only the first row of their data (`datasets` by name): they draw nothing either way, and
+// one row keeps the view's layout, which their invisible marks take part in.
+void StripInteractive(json& node, const json* datasets) {
+  if (node.is_array()) {
+    for (json& n : node) StripInteractive(n, datasets);
+  } else if (node.is_object()) {
+    if (node.value(kInteractiveOnly, false) && datasets && node.contains("data") && node["data"].contains("name")) {
+      const std::string name = node["data"]["name"];
+      if (datasets->contains(name) && !(*datasets)[name].empty()) {
+        node["data"] = {{"values", json::array({(*datasets)[name][0]})}};
+      }
+    }
+    node.erase(kInteractiveOnly);
+    for (auto& [key, value] : node.items()) {
+      if (key != "data" && key != "datasets") StripInteractive(value, datasets);
+    }
+  }
+}
+
 }  // namespace
 
 std::string Escape(const std::string& text) {
@@ -162,6 +183,7 @@ std::string Page::Html(bool export_figures, double png_scale) const {
       h += "<figure><figcaption>" + Escape(f.title) + "</figcaption><div id=\"" + Escape(f.id) + "\" class=\"plot\"></div></figure>\n";
       json spec = f.spec;
       NameUnits(spec);
+      StripInteractive(spec, export_figures ? &datasets_ : nullptr);
       figures.push_back({{"id", f.id}, {"spec", spec}});
     }
     h += s.html_after + "</section>\n";

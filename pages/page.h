@@ -10,6 +10,13 @@
 
 namespace saa::pages {
 
+/// Marks a layer of a spec (a JSON object in a "layer" list) as interactive only: hover
+/// read-outs, invisible until the pointer comes near, with a mark per row of their data. In a
+/// static figure (Page::Html with export_figures) such a layer keeps only its data's first row,
+/// so the figure is drawn as the page draws it (the invisible marks take part in the layout)
+/// without thousands of invisible marks; the page's own figures keep every row.
+inline constexpr const char* kInteractiveOnly = "saa_interactive_only";
+
 /// One plot: a Vega-Lite spec (its data in the page's datasets, by name).
 struct Figure {
   std::string id;     ///< unique in the page: the element id, the view's key, the export's file name
@@ -35,7 +42,8 @@ class Page {
   const nlohmann::ordered_json& datasets() const { return datasets_; }
 
   /// The whole page. With `export_figures`, the page also renders every figure to SVG and PNG
-  /// (at `png_scale`) and puts the results in the DOM for ExportFigures to read.
+  /// (at `png_scale`) and puts the results in the DOM for ExportFigures to read; the
+  /// figures' interactive-only layers (kInteractiveOnly) then keep one row.
   std::string Html(bool export_figures = false, double png_scale = 2.0) const;
 
  private:

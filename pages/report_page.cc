@@ -237,7 +237,7 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
       const njson& qci = At(q, "ci95", src, at + "/risk_ratio_vs_none");
       if (std::isfinite(v) && qci.is_array() && qci.size() == 2 && qci[0].is_number() && qci[1].is_number()) {
         rr.push_back({{"avoider", name}, {"value", v}, {"lo", qci[0]}, {"hi", qci[1]}, {"detail", "vs none"}});
-        rr_cell = Num(v, 3) + " [" + Num(qci[0].get<double>(), 3) + ", " + Num(qci[1].get<double>(), 3) + "]";
+        rr_cell = Num(v, 3) + " [" + Num(qci[0].get<double>(), 3) + ",&nbsp;" + Num(qci[1].get<double>(), 3) + "]";
       }
       paired = std::to_string(Count(a, "induced_collisions", src, at)) + " / " + std::to_string(Count(a, "resolved_collisions", src, at));
       mcnemar = Num(Number(a, "mcnemar_p_vs_none", src, at), 3);
@@ -263,7 +263,7 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
       statuses.push_back({{"avoider", name}, {"status", status}, {"count", count}});
     }
     table += "<tr><td>" + Escape(name) + "</td><td>" + std::to_string(runs) + "</td><td>" + std::to_string(collisions) + "</td><td>" +
-             Rate(rate) + "</td><td>[" + Rate(ci[0].get<double>()) + ", " + Rate(ci[1].get<double>()) + "]</td><td>" +
+             Rate(rate) + "</td><td>[" + Rate(ci[0].get<double>()) + ",&nbsp;" + Rate(ci[1].get<double>()) + "]</td><td>" +
              Rate(Number(a, "collision_rate_upper95", src, at)) + "</td><td>" + rr_cell + "</td><td>" + paired + "</td><td>" +
              mcnemar + "</td><td>" + Num(Number(mr, "p01", src, at + "/min_rd_m"), 3) + " / " +
              Num(Number(mr, "p05", src, at + "/min_rd_m"), 3) + " / " + Num(Number(mr, "p50", src, at + "/min_rd_m"), 3) +

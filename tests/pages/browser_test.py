@@ -11,16 +11,19 @@ plot against the JSON it came from, and a screenshot that is not blank.
 Usage: browser_test.py SAA WORKDIR
 """
 
+import base64
 import io
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
+import time
 import xml.etree.ElementTree as ET
 
-from PIL import Image
+from PIL import Image, ImageChops
 from selenium import webdriver
 from selenium.webdriver.chrome.service import Service
 from selenium.webdriver.support.ui import WebDriverWait
@@ -65,6 +68,62 @@ def load(driver, path, name):
     png = Image.open(io.BytesIO(driver.get_screenshot_as_png())).convert("RGB")
     colours = png.getcolors(maxcolors=1 << 20)
     check(colours is None or len(colours) > 50, "%s: the screenshot is not blank (%s colours)" % (name, "many" if colours is None else len(colours)))
+
+
+def fits(driver, name, width, whole=()):
+    """At a window `width` px wide: the page never scrolls sideways, and every table fits the
+    page or scrolls inside a box that does; the tables of the classes in `whole` fit whole."""
+    driver.set_window_size(width, 1000)
+    driver.refresh()
+    WebDriverWait(driver, 120).until(lambda d: d.execute_script("return document.body.getAttribute('data-saa-ready')"))
+    r = driver.execute_script("""
+        const de = document.documentElement, right = document.body.getBoundingClientRect().right;
+        const tables = Array.from(document.querySelectorAll('table')).map(t => {
+          let box = t.parentElement;
+          while (box !== document.body && !['auto', 'scroll'].includes(getComputedStyle(box).overflowX)) box = box.parentElement;
+          return {cls: t.className, right: t.getBoundingClientRect().right, box: box.getBoundingClientRect().right,
+                  scrolls: box !== document.body};
+        });
+        return {scroll: de.scrollWidth, client: de.clientWidth, right: right, tables: tables};""")
+    check(r["scroll"] <= r["client"], "%s at %d px: the page does not scroll sideways (%d > %d px)" % (name, width, r["scroll"], r["client"]))
+    bad = [t["cls"] for t in r["tables"] if t["right"] > r["right"] + 0.5 and not (t["scrolls"] and t["box"] <= r["right"] + 0.5)]
+    check(not bad, "%s at %d px: every table fits the page or scrolls within it (not: %s)" % (name, width, bad))
+    cut = [t["cls"] for t in r["tables"] if t["cls"] in whole and t["right"] > r["right"] + 0.5]
+    check(not cut, "%s at %d px: the %s tables fit whole (not: %s)" % (name, width, "/".join(whole), cut))
+
+
+def signal_export(saa, work, sig):
+    """Signals a figure export while Chromium draws: saa exits 128 + sig, and neither the
+    browser nor its profile is left behind."""
+    tmp = os.path.join(work, "tmp-%d" % sig)
+    out = os.path.join(work, "figures-%d" % sig)
+    os.makedirs(tmp), os.makedirs(out)
+    env = dict(os.environ, TMPDIR=tmp)
+    p = subprocess.Popen([saa, "replay", "--avoider", "guidance", "--figures", out], env=env,
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    profile = None
+    for _ in range(3000):  # until Chromium has made its profile
+        dirs = [d for d in os.listdir(tmp) if d.startswith("saa-figures.")]
+        if dirs and os.path.isdir(os.path.join(tmp, dirs[0], "profile")):
+            profile = os.path.join(tmp, dirs[0])
+            break
+        time.sleep(0.01)
+    check(profile is not None, "export signal %d: Chromium started" % sig)
+    time.sleep(0.3)
+    p.send_signal(sig)
+    output = p.communicate(timeout=60)[0]
+    check(p.returncode == 128 + sig, "export signal %d: saa exits %d (%d: %s)" % (sig, 128 + sig, p.returncode, output[-300:]))
+    check(os.listdir(tmp) == [], "export signal %d: no temporary profile is left (%s)" % (sig, os.listdir(tmp)))
+    check(os.listdir(out) == [], "export signal %d: no figure is half written (%s)" % (sig, os.listdir(out)))
+    alive = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open("/proc/%s/cmdline" % pid, "rb") as f:
+                if tmp.encode() in f.read():
+                    alive.append(pid)
+        except OSError:
+            pass
+    check(not alive, "export signal %d: no browser process is left (%s)" % (sig, alive))
 
 
 def interpolate(points, x):
@@ -113,6 +172,11 @@ def main():
               "figures: %s.png is the SVG at scale 2 (%dx%d)" % (fig, png.width, png.height))
         colours = png.getcolors(maxcolors=1 << 20)
         check(colours is None or len(colours) > 50, "figures: %s.png is not blank" % fig)
+    # A static SVG leaves out the hover read-outs (a rule per sample), which draw nothing.
+    size = os.path.getsize(os.path.join(figures, "replay_timeseries.svg"))
+    check(size < 1 << 20, "figures: the time series SVG is under 1 MiB (%d bytes)" % size)
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal_export(saa, work, sig)
 
     driver = browser(profile)
     try:
@@ -160,6 +224,17 @@ def main():
         table = driver.execute_script(
             "return Array.from(document.querySelectorAll('table.events tr')).slice(1).map(r => r.cells[1].textContent)")
         check(table == [e["type"] for e in summary["events"]], "replay: the event table lists the replay's events")
+        # The exported figures are the page's, drawn identically without the hover read-outs'
+        # thousands of invisible marks: the page's own view at the same scale gives the same pixels.
+        for fig in ("replay_flight", "replay_timeseries"):
+            url = driver.execute_script("return window.saa.views[arguments[0]].toImageURL('png', 2)", fig)
+            page_png = Image.open(io.BytesIO(base64.b64decode(url.split(",", 1)[1]))).convert("RGB")
+            static = Image.open(os.path.join(figures, fig + ".png")).convert("RGB")
+            same = page_png.size == static.size and ImageChops.difference(page_png, static).getbbox() is None
+            check(same, "figures: %s.png is drawn as the page draws it (%dx%d, %dx%d)"
+                  % (fig, page_png.width, page_png.height, static.width, static.height))
+        for width in (1240, 800):
+            fits(driver, "replay page", width)
 
         # The campaign report page.
         r = json.load(open(report))
@@ -180,6 +255,8 @@ def main():
         embedded = count(driver, "div.plot[id^='worst_'][id$='_flight']")
         expected_embedded = sum(1 for a in r["avoiders"].values() if a["runs"] > 0)
         check(embedded == expected_embedded, "report: the worst encounter of each avoider is drawn (%d)" % embedded)
+        fits(driver, "report page", 1240, whole=("summary", "worst"))
+        fits(driver, "report page", 800)
 
         # The estimate report page.
         load(driver, estimate_html, "estimate page")
