@@ -95,7 +95,7 @@ int Report(ReportArgs a) {
     throw engine::InputError("saa report: give --html FILE, --figures DIR or both");
   const pages::ExportOptions export_options = CheckFigureArgs(a.figures);
   a.options.source = a.path;
-  const reports::AnyReport report = pages::ReadPageInput(a.path);
+  const reports::AnyDocument report = pages::ReadPageInput(a.path);
   if (!a.figures.html.empty() && std::filesystem::exists(a.figures.html) && std::filesystem::equivalent(a.figures.html, a.path)) {
     throw engine::InputError("--html " + a.figures.html + ": is the report itself");
   }
@@ -175,14 +175,15 @@ Command AddReplay(CLI::App& app) {
 
 Command AddReport(CLI::App& app) {
   auto a = std::make_shared<ReportArgs>();
-  CLI::App* sub = app.add_subcommand("report", "Draw a campaign or estimate report as a page (and figures)");
-  sub->add_option("REPORT", a->path, "Campaign report (saa.report) or estimate report (saa.estimate)")
+  CLI::App* sub = app.add_subcommand("report", "Draw a campaign, estimate or falsification report as a page (and figures)");
+  sub->add_option("REPORT", a->path, "Campaign (saa.report), estimate (saa.estimate) or falsification (saa.falsify) report")
       ->required()
       ->check(CLI::ExistingFile);
   AddFigureOptions(sub, a->figures);
   sub->add_option("--records", a->options.records_path, "The campaign's --records file: rank every encounter by min R_d")
       ->check(CLI::ExistingFile);
-  sub->add_option("--replays", a->options.replays, "Worst encounters per avoider flown again and drawn (default 2)")
+  sub->add_option("--replays", a->options.replays,
+                  "Worst encounters (of each avoider in a campaign) flown again and drawn (default 2)")
       ->check(CLI::Range(0, 100));
   sub->add_option("--list", a->options.listed, "Worst encounters listed per avoider (default 10)")->check(CLI::Range(0, 10000));
   return {sub, [a] { return Report(*a); }};

@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "cli/cli.h"
+#include "pages/report_page.h"
 #include "engine/json_input.h"
 #include "reports/campaign.h"
 #include "reports/estimate.h"
@@ -124,6 +125,8 @@ int Estimate(EstimateArgs a, const std::vector<std::string>& argv) {
 struct FalsifyArgs {
   CampaignArgs campaign;
   std::string avoider, differential, method = "crs2", out = "saa_falsify.json";
+  std::string html;  // the report's page; none when empty
+  int replays = 2;
   reports::FalsifySearch search;
 };
 
@@ -143,7 +146,10 @@ int Falsify(FalsifyArgs a) {
   const sampler::CampaignConfig c = LoadCampaign(a.campaign);  // validates every avoider
   a.search.options.seed = c.seed;
   a.search.threads = a.campaign.Threads();
+  CheckDistinctOutputs({{"--out", a.out}, {"--html", a.html}});
   runner::OutputFile report(a.out);  // before any work
+  std::unique_ptr<runner::OutputFile> html;
+  if (!a.html.empty()) html = std::make_unique<runner::OutputFile>(a.html);
   Out(Format("falsify: %s %s by %s, %llu evaluations in %d instance(s), seed %llu, %d thread(s)\n",
              a.search.differential ? "differential" : "avoider", a.campaign.avoiders.c_str(), a.method.c_str(),
              static_cast<unsigned long long>(a.search.options.budget), a.search.options.starts,
@@ -166,6 +172,49 @@ int Falsify(FalsifyArgs a) {
   report.Write(j.dump(2) + "\n");
   report.Commit();
   Out(Format("report: %s\n", a.out.c_str()));
+  if (html) {  // drawn from the report as written, as saa report would draw it
+    pages::ReportPageOptions o;
+    o.source = a.out;
+    o.replays = a.replays;
+    const std::string text =
+        pages::ReportPage(reports::ParseFalsifyReport(nlohmann::json::parse(j.dump()), a.out), o).Html();
+    html->Write(text);
+    html->Commit();
+    Out(Format("page: %s (%.0f KB)\n", a.html.c_str(), static_cast<double>(text.size()) / 1e3));
+  }
+  return 0;
+}
+
+// Kept encounter `rank` (from 1) of a falsification or estimate report: its replayable config.
+int SampleKept(const std::string& path, std::uint64_t rank) {
+  if (path.empty()) throw engine::InputError("--worst: give the falsification or estimate report that kept it");
+  const nlohmann::json j = engine::ReadJsonFile(path, engine::kReportLimits);
+  const std::string schema = j.is_object() ? j.value("schema", std::string()) : std::string();
+  nlohmann::json kept;
+  if (schema == "saa.falsify") {
+    const reports::FalsifyReport r = reports::ParseFalsifyReport(j, path);
+    if (rank == 0 || rank > r.worst.size()) {
+      throw engine::InputError(path + ": --worst " + std::to_string(rank) + ": the report keeps " + std::to_string(r.worst.size()) +
+                               " encounter(s), ranked from 1");
+    }
+    kept = r.worst[rank - 1].config;
+  } else if (schema == "saa.estimate") {
+    reports::ParseEstimateReport(j, path);
+    const nlohmann::json& worst = j.contains("worst") && j["worst"].is_array() ? j["worst"] : nlohmann::json::array();
+    if (rank == 0 || rank > worst.size()) {
+      throw engine::InputError(path + ": --worst " + std::to_string(rank) + ": the report keeps " + std::to_string(worst.size()) +
+                               " run(s), ranked from 1");
+    }
+    if (!worst[rank - 1].contains("config") || !worst[rank - 1]["config"].is_object()) {
+      throw engine::InputError(path + ": /worst/" + std::to_string(rank - 1) + "/config: must be a scenario config (an object)");
+    }
+    kept = worst[rank - 1]["config"];
+  } else {
+    throw engine::InputError(path + ": --worst reads saa.falsify and saa.estimate reports, not " +
+                             (schema.empty() ? std::string("this file") : schema));
+  }
+  engine::ConfigFromJson(kept, path + " /worst/" + std::to_string(rank - 1) + "/config");  // it replays: checked now
+  Out(nlohmann::ordered_json::parse(kept.dump()).dump(2) + "\n");
   return 0;
 }
 
@@ -239,20 +288,31 @@ Command AddFalsify(CLI::App& app) {
                   "Penalise encounters below this log p(x), to stay among plausible ones");
   sub->add_option("--density-penalty", o.density_penalty, "Metres of score per nat below it (default 0.5)")
       ->check(CLI::Range(0.0, 1e6));
+  sub->add_option("--html", a->html, "Also draw the report as a page here (HTML, written atomically), as saa report does");
+  sub->add_option("--replays", a->replays, "Worst encounters flown again and drawn on the page (default 2)")
+      ->check(CLI::Range(0, 100))
+      ->needs("--html");
   return {sub, [a] { return Falsify(*a); }};
 }
 
 Command AddSample(CLI::App& app) {
   struct Args {
     std::string path;
-    std::uint64_t k = 0;
+    std::uint64_t k = 0, worst = 0;
   };
   auto a = std::make_shared<Args>();
-  CLI::App* sub = app.add_subcommand("sample", "Print encounter K of a campaign as a replayable config");
-  sub->add_option("CONFIG", a->path, "Campaign config, or a campaign report (its config); default: the built-in default campaign")
+  CLI::App* sub = app.add_subcommand("sample", "Print encounter K of a campaign, or a report's kept encounter, as a replayable config");
+  sub->add_option("CONFIG", a->path,
+                  "Campaign config, or a campaign report (its config), or with --worst a falsification or estimate report; "
+                  "default: the built-in default campaign")
       ->check(CLI::ExistingFile);
-  sub->add_option("--encounter", a->k, "Encounter index")->required();
-  return {sub, [a] { return Sample(a->path, a->k); }};
+  CLI::Option* encounter = sub->add_option("--encounter", a->k, "Encounter index");
+  CLI::Option* worst = sub->add_option("--worst", a->worst, "The report's kept encounter of this rank (from 1)");
+  encounter->excludes(worst);
+  return {sub, [a, encounter, worst] {
+            if (!encounter->count() && !worst->count()) throw engine::InputError("saa sample: give --encounter K or --worst RANK");
+            return worst->count() ? SampleKept(a->path, a->worst) : Sample(a->path, a->k);
+          }};
 }
 
 }  // namespace saa::cli

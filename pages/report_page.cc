@@ -443,6 +443,110 @@ Page EstimatePage(const njson& r, const ReportPageOptions& o) {
   return page;
 }
 
+// A falsification report: how the search converged, and the worst encounters it found.
+Page FalsifyPage(const reports::FalsifyReport& r, const ReportPageOptions& o) {
+  const std::string& src = o.source;
+  const std::string method(sampler::ToString(r.method));
+  const std::string who = r.differential ? r.avoiders[0] + " against " + r.avoiders[1] : r.avoiders[0];
+  const std::string score = r.differential ? "objective (m)" : "best min R_d (m)";
+  Page page("saa falsification report: " + src,
+            (r.differential ? "Differential search: where " + Escape(r.avoiders[0]) + " collides and " + Escape(r.avoiders[1]) +
+                                  " passes clearest"
+                            : "Search for the lowest min R_d of " + Escape(r.avoiders[0])) +
+                " by " + Escape(method) + ", " + std::to_string(r.runs) + " evaluations in " + std::to_string(r.starts) +
+                " instance(s); saa " + Escape(Text(r.document, "tool_version")));
+  const njson& d = r.document;
+  const auto failures = std::count_if(r.worst.begin(), r.worst.end(), [](const reports::FalsifyKept& k) { return k.objective < 0.0; });
+  std::string table =
+      "<div class=\"wide\"><table class=\"summary\"><tr><th>avoider</th><th>method</th><th>evaluations</th><th>instances</th>"
+      "<th>seed</th><th>best objective (m)</th><th>kept</th><th>of them below 0</th><th>min log p(x)</th><th>wall time (s)</th></tr>\n";
+  table += "<tr><td>" + Escape(who) + "</td><td>" + Escape(method) + "</td><td>" + std::to_string(r.runs) + " of " +
+           std::to_string(r.budget) + "</td><td>" + std::to_string(r.starts) + "</td><td>" + Escape(At(d, "seed", src, "").dump()) +
+           "</td><td>" + (r.worst.empty() ? "–" : Num(r.worst.front().objective, 5)) + "</td><td>" + std::to_string(r.worst.size()) +
+           "</td><td>" + std::to_string(failures) + "</td><td>" +
+           (d.contains("min_log_density") && d["min_log_density"].is_number() ? Num(d["min_log_density"].get<double>(), 4) : "–") +
+           "</td><td>" + (d.contains("wall_time_s") && d["wall_time_s"].is_number() ? Num(d["wall_time_s"].get<double>(), 3) : "–") +
+           "</td></tr>\n</table></div>\n";
+  page.Add({"Summary",
+            "<p>" + Escape(Text(d, "objective")) + ". Below 0 is a collision" +
+                (r.differential ? " of " + Escape(r.avoiders[0]) + " where " + Escape(r.avoiders[1]) + " passes" : "") +
+                ". Every evaluation flies under one noise realisation, so each kept encounter replays to its score "
+                "exactly (docs/falsify.md).</p>\n" + table,
+            {}, ""});
+
+  // Convergence: the search's best so far, and each instance's own.
+  json search = json::array(), instances = json::array();
+  for (std::size_t i = 0; i < r.curve.size(); ++i) {
+    if (!std::isfinite(r.curve[i])) continue;
+    search.push_back({{"evaluation", std::min<std::uint64_t>(r.runs, (i + 1) * r.curve_every)}, {"best", r.curve[i]}});
+  }
+  for (const reports::FalsifyCurve& c : r.instance_curves) {
+    for (std::size_t i = 0; i < c.best.size(); ++i) {
+      if (!std::isfinite(c.best[i])) continue;
+      instances.push_back({{"instance", "instance " + std::to_string(c.instance)},
+                           {"evaluation", std::min<std::uint64_t>(c.evaluations, (i + 1) * c.every)},
+                           {"best", c.best[i]}});
+    }
+  }
+  page.AddData({{"falsify_search", search}, {"falsify_instances", instances}});
+  const auto curve_spec = [&](const std::string& data, const std::string& mark, const json& color, const std::string& x_title) {
+    json line = {{"mark", {{"type", "line"}, {"name", mark}, {"interpolate", "step-after"}, {"point", false}}},
+                 {"encoding", {{"x", Field("evaluation", "quantitative", x_title)}, {"y", Field("best", "quantitative", score)},
+                               {"tooltip", json::array({Field("evaluation", "quantitative", "evaluation"),
+                                                        Field("best", "quantitative", "best so far")})}}}};
+    if (!color.is_null()) {
+      line["encoding"]["color"] = color;
+      line["encoding"]["tooltip"].push_back(Field("instance", "nominal", "instance"));
+    }
+    json zero = {{"data", {{"values", json::array({{{"y", 0.0}}})}}},
+                 {"mark", {{"type", "rule"}, {"strokeDash", {4, 4}}, {"color", "#b00"}}},
+                 {"encoding", {{"y", {{"field", "y"}, {"type", "quantitative"}}}}}};
+    return json{{"$schema", kSchema}, {"width", 560}, {"height", 240}, {"data", {{"name", data}}},
+                {"layer", json::array({line, zero})}};
+  };
+  Section convergence{"Convergence", "<p>The best objective found so far; the dashed line is 0, a collision below it.</p>\n", {}, ""};
+  convergence.figures.push_back({"falsify_search", "The search: all instances' evaluations, interleaved",
+                                 curve_spec("falsify_search", "search_curve", nullptr, "evaluations in all")});
+  if (!instances.empty()) {
+    convergence.figures.push_back({"falsify_instances", "Each instance: its own evaluations",
+                                   curve_spec("falsify_instances", "instance_curves", Field("instance", "nominal", "instance"),
+                                              "evaluations of the instance")});
+  }
+  page.Add(convergence);
+
+  // The worst encounters, with the commands that replay them.
+  std::string h = "<table class=\"worst\"><tr><th>rank</th><th>evaluation</th><th>instance</th><th>objective (m)</th>";
+  for (const std::string& a : r.avoiders) h += "<th>" + Escape(a) + " min R_d (m)</th>";
+  h += "<th>log p(x)</th><th>replay it</th></tr>\n";
+  for (const reports::FalsifyKept& k : r.worst) {
+    const std::string n = std::to_string(k.rank);
+    h += "<tr><td>" + n + "</td><td>" + std::to_string(k.run) + "</td><td>" + std::to_string(k.instance) + "</td><td>" +
+         Num(k.objective, 5) + "</td>";
+    for (const auto& [a, v] : k.scores) h += "<td>" + Num(v, 5) + "</td>";
+    h += "<td>" + Num(k.log_p, 4) + "</td><td class=\"cmd\">saa sample " + Escape(Quote(src)) + " --worst " + n + " &gt; worst_" + n +
+         ".json &amp;&amp; saa replay worst_" + n + ".json --avoider " + Escape(Quote(r.avoiders[0])) + " --html worst_" + n +
+         ".html</td></tr>\n";
+  }
+  if (r.worst.empty()) h += "<tr><td colspan=\"" + std::to_string(6 + r.avoiders.size()) + "\">none kept</td></tr>\n";
+  h += "</table>\n";
+  page.Add({"Worst encounters", h, {}, ""});
+  for (std::size_t i = 0; i < r.worst.size() && i < static_cast<std::size_t>(o.replays); ++i) {
+    const reports::FalsifyKept& k = r.worst[i];
+    const std::string at = "/worst/" + std::to_string(i) + "/config";
+    for (const std::string& a : r.avoiders) {
+      engine::Config e = engine::ConfigFromJson(k.config, src + " " + at);
+      e.avoider.name = a;
+      const Flight f = FlyAndRecord(e, o.replay_rate_hz);
+      const std::string id = "worst_" + std::to_string(k.rank) + "_" + Identifier(a);
+      page.AddData(FlightDatasets(f, id));
+      page.Add(FlightSection(f, id, "Rank " + std::to_string(k.rank) + ", " + a,
+                             "<p>Evaluation " + std::to_string(k.run) + " flown again from its config in the report: min R_d " +
+                                 Num(f.metrics.min_rd_m, 5) + " m.</p>\n"));
+    }
+  }
+  return page;
+}
+
 }  // namespace
 
 std::vector<CdfPoint> HistogramCdf(const njson& h, const std::string& source, const std::string& pointer) {
@@ -477,11 +581,12 @@ std::vector<CdfPoint> HistogramCdf(const njson& h, const std::string& source, co
   return out;
 }
 
-reports::AnyReport ReadPageInput(const std::string& path) { return reports::ReadAnyReport(path, "saa report draws"); }
+reports::AnyDocument ReadPageInput(const std::string& path) { return reports::ReadAnyDocument(path, "saa report draws"); }
 
-Page ReportPage(const reports::AnyReport& report, const ReportPageOptions& options) {
+Page ReportPage(const reports::AnyDocument& report, const ReportPageOptions& options) {
   try {
     if (const auto* estimate = std::get_if<reports::EstimateReport>(&report)) return EstimatePage(estimate->document, options);
+    if (const auto* search = std::get_if<reports::FalsifyReport>(&report)) return FalsifyPage(*search, options);
     return CampaignPage(std::get<reports::CampaignReport>(report).document, options);
   } catch (const njson::exception& e) {  // a field of the wrong kind the checks above did not name
     throw InputError(options.source + ": not a report this saa can draw: " + e.what());

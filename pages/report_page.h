@@ -1,7 +1,8 @@
 #pragma once
 
-// A page for a campaign report (saa.report) or an estimate report (saa.estimate): the
-// numbers a safety engineer compares at a glance, and the worst encounters flown again.
+// A page for a campaign report (saa.report), an estimate report (saa.estimate) or a
+// falsification report (saa.falsify): the numbers a safety engineer compares at a glance, how
+// an estimate or a search got there, and the worst encounters flown again.
 
 #include <cstdint>
 #include <string>
@@ -22,14 +23,14 @@ struct ReportPageOptions {
   double replay_rate_hz = 20.0;
 };
 
-/// Reads a report file for a page: a saa.report or saa.estimate of version 1, checked
-/// (reports::ReadAnyReport). Throws engine::InputError naming the file (and the field) for
-/// anything else, truncated or damaged.
-reports::AnyReport ReadPageInput(const std::string& path);
+/// Reads a report file for a page: a saa.report, saa.estimate or saa.falsify of version 1,
+/// checked (reports::ReadAnyDocument). Throws engine::InputError naming the file (and the
+/// field) for anything else, truncated or damaged.
+reports::AnyDocument ReadPageInput(const std::string& path);
 
 /// The page. Throws engine::InputError when a field the page draws is missing or malformed, or
 /// when the records are not this campaign's.
-Page ReportPage(const reports::AnyReport& report, const ReportPageOptions& options);
+Page ReportPage(const reports::AnyDocument& report, const ReportPageOptions& options);
 
 /// The points of an empirical CDF drawn from a report histogram ({lo, width, log10, counts,
 /// underflow, overflow}): (x, F) at every bin edge where F changes or stops changing, with F

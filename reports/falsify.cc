@@ -105,6 +105,13 @@ json FalsifyReportJson(const sampler::CampaignConfig& c, const FalsifySearch& se
   }
   json curve = json::array();
   for (double v : r.result.curve) curve.push_back(NumberOrNull(v));
+  json instances = json::array();
+  for (std::size_t i = 0; i < r.result.instance_curves.size(); ++i) {
+    const sampler::FalsifyResult::InstanceCurve& ic = r.result.instance_curves[i];
+    json best = json::array();
+    for (double v : ic.best) best.push_back(NumberOrNull(v));
+    instances.push_back({{"instance", i}, {"evaluations", ic.evaluations}, {"every", ic.step}, {"best_objective", best}});
+  }
   const sampler::FalsifyOptions& o = search.options;
   const double best = r.result.worst.empty() ? NAN : r.result.worst.front().value.objective;
   return {{"schema", "saa.falsify"},
@@ -131,7 +138,7 @@ json FalsifyReportJson(const sampler::CampaignConfig& c, const FalsifySearch& se
           {"threads", search.threads},
           {"wall_time_s", r.wall_time_s},
           {"simulated_s", r.simulated_s},
-          {"curve", {{"every", r.result.curve_step}, {"best_objective", curve}}},
+          {"curve", {{"every", r.result.curve_step}, {"best_objective", curve}, {"instances", instances}}},
           {"worst", worst},
           {"plugins", runner::PluginsJson(search.avoiders)},
           {"model", {{"hash", runner::CampaignHash(c)}, {"components", layout.components.size()}, {"config", sampler::CampaignToJson(c)}}}};

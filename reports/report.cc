@@ -1,6 +1,8 @@
 #include "reports/report.h"
 
+#include <limits>
 #include <set>
+#include <stdexcept>
 
 #include "engine/json_input.h"
 
@@ -19,6 +21,14 @@ std::uint64_t Unsigned(const json& parent, const std::string& key, const std::st
   if (it == parent.end()) Fail(source, at + "/" + key, "missing");
   if (!it->is_number_unsigned()) Fail(source, at + "/" + key, "must be an integer >= 0, not " + it->dump());
   return it->get<std::uint64_t>();
+}
+
+// The document's "schema" and "version": `schema`, version 1 (a `kind` report, for messages).
+void CheckSchema(const json& report, const std::string& source, const char* schema, const char* kind) {
+  if (!report.is_object() || report.value("schema", json()) != schema) {
+    throw InputError(source + ": not a " + schema + " file (its \"schema\" is not \"" + schema + "\")");
+  }
+  if (report.value("version", json()) != 1) Fail(source, "/version", std::string("this saa reads ") + kind + " version 1");
 }
 
 // One range [lo, hi) as a report writes it: a pair of encounter indices.
@@ -58,10 +68,7 @@ const AvoiderCounts& CampaignReport::Avoider(const std::string& name) const {
 }
 
 CampaignReport ParseCampaignReport(const json& report, const std::string& source) {
-  if (!report.is_object() || report.value("schema", json()) != "saa.report") {
-    throw InputError(source + ": not a saa.report file (its \"schema\" is not \"saa.report\")");
-  }
-  if (report.value("version", json()) != 1) Fail(source, "/version", "this saa reads report version 1");
+  CheckSchema(report, source, "saa.report", "report");
   CampaignReport r;
   r.source = source;
   if (!report.contains("campaign_hash") || !report["campaign_hash"].is_string())
@@ -103,10 +110,7 @@ CampaignReport ParseCampaignReport(const json& report, const std::string& source
 }
 
 EstimateReport ParseEstimateReport(const json& report, const std::string& source) {
-  if (!report.is_object() || report.value("schema", json()) != "saa.estimate") {
-    throw InputError(source + ": not a saa.estimate file (its \"schema\" is not \"saa.estimate\")");
-  }
-  if (report.value("version", json()) != 1) Fail(source, "/version", "this saa reads estimate version 1");
+  CheckSchema(report, source, "saa.estimate", "estimate");
   for (const char* key : {"avoider", "method"}) {
     if (!report.contains(key) || !report[key].is_string()) Fail(source, std::string("/") + key, "must be a string");
   }
@@ -140,14 +144,124 @@ CampaignReport ReadCampaignReport(const std::string& path) {
   return ParseCampaignReport(engine::ReadJsonFile(path, engine::kReportLimits), path);
 }
 
-AnyReport ReadAnyReport(const std::string& path, const std::string& what) {
-  json j = engine::ReadJsonFile(path, engine::kReportLimits);
+namespace {
+
+double NumberOrNan(const json& v, const std::string& source, const std::string& at) {
+  if (v.is_null()) return std::numeric_limits<double>::quiet_NaN();
+  if (!v.is_number()) Fail(source, at, "must be a number or null");
+  return v.get<double>();
+}
+
+std::vector<double> Curve(const json& parent, const std::string& source, const std::string& at) {
+  if (!parent.is_object() || !parent.contains("best_objective") || !parent["best_objective"].is_array()) {
+    Fail(source, at + "/best_objective", "must be a list of numbers");
+  }
+  std::vector<double> out;
+  const json& list = parent["best_objective"];
+  for (std::size_t i = 0; i < list.size(); ++i) out.push_back(NumberOrNan(list[i], source, at + "/best_objective/" + std::to_string(i)));
+  return out;
+}
+
+int SmallCount(const json& parent, const std::string& key, const std::string& source, const std::string& at) {
+  const std::uint64_t v = Unsigned(parent, key, source, at);
+  if (v > 1000000000) Fail(source, at + "/" + key, "must be at most 10^9");
+  return static_cast<int>(v);
+}
+
+}  // namespace
+
+namespace {
+
+// A campaign or estimate report, by its "schema"; else the error says what `what` reads.
+AnyReport ParseAnyReport(const json& j, const std::string& path, const std::string& what, const std::string& kinds) {
   const std::string schema =
       j.is_object() && j.contains("schema") && j["schema"].is_string() ? j["schema"].get<std::string>() : "";
   if (schema == "saa.report") return ParseCampaignReport(j, path);
   if (schema == "saa.estimate") return ParseEstimateReport(j, path);
-  throw InputError(path + ": /schema: " + (schema.empty() ? std::string("missing") : "\"" + schema + "\"") + ": " + what +
-                   " saa.report (campaign) and saa.estimate files");
+  throw InputError(path + ": /schema: " + (schema.empty() ? std::string("missing") : "\"" + schema + "\"") + ": " + what + kinds);
+}
+
+}  // namespace
+
+FalsifyReport ParseFalsifyReport(const json& report, const std::string& source) {
+  CheckSchema(report, source, "saa.falsify", "falsification");
+  FalsifyReport r;
+  r.source = source;
+  if (!report.contains("method") || !report["method"].is_string()) Fail(source, "/method", "must be a string");
+  try {
+    r.method = sampler::FalsifyMethodFromName(report["method"].get<std::string>());
+  } catch (const std::invalid_argument& e) {
+    Fail(source, "/method", e.what());
+  }
+  const auto avoiders = report.find("avoiders");
+  if (avoiders == report.end() || !avoiders->is_array() || avoiders->empty() || avoiders->size() > 2) {
+    Fail(source, "/avoiders", "must list one avoider, or two (A, B) for a differential search");
+  }
+  for (std::size_t i = 0; i < avoiders->size(); ++i) {
+    if (!(*avoiders)[i].is_string()) Fail(source, "/avoiders/" + std::to_string(i), "must be a string");
+    r.avoiders.push_back((*avoiders)[i].get<std::string>());
+  }
+  if (!report.contains("differential") || !report["differential"].is_boolean()) Fail(source, "/differential", "must be true or false");
+  r.differential = report["differential"].get<bool>();
+  if (r.differential != (r.avoiders.size() == 2)) Fail(source, "/avoiders", "a differential search names two avoiders, any other search one");
+  r.runs = Unsigned(report, "runs", source, "");
+  r.budget = Unsigned(report, "budget", source, "");
+  r.starts = SmallCount(report, "starts", source, "");
+  const auto curve = report.find("curve");
+  if (curve == report.end() || !curve->is_object()) Fail(source, "/curve", "must be an object");
+  r.curve_every = Unsigned(*curve, "every", source, "/curve");
+  if (r.curve_every == 0) Fail(source, "/curve/every", "must be at least 1");
+  r.curve = Curve(*curve, source, "/curve");
+  if (curve->contains("instances")) {
+    const json& list = (*curve)["instances"];
+    if (!list.is_array()) Fail(source, "/curve/instances", "must be a list");
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const std::string at = "/curve/instances/" + std::to_string(i);
+      FalsifyCurve c;
+      c.instance = SmallCount(list[i], "instance", source, at);
+      c.evaluations = Unsigned(list[i], "evaluations", source, at);
+      c.every = Unsigned(list[i], "every", source, at);
+      if (c.every == 0) Fail(source, at + "/every", "must be at least 1");
+      c.best = Curve(list[i], source, at);
+      r.instance_curves.push_back(std::move(c));
+    }
+  }
+  const auto worst = report.find("worst");
+  if (worst == report.end() || !worst->is_array()) Fail(source, "/worst", "must be a list");
+  for (std::size_t i = 0; i < worst->size(); ++i) {
+    const std::string at = "/worst/" + std::to_string(i);
+    const json& w = (*worst)[i];
+    if (!w.is_object()) Fail(source, at, "must be an object");
+    FalsifyKept k;
+    k.rank = SmallCount(w, "rank", source, at);
+    k.run = Unsigned(w, "run", source, at);
+    k.instance = SmallCount(w, "instance", source, at);
+    if (!w.contains("objective")) Fail(source, at + "/objective", "missing");
+    k.objective = NumberOrNan(w["objective"], source, at + "/objective");
+    if (!w.contains("log_p") || !w["log_p"].is_number()) Fail(source, at + "/log_p", "must be a number");
+    k.log_p = w["log_p"].get<double>();
+    if (!w.contains("scores") || !w["scores"].is_object()) Fail(source, at + "/scores", "must be an object");
+    for (const std::string& a : r.avoiders) {
+      if (!w["scores"].contains(a)) Fail(source, at + "/scores/" + a, "missing");
+      k.scores.emplace_back(a, NumberOrNan(w["scores"][a], source, at + "/scores/" + a));
+    }
+    if (!w.contains("config") || !w["config"].is_object()) Fail(source, at + "/config", "must be a scenario config (an object)");
+    k.config = w["config"];
+    r.worst.push_back(std::move(k));
+  }
+  r.document = report;
+  return r;
+}
+
+AnyDocument ReadAnyDocument(const std::string& path, const std::string& what) {
+  json j = engine::ReadJsonFile(path, engine::kReportLimits);
+  if (j.is_object() && j.value("schema", json()) == "saa.falsify") return ParseFalsifyReport(j, path);
+  return std::visit([](auto&& r) { return AnyDocument(std::move(r)); },
+                    ParseAnyReport(j, path, what, " saa.report (campaign), saa.estimate and saa.falsify files"));
+}
+
+AnyReport ReadAnyReport(const std::string& path, const std::string& what) {
+  return ParseAnyReport(engine::ReadJsonFile(path, engine::kReportLimits), path, what, " saa.report (campaign) and saa.estimate files");
 }
 
 }  // namespace saa::reports

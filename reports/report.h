@@ -13,6 +13,7 @@
 
 #include "runner/ranges.h"
 #include "sampler/estimate.h"
+#include "sampler/falsify.h"
 
 namespace saa::reports {
 
@@ -54,11 +55,45 @@ struct EstimateReport {
   nlohmann::json document;
 };
 
+/// One instance's convergence curve in a falsification report.
+struct FalsifyCurve {
+  int instance = 0;
+  std::uint64_t evaluations = 0, every = 1;
+  std::vector<double> best;  ///< NaN where the report has null
+};
+
+/// One kept encounter of a falsification report.
+struct FalsifyKept {
+  int rank = 0, instance = 0;
+  std::uint64_t run = 0;
+  double objective = 0.0, log_p = 0.0;  ///< objective NaN where null (a diverged flight)
+  std::vector<std::pair<std::string, double>> scores;  ///< per avoider, NaN where null
+  nlohmann::json config;                               ///< a replayable scenario
+};
+
+/// A falsification report (saa.falsify, version 1).
+struct FalsifyReport {
+  std::string source;
+  sampler::FalsifyMethod method = sampler::FalsifyMethod::kCrs2;
+  std::vector<std::string> avoiders;  ///< one, or A and B of a differential search
+  bool differential = false;
+  std::uint64_t runs = 0, budget = 0;
+  int starts = 1;
+  std::uint64_t curve_every = 1;
+  std::vector<double> curve;                ///< the search's best objective, instances interleaved
+  std::vector<FalsifyCurve> instance_curves;  ///< empty in a report written before they existed
+  std::vector<FalsifyKept> worst;           ///< lowest objective first
+  nlohmann::json document;
+};
+
 /// Checks `report` as a campaign report and reads it. Throws engine::InputError
 /// "SOURCE: /json/pointer: rule".
 CampaignReport ParseCampaignReport(const nlohmann::json& report, const std::string& source);
 /// Checks `report` as an estimate report and reads it.
 EstimateReport ParseEstimateReport(const nlohmann::json& report, const std::string& source);
+
+/// Checks `report` as a falsification report and reads it.
+FalsifyReport ParseFalsifyReport(const nlohmann::json& report, const std::string& source);
 
 /// Reads a campaign report file (engine::ReadJsonFile with the report limits).
 CampaignReport ReadCampaignReport(const std::string& path);
@@ -68,5 +103,11 @@ using AnyReport = std::variant<CampaignReport, EstimateReport>;
 /// Reads a campaign or estimate report file; any other file (a falsification report, a
 /// journal) is an engine::InputError naming its schema and what `what` reads.
 AnyReport ReadAnyReport(const std::string& path, const std::string& what);
+
+/// A report of any kind saa writes: what the pages draw.
+using AnyDocument = std::variant<CampaignReport, EstimateReport, FalsifyReport>;
+/// Reads a campaign, estimate or falsification report file; any other file is an
+/// engine::InputError naming its schema and what `what` reads.
+AnyDocument ReadAnyDocument(const std::string& path, const std::string& what);
 
 }  // namespace saa::reports

@@ -115,6 +115,15 @@ void RunInstance(Instance& in, const FalsifyOptions& o) {
   if (local) nlopt_destroy(local);
 }
 
+// A curve of n points cut to about 200: every step-th point (step set here), and the last.
+std::vector<double> Thinned(const std::vector<double>& curve, std::uint64_t& step) {
+  step = std::max<std::uint64_t>(1, (curve.size() + 199) / 200);
+  std::vector<double> out;
+  for (std::size_t i = step - 1; i < curve.size(); i += step) out.push_back(curve[i]);
+  if (!curve.empty() && (curve.size() % step) != 0) out.push_back(curve.back());
+  return out;
+}
+
 }  // namespace
 
 StandardPoint FromUnitBox(const Space& space, const std::vector<double>& u, bool by_prior) {
@@ -188,9 +197,16 @@ FalsifyResult Falsify(const Space& space, const FalsifyObjective& objective, con
     }
   }
   r.runs = t;
-  r.curve_step = std::max<std::uint64_t>(1, (t + 199) / 200);
-  for (std::size_t i = r.curve_step - 1; i < curve.size(); i += r.curve_step) r.curve.push_back(curve[i]);
-  if (!curve.empty() && (curve.size() % r.curve_step) != 0) r.curve.push_back(curve.back());
+  r.curve = Thinned(curve, r.curve_step);
+  for (const Instance& in : instances) {
+    std::vector<double> own;
+    double own_best = std::numeric_limits<double>::infinity();
+    for (const FalsifyEvaluation& e : in.evaluations) own.push_back(own_best = std::min(own_best, e.value.objective));
+    FalsifyResult::InstanceCurve ic;
+    ic.evaluations = own.size();
+    ic.best = Thinned(own, ic.step);
+    r.instance_curves.push_back(std::move(ic));
+  }
   const std::size_t keep = std::min(all.size(), static_cast<std::size_t>(std::max(0, o.keep)));
   std::partial_sort(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(keep), all.end(), Before);
   all.resize(keep);

@@ -71,6 +71,13 @@ struct FalsifyResult {
   /// first of each instance, then the second of each, …), every `curve_step` evaluations.
   std::vector<double> curve;
   std::uint64_t curve_step = 1;
+  /// Each instance's own curve: its best objective after each of its evaluations, every
+  /// `step` of them (at most about 200 points, the last evaluation always among them).
+  struct InstanceCurve {
+    std::uint64_t evaluations = 0, step = 1;
+    std::vector<double> best;
+  };
+  std::vector<InstanceCurve> instance_curves;  ///< by instance
 };
 
 /// The unit box point's standard coordinates: discrete categories by equal shares, or, with

@@ -139,6 +139,74 @@ TEST(SaaPages, SampleReadsTheCampaignFromAReport) {
   EXPECT_EQ(a, b);
 }
 
+// A falsification report's page: the convergence curves are the report's, each instance's
+// own, and the kept encounters replay (saa sample --worst) to their scores.
+TEST(SaaPages, TheFalsificationPagePlotsTheSearchAndItsWorstReplayToTheirScores) {
+  const std::string dir = FreshDir("pages_falsify");
+  Result r = Saa("falsify --avoider guidance --budget 120 --starts 3 --keep 3 --threads 2 --out " + dir + "/f.json --html " + dir +
+                 "/f.html --replays 1");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("page: " + dir + "/f.html"), std::string::npos) << r.output;
+  const json f = json::parse(Slurp(dir + "/f.json"));
+  const json page = PageData(dir + "/f.html");
+  ASSERT_TRUE(page.is_object()) << "no data in the page";
+  // The search's curve, point for point, at the evaluations it was taken.
+  const json& search = page["datasets"]["falsify_search"];
+  ASSERT_EQ(search.size(), f["curve"]["best_objective"].size());
+  EXPECT_EQ(search.back()["best"], f["best_objective"]);
+  EXPECT_EQ(search.back()["evaluation"], f["runs"]);
+  // Each instance's own curve never rises, ends at the best of its own evaluations, and the
+  // instances' evaluations add up to the search's.
+  ASSERT_EQ(f["curve"]["instances"].size(), 3u);
+  std::uint64_t evaluations = 0;
+  double best = INFINITY;
+  for (const json& c : f["curve"]["instances"]) {
+    evaluations += c["evaluations"].get<std::uint64_t>();
+    const json& b = c["best_objective"];
+    for (std::size_t i = 1; i < b.size(); ++i) EXPECT_LE(b[i].get<double>(), b[i - 1].get<double>());
+    best = std::min(best, b.back().get<double>());
+    for (const json& w : f["worst"]) {
+      if (w["instance"] == c["instance"]) {
+        EXPECT_GE(w["objective"].get<double>(), b.back().get<double>());
+      }
+    }
+  }
+  EXPECT_EQ(evaluations, f["runs"].get<std::uint64_t>());
+  EXPECT_EQ(best, f["best_objective"].get<double>());
+  std::size_t rows = 0;
+  for (const json& c : f["curve"]["instances"]) rows += c["best_objective"].size();
+  EXPECT_EQ(page["datasets"]["falsify_instances"].size(), rows);
+  // The first kept encounter is drawn, flown again; every kept one replays to its score.
+  EXPECT_TRUE(page["datasets"].contains("worst_1_guidance_objects"));
+  EXPECT_FALSE(page["datasets"].contains("worst_2_guidance_objects")) << "--replays 1";
+  for (std::size_t rank = 1; rank <= f["worst"].size(); ++rank) {
+    const std::string config = dir + "/worst_" + std::to_string(rank) + ".json";
+    r = saa::testing::Shell(std::string(SAA_BINARY) + " sample " + dir + "/f.json --worst " + std::to_string(rank) + " > " + config);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    r = Saa("replay " + config + " --avoider guidance --json " + dir + "/replayed.json");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const json replayed = json::parse(Slurp(dir + "/replayed.json"));
+    double lowest = INFINITY;
+    for (const json& o : replayed["objects"]) lowest = std::min(lowest, o["min_rd_m"].get<double>());
+    EXPECT_EQ(lowest, f["worst"][rank - 1]["score"].get<double>()) << "rank " << rank;
+  }
+  // saa report draws the same page from the report.
+  r = Saa("report " + dir + "/f.json --html " + dir + "/again.html --replays 1");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(PageData(dir + "/again.html"), page);
+  // A kept encounter that is not there, and a damaged report, are bad input.
+  r = Saa("sample " + dir + "/f.json --worst 4");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("--worst 4: the report keeps 3 encounter(s), ranked from 1"), std::string::npos) << r.output;
+  json damaged = f;
+  damaged["worst"][1].erase("config");
+  std::ofstream(dir + "/damaged.json") << damaged.dump();
+  r = Saa("report " + dir + "/damaged.json --html " + dir + "/damaged.html");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("/worst/1/config: must be a scenario config"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/damaged.html"));
+}
+
 TEST(SaaPages, BadReportsAreBadInputsAndWriteNoPage) {
   const std::string dir = FreshDir("pages_bad");
   ASSERT_EQ(Saa("campaign --encounters 4 --avoiders none --out " + dir + "/good.json").exit_code, 0);

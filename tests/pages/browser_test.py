@@ -158,6 +158,9 @@ def main():
     run([saa, "estimate", "--avoider", "none", "--method", "mc", "--max-runs", "64", "--relative-error", "0.5",
          "--threads", "2", "--keep", "2", "--out", estimate])
     run([saa, "report", estimate, "--html", estimate_html, "--replays", "1"])
+    search, search_html = os.path.join(work, "falsify.json"), os.path.join(work, "falsify.html")
+    run([saa, "falsify", "--avoider", "guidance", "--budget", "90", "--starts", "3", "--keep", "3", "--threads", "2",
+         "--out", search, "--html", search_html, "--replays", "1"])
 
     # Static figures: the same plots as PNG and SVG, from the command line.
     figures = os.path.join(work, "figures")
@@ -264,6 +267,19 @@ def main():
         check(count(driver, "#estimate_interval g.estimate_point_marks path") == (1 if e["ci95"] else 0),
               "estimate: the estimate's point is drawn")
         check(data(driver, "estimate_interval", "estimate_interval")[0]["value"] == e["p"], "estimate: the plotted p is the report's")
+
+        # The falsification report page.
+        load(driver, search_html, "falsification page")
+        f = json.load(open(search))
+        check(count(driver, "#falsify_search g.search_curve_marks path") == 1, "falsify: the search's convergence curve is drawn")
+        check(count(driver, "#falsify_instances g.instance_curves_marks path") == f["starts"],
+              "falsify: one convergence curve per instance (%d)" % f["starts"])
+        plotted = data(driver, "falsify_search", "falsify_search")
+        check([p["best"] for p in plotted] == f["curve"]["best_objective"], "falsify: the plotted curve is the report's")
+        check(count(driver, "div.plot[id^='worst_1_'][id$='_flight']") == 1, "falsify: the worst encounter is flown again and drawn")
+        rows = driver.execute_script("return document.querySelectorAll('table.worst tr').length")
+        check(rows == 1 + len(f["worst"]), "falsify: a row per kept encounter (%d)" % (rows - 1))
+        fits(driver, "falsification page", 1240, whole=("summary", "worst"))
     finally:
         driver.quit()
     if failures:
