@@ -100,6 +100,13 @@ add_test(NAME browser.pages_draw_in_chromium
   COMMAND ${SAA_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/pages/browser_test.py $<TARGET_FILE:saa> ${CMAKE_CURRENT_BINARY_DIR}/browser)
 set_tests_properties(browser.pages_draw_in_chromium PROPERTIES LABELS browser TIMEOUT 600)
 
+# The Slurm recipes of examples/cluster under a real single-node Slurm (Debian's slurm-wlm and
+# munge, which scripts/bootstrap installs for the ci preset; skipped where they are absent).
+add_test(NAME cluster.slurm_recipes_run_under_slurm
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster/slurm_test.sh $<TARGET_FILE:saa> ${CMAKE_CURRENT_BINARY_DIR}/slurm)
+set_tests_properties(cluster.slurm_recipes_run_under_slurm PROPERTIES LABELS "cli;slurm" SKIP_RETURN_CODE 77 TIMEOUT 600
+                     RUN_SERIAL TRUE)
+
 # Avoider plugins, built as a user builds one (saa_add_avoider_plugin): the example of
 # examples/avoider_plugin, avoiders that each break one property of the contract, and
 # libraries the loader must refuse. The CLI tests load them into saa with --plugin.
