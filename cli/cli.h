@@ -123,10 +123,12 @@ bool LaunchedByMpi();
 
 /// One subcommand: its options (held by `run`) and what it does once parsed.
 struct Command {
+  Command(CLI::App* sub, std::function<int()> body) : app(sub), run(std::move(body)) {}
   CLI::App* app = nullptr;
   std::function<int()> run;
   bool plugins = true;  ///< takes --plugin
   bool mpi = false;     ///< runs under mpirun
+  std::string exits;    ///< its own exit codes, beside every command's (the command reference)
 };
 
 // The subcommands, each adding itself to `app`. `argv` is the whole command line, for the
@@ -143,6 +145,10 @@ Command AddFalsify(CLI::App& app);
 Command AddCheckAvoider(CLI::App& app);
 Command AddGate(CLI::App& app);
 Command AddCompare(CLI::App& app);
+
+/// saa commands: lists `commands` (all of main()'s, this one among them), with --markdown as
+/// the command reference docs/commands.md.
+Command AddCommands(CLI::App& app, const std::vector<Command>& commands);
 
 /// The avoiders a command line may name, for help texts.
 std::string AvoiderNamesText();

@@ -166,8 +166,8 @@ Command AddReplay(CLI::App& app) {
   sub->add_option("CONFIG", a->config, "Scenario config (JSON); default: the built-in paper scenario")->check(CLI::ExistingFile);
   sub->add_option("--trace", a->trace, "Write a CSV trace of the flight here");
   sub->add_option("--json", a->json, "Write the JSON summary here");
-  sub->add_option("--avoider", a->overrides.avoider, "Avoider flying in AVOID (" + AvoiderNamesText() + ")");
-  sub->add_option("--perception", a->overrides.perception, "lidar or ground_truth")
+  sub->add_option("--avoider", a->overrides.avoider, "Avoider flying in AVOID (" + AvoiderNamesText() + "; default: the config's, none in the built-in scenario)");
+  sub->add_option("--perception", a->overrides.perception, "lidar or ground_truth (default: the config's; lidar in the built-in ones)")
       ->check(CLI::IsMember({"lidar", "ground_truth"}));
   AddFigureOptions(sub, a->figures);
   return {sub, [a] { return Replay(*a); }};
@@ -199,7 +199,9 @@ Command AddCheckAvoider(CLI::App& app) {
   sub->add_option("CONFIG", a->config, "Config whose /avoider/NAME section sets it up; default: its defaults")
       ->check(CLI::ExistingFile);
   sub->add_option("--json", a->json, "Also write the verdicts here (JSON, written atomically)");
-  return {sub, [a] { return CheckAvoider(a->name, a->config, a->json); }};
+  Command c{sub, [a] { return CheckAvoider(a->name, a->config, a->json); }};
+  c.exits = "0 when every property holds, 1 when any fails";
+  return c;
 }
 
 }  // namespace saa::cli

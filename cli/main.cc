@@ -73,10 +73,11 @@ int main(int argc, char** argv) {
   std::string version = runner::VersionText();
   version.pop_back();  // CLI11 adds the newline
   app.set_version_flag("--version", version);
-  const std::vector<cli::Command> commands = {cli::AddReplay(app),       cli::AddReport(app),         cli::AddValidate(app),
-                                              cli::AddDefaults(app),     cli::AddCampaign(app, args), cli::AddMerge(app),
-                                              cli::AddSample(app),       cli::AddEstimate(app, args), cli::AddFalsify(app),
-                                              cli::AddCheckAvoider(app), cli::AddGate(app),           cli::AddCompare(app)};
+  std::vector<cli::Command> commands = {cli::AddReplay(app),       cli::AddReport(app),         cli::AddValidate(app),
+                                        cli::AddDefaults(app),     cli::AddCampaign(app, args), cli::AddMerge(app),
+                                        cli::AddSample(app),       cli::AddEstimate(app, args), cli::AddFalsify(app),
+                                        cli::AddCheckAvoider(app), cli::AddGate(app),           cli::AddCompare(app)};
+  commands.push_back(cli::AddCommands(app, commands));  // reads the list when it runs
   // Avoider plugins: loaded after parsing, before anything else runs.
   std::vector<std::string> plugins;
   for (const cli::Command& c : commands) {

@@ -242,7 +242,7 @@ Command AddEstimate(CLI::App& app, const std::vector<std::string>& argv) {
   auto a = std::make_shared<EstimateArgs>();
   sampler::EstimateOptions& o = a->options;
   CLI::App* sub = app.add_subcommand("estimate", "Estimate an avoider's collision probability per encounter (rare events)");
-  AddModelOptions(sub, a->campaign, "Seed of the noise and the estimator");
+  AddModelOptions(sub, a->campaign, "Seed of the noise and the estimator (default: the config's campaign seed, 1)");
   sub->add_option("--avoider", a->avoider, "Avoider (" + AvoiderNamesText() + ")")->required();
   sub->add_option("--method", a->method,
                   "mc (naive Monte Carlo, the default), ce (cross-entropy importance sampling) or ams (adaptive multilevel "
@@ -274,7 +274,7 @@ Command AddFalsify(CLI::App& app) {
   auto a = std::make_shared<FalsifyArgs>();
   sampler::FalsifyOptions& o = a->search.options;
   CLI::App* sub = app.add_subcommand("falsify", "Search the encounter model for the worst encounters of an avoider");
-  AddModelOptions(sub, a->campaign, "Seed of the search");
+  AddModelOptions(sub, a->campaign, "Seed of the search (default: the config's campaign seed, 1)");
   sub->add_option("--avoider", a->avoider, "Avoider whose lowest min R_d to find (" + AvoiderNamesText() + ")");
   sub->add_option("--differential", a->differential, "A,B: encounters where A collides and B passes clearest");
   sub->add_option("--method", a->method, "crs2 (the default), isres, mlsl, direct (NLopt) or random (draws from p)")

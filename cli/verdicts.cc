@@ -34,6 +34,7 @@ Command AddGate(CLI::App& app) {
         return Print(reports::Gate(reports::ReadAnyReport(a->path, "saa gate reads"), a->avoider, a->max_rate, a->confidence));
       }};
   c.plugins = false;
+  c.exits = "0 when the rate's one-sided upper bound is at most `--max-collision-rate`, 1 when it is not";
   return c;
 }
 
@@ -56,6 +57,7 @@ Command AddCompare(CLI::App& app) {
                                             a->avoider, a->base_avoider, a->alpha, a->require_better));
             }};
   c.plugins = false;
+  c.exits = "1 when NEW is significantly worse than BASE (or, with `--require-better`, not significantly better)";
   return c;
 }
 

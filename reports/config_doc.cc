@@ -7,6 +7,7 @@
 
 #include "avoiders/avoider.h"
 #include "engine/config.h"
+#include "reports/text.h"
 #include "sampler/sampler.h"
 
 namespace saa::reports {
@@ -108,12 +109,6 @@ std::string DefaultText(const KeyInfo& k) {
     return "[" + out + "]";
   }
   return k.default_value.dump();
-}
-
-std::string Escape(std::string text) {
-  std::string out;
-  for (char c : text) out += c == '|' ? std::string("\\|") : std::string(1, c);
-  return out;
 }
 
 ordered_json NumberSchema(const Rule& r, const char* type) {
@@ -260,8 +255,8 @@ std::string ConfigReferenceMarkdown() {
     std::string rows;
     for (const KeyInfo& k : keys) {
       if (Parent(k.pointer) != section || section_info.count(k.pointer)) continue;
-      rows += "| `" + Leaf(k.pointer) + "` | " + TypeName(k) + " | " + Escape(DefaultText(k)) + " | " + UnitOf(Leaf(k.pointer)) +
-              " | " + Escape(Allowed(k)) + " | " + Escape(k.doc) + " |\n";
+      rows += "| `" + Leaf(k.pointer) + "` | " + TypeName(k) + " | " + MarkdownCell(DefaultText(k)) + " | " + UnitOf(Leaf(k.pointer)) +
+              " | " + MarkdownCell(Allowed(k)) + " | " + MarkdownCell(k.doc) + " |\n";
     }
     std::string title = section.empty() ? "top level" : section.substr(1);
     std::replace(title.begin(), title.end(), '/', '.');

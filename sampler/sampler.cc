@@ -256,7 +256,7 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
         o.Integer("object", v.object, Between(0, 1e6), "the varied object's index in the base scenario's objects");
         ReadDist(o, "speed_mps", v.speed_mps, Ge(0.0), "its speed");
         ReadDist(o, "heading_deg", v.heading_deg, Between(-360.0, 360.0),
-                 "its direction of travel, counter-clockwise from +x");
+                 "its direction of travel, in degrees clockwise seen from above, from north (+x) towards east (+y)");
         o.Finish();
         if (v.object >= static_cast<int>(c.base.scenario.objects.size())) {
           o.Fail("object", v.object, "must index one of the base scenario's " + std::to_string(c.base.scenario.objects.size()) +

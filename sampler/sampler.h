@@ -25,7 +25,7 @@ struct ObjectClass {
 struct ObjectVariation {
   int object = 0;  ///< index into the base scenario's objects
   Dist speed_mps{1.0, 1.0};
-  Dist heading_deg{0.0, 0.0};  ///< direction of travel, counter-clockwise from +x
+  Dist heading_deg{0.0, 0.0};  ///< direction of travel, clockwise seen from above, from north (+x) towards east (+y)
   bool operator==(const ObjectVariation&) const = default;
 };
 

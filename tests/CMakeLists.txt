@@ -74,7 +74,7 @@ target_compile_definitions(cli_pages_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>
 add_dependencies(cli_pages_test saa)
 
 # Generated reference pages must match the code that generates them.
-foreach(page "config.md;defaults;--markdown" "schemas/config.schema.json;defaults;--schema")
+foreach(page "config.md;defaults;--markdown" "schemas/config.schema.json;defaults;--schema" "commands.md;commands;--markdown")
   list(GET page 0 file)
   list(SUBLIST page 1 -1 args)
   string(MAKE_C_IDENTIFIER "${file}" id)

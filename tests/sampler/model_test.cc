@@ -237,6 +237,13 @@ TEST(Model, AScenarioFamilyVariesOnlyItsObjectsVelocities) {
     EXPECT_NEAR(e.x.log_p, -std::log(3.5) - std::log(360.0), 1e-12);
     EXPECT_EQ(EncounterFromValues(c, k, e.x.values).config, e.config);
   }
+  // The frame is NED, so a heading of 90° is east (+y): clockwise from north, seen from above,
+  // as the config reference says.
+  CampaignConfig east = c;
+  east.distribution.family = {{1, {2.0, 2.0}, {90.0, 90.0}}};
+  const Eigen::Vector2d v = DrawEncounter(east, 0).config.scenario.objects[1].velocity_mps;
+  EXPECT_NEAR(v.x(), 0.0, 1e-12);
+  EXPECT_NEAR(v.y(), 2.0, 1e-12);
   // An object the base scenario does not have is a config error naming it.
   nlohmann::json file = nlohmann::json::parse(CampaignToJson(c).dump());
   file["campaign"]["distribution"]["family"][0]["object"] = 2;
