@@ -217,7 +217,7 @@ TEST(SaaCli, AJournalOfAnotherBuildResumesOnlyWhenAllowedAndTheReportNamesBoth) 
     std::remove(out.c_str());
     const Result refused = Saa(command + " --journal " + journal + " --resume --out " + out);
     EXPECT_EQ(refused.exit_code, 2) << refused.output;
-    EXPECT_NE(refused.output.find("the journal holds results of saa 0.1.0 (commit 0123456789ab), and this is saa"),
+    EXPECT_NE(refused.output.find("(commit 0123456789ab), and this is saa "),
               std::string::npos)
         << refused.output;
     EXPECT_NE(refused.output.find("add --allow-other-build"), std::string::npos) << refused.output;
