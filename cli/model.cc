@@ -5,8 +5,8 @@
 #include <cstdio>
 
 #include "cli/cli.h"
-#include "pages/report_page.h"
 #include "engine/json_input.h"
+#include "pages/report_page.h"
 #include "reports/campaign.h"
 #include "reports/estimate.h"
 #include "reports/falsify.h"
