@@ -174,13 +174,16 @@ Command AddCampaign(CLI::App& app, const std::vector<std::string>& argv) {
   auto a = std::make_shared<CampaignArgs>();
   CLI::App* sub = app.add_subcommand("campaign", "Fly every avoider through many sampled encounters; report");
   sub->add_option("CONFIG", a->config, "Campaign config; default: the built-in default campaign")->check(CLI::ExistingFile);
-  sub->add_option("--encounters", a->encounters, "Number of encounters (default: the config's; 1000 in the built-in campaign)")->check(CLI::PositiveNumber);
+  sub->add_option("--encounters", a->encounters, "Number of encounters (default: the config's; 1000 in the built-in campaign)")
+      ->check(CLI::PositiveNumber);
   sub->add_option_function<std::uint64_t>(
-      "--first", [a](std::uint64_t v) { a->first = v, a->has_first = true; }, "First encounter index, to run any range alone (default: the config's, 0)");
+      "--first", [a](std::uint64_t v) { a->first = v, a->has_first = true; },
+      "First encounter index, to run any range alone (default: the config's, 0)");
   sub->add_option_function<std::uint64_t>(
       "--seed", [a](std::uint64_t v) { a->seed = v, a->has_seed = true; }, "Campaign seed (default: the config's, 1)");
   sub->add_option("--avoiders", a->avoiders, "Comma-separated avoiders (" + AvoiderNamesText() + "; default: the config's)");
-  sub->add_option("--perception", a->perception, "lidar or ground_truth (default: the config's; lidar in the built-in ones)")->check(CLI::IsMember({"lidar", "ground_truth"}));
+  sub->add_option("--perception", a->perception, "lidar or ground_truth (default: the config's; lidar in the built-in ones)")
+      ->check(CLI::IsMember({"lidar", "ground_truth"}));
   sub->add_option("--threads", a->threads, "Worker threads (default: all cores)")->check(CLI::Range(1, 1024));
   sub->add_option("--out", a->out, "Report file (JSON, written atomically; default saa_report.json)");
   sub->add_option("--records", a->records, "Per-encounter records (JSON lines)");

@@ -186,7 +186,8 @@ void AddModelOptions(CLI::App* app, CampaignArgs& a, const std::string& seed_doc
   app->add_option_function<std::uint64_t>(
       "--seed", [&a](std::uint64_t v) { a.seed = v, a.has_seed = true; }, seed_doc);
   app->add_option("--threads", a.threads, "Worker threads (default: all cores)")->check(CLI::Range(1, 1024));
-  app->add_option("--perception", a.perception, "lidar or ground_truth (default: the config's; lidar in the built-in ones)")->check(CLI::IsMember({"lidar", "ground_truth"}));
+  app->add_option("--perception", a.perception, "lidar or ground_truth (default: the config's; lidar in the built-in ones)")
+      ->check(CLI::IsMember({"lidar", "ground_truth"}));
 }
 
 void AddFigureOptions(CLI::App* sub, FigureArgs& f) {

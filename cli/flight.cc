@@ -166,8 +166,10 @@ Command AddReplay(CLI::App& app) {
   sub->add_option("CONFIG", a->config, "Scenario config (JSON); default: the built-in paper scenario")->check(CLI::ExistingFile);
   sub->add_option("--trace", a->trace, "Write a CSV trace of the flight here");
   sub->add_option("--json", a->json, "Write the JSON summary here");
-  sub->add_option("--avoider", a->overrides.avoider, "Avoider flying in AVOID (" + AvoiderNamesText() + "; default: the config's, none in the built-in scenario)");
-  sub->add_option("--perception", a->overrides.perception, "lidar or ground_truth (default: the config's; lidar in the built-in ones)")
+  sub->add_option("--avoider", a->overrides.avoider,
+                  "Avoider flying in AVOID (" + AvoiderNamesText() + "; default: the config's, none in the built-in scenario)");
+  sub->add_option("--perception", a->overrides.perception,
+                  "lidar or ground_truth (default: the config's; lidar in the built-in ones)")
       ->check(CLI::IsMember({"lidar", "ground_truth"}));
   AddFigureOptions(sub, a->figures);
   return {sub, [a] { return Replay(*a); }};

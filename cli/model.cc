@@ -194,8 +194,8 @@ int SampleKept(const std::string& path, std::uint64_t rank) {
   if (schema == "saa.falsify") {
     const reports::FalsifyReport r = reports::ParseFalsifyReport(j, path);
     if (rank == 0 || rank > r.worst.size()) {
-      throw engine::InputError(path + ": --worst " + std::to_string(rank) + ": the report keeps " + std::to_string(r.worst.size()) +
-                               " encounter(s), ranked from 1");
+      throw engine::InputError(path + ": --worst " + std::to_string(rank) + ": the report keeps " +
+                               std::to_string(r.worst.size()) + " encounter(s), ranked from 1");
     }
     kept = r.worst[rank - 1].config;
   } else if (schema == "saa.estimate") {
@@ -301,7 +301,8 @@ Command AddSample(CLI::App& app) {
     std::uint64_t k = 0, worst = 0;
   };
   auto a = std::make_shared<Args>();
-  CLI::App* sub = app.add_subcommand("sample", "Print encounter K of a campaign, or a report's kept encounter, as a replayable config");
+  CLI::App* sub =
+      app.add_subcommand("sample", "Print encounter K of a campaign, or a report's kept encounter, as a replayable config");
   sub->add_option("CONFIG", a->path,
                   "Campaign config, or a campaign report (its config), or with --worst a falsification or estimate report; "
                   "default: the built-in default campaign")
@@ -310,7 +311,8 @@ Command AddSample(CLI::App& app) {
   CLI::Option* worst = sub->add_option("--worst", a->worst, "The report's kept encounter of this rank (from 1)");
   encounter->excludes(worst);
   return {sub, [a, encounter, worst] {
-            if (!encounter->count() && !worst->count()) throw engine::InputError("saa sample: give --encounter K or --worst RANK");
+            if (!encounter->count() && !worst->count())
+              throw engine::InputError("saa sample: give --encounter K or --worst RANK");
             return worst->count() ? SampleKept(a->path, a->worst) : Sample(a->path, a->k);
           }};
 }

@@ -70,8 +70,8 @@ std::string Markdown(const std::vector<Command>& commands) {
       if (o->get_required()) meaning += " (required)";
       md += "| `" + reports::MarkdownCell(Spelling(o)) + "` | " + reports::MarkdownCell(meaning) + " |\n";
     }
-    md += "\nExit codes: " + (c.exits.empty() ? std::string("those of every command.") : c.exits + "; otherwise those of every command.") +
-          "\n";
+    md += "\nExit codes: " +
+          (c.exits.empty() ? std::string("those of every command.") : c.exits + "; otherwise those of every command.") + "\n";
   }
   return md;
 }
