@@ -217,18 +217,18 @@ bool WriteFigures(const pages::Page& page, const FigureArgs& f, const pages::Exp
   // ending saa at once and leaving both behind.
   pages::ExportOptions stoppable = o;
   stoppable.stop = StopFlag();
-  InstallWorkerHandlers();
   std::vector<std::string> written;
-  try {
-    written = pages::ExportFigures(page, f.dir, stoppable);
-  } catch (const pages::ExportInterrupted&) {
-    InstallQuitHandlers();
-    return false;
-  } catch (...) {
-    InstallQuitHandlers();
-    throw;
+  {
+    InstallWorkerHandlers();
+    struct QuitAgain {
+      ~QuitAgain() { InstallQuitHandlers(); }
+    } on_every_way_out;
+    try {
+      written = pages::ExportFigures(page, f.dir, stoppable);
+    } catch (const pages::ExportInterrupted&) {
+      return false;
+    }
   }
-  InstallQuitHandlers();
   if (StopRequested()) return false;  // the figures are whole: each was written atomically
   std::string list;
   for (const std::string& w : written) list += "  " + w + "\n";

@@ -188,33 +188,23 @@ int Falsify(FalsifyArgs a) {
 // Kept encounter `rank` (from 1) of a falsification or estimate report: its replayable config.
 int SampleKept(const std::string& path, std::uint64_t rank) {
   if (path.empty()) throw engine::InputError("--worst: give the falsification or estimate report that kept it");
-  const nlohmann::json j = engine::ReadJsonFile(path, engine::kReportLimits);
-  const std::string schema = j.is_object() ? j.value("schema", std::string()) : std::string();
-  nlohmann::json kept;
-  if (schema == "saa.falsify") {
-    const reports::FalsifyReport r = reports::ParseFalsifyReport(j, path);
-    if (rank == 0 || rank > r.worst.size()) {
-      throw engine::InputError(path + ": --worst " + std::to_string(rank) + ": the report keeps " +
-                               std::to_string(r.worst.size()) + " encounter(s), ranked from 1");
-    }
-    kept = r.worst[rank - 1].config;
-  } else if (schema == "saa.estimate") {
-    reports::ParseEstimateReport(j, path);
-    const nlohmann::json& worst = j.contains("worst") && j["worst"].is_array() ? j["worst"] : nlohmann::json::array();
-    if (rank == 0 || rank > worst.size()) {
-      throw engine::InputError(path + ": --worst " + std::to_string(rank) + ": the report keeps " + std::to_string(worst.size()) +
-                               " run(s), ranked from 1");
-    }
-    if (!worst[rank - 1].contains("config") || !worst[rank - 1]["config"].is_object()) {
-      throw engine::InputError(path + ": /worst/" + std::to_string(rank - 1) + "/config: must be a scenario config (an object)");
-    }
-    kept = worst[rank - 1]["config"];
-  } else {
-    throw engine::InputError(path + ": --worst reads saa.falsify and saa.estimate reports, not " +
-                             (schema.empty() ? std::string("this file") : schema));
+  const reports::AnyDocument report = reports::ReadAnyDocument(path, "saa sample --worst reads");
+  if (std::holds_alternative<reports::CampaignReport>(report)) {
+    throw engine::InputError(path + ": --worst reads saa.falsify and saa.estimate reports, not a campaign report (give --encounter K)");
   }
-  engine::ConfigFromJson(kept, path + " /worst/" + std::to_string(rank - 1) + "/config");  // it replays: checked now
-  Out(nlohmann::ordered_json::parse(kept.dump()).dump(2) + "\n");
+  const auto* search = std::get_if<reports::FalsifyReport>(&report);
+  const nlohmann::json& worst =
+      search ? search->document.at("worst") : std::get<reports::EstimateReport>(report).document.value("worst", nlohmann::json::array());
+  if (rank == 0 || rank > worst.size()) {
+    throw engine::InputError(path + ": --worst " + std::to_string(rank) + ": the report keeps " + std::to_string(worst.size()) +
+                             (search ? " encounter(s)" : " run(s)") + ", ranked from 1");
+  }
+  const std::string at = "/worst/" + std::to_string(rank - 1) + "/config";
+  if (!worst[rank - 1].is_object() || !worst[rank - 1].contains("config") || !worst[rank - 1]["config"].is_object()) {
+    throw engine::InputError(path + ": " + at + ": must be a scenario config (an object)");
+  }
+  engine::ConfigFromJson(worst[rank - 1]["config"], path + " " + at);  // it replays: checked now
+  Out(nlohmann::ordered_json::parse(worst[rank - 1]["config"].dump()).dump(2) + "\n");
   return 0;
 }
 

@@ -168,10 +168,6 @@ int SmallCount(const json& parent, const std::string& key, const std::string& so
   return static_cast<int>(v);
 }
 
-}  // namespace
-
-namespace {
-
 // A campaign or estimate report, by its "schema"; else the error says what `what` reads.
 AnyReport ParseAnyReport(const json& j, const std::string& path, const std::string& what, const std::string& kinds) {
   const std::string schema =
