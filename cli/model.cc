@@ -190,11 +190,13 @@ int SampleKept(const std::string& path, std::uint64_t rank) {
   if (path.empty()) throw engine::InputError("--worst: give the falsification or estimate report that kept it");
   const reports::AnyDocument report = reports::ReadAnyDocument(path, "saa sample --worst reads");
   if (std::holds_alternative<reports::CampaignReport>(report)) {
-    throw engine::InputError(path + ": --worst reads saa.falsify and saa.estimate reports, not a campaign report (give --encounter K)");
+    throw engine::InputError(path +
+                             ": --worst reads saa.falsify and saa.estimate reports, not a campaign report (give --encounter K)");
   }
   const auto* search = std::get_if<reports::FalsifyReport>(&report);
-  const nlohmann::json& worst =
-      search ? search->document.at("worst") : std::get<reports::EstimateReport>(report).document.value("worst", nlohmann::json::array());
+  const nlohmann::json& worst = search
+                                    ? search->document.at("worst")
+                                    : std::get<reports::EstimateReport>(report).document.value("worst", nlohmann::json::array());
   if (rank == 0 || rank > worst.size()) {
     throw engine::InputError(path + ": --worst " + std::to_string(rank) + ": the report keeps " + std::to_string(worst.size()) +
                              (search ? " encounter(s)" : " run(s)") + ", ranked from 1");

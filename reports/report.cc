@@ -158,7 +158,8 @@ std::vector<double> Curve(const json& parent, const std::string& source, const s
   }
   std::vector<double> out;
   const json& list = parent["best_objective"];
-  for (std::size_t i = 0; i < list.size(); ++i) out.push_back(NumberOrNan(list[i], source, at + "/best_objective/" + std::to_string(i)));
+  for (std::size_t i = 0; i < list.size(); ++i)
+    out.push_back(NumberOrNan(list[i], source, at + "/best_objective/" + std::to_string(i)));
   return out;
 }
 
@@ -197,9 +198,11 @@ FalsifyReport ParseFalsifyReport(const json& report, const std::string& source) 
     if (!(*avoiders)[i].is_string()) Fail(source, "/avoiders/" + std::to_string(i), "must be a string");
     r.avoiders.push_back((*avoiders)[i].get<std::string>());
   }
-  if (!report.contains("differential") || !report["differential"].is_boolean()) Fail(source, "/differential", "must be true or false");
+  if (!report.contains("differential") || !report["differential"].is_boolean())
+    Fail(source, "/differential", "must be true or false");
   r.differential = report["differential"].get<bool>();
-  if (r.differential != (r.avoiders.size() == 2)) Fail(source, "/avoiders", "a differential search names two avoiders, any other search one");
+  if (r.differential != (r.avoiders.size() == 2))
+    Fail(source, "/avoiders", "a differential search names two avoiders, any other search one");
   r.runs = Unsigned(report, "runs", source, "");
   r.budget = Unsigned(report, "budget", source, "");
   r.starts = SmallCount(report, "starts", source, "");
@@ -257,7 +260,8 @@ AnyDocument ReadAnyDocument(const std::string& path, const std::string& what) {
 }
 
 AnyReport ReadAnyReport(const std::string& path, const std::string& what) {
-  return ParseAnyReport(engine::ReadJsonFile(path, engine::kReportLimits), path, what, " saa.report (campaign) and saa.estimate files");
+  return ParseAnyReport(engine::ReadJsonFile(path, engine::kReportLimits), path, what,
+                        " saa.report (campaign) and saa.estimate files");
 }
 
 }  // namespace saa::reports
