@@ -157,6 +157,9 @@ std::vector<std::string> ExportFigures(const Page& page, const std::string& dir,
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   end_browser();  // it has exited: this ends what it left behind in its group, and reaps it
+  // A stop asked for while the browser ran is a stop, whatever the browser did meanwhile (it may
+  // have ended between two looks at the flag, or failed under the same signal's load).
+  if (options.stop && options.stop->load()) throw ExportInterrupted();
   const std::string text = Slurp(dom);
   const std::string key = "data-result=\"";
   const std::size_t at = text.find(key);

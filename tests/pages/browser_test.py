@@ -112,7 +112,8 @@ def signal_export(saa, work, sig):
     time.sleep(0.3)
     p.send_signal(sig)
     output = p.communicate(timeout=60)[0]
-    check(p.returncode == 128 + sig, "export signal %d: saa exits %d (%d: %s)" % (sig, 128 + sig, p.returncode, output[-300:]))
+    said = [l for l in output.splitlines() if l.startswith("saa:")]
+    check(p.returncode == 128 + sig, "export signal %d: saa exits %d (%d: %s)" % (sig, 128 + sig, p.returncode, said[:2]))
     check(os.listdir(tmp) == [], "export signal %d: no temporary profile is left (%s)" % (sig, os.listdir(tmp)))
     check(os.listdir(out) == [], "export signal %d: no figure is half written (%s)" % (sig, os.listdir(out)))
     alive = []
