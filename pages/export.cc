@@ -14,7 +14,6 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
-#include <string_view>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -51,6 +50,14 @@ class TempDir {
   }
   ~TempDir() {
     std::error_code ignored;
+    // Chromium keeps its singleton socket in a directory of its own in $TMPDIR
+    // (org.chromium.Chromium.XXXXXX), which a browser that was ended cannot remove; the
+    // profile's SingletonSocket link names it. (Pointing the browser's TMPDIR inside this
+    // directory instead makes the socket's path too long for a Unix socket under a deep $TMPDIR.)
+    const std::filesystem::path socket = std::filesystem::read_symlink(path_ + "/profile/SingletonSocket", ignored);
+    if (!ignored && socket.parent_path().filename().string().rfind("org.chromium.Chromium.", 0) == 0) {
+      std::filesystem::remove_all(socket.parent_path(), ignored);
+    }
     std::filesystem::remove_all(path_, ignored);
   }
   const std::string& path() const { return path_; }
@@ -118,17 +125,8 @@ std::vector<std::string> ExportFigures(const Page& page, const std::string& dir,
   posix_spawnattr_init(&attributes);
   posix_spawnattr_setflags(&attributes, POSIX_SPAWN_SETPGROUP);
   posix_spawnattr_setpgroup(&attributes, 0);
-  // Its own temporary files (org.chromium.Chromium.*) go inside ours too, so that ending it
-  // leaves nothing in the user's $TMPDIR.
-  std::vector<std::string> env_strings = {"TMPDIR=" + tmp.path()};
-  for (char** e = environ; *e; ++e) {
-    if (std::string_view(*e).rfind("TMPDIR=", 0) != 0) env_strings.emplace_back(*e);
-  }
-  std::vector<char*> env;
-  for (std::string& e : env_strings) env.push_back(e.data());
-  env.push_back(nullptr);
   pid_t pid = 0;
-  const int spawned = posix_spawn(&pid, browser.c_str(), &actions, &attributes, argv.data(), env.data());
+  const int spawned = posix_spawn(&pid, browser.c_str(), &actions, &attributes, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
   posix_spawnattr_destroy(&attributes);
   if (spawned != 0) throw std::runtime_error(browser + ": cannot start it");
