@@ -2,9 +2,10 @@
 
 // The pieces every subcommand of `saa` shares: output, signals, loading configs, outputs that
 // must not collide, figures, MPI ranks, and the table of subcommands main() dispatches to.
-// Exit codes: 0 success, 1 a run-time failure (e.g. a file that cannot be written), 2 bad input
-// (usage, config, report or journal) detected before any work, 128 + N for a run stopped by
-// signal N (130 for SIGINT, 143 for SIGTERM).
+// Exit codes: 0 success; 1 a verdict that failed (a gate, a comparison, an avoider check), so CI
+// can tell a failed verdict from trouble; 2 bad input (usage, config, report or journal)
+// detected before any work; 3 a run-time failure (e.g. a file that cannot be written); 128 + N
+// for a run stopped by signal N (130 for SIGINT, 143 for SIGTERM).
 
 #include <CLI/CLI.hpp>
 #include <atomic>
@@ -26,8 +27,9 @@
 
 namespace saa::cli {
 
-inline constexpr int kExitFailure = 1;
+inline constexpr int kExitVerdict = 1;
 inline constexpr int kExitBadInput = 2;
+inline constexpr int kExitFailure = 3;
 
 /// Writes to stdout, every write checked: a full disk or a closed pipe is an error, never exit 0.
 void Out(std::string_view s);

@@ -155,7 +155,7 @@ int CheckAvoider(const std::string& name, const std::string& config_path, const 
     json_file->Write(j.dump(2) + "\n");
     json_file->Commit();
   }
-  return failed == 0 ? 0 : 1;
+  return failed == 0 ? 0 : kExitVerdict;
 }
 
 }  // namespace

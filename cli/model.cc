@@ -115,6 +115,7 @@ int Estimate(EstimateArgs a, const std::vector<std::string>& argv) {
   if (!ranks.speaks()) return 0;
   const nlohmann::ordered_json j = reports::EstimateReportJson(c, a.avoider, a.options, r);
   for (const auto& w : j["warnings"]) std::fprintf(stderr, "saa: warning: %s\n", w.get<std::string>().c_str());
+  for (const auto& n : j["notes"]) std::fprintf(stderr, "saa: note: %s\n", n.get<std::string>().c_str());
   PrintEstimate(r);
   report->Write(j.dump(2) + "\n");
   report->Commit();

@@ -18,11 +18,18 @@ Every `saa` subcommand, its arguments, options and exit codes, as `saa COMMAND -
 them. `saa --version` prints the version, the git commit, the libraries saa was built with and
 the instruction set its code is for.
 
-**Exit codes of every command.** 0 on success; 1 on a run-time failure, such as an output that
-cannot be written (stdout included); 2 on bad input (usage, a config, report, journal or
-plugin), detected before any work and naming the file, the JSON pointer and the rule;
-128 + N when signal N stopped it (130 for SIGINT, 143 for SIGTERM). A command's own codes
-are listed with it.
+**Exit codes of every command.**
+
+| code | meaning |
+|---|---|
+| 0 | success (for `gate`, `compare` and `check-avoider`: the verdict passed) |
+| 1 | the verdict failed: `gate`, `compare` and `check-avoider` only |
+| 2 | bad input (usage, a config, report, journal or plugin), detected before any work and naming the file, the JSON pointer and the rule |
+| 3 | a run-time failure, such as an output that cannot be written (stdout included) |
+| 128 + N | signal N stopped it (130 for SIGINT, 143 for SIGTERM) |
+
+So CI can act on a verdict: exit 1 is the answer "no", any other non-zero code means there is
+no answer. A command's own codes are listed with it.
 
 A long campaign wants `--journal FILE`: Ctrl-C (or SIGTERM from a batch queue) then stops it
 within a simulation step, writes the report of what is finished, and prints the exact command

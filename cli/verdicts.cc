@@ -8,7 +8,7 @@ namespace {
 
 int Print(const reports::Verdict& v) {
   Out(v.line + "\n");
-  return v.pass ? 0 : 1;
+  return v.pass ? 0 : kExitVerdict;
 }
 
 }  // namespace
@@ -17,6 +17,7 @@ Command AddGate(CLI::App& app) {
   struct Args {
     std::string path, avoider;
     double max_rate = 0.0, confidence = 0.95;
+    bool accept_unreliable = false;
   };
   auto a = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand("gate", "Exit 1 unless an avoider's collision rate is provably low enough");
@@ -29,12 +30,16 @@ Command AddGate(CLI::App& app) {
       ->check(CLI::Range(0.0, 1.0));
   sub->add_option("--confidence", a->confidence, "One-sided confidence of the Clopper-Pearson bound (default 0.95)")
       ->check(CLI::Range(0.5, 0.999999));
-  Command c{
-      sub, [a] {
-        return Print(reports::Gate(reports::ReadAnyReport(a->path, "saa gate reads"), a->avoider, a->max_rate, a->confidence));
-      }};
+  sub->add_flag("--accept-unreliable", a->accept_unreliable,
+                "Let an estimate its own report marks unreliable pass on its bound (the verdict line says so)");
+  Command c{sub, [a] {
+              return Print(reports::Gate(reports::ReadAnyReport(a->path, "saa gate reads"), a->avoider, a->max_rate,
+                                         a->confidence, a->accept_unreliable));
+            }};
   c.plugins = false;
-  c.exits = "0 when the rate's one-sided upper bound is at most `--max-collision-rate`, 1 when it is not";
+  c.exits =
+      "0 when the rate's one-sided upper bound is at most `--max-collision-rate` (and an estimate is reliable, or "
+      "`--accept-unreliable` is given), 1 when not";
   return c;
 }
 

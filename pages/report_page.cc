@@ -389,6 +389,9 @@ Page EstimatePage(const njson& r, const ReportPageOptions& o) {
   if (warnings.is_array()) {
     for (const njson& w : warnings) table += "<p class=\"error\">" + Escape(w.is_string() ? w.get<std::string>() : w.dump()) + "</p>\n";
   }
+  if (const auto notes = r.find("notes"); notes != r.end() && notes->is_array()) {  // reports before notes have none
+    for (const njson& n : *notes) table += "<p>" + Escape(n.is_string() ? n.get<std::string>() : n.dump()) + "</p>\n";
+  }
   json stages = json::array();
   const njson& st = At(r, "stages", src, "");
   if (!st.is_array()) Fail(src, "/stages", "must be an array");

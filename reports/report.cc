@@ -136,6 +136,14 @@ EstimateReport ParseEstimateReport(const json& report, const std::string& source
   r.runs = Unsigned(report, "runs", source, "");
   if (!report.contains("reliable") || !report["reliable"].is_boolean()) Fail(source, "/reliable", "must be true or false");
   r.reliable = report["reliable"].get<bool>();
+  const auto warnings = report.find("warnings");
+  if (warnings == report.end() || !warnings->is_array()) Fail(source, "/warnings", "must be an array of strings");
+  for (std::size_t i = 0; i < warnings->size(); ++i) {
+    if (!(*warnings)[i].is_string()) Fail(source, "/warnings/" + std::to_string(i), "must be a string");
+    r.warnings.push_back((*warnings)[i].get<std::string>());
+  }
+  if (r.reliable != r.warnings.empty())
+    Fail(source, "/reliable", r.reliable ? "must be false when there are warnings" : "must be true when there are no warnings");
   r.document = report;
   return r;
 }

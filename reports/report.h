@@ -51,7 +51,8 @@ struct EstimateReport {
   std::optional<double> p;  ///< none: the estimate could not be made
   double upper95 = 1.0;     ///< one-sided 95 % upper bound on p
   std::uint64_t runs = 0;
-  bool reliable = false;
+  bool reliable = false;              ///< no warnings
+  std::vector<std::string> warnings;  ///< why the estimate may not be trusted
   nlohmann::json document;
 };
 

@@ -34,23 +34,34 @@ Verdict GateCampaign(const CampaignReport& report, const std::string& avoider, d
   return v;
 }
 
-Verdict GateEstimate(const EstimateReport& report, const std::string& avoider, double max_rate, double confidence) {
+Verdict GateEstimate(const EstimateReport& report, const std::string& avoider, double max_rate, double confidence,
+                     bool accept_unreliable) {
   if (confidence != 0.95) throw engine::InputError("--confidence: an estimate report carries its 95 % bound only");
   if (report.avoider != avoider) {
     throw engine::InputError(report.source + ": an estimate for \"" + report.avoider + "\", not \"" + avoider + "\"");
   }
   const double upper = report.upper95;
+  const bool bounded = upper <= max_rate && report.p.has_value();
   Verdict v;
-  v.pass = upper <= max_rate && report.p.has_value();
-  v.line = Format("gate %s: %s: p = %.4g by %s in %llu runs, one-sided 95%% upper bound %.5g %s %.5g%s", v.pass ? "PASS" : "FAIL",
+  v.pass = bounded && (report.reliable || accept_unreliable);
+  std::string trust;
+  if (!report.reliable) {
+    const std::string more = report.warnings.size() > 1 ? Format(" (and %zu more)", report.warnings.size() - 1) : "";
+    trust = (accept_unreliable ? "; passed although the estimate warns (--accept-unreliable): "
+                               : "; the estimate is unreliable, so the gate fails (--accept-unreliable passes it): ") +
+            (report.warnings.empty() ? std::string("reliable: false") : report.warnings.front()) + more;
+  }
+  v.line = Format("gate %s: %s: p = %.4g by %s in %llu runs, one-sided 95%% upper bound %.5g %s %.5g", v.pass ? "PASS" : "FAIL",
                   avoider.c_str(), report.p.value_or(NAN), std::string(sampler::ToString(report.method)).c_str(),
-                  static_cast<unsigned long long>(report.runs), upper, upper <= max_rate ? "<=" : ">", max_rate,
-                  report.reliable ? "" : " (the estimate warns: see it)");
+                  static_cast<unsigned long long>(report.runs), upper, upper <= max_rate ? "<=" : ">", max_rate) +
+           trust;
   return v;
 }
 
-Verdict Gate(const AnyReport& report, const std::string& avoider, double max_rate, double confidence) {
-  if (const auto* estimate = std::get_if<EstimateReport>(&report)) return GateEstimate(*estimate, avoider, max_rate, confidence);
+Verdict Gate(const AnyReport& report, const std::string& avoider, double max_rate, double confidence, bool accept_unreliable) {
+  if (const auto* estimate = std::get_if<EstimateReport>(&report))
+    return GateEstimate(*estimate, avoider, max_rate, confidence, accept_unreliable);
+  if (accept_unreliable) throw engine::InputError("--accept-unreliable: only an estimate report can be unreliable");
   return GateCampaign(std::get<CampaignReport>(report), avoider, max_rate, confidence);
 }
 

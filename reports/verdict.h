@@ -21,13 +21,16 @@ struct Verdict {
 /// engine::InputError when the report has no such avoider.
 Verdict GateCampaign(const CampaignReport& report, const std::string& avoider, double max_rate, double confidence);
 
-/// Passes when the estimate has a p and its one-sided 95 % upper bound is at most `max_rate`.
-/// Throws engine::InputError when the estimate is of another avoider, or `confidence` is not
-/// 0.95 (an estimate carries its 95 % bound only).
-Verdict GateEstimate(const EstimateReport& report, const std::string& avoider, double max_rate, double confidence);
+/// Passes when the estimate has a p, its one-sided 95 % upper bound is at most `max_rate`, and
+/// it is reliable (no warnings) or `accept_unreliable` says a warned estimate may pass; the line
+/// names the first warning either way. Throws engine::InputError when the estimate is of another
+/// avoider, or `confidence` is not 0.95 (an estimate carries its 95 % bound only).
+Verdict GateEstimate(const EstimateReport& report, const std::string& avoider, double max_rate, double confidence,
+                     bool accept_unreliable = false);
 
-/// Either gate, by the report's kind.
-Verdict Gate(const AnyReport& report, const std::string& avoider, double max_rate, double confidence);
+/// Either gate, by the report's kind (`accept_unreliable` is for estimates only).
+Verdict Gate(const AnyReport& report, const std::string& avoider, double max_rate, double confidence,
+             bool accept_unreliable = false);
 
 /// How two avoiders' collisions compare. Paired when both reports hold the same encounters of
 /// the same campaign (hash, seed, first encounter, count and covered ranges): then the exact

@@ -180,7 +180,8 @@ Estimate MonteCarlo(const Problem& problem, const EstimateOptions& o) {
       "Clopper-Pearson exact binomial interval: the runs are independent draws from p, so its coverage is at least "
       "95 % for any p and any number of runs";
   est.stages.push_back({"mc", n, k, 0.0, 1.0, -1.0, -1.0, -1.0});
-  if (k == 0) est.warnings.push_back("no failure in " + std::to_string(n) + " runs: p is only bounded above");
+  // The exact bound holds with no failure at all: a note, not a warning.
+  if (k == 0) est.notes.push_back("no failure in " + std::to_string(n) + " runs: p is only bounded above");
   est.worst = worst.Take();
   return est;
 }

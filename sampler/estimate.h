@@ -116,6 +116,7 @@ struct Estimate {
   std::vector<EstimateStage> stages;
   std::vector<ScoredRun> worst;  ///< lowest scores first
   std::vector<std::string> warnings;  ///< an estimate that may be unreliable says why
+  std::vector<std::string> notes;     ///< what a reader should know that leaves the bound valid
   /// Final importance-sampling stage (ce) or plain draws (mc): every run's weight and score, for
   /// the weighted distributions of the nominal model. Empty for ams.
   std::vector<double> weights, scores;

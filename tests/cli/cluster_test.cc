@@ -361,7 +361,7 @@ TEST(SaaMpi, RanksThatDisagreeAndOtherCommandsAreRefused) {
   EXPECT_NE(r.output.find("only saa campaign and saa estimate run under mpirun"), std::string::npos) << r.output;
   // A rank-0-only failure (its report cannot be written) ends the job, never hangs it.
   r = Sh(Mpirun(2) + SAA_BINARY " campaign " + config + " --out " + dir + "/no/such/dir/r.json");
-  EXPECT_EQ(r.exit_code, 1) << r.output;  // as without MPI: an output that cannot be written
+  EXPECT_EQ(r.exit_code, 3) << r.output;  // as without MPI: an output that cannot be written
 }
 #endif
 

@@ -115,6 +115,32 @@ TEST(SaaEstimate, GateReadsTheUpperBoundOfAnEstimate) {
   const auto r = Saa("gate " + bad + " --avoider none --max-collision-rate 0.5");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("/p: must lie in [0, 1]"), std::string::npos) << r.output;
+  // An estimate its own report distrusts: the gate fails (exit 1, the verdict) naming the
+  // warning, whatever the bound, unless the user accepts it on the command line.
+  json warned = e;
+  warned["reliable"] = false, warned["warnings"] = {"unreliable importance sampling: ESS 2.0"};
+  const std::string distrusted = saa::testing::WriteTemp("warned_estimate.json", warned.dump());
+  const auto refused = Saa("gate " + distrusted + " --avoider none --max-collision-rate 1");
+  EXPECT_EQ(refused.exit_code, 1) << refused.output;
+  EXPECT_NE(refused.output.find("gate FAIL"), std::string::npos) << refused.output;
+  EXPECT_NE(refused.output.find("unreliable importance sampling: ESS 2.0"), std::string::npos) << refused.output;
+  const auto accepted = Saa("gate " + distrusted + " --avoider none --max-collision-rate 1 --accept-unreliable");
+  EXPECT_EQ(accepted.exit_code, 0) << accepted.output;
+  EXPECT_NE(accepted.output.find("passed although the estimate warns (--accept-unreliable)"), std::string::npos)
+      << accepted.output;
+}
+
+TEST(SaaEstimate, NoFailureAtAllStillGivesATrustedExactBound) {
+  // Naive Monte Carlo without a failure: p is only bounded above, and that bound is exact
+  // (1 - 0.05^(1/n)), so the estimate stays reliable and the gate reads it.
+  const json e = Estimate("no_failure", "--avoider guidance --method mc --max-runs 12 --seed 3");
+  ASSERT_EQ(e["failures"], 0) << "the guidance law collided in these runs: pick runs it survives";
+  EXPECT_TRUE(e["reliable"].get<bool>()) << e["warnings"];
+  ASSERT_EQ(e["notes"].size(), 1u);
+  EXPECT_EQ(e["notes"][0], "no failure in 12 runs: p is only bounded above");
+  EXPECT_NEAR(e["upper95"].get<double>(), 1.0 - std::pow(0.05, 1.0 / 12.0), 1e-12);
+  const std::string file = ::testing::TempDir() + "/no_failure.json";
+  EXPECT_EQ(Saa("gate " + file + " --avoider guidance --max-collision-rate 0.23").exit_code, 0);
 }
 
 TEST(SaaEstimate, ADivergingRunIsACountedCollisionNeverADroppedSample) {

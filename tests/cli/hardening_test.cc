@@ -46,7 +46,7 @@ TEST(SaaHardening, ADeviceTargetIsWrittenInPlaceAndAFullOneFailsTheRun) {
   const std::string dir = Dir("devices");
   if (!MakeDevice(dir + "/full", 7) || !MakeDevice(dir + "/null", 3)) GTEST_SKIP() << "mknod needs CAP_MKNOD";
   const Result full = Saa(kTiny + " --out " + dir + "/full");
-  EXPECT_EQ(full.exit_code, 1) << full.output;
+  EXPECT_EQ(full.exit_code, 3) << full.output;
   EXPECT_NE(full.output.find("saa: error: " + dir + "/full: write failed: No space left on device"), std::string::npos)
       << full.output;
   const Result null = Saa(kTiny + " --out " + dir + "/null --records " + dir + "/null");
@@ -56,7 +56,7 @@ TEST(SaaHardening, ADeviceTargetIsWrittenInPlaceAndAFullOneFailsTheRun) {
   EXPECT_EQ(Entries(dir), 2) << "no temporary or replacement file beside the devices";
   // Records to a full device: the run fails, and says so.
   const Result records = Saa(kTiny + " --out " + dir + "/r.json --records " + dir + "/full");
-  EXPECT_EQ(records.exit_code, 1) << records.output;
+  EXPECT_EQ(records.exit_code, 3) << records.output;
   EXPECT_NE(records.output.find(dir + "/full: write failed: No space left on device"), std::string::npos) << records.output;
 }
 
@@ -88,7 +88,7 @@ TEST(SaaHardening, ASymlinkedReportIsWrittenThroughTheLink) {
 
 TEST(SaaHardening, AnUnwritableReportFailsBeforeAnyWork) {
   const Result r = Saa(kTiny + " --out /nonexistent-dir/report.json");
-  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_EQ(r.exit_code, 3) << r.output;
   EXPECT_NE(r.output.find("saa: error: /nonexistent-dir/report.json: cannot create a file in /nonexistent-dir"),
             std::string::npos)
       << r.output;
@@ -101,7 +101,7 @@ TEST(SaaHardening, AFailedWriteToStdoutIsAnError) {
     for (const std::string args :
          {"defaults", "sample --encounter 3", "validate " SAA_SOURCE_DIR "/configs/paper_two_objects.json"}) {
       const Result r = saa::testing::Shell(std::string(SAA_BINARY) + " " + args + " 2>" + dir + "/err >" + dir + "/full");
-      EXPECT_EQ(r.exit_code, 1) << args;
+      EXPECT_EQ(r.exit_code, 3) << args;
       EXPECT_EQ(Slurp(dir + "/err"), "saa: error: stdout: write failed: No space left on device\n") << args;
     }
   }
@@ -111,7 +111,7 @@ TEST(SaaHardening, AFailedWriteToStdoutIsAnError) {
   ::close(fds[0]);
   Background b({"defaults"}, "epipe", fds[1]);
   ::close(fds[1]);
-  EXPECT_EQ(b.Wait(), 1);
+  EXPECT_EQ(b.Wait(), 3);
   EXPECT_EQ(b.err(), "saa: error: stdout: write failed: Broken pipe\n");
 }
 

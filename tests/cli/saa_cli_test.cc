@@ -121,6 +121,25 @@ TEST(SaaCli, CampaignGateAndCompareExitCodes) {
   // … and none is significantly worse than guidance.
   EXPECT_EQ(Saa("compare " + report + " " + report + " --base-avoider guidance --avoider none").exit_code, 1);
   EXPECT_EQ(Saa("gate " + report + " --avoider mpc --max-collision-rate 0.1").exit_code, 2);  // not flown
+  // A verdict that cannot be printed is no verdict: exit 3, never the 1 of "the gate failed"
+  // (nor the 0 of a pass), so CI can tell a failed gate from a broken pipe.
+  for (const std::string rate : {"0.01", "1"}) {
+    int fds[2];
+    ASSERT_EQ(::pipe(fds), 0);
+    ::close(fds[0]);
+    saa::testing::Background gate({"gate", report, "--avoider", "none", "--max-collision-rate", rate}, "gate_epipe", fds[1]);
+    ::close(fds[1]);
+    EXPECT_EQ(gate.Wait(), 3) << "rate " << rate << ": " << gate.err();
+  }
+}
+
+TEST(SaaCli, ACheckThatCannotWriteItsVerdictIsNoFailedCheck) {
+  // The pilot alone fails the avoider contract (exit 1), but a --json that cannot be written is
+  // a run-time failure found before any check (exit 3).
+  EXPECT_EQ(Saa("check-avoider none").exit_code, 1);
+  const Result r = Saa("check-avoider none --json /nonexistent-dir/check.json");
+  EXPECT_EQ(r.exit_code, 3) << r.output;
+  EXPECT_EQ(r.output.find("FAILS"), std::string::npos) << "no check ran: " << r.output;
 }
 
 using saa::testing::Comparable;
@@ -304,7 +323,7 @@ TEST(SaaCli, UsageErrorsExitWithCode2) {
 
 TEST(SaaCli, UnwritableOutputIsARunTimeFailure) {
   const Result r = Saa("replay --json /nonexistent-dir/summary.json");
-  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_EQ(r.exit_code, 3) << r.output;
   EXPECT_NE(r.output.find("/nonexistent-dir/summary.json"), std::string::npos) << r.output;
 }
 

@@ -71,8 +71,15 @@ TEST(Gate, ACampaignPassesExactlyWhenItsClopperPearsonBoundIsAtMostTheLimit) {
 }
 
 TEST(Gate, AnEstimatePassesOnItsNinetyFivePercentBoundAndOnlyWithAnEstimate) {
-  nlohmann::json j = {{"schema", "saa.estimate"}, {"version", 1}, {"avoider", "guidance"}, {"method", "ce"}, {"p", 1e-4},
-                      {"upper95", 3e-4},          {"runs", 5000}, {"reliable", true}};
+  nlohmann::json j = {{"schema", "saa.estimate"},
+                      {"version", 1},
+                      {"avoider", "guidance"},
+                      {"method", "ce"},
+                      {"p", 1e-4},
+                      {"upper95", 3e-4},
+                      {"runs", 5000},
+                      {"reliable", true},
+                      {"warnings", nlohmann::json::array()}};
   const EstimateReport e = ParseEstimateReport(AsRead(j), "e.json");
   EXPECT_EQ(e.method, sampler::EstimateMethod::kCe);
   EXPECT_TRUE(GateEstimate(e, "guidance", 3e-4, 0.95).pass);
@@ -90,6 +97,38 @@ TEST(Gate, AnEstimatePassesOnItsNinetyFivePercentBoundAndOnlyWithAnEstimate) {
               std::string::npos)
         << error.what();
   }
+}
+
+TEST(Gate, AnEstimateItsReportDistrustsFailsUnlessTheUserAcceptsIt) {
+  nlohmann::json j = {{"schema", "saa.estimate"},
+                      {"version", 1},
+                      {"avoider", "guidance"},
+                      {"method", "ce"},
+                      {"p", 1e-4},
+                      {"upper95", 3e-4},
+                      {"runs", 5000},
+                      {"reliable", false},
+                      {"warnings", {"unreliable importance sampling: ESS 3", "other"}}};
+  const EstimateReport e = ParseEstimateReport(AsRead(j), "e.json");
+  const Verdict refused = GateEstimate(e, "guidance", 1e-3, 0.95);
+  EXPECT_FALSE(refused.pass) << "a bound the estimate itself distrusts lets nothing through";
+  EXPECT_NE(refused.line.find("gate FAIL"), std::string::npos) << refused.line;
+  EXPECT_NE(refused.line.find("unreliable importance sampling: ESS 3 (and 1 more)"), std::string::npos) << refused.line;
+  const Verdict accepted = GateEstimate(e, "guidance", 1e-3, 0.95, true);
+  EXPECT_TRUE(accepted.pass);
+  EXPECT_NE(accepted.line.find("passed although the estimate warns (--accept-unreliable): unreliable importance sampling"),
+            std::string::npos)
+      << accepted.line;
+  EXPECT_FALSE(GateEstimate(e, "guidance", 2e-4, 0.95, true).pass) << "accepting a warning does not lift the bound";
+  // reliable and warnings must agree: a report that says both is damaged, not trusted.
+  j["reliable"] = true;
+  EXPECT_THROW(ParseEstimateReport(AsRead(j), "e.json"), engine::InputError);
+  j["reliable"] = false, j["warnings"] = nlohmann::json::array();
+  EXPECT_THROW(ParseEstimateReport(AsRead(j), "e.json"), engine::InputError);
+  // --accept-unreliable means nothing for a campaign report: refused, not ignored.
+  EXPECT_THROW(
+      Gate(AnyReport(ParseCampaignReport(CampaignJson(100, {{"guidance", {1}}}), "r.json")), "guidance", 0.5, 0.95, true),
+      engine::InputError);
 }
 
 TEST(Compare, TheSameEncountersArePairedAndTestedByExactMcNemarOnTheDiscordantOnes) {
