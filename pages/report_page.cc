@@ -223,13 +223,16 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
     const njson& a = avoiders[name];
     const std::string at = "/avoiders/" + name;
     const std::uint64_t runs = Count(a, "runs", src, at), collisions = Count(a, "collisions", src, at);
+    // Diverged or failed runs count as collisions in the rate (reports before 0.3.0 have none).
+    const std::uint64_t failed = a.contains("failed_runs") ? Count(a, "failed_runs", src, at) : 0;
+    const std::string counted = std::to_string(collisions) + (failed ? " + " + std::to_string(failed) + " failed" : "");
     const double rate = Number(a, "collision_rate", src, at);
     const njson& ci = At(a, "collision_rate_ci95", src, at);
     if (!ci.is_array() || ci.size() != 2 || !ci[0].is_number() || !ci[1].is_number()) {
       Fail(src, at + "/collision_rate_ci95", "must be [low, high]");
     }
-    rates.push_back({{"avoider", name}, {"value", rate}, {"lo", ci[0]}, {"hi", ci[1]},
-                     {"detail", std::to_string(collisions) + " of " + std::to_string(runs)}});
+    rates.push_back(
+        {{"avoider", name}, {"value", rate}, {"lo", ci[0]}, {"hi", ci[1]}, {"detail", counted + " of " + std::to_string(runs)}});
     std::string rr_cell = "–", paired = "–", mcnemar = "–";
     if (a.contains("risk_ratio_vs_none") && a["risk_ratio_vs_none"].is_object()) {
       const njson& q = a["risk_ratio_vs_none"];
@@ -262,16 +265,17 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
       if (!IsCount(count)) Fail(src, at + "/solver_statuses/" + status, "must be a count");
       statuses.push_back({{"avoider", name}, {"status", status}, {"count", count}});
     }
-    table += "<tr><td>" + Escape(name) + "</td><td>" + std::to_string(runs) + "</td><td>" + std::to_string(collisions) + "</td><td>" +
-             Rate(rate) + "</td><td>[" + Rate(ci[0].get<double>()) + ",&nbsp;" + Rate(ci[1].get<double>()) + "]</td><td>" +
+    table += "<tr><td>" + Escape(name) + "</td><td>" + std::to_string(runs) + "</td><td>" + counted + "</td><td>" + Rate(rate) +
+             "</td><td>[" + Rate(ci[0].get<double>()) + ",&nbsp;" + Rate(ci[1].get<double>()) + "]</td><td>" +
              Rate(Number(a, "collision_rate_upper95", src, at)) + "</td><td>" + rr_cell + "</td><td>" + paired + "</td><td>" +
              mcnemar + "</td><td>" + Num(Number(mr, "p01", src, at + "/min_rd_m"), 3) + " / " +
              Num(Number(mr, "p05", src, at + "/min_rd_m"), 3) + " / " + Num(Number(mr, "p50", src, at + "/min_rd_m"), 3) +
              "</td><td>" + Num(Number(ov, "p95", src, at + "/velocity_overshoot_mps"), 3) + " / " +
              Num(Number(ov, "max", src, at + "/velocity_overshoot_mps"), 3) + "</td><td>" +
-             Num(Number(st, "p50", src, at + "/solve_time_us"), 3) + " / " + Num(Number(st, "p99", src, at + "/solve_time_us"), 3) +
-             " / " + Num(Number(st, "max", src, at + "/solve_time_us"), 3) + "</td><td>" +
-             std::to_string(Count(a, "diverged", src, at)) + "</td><td>" + std::to_string(Count(a, "errors", src, at)) + "</td></tr>\n";
+             Num(Number(st, "p50", src, at + "/solve_time_us"), 3) + " / " +
+             Num(Number(st, "p99", src, at + "/solve_time_us"), 3) + " / " +
+             Num(Number(st, "max", src, at + "/solve_time_us"), 3) + "</td><td>" + std::to_string(Count(a, "diverged", src, at)) +
+             "</td><td>" + std::to_string(Count(a, "errors", src, at)) + "</td></tr>\n";
   }
   table += "</table></div>\n";
   page.AddData({{"report_rates", rates}, {"report_risk_ratio", rr}, {"report_min_rd_cdf", min_rd},

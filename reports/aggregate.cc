@@ -121,11 +121,13 @@ void AvoiderAggregate::Add(const EncounterRecord& r, double r_max_mps, double we
   weighted = weighted || weight != 1.0;
   weight_sum.Add(weight);
   if (r.outcome == Outcome::kDiverged) ++diverged;
+  if (r.CountsAsCollision()) collision_weight.Add(weight);
+  if (r.CountsAsCollision() && !r.collision) ++failed, failed_encounters.push_back(r.encounter);
   if (r.outcome == Outcome::kError) {
     ++errors;
     return;  // no flight metrics
   }
-  if (r.collision) ++collisions, collided_encounters.push_back(r.encounter), collision_weight.Add(weight);
+  if (r.collision) ++collisions, collided_encounters.push_back(r.encounter);
   if (std::isfinite(r.min_rd_m)) {
     min_rd_sum_m.Add(r.min_rd_m), min_rd_weighted_sum_m.Add(weight * r.min_rd_m);
     min_rd_m.Add(r.min_rd_m, weight);
@@ -150,7 +152,7 @@ void AvoiderAggregate::Add(const EncounterRecord& r, double r_max_mps, double we
 }
 
 void AvoiderAggregate::Merge(const AvoiderAggregate& o) {
-  runs += o.runs, collisions += o.collisions, diverged += o.diverged, errors += o.errors;
+  runs += o.runs, collisions += o.collisions, diverged += o.diverged, errors += o.errors, failed += o.failed;
   induced += o.induced, resolved += o.resolved;
   min_rd_sum_m.Add(o.min_rd_sum_m);
   min_rd_m.Merge(o.min_rd_m);
@@ -164,11 +166,14 @@ void AvoiderAggregate::Merge(const AvoiderAggregate& o) {
   solve_time_max_us = std::max(solve_time_max_us, o.solve_time_max_us);
   solver_failures += o.solver_failures, solver_stopped += o.solver_stopped;
   for (const auto& [status, count] : o.solver_statuses) solver_statuses[status] += count;
-  std::vector<std::uint64_t> both;
-  both.reserve(collided_encounters.size() + o.collided_encounters.size());
-  std::merge(collided_encounters.begin(), collided_encounters.end(), o.collided_encounters.begin(), o.collided_encounters.end(),
-             std::back_inserter(both));
-  collided_encounters = std::move(both);
+  const auto merge = [](std::vector<std::uint64_t>& mine, const std::vector<std::uint64_t>& theirs) {
+    std::vector<std::uint64_t> both;
+    both.reserve(mine.size() + theirs.size());
+    std::merge(mine.begin(), mine.end(), theirs.begin(), theirs.end(), std::back_inserter(both));
+    mine = std::move(both);
+  };
+  merge(collided_encounters, o.collided_encounters);
+  merge(failed_encounters, o.failed_encounters);
   simulated_s.Add(o.simulated_s);
   weighted = weighted || o.weighted;
   weight_sum.Add(o.weight_sum), collision_weight.Add(o.collision_weight), min_rd_weighted_sum_m.Add(o.min_rd_weighted_sum_m);
@@ -177,13 +182,15 @@ void AvoiderAggregate::Merge(const AvoiderAggregate& o) {
 
 json AvoiderAggregateJson(const AvoiderAggregate& a) {
   const std::uint64_t n = a.runs - a.errors;  // flights with metrics
-  const Interval wilson = WilsonInterval(a.collisions, n);
+  // Failed runs count as collisions: over every run, never left out of the denominator.
+  const Interval wilson = WilsonInterval(a.counted(), a.runs);
   json entry = {
       {"runs", a.runs},
       {"collisions", a.collisions},
-      {"collision_rate", n ? json(static_cast<double>(a.collisions) / static_cast<double>(n)) : json(nullptr)},
+      {"failed_runs", a.failed},
+      {"collision_rate", a.runs ? json(static_cast<double>(a.counted()) / static_cast<double>(a.runs)) : json(nullptr)},
       {"collision_rate_ci95", {wilson.lo, wilson.hi}},
-      {"collision_rate_upper95", ClopperPearsonUpper(a.collisions, n, 0.95)},
+      {"collision_rate_upper95", ClopperPearsonUpper(a.counted(), a.runs, 0.95)},
       {"min_rd_m",
        {{"mean", a.min_rd_m.total() ? json(a.min_rd_sum_m.Value() / static_cast<double>(a.min_rd_m.total())) : json(nullptr)},
         {"p01", NumberOrNull(a.min_rd_m.Quantile(0.01))},
@@ -210,6 +217,7 @@ json AvoiderAggregateJson(const AvoiderAggregate& a) {
       {"diverged", a.diverged},
       {"errors", a.errors},
       {"collided_encounters", a.collided_encounters},
+      {"failed_encounters", a.failed_encounters},
       // Exact sums (canonical expansions: their sum is the exact total) for merging reports.
       {"sums",
        {{"min_rd_m", a.min_rd_sum_m.Canonical()},
@@ -282,6 +290,9 @@ AvoiderAggregate AvoiderAggregateFromJson(const nlohmann::json& e, const std::st
   a.name = name;
   a.runs = count(e, "", "runs"), a.collisions = count(e, "", "collisions"), a.diverged = count(e, "", "diverged");
   a.errors = count(e, "", "errors");
+  if (!e.contains("failed_runs"))
+    throw fail("/failed_runs", "missing: a report of saa before 0.3.0, whose rates left failed runs out; run the campaign again");
+  a.failed = count(e, "", "failed_runs");
   if (e.contains("induced_collisions"))
     a.induced = count(e, "", "induced_collisions"), a.resolved = count(e, "", "resolved_collisions");
   const nlohmann::json& rd = get(e, "", "min_rd_m");
@@ -300,15 +311,20 @@ AvoiderAggregate AvoiderAggregateFromJson(const nlohmann::json& e, const std::st
     if (!n.is_number_unsigned()) throw fail("/solver_statuses/" + status, "must be an integer >= 0");
     a.solver_statuses[status] = n.get<std::uint64_t>();
   }
-  const nlohmann::json& collided = get(e, "", "collided_encounters");
-  if (!collided.is_array()) throw fail("/collided_encounters", "must be an array");
-  for (const nlohmann::json& k : collided) {
-    if (!k.is_number_unsigned()) throw fail("/collided_encounters", "must hold encounter indices");
-    a.collided_encounters.push_back(k.get<std::uint64_t>());
-  }
-  if (!std::is_sorted(a.collided_encounters.begin(), a.collided_encounters.end())) {
-    throw fail("/collided_encounters", "must be in increasing order");
-  }
+  const auto encounters = [&](const char* key) {
+    const nlohmann::json& list = get(e, "", key);
+    const std::string where = std::string("/") + key;
+    if (!list.is_array()) throw fail(where, "must be an array");
+    std::vector<std::uint64_t> out;
+    for (const nlohmann::json& k : list) {
+      if (!k.is_number_unsigned()) throw fail(where, "must hold encounter indices");
+      out.push_back(k.get<std::uint64_t>());
+    }
+    if (!std::is_sorted(out.begin(), out.end())) throw fail(where, "must be in increasing order");
+    return out;
+  };
+  a.collided_encounters = encounters("collided_encounters");
+  a.failed_encounters = encounters("failed_encounters");
   const nlohmann::json& sums = get(e, "", "sums");
   a.min_rd_sum_m = sum(sums, "min_rd_m");
   a.overshoot_sum_mps = sum(sums, "velocity_overshoot_mps");
@@ -317,12 +333,15 @@ AvoiderAggregate AvoiderAggregateFromJson(const nlohmann::json& e, const std::st
   a.simulated_s = sum(sums, "simulated_s");
   // The unweighted sums of a campaign: every weight 1.
   a.weight_sum = ExactSum::FromTerms({static_cast<double>(a.runs)});
-  a.collision_weight = ExactSum::FromTerms({static_cast<double>(a.collisions)});
+  a.collision_weight = ExactSum::FromTerms({static_cast<double>(a.counted())});
   a.min_rd_weighted_sum_m = a.min_rd_sum_m, a.avoid_weight = ExactSum::FromTerms({static_cast<double>(a.avoid_runs)});
   a.overshoot_weighted_sum_mps = a.overshoot_sum_mps;
   if (a.collided_encounters.size() != a.collisions) throw fail("/collided_encounters", "must list one encounter per collision");
-  if (static_cast<std::uint64_t>(a.min_rd_m.total()) > a.runs || a.errors > a.runs || a.collisions > a.runs - a.errors) {
-    throw fail("", "its counts disagree (runs, errors, collisions, histogram)");
+  if (a.failed_encounters.size() != a.failed) throw fail("/failed_encounters", "must list one encounter per failed run");
+  // Every errored run is failed (it has no flight to collide in); a failed run errored or diverged.
+  if (static_cast<std::uint64_t>(a.min_rd_m.total()) > a.runs || a.errors > a.runs || a.collisions > a.runs - a.errors ||
+      a.failed < a.errors || a.failed > a.errors + a.diverged || a.counted() > a.runs) {
+    throw fail("", "its counts disagree (runs, errors, diverged, collisions, failed_runs, histogram)");
   }
   return a;
 }
@@ -334,10 +353,9 @@ json AvoidersReportJson(const std::vector<AvoiderAggregate>& aggregates) {
   }
   json avoiders = json::object();
   for (const AvoiderAggregate& a : aggregates) {
-    const std::uint64_t n = a.runs - a.errors;  // flights with metrics
     json entry = AvoiderAggregateJson(a);
     if (none && &a != none) {
-      const RiskRatio rr = RiskRatioKatz(a.collisions, n, none->collisions, none->runs - none->errors);
+      const RiskRatio rr = RiskRatioKatz(a.counted(), a.runs, none->counted(), none->runs);
       entry["risk_ratio_vs_none"] = {{"value", rr.value}, {"ci95", {rr.ci.lo, rr.ci.hi}}};
       entry["induced_collisions"] = a.induced;
       entry["resolved_collisions"] = a.resolved;

@@ -53,6 +53,9 @@ struct Histogram {
 struct AvoiderAggregate {
   std::string name;
   std::uint64_t runs = 0, collisions = 0, diverged = 0, errors = 0;
+  /// Runs that diverged or failed without a collision: counted as collisions in every rate,
+  /// bound and test, and listed beside the collisions.
+  std::uint64_t failed = 0;
   std::uint64_t induced = 0, resolved = 0;  ///< vs `none` on the same encounter (if none flew)
   ExactSum min_rd_sum_m;
   Histogram min_rd_m{-5.0, 0.05, 1000};  // −5 … 45 m in 5 cm bins
@@ -67,11 +70,14 @@ struct AvoiderAggregate {
   std::uint64_t solver_failures = 0, solver_stopped = 0;
   std::map<std::string, std::uint64_t> solver_statuses;  ///< summed over runs: merges exactly
   std::vector<std::uint64_t> collided_encounters;        ///< sparse: which encounters collided (for pairing)
+  std::vector<std::uint64_t> failed_encounters;          ///< sparse: which encounters failed (for pairing)
   ExactSum simulated_s;
   // Weighted sums (equal to the counts and sums above when every weight is 1).
   bool weighted = false;
   ExactSum weight_sum, collision_weight, min_rd_weighted_sum_m, avoid_weight, overshoot_weighted_sum_mps;
 
+  /// Runs that count as collisions: collisions and failed runs, the numerator of every rate.
+  std::uint64_t counted() const { return collisions + failed; }
   void Add(const runner::EncounterRecord& r, double r_max_mps, double weight = 1.0);
   /// Adds the aggregate of a disjoint set of encounters of the same campaign.
   void Merge(const AvoiderAggregate& other);

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <memory>
 
+#include "reports/text.h"
 #include "runner/output_file.h"
 #include "runner/versions.h"
 
@@ -31,13 +32,13 @@ CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& o
       runner::FlyCampaign(c, options, [&](std::uint64_t, const std::vector<EncounterRecord>& block) {
         for (std::size_t i = 0; i < block.size() / n_avoiders; ++i) {
           const EncounterRecord* row = &block[i * n_avoiders];
-          const bool none_collided = none_index >= 0 && row[none_index].collision;
+          const bool none_collided = none_index >= 0 && row[none_index].CountsAsCollision();
           for (std::size_t a = 0; a < n_avoiders; ++a) {
             AvoiderAggregate& agg = result.avoiders[a];
             agg.Add(row[a], c.base.avoider.r_max_mps);
             if (none_index >= 0 && static_cast<int>(a) != none_index) {
-              agg.induced += row[a].collision && !none_collided;
-              agg.resolved += !row[a].collision && none_collided;
+              agg.induced += row[a].CountsAsCollision() && !none_collided;
+              agg.resolved += !row[a].CountsAsCollision() && none_collided;
             }
             if (records) records->Write(runner::RecordToJson(row[a], c.avoiders).dump() + "\n");
           }
@@ -130,6 +131,12 @@ std::string CampaignSummaryTable(const json& report) {
         static_cast<unsigned long long>(a["solver_failures"].get<std::uint64_t>()),
         static_cast<unsigned long long>(a["diverged"].get<std::uint64_t>()));
     out += line;
+  }
+  for (const auto& [name, a] : report["avoiders"].items()) {
+    if (const std::uint64_t failed = a.value("failed_runs", std::uint64_t{0}); failed > 0) {
+      out += Format("%s: %llu diverged or failed run(s) without a collision count as collisions in its rate\n", name.c_str(),
+                    static_cast<unsigned long long>(failed));
+    }
   }
   return out;
 }

@@ -1,5 +1,6 @@
 #include "reports/report.h"
 
+#include <algorithm>
 #include <limits>
 #include <set>
 #include <stdexcept>
@@ -86,23 +87,40 @@ CampaignReport ParseCampaignReport(const json& report, const std::string& source
     counts.name = name;
     counts.runs = Unsigned(a, "runs", source, at), counts.errors = Unsigned(a, "errors", source, at);
     counts.collisions = Unsigned(a, "collisions", source, at);
+    if (!a.contains("failed_runs")) {
+      Fail(source, at + "/failed_runs",
+           "missing: a report of saa before 0.3.0, whose rates left failed runs out; run the campaign again");
+    }
+    counts.failed = Unsigned(a, "failed_runs", source, at);
     if (counts.errors > counts.runs) Fail(source, at + "/errors", "must not exceed runs = " + std::to_string(counts.runs));
-    if (counts.collisions > counts.flights())
-      Fail(source, at + "/collisions", "must not exceed runs - errors = " + std::to_string(counts.flights()));
-    const json* list = a.contains("collided_encounters") ? &a.at("collided_encounters") : nullptr;
-    if (!list || !list->is_array()) Fail(source, at + "/collided_encounters", "must be an array");
-    if (list->size() != counts.collisions) {
-      Fail(source, at + "/collided_encounters",
-           "lists " + std::to_string(list->size()) + " encounters for " + std::to_string(counts.collisions) + " collisions");
+    if (counts.collisions > counts.runs - counts.errors) {
+      Fail(source, at + "/collisions", "must not exceed runs - errors = " + std::to_string(counts.runs - counts.errors));
     }
-    std::set<std::uint64_t> seen;
-    for (std::size_t i = 0; i < list->size(); ++i) {
-      const json& k = list->at(i);
-      if (!k.is_number_unsigned() || !seen.insert(k.get<std::uint64_t>()).second) {
-        Fail(source, at + "/collided_encounters/" + std::to_string(i), "must be a distinct encounter index");
+    if (counts.failed < counts.errors || counts.counted() > counts.runs) {
+      Fail(source, at + "/failed_runs",
+           "must lie between errors = " + std::to_string(counts.errors) +
+               " and runs - collisions = " + std::to_string(counts.runs - counts.collisions));
+    }
+    std::set<std::uint64_t> seen;  // over both lists: an encounter collided or failed, not both
+    const auto encounters = [&](const char* key, std::uint64_t count, const char* what) {
+      const json* list = a.contains(key) ? &a.at(key) : nullptr;
+      if (!list || !list->is_array()) Fail(source, at + "/" + key, "must be an array");
+      if (list->size() != count) {
+        Fail(source, at + "/" + key,
+             "lists " + std::to_string(list->size()) + " encounters for " + std::to_string(count) + " " + what);
       }
-      counts.collided_encounters.push_back(k.get<std::uint64_t>());
-    }
+      std::vector<std::uint64_t> out;
+      for (std::size_t i = 0; i < list->size(); ++i) {
+        const json& k = list->at(i);
+        if (!k.is_number_unsigned() || !seen.insert(k.get<std::uint64_t>()).second) {
+          Fail(source, at + "/" + key + "/" + std::to_string(i), "must be a distinct encounter index, in neither list before");
+        }
+        out.push_back(k.get<std::uint64_t>());
+      }
+      return out;
+    };
+    counts.collided_encounters = encounters("collided_encounters", counts.collisions, "collisions");
+    counts.failed_encounters = encounters("failed_encounters", counts.failed, "failed runs");
     r.avoiders.push_back(std::move(counts));
   }
   r.document = report;
@@ -146,6 +164,13 @@ EstimateReport ParseEstimateReport(const json& report, const std::string& source
     Fail(source, "/reliable", r.reliable ? "must be false when there are warnings" : "must be true when there are no warnings");
   r.document = report;
   return r;
+}
+
+std::vector<std::uint64_t> AvoiderCounts::CountedEncounters() const {
+  std::vector<std::uint64_t> all = collided_encounters;
+  all.insert(all.end(), failed_encounters.begin(), failed_encounters.end());
+  std::sort(all.begin(), all.end());
+  return all;
 }
 
 CampaignReport ReadCampaignReport(const std::string& path) {

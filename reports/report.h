@@ -21,10 +21,14 @@ namespace saa::reports {
 struct AvoiderCounts {
   std::string name;
   std::uint64_t runs = 0, errors = 0, collisions = 0;
-  /// Which encounters collided, in the report's order (distinct; one per collision).
-  std::vector<std::uint64_t> collided_encounters;
-  /// Flights with metrics: runs − errors, the denominator of the collision rate.
-  std::uint64_t flights() const { return runs - errors; }
+  /// Runs that diverged or failed without a collision: they count as collisions.
+  std::uint64_t failed = 0;
+  /// Which encounters collided, and which failed, in the report's order (distinct, disjoint).
+  std::vector<std::uint64_t> collided_encounters, failed_encounters;
+  /// Runs that count as collisions, the numerator of the collision rate (over every run).
+  std::uint64_t counted() const { return collisions + failed; }
+  /// The encounters that count as collisions, in increasing order.
+  std::vector<std::uint64_t> CountedEncounters() const;
 };
 
 /// A campaign report (saa.report, version 1).

@@ -25,12 +25,15 @@ std::uint64_t OnlyIn(std::vector<std::uint64_t> a, std::vector<std::uint64_t> b)
 
 Verdict GateCampaign(const CampaignReport& report, const std::string& avoider, double max_rate, double confidence) {
   const AvoiderCounts& a = report.Avoider(avoider);
-  const double upper = ClopperPearsonUpper(a.collisions, a.flights(), confidence);
+  const double upper = ClopperPearsonUpper(a.counted(), a.runs, confidence);
   Verdict v;
   v.pass = upper <= max_rate;
-  v.line = Format("gate %s: %s: %llu collision(s) in %llu runs, one-sided %.0f%% upper bound %.5f %s %.5f",
-                  v.pass ? "PASS" : "FAIL", avoider.c_str(), static_cast<unsigned long long>(a.collisions),
-                  static_cast<unsigned long long>(a.flights()), 100 * confidence, upper, v.pass ? "<=" : ">", max_rate);
+  const std::string failed =
+      a.failed ? Format(" (and %llu diverged or failed run(s), counted as collisions)", static_cast<unsigned long long>(a.failed))
+               : "";
+  v.line = Format("gate %s: %s: %llu collision(s)%s in %llu runs, one-sided %.0f%% upper bound %.5f %s %.5f",
+                  v.pass ? "PASS" : "FAIL", avoider.c_str(), static_cast<unsigned long long>(a.collisions), failed.c_str(),
+                  static_cast<unsigned long long>(a.runs), 100 * confidence, upper, v.pass ? "<=" : ">", max_rate);
   return v;
 }
 
@@ -73,17 +76,17 @@ Comparison CompareCollisions(const CampaignReport& base, const AvoiderCounts& a0
              base.first_encounter == fresh.first_encounter && base.encounters == fresh.encounters &&
              base.covered == fresh.covered;
   if (c.paired) {
-    c.only_base = OnlyIn(a0.collided_encounters, a1.collided_encounters);
-    c.only_new = OnlyIn(a1.collided_encounters, a0.collided_encounters);
+    c.only_base = OnlyIn(a0.CountedEncounters(), a1.CountedEncounters());
+    c.only_new = OnlyIn(a1.CountedEncounters(), a0.CountedEncounters());
     c.p_worse = McNemarOneSidedP(c.only_base, c.only_new);
     c.p_better = McNemarOneSidedP(c.only_new, c.only_base);
     c.how = "paired, exact McNemar: " + std::to_string(c.only_base) + " encounter(s) collide only in BASE, " +
             std::to_string(c.only_new) + " only in NEW";
   } else {
-    c.p_worse = TwoProportionOneSidedP(a0.collisions, a0.flights(), a1.collisions, a1.flights());
-    c.p_better = TwoProportionOneSidedP(a1.collisions, a1.flights(), a0.collisions, a0.flights());
-    c.how = "unpaired, two-proportion z-test: " + std::to_string(a0.collisions) + "/" + std::to_string(a0.flights()) + " vs " +
-            std::to_string(a1.collisions) + "/" + std::to_string(a1.flights());
+    c.p_worse = TwoProportionOneSidedP(a0.counted(), a0.runs, a1.counted(), a1.runs);
+    c.p_better = TwoProportionOneSidedP(a1.counted(), a1.runs, a0.counted(), a0.runs);
+    c.how = "unpaired, two-proportion z-test: " + std::to_string(a0.counted()) + "/" + std::to_string(a0.runs) + " vs " +
+            std::to_string(a1.counted()) + "/" + std::to_string(a1.runs);
   }
   return c;
 }

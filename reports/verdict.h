@@ -17,7 +17,7 @@ struct Verdict {
 };
 
 /// Passes when the one-sided Clopper–Pearson upper bound at `confidence` on the avoider's
-/// collision rate (collisions over runs − errors) is at most `max_rate`. Throws
+/// collision rate (collisions and failed runs over runs) is at most `max_rate`. Throws
 /// engine::InputError when the report has no such avoider.
 Verdict GateCampaign(const CampaignReport& report, const std::string& avoider, double max_rate, double confidence);
 

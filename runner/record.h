@@ -45,6 +45,9 @@ struct EncounterRecord {
 
   /// Every field but the solve times, which are wall-clock measurements; NaN equals NaN.
   bool operator==(const EncounterRecord&) const;
+  /// Counts against its avoider: it collided, or it diverged or failed, so nobody can say it
+  /// did not (docs/concepts.md, "How runs count").
+  bool CountsAsCollision() const { return collision || outcome != Outcome::kOk; }
 };
 
 /// A report number: null when not finite (JSON has no NaN or infinity).

@@ -20,10 +20,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       // The typed fields are the document's, and the statistics accept them.
       const auto& entry = report["avoiders"][a.name];
       if (entry["runs"].get<std::uint64_t>() != a.runs || entry["errors"].get<std::uint64_t>() != a.errors) std::abort();
-      const double upper = saa::reports::ClopperPearsonUpper(a.collisions, a.flights(), 0.95);
+      const double upper = saa::reports::ClopperPearsonUpper(a.counted(), a.runs, 0.95);
       if (!(upper >= 0.0 && upper <= 1.0)) std::abort();
       if (a.collided_encounters.size() != a.collisions) std::abort();
       if (entry["collided_encounters"].get<std::vector<std::uint64_t>>() != a.collided_encounters) std::abort();
+      if (a.CountedEncounters().size() != a.counted() || a.counted() > a.runs) std::abort();
     }
   } catch (const saa::engine::InputError&) {
   }

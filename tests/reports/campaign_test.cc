@@ -1,11 +1,12 @@
 #include "reports/campaign.h"
 
+#include <gtest/gtest.h>
+
 #include <cstdio>
 #include <fstream>
 #include <sstream>
 
-#include <gtest/gtest.h>
-
+#include "reports/statistics.h"
 #include "testing/files.h"
 #include "testing/reports.h"
 
@@ -121,13 +122,33 @@ TEST(Campaign, ResumedCampaignEqualsAnUninterruptedOne) {
 TEST(Campaign, InjectedDivergenceIsCountedAndTheCampaignFinishes) {
   sampler::CampaignConfig c = Small(16);
   c.inject_divergence = {3, 11};
-  const CampaignResult r = RunCampaign(c, {});
+  RunOptions o;
+  o.records = ::testing::TempDir() + "/records_diverged.jsonl";
+  const CampaignResult r = RunCampaign(c, o);
   const nlohmann::ordered_json report = CampaignReportJson(c, r);
-  for (const std::string name : {"none", "guidance"}) {
-    EXPECT_EQ(report["avoiders"][name]["runs"], 16);
-    EXPECT_EQ(report["avoiders"][name]["diverged"], 2);
-    EXPECT_EQ(report["avoiders"][name]["errors"], 0);
+  const std::vector<EncounterRecord> records = Records(o.records, c);
+  for (std::size_t a = 0; a < c.avoiders.size(); ++a) {
+    const std::string& name = c.avoiders[a];
+    const auto& entry = report["avoiders"][name];
+    EXPECT_EQ(entry["runs"], 16);
+    EXPECT_EQ(entry["diverged"], 2);
+    EXPECT_EQ(entry["errors"], 0);
+    // Brute force from the records: a diverged run counts against the avoider as a collision
+    // (in the rate, over all 16 runs), and is listed as failed unless it had collided first.
+    std::uint64_t counted = 0;
+    std::vector<std::uint64_t> failed;
+    for (const EncounterRecord& rec : records) {
+      if (rec.avoider != static_cast<int>(a)) continue;
+      counted += rec.collision || rec.outcome != runner::Outcome::kOk;
+      if (rec.outcome != runner::Outcome::kOk && !rec.collision) failed.push_back(rec.encounter);
+    }
+    EXPECT_EQ(entry["failed_encounters"].get<std::vector<std::uint64_t>>(), failed) << name;
+    EXPECT_EQ(entry["failed_runs"], failed.size()) << name;
+    EXPECT_DOUBLE_EQ(entry["collision_rate"].get<double>(), static_cast<double>(counted) / 16.0) << name;
+    EXPECT_DOUBLE_EQ(entry["collision_rate_upper95"].get<double>(), ClopperPearsonUpper(counted, 16, 0.95)) << name;
+    EXPECT_EQ(entry["collisions"].get<std::uint64_t>() + failed.size(), counted) << name;
   }
+  EXPECT_FALSE(report["avoiders"]["guidance"]["failed_encounters"].empty()) << "nothing here tests a failed run";
   EXPECT_EQ(report["complete"], true);
 }
 

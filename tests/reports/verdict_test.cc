@@ -14,14 +14,17 @@ namespace {
 nlohmann::json AsRead(const nlohmann::json& j) { return nlohmann::json::parse(j.dump()); }
 
 // A report of `runs` flights of one campaign's encounters [0, runs), with these avoiders'
-// collided encounters.
+// collided encounters; the last `errors` encounters raised an error (failed runs).
 nlohmann::json CampaignJson(std::uint64_t runs, const std::vector<std::pair<std::string, std::vector<std::uint64_t>>>& avoiders,
                             std::uint64_t errors = 0) {
   nlohmann::json j = {{"schema", "saa.report"}, {"version", 1},       {"campaign_hash", "0123456789abcdef"}, {"seed", 1},
                       {"first_encounter", 0},   {"encounters", runs}, {"covered_ranges", {{0, runs}}}};
+  std::vector<std::uint64_t> failed;
+  for (std::uint64_t k = runs - errors; k < runs; ++k) failed.push_back(k);
   for (const auto& [name, collided] : avoiders) {
     j["avoiders"][name] = {
-        {"runs", runs}, {"errors", errors}, {"collisions", collided.size()}, {"collided_encounters", collided}};
+        {"runs", runs},          {"errors", errors},           {"collisions", collided.size()}, {"collided_encounters", collided},
+        {"failed_runs", errors}, {"failed_encounters", failed}};
   }
   return AsRead(j);
 }
@@ -52,14 +55,20 @@ double BruteForceUpper(int k, int n, double confidence) {
 }
 
 TEST(Gate, ACampaignPassesExactlyWhenItsClopperPearsonBoundIsAtMostTheLimit) {
-  // 3 collisions in 200 flights (and 5 errors, which are not flights).
+  // 3 collisions and 5 errored runs in 205: the errors count against the avoider, as
+  // collisions, never out of the denominator (that would make the bound 3 in 200).
   const CampaignReport r = ParseCampaignReport(CampaignJson(205, {{"guidance", {4, 9, 100}}}, 5), "r.json");
-  const double bound = BruteForceUpper(3, 200, 0.95);
-  EXPECT_NEAR(ClopperPearsonUpper(3, 200, 0.95), bound, 1e-9);
+  const double bound = BruteForceUpper(8, 205, 0.95);
+  EXPECT_NEAR(ClopperPearsonUpper(8, 205, 0.95), bound, 1e-9);
+  EXPECT_GT(bound, BruteForceUpper(3, 200, 0.95));
   EXPECT_TRUE(GateCampaign(r, "guidance", bound + 1e-6, 0.95).pass);
   const Verdict fail = GateCampaign(r, "guidance", bound - 1e-6, 0.95);
   EXPECT_FALSE(fail.pass);
-  EXPECT_EQ(fail.line.rfind("gate FAIL: guidance: 3 collision(s) in 200 runs, one-sided 95% upper bound", 0), 0u) << fail.line;
+  EXPECT_EQ(fail.line.rfind("gate FAIL: guidance: 3 collision(s) (and 5 diverged or failed run(s), counted as collisions) in 205 "
+                            "runs, one-sided 95% upper bound",
+                            0),
+            0u)
+      << fail.line;
   // A higher confidence asks for a higher bound.
   EXPECT_FALSE(GateCampaign(r, "guidance", bound + 1e-6, 0.99).pass);
   try {
@@ -152,6 +161,18 @@ TEST(Compare, TheSameEncountersArePairedAndTestedByExactMcNemarOnTheDiscordantOn
   EXPECT_TRUE(Compare(fresh, base, "guidance", "", UpperTail(8, 11) - 1e-9, false).pass);
 }
 
+TEST(Compare, AFailedRunCountsAsACollisionInThePairing) {
+  // BASE collides in 0..4; NEW in 0..1, and its runs of encounters 98, 99 errored: 3 encounters
+  // count only in BASE, 2 (the failed ones) only in NEW.
+  const CampaignReport base = ParseCampaignReport(CampaignJson(100, {{"guidance", {0, 1, 2, 3, 4}}}), "base.json");
+  const CampaignReport fresh = ParseCampaignReport(CampaignJson(100, {{"guidance", {0, 1}}}, 2), "new.json");
+  EXPECT_EQ(fresh.Avoider("guidance").CountedEncounters(), (std::vector<std::uint64_t>{0, 1, 98, 99}));
+  const Comparison c = CompareCollisions(base, base.Avoider("guidance"), fresh, fresh.Avoider("guidance"));
+  ASSERT_TRUE(c.paired);
+  EXPECT_EQ(c.only_base, 3u);
+  EXPECT_EQ(c.only_new, 2u);
+}
+
 TEST(Compare, OtherEncountersAreComparedUnpairedByTwoProportions) {
   const CampaignReport base = ParseCampaignReport(CampaignJson(100, {{"guidance", {1, 2, 3, 4, 5}}}), "base.json");
   nlohmann::json other = CampaignJson(100, {{"vo", {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15}}});
@@ -178,7 +199,12 @@ TEST(Report, CountsThatDisagreeAreRefusedNamingThePointerAndTheRule) {
   j["avoiders"]["none"]["errors"] = 9;
   EXPECT_EQ(error(j), "r.json: /avoiders/none/collisions: must not exceed runs - errors = 1");
   j = CampaignJson(10, {{"none", {1, 1}}});
-  EXPECT_EQ(error(j), "r.json: /avoiders/none/collided_encounters/1: must be a distinct encounter index");
+  EXPECT_EQ(error(j), "r.json: /avoiders/none/collided_encounters/1: must be a distinct encounter index, in neither list before");
+  j = CampaignJson(10, {{"none", {1, 9}}}, 1);  // encounter 9 both collided and failed
+  EXPECT_EQ(error(j), "r.json: /avoiders/none/failed_encounters/0: must be a distinct encounter index, in neither list before");
+  j = CampaignJson(10, {{"none", {1}}}, 2);
+  j["avoiders"]["none"]["failed_runs"] = 1;  // an errored run is always a failed one
+  EXPECT_EQ(error(j), "r.json: /avoiders/none/failed_runs: must lie between errors = 2 and runs - collisions = 9");
   j = CampaignJson(10, {{"none", {}}});
   j["covered_ranges"] = {{0, 6}, {4, 10}};
   EXPECT_EQ(error(j), "r.json: /covered_ranges/1: must be a range [lo, hi) that starts after the one before it ends");
