@@ -1,12 +1,15 @@
 #include "reports/statistics.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <fstream>
 #include <random>
+#include <sstream>
+#include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 namespace saa::reports {
 namespace {
@@ -136,6 +139,49 @@ TEST(ExactSum, DoesNotDependOnOrderOrGroupingAndItsCanonicalFormIsUnique) {
   ExactSum empty;
   EXPECT_EQ(empty.Value(), 0.0);
   EXPECT_TRUE(empty.Canonical().empty());
+}
+
+// How likely a gate at target U passes on n runs of a system whose true rate is p: the
+// probability that the count K ~ Bin(n, p) is at most k*, the largest count whose one-sided
+// 95 % Clopper–Pearson bound is at most U.
+double GatePassProbability(std::uint64_t n, double u, double p) {
+  if (ClopperPearsonUpper(0, n, 0.95) > u) return 0.0;
+  std::uint64_t k = 0;
+  while (ClopperPearsonUpper(k + 1, n, 0.95) <= u) ++k;
+  return BinomialCdf(k, n, p);
+}
+
+TEST(Statistics, TheSampleSizeTableOfTheConceptsPageIsWhatTheGateComputes) {
+  std::ifstream file(SAA_SOURCE_DIR "/docs/concepts.md");
+  ASSERT_TRUE(file) << "docs/concepts.md";
+  std::string line;
+  while (std::getline(file, line) && line.find("<!-- sample-size table") == std::string::npos) {
+  }
+  std::getline(file, line), std::getline(file, line);  // the header and its rule
+  int rows = 0;
+  while (std::getline(file, line) && line.rfind("| ", 0) == 0) {
+    std::vector<double> cells;
+    std::stringstream row(line.substr(1));
+    for (std::string cell; std::getline(row, cell, '|');) {
+      cell.erase(std::remove(cell.begin(), cell.end(), ' '), cell.end());
+      if (!cell.empty()) cells.push_back(std::stod(cell));
+    }
+    ASSERT_EQ(cells.size(), 4u) << line;
+    const double u = cells[0];
+    const auto n0 = static_cast<std::uint64_t>(cells[1]), n_half = static_cast<std::uint64_t>(cells[2]),
+               n_quarter = static_cast<std::uint64_t>(cells[3]);
+    SCOPED_TRACE(line);
+    // A perfect record: the fewest runs whose bound reaches U.
+    EXPECT_LE(ClopperPearsonUpper(0, n0, 0.95), u);
+    EXPECT_GT(ClopperPearsonUpper(0, n0 - 1, 0.95), u);
+    // Enough runs to pass with 90 % probability, and not wildly more (10 % fewer fall short).
+    EXPECT_GE(GatePassProbability(n_half, u, u / 2), 0.9);
+    EXPECT_LT(GatePassProbability(n_half * 9 / 10, u, u / 2), 0.9);
+    EXPECT_GE(GatePassProbability(n_quarter, u, u / 4), 0.9);
+    EXPECT_LT(GatePassProbability(n_quarter * 9 / 10, u, u / 4), 0.9);
+    ++rows;
+  }
+  EXPECT_EQ(rows, 7) << "the table's rows were not found";
 }
 
 }  // namespace
