@@ -93,6 +93,10 @@ add_test(NAME docs.outputs_match_their_schemas
 set_tests_properties(docs.outputs_match_their_schemas PROPERTIES LABELS docs)
 add_test(NAME docs.relative_links_resolve COMMAND ${SAA_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_links.py ${PROJECT_SOURCE_DIR})
 set_tests_properties(docs.relative_links_resolve PROPERTIES LABELS docs)
+# Every current figure in one dated, regenerable block; no undated or repeated figure elsewhere.
+add_test(NAME docs.figures_have_one_dated_source COMMAND ${SAA_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_figures.py ${PROJECT_SOURCE_DIR})
+add_test(NAME docs.figure_checker_catches_each_rule COMMAND ${SAA_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/docs/check_figures.py --self-test)
+set_tests_properties(docs.figures_have_one_dated_source docs.figure_checker_catches_each_rule PROPERTIES LABELS docs)
 
 # The pages in a real browser: Debian's chromium, chromium-driver and python3-selenium, which
 # scripts/bootstrap installs for the ci preset (label browser).
