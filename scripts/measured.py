@@ -52,8 +52,19 @@ def debian():
         return "Linux"
 
 
+_commit = None
+
+
 def commit():
-    """The short commit measured, with -dirty when the tree has uncommitted changes."""
+    """The short commit measured, with -dirty when the tree had uncommitted changes when first
+    asked (a script asks before it writes its first block, so its own writes do not count)."""
+    global _commit
+    if _commit is None:
+        _commit = _read_commit()
+    return _commit
+
+
+def _read_commit():
     head = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
                           check=True).stdout.strip()
     dirty = subprocess.run(["git", "-C", ROOT, "status", "--porcelain", "--untracked-files=no"], capture_output=True,
