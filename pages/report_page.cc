@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -215,10 +216,14 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
   }
   json rates = json::array(), rr = json::array(), min_rd = json::array(), overshoot = json::array(), solve = json::array(),
        statuses = json::array();
-  std::string table = "<div class=\"wide\"><table class=\"summary\"><tr><th>avoider</th><th>runs</th><th>collisions</th><th>rate</th><th>95% interval</th>"
-                      "<th>upper 95%</th><th>risk ratio vs none</th><th>induced / resolved</th><th>McNemar p</th>"
-                      "<th>min R_d p01 / p05 / p50 (m)</th><th>overshoot p95 / max (m/s)</th><th>solve p50 / p99 / max (µs)</th>"
-                      "<th>diverged</th><th>errors</th></tr>\n";
+  std::string table =
+      "<div class=\"wide\"><table class=\"summary\"><tr><th>avoider</th><th>runs</th><th>collisions</th><th>rate</th><th>95% "
+      "interval</th>"
+      "<th>near misses</th>"
+      "<th>upper 95%</th><th>risk ratio vs none</th><th>induced / resolved</th><th>McNemar p</th>"
+      "<th>min R_d p01 / p05 / p50 (m)</th><th>overshoot p95 / max (m/s)</th><th>solve p50 / p99 / max (µs)</th>"
+      "<th>diverged / errors</th></tr>\n";
+  double near_miss_m = std::numeric_limits<double>::quiet_NaN();
   for (const std::string& name : names) {
     const njson& a = avoiders[name];
     const std::string at = "/avoiders/" + name;
@@ -227,6 +232,12 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
     const std::uint64_t failed = a.contains("failed_runs") ? Count(a, "failed_runs", src, at) : 0;
     const std::string counted = std::to_string(collisions) + (failed ? " + " + std::to_string(failed) + " failed" : "");
     const double rate = Number(a, "collision_rate", src, at);
+    // Near misses: 0 <= min R_d < the margin (reports before 0.3.0 have none).
+    std::string near = "–";
+    if (a.contains("near_misses")) {
+      near = std::to_string(Count(a, "near_misses", src, at));
+      near_miss_m = Number(a, "near_miss_m", src, at);  // the campaign's: one for every avoider
+    }
     const njson& ci = At(a, "collision_rate_ci95", src, at);
     if (!ci.is_array() || ci.size() != 2 || !ci[0].is_number() || !ci[1].is_number()) {
       Fail(src, at + "/collision_rate_ci95", "must be [low, high]");
@@ -266,18 +277,22 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
       statuses.push_back({{"avoider", name}, {"status", status}, {"count", count}});
     }
     table += "<tr><td>" + Escape(name) + "</td><td>" + std::to_string(runs) + "</td><td>" + counted + "</td><td>" + Rate(rate) +
-             "</td><td>[" + Rate(ci[0].get<double>()) + ",&nbsp;" + Rate(ci[1].get<double>()) + "]</td><td>" +
-             Rate(Number(a, "collision_rate_upper95", src, at)) + "</td><td>" + rr_cell + "</td><td>" + paired + "</td><td>" +
-             mcnemar + "</td><td>" + Num(Number(mr, "p01", src, at + "/min_rd_m"), 3) + " / " +
+             "</td><td>[" + Rate(ci[0].get<double>()) + ",&nbsp;" + Rate(ci[1].get<double>()) + "]</td><td>" + near +
+             "</td><td>" + Rate(Number(a, "collision_rate_upper95", src, at)) + "</td><td>" + rr_cell + "</td><td>" + paired +
+             "</td><td>" + mcnemar + "</td><td>" + Num(Number(mr, "p01", src, at + "/min_rd_m"), 3) + " / " +
              Num(Number(mr, "p05", src, at + "/min_rd_m"), 3) + " / " + Num(Number(mr, "p50", src, at + "/min_rd_m"), 3) +
              "</td><td>" + Num(Number(ov, "p95", src, at + "/velocity_overshoot_mps"), 3) + " / " +
              Num(Number(ov, "max", src, at + "/velocity_overshoot_mps"), 3) + "</td><td>" +
              Num(Number(st, "p50", src, at + "/solve_time_us"), 3) + " / " +
              Num(Number(st, "p99", src, at + "/solve_time_us"), 3) + " / " +
              Num(Number(st, "max", src, at + "/solve_time_us"), 3) + "</td><td>" + std::to_string(Count(a, "diverged", src, at)) +
-             "</td><td>" + std::to_string(Count(a, "errors", src, at)) + "</td></tr>\n";
+             " / " + std::to_string(Count(a, "errors", src, at)) + "</td></tr>\n";
   }
   table += "</table></div>\n";
+  if (std::isfinite(near_miss_m)) {
+    table += "<p>Near misses: runs that stayed clear by less than " + Num(near_miss_m, 3) + " m (0 ≤ min R_d &lt; " +
+             Num(near_miss_m, 3) + " m). Diverged and failed runs count as collisions.</p>\n";
+  }
   page.AddData({{"report_rates", rates}, {"report_risk_ratio", rr}, {"report_min_rd_cdf", min_rd},
                 {"report_overshoot_cdf", overshoot}, {"report_solve_cdf", solve}, {"report_statuses", statuses}});
 

@@ -128,6 +128,7 @@ void AvoiderAggregate::Add(const EncounterRecord& r, double r_max_mps, double we
     return;  // no flight metrics
   }
   if (r.collision) ++collisions, collided_encounters.push_back(r.encounter);
+  if (!r.CountsAsCollision() && r.min_rd_m >= 0.0 && r.min_rd_m < near_miss_m) ++near_misses, near_miss_weight.Add(weight);
   if (std::isfinite(r.min_rd_m)) {
     min_rd_sum_m.Add(r.min_rd_m), min_rd_weighted_sum_m.Add(weight * r.min_rd_m);
     min_rd_m.Add(r.min_rd_m, weight);
@@ -152,7 +153,9 @@ void AvoiderAggregate::Add(const EncounterRecord& r, double r_max_mps, double we
 }
 
 void AvoiderAggregate::Merge(const AvoiderAggregate& o) {
+  if (o.near_miss_m != near_miss_m) throw std::invalid_argument("aggregates with other near-miss margins do not merge");
   runs += o.runs, collisions += o.collisions, diverged += o.diverged, errors += o.errors, failed += o.failed;
+  near_misses += o.near_misses;
   induced += o.induced, resolved += o.resolved;
   min_rd_sum_m.Add(o.min_rd_sum_m);
   min_rd_m.Merge(o.min_rd_m);
@@ -178,12 +181,13 @@ void AvoiderAggregate::Merge(const AvoiderAggregate& o) {
   weighted = weighted || o.weighted;
   weight_sum.Add(o.weight_sum), collision_weight.Add(o.collision_weight), min_rd_weighted_sum_m.Add(o.min_rd_weighted_sum_m);
   avoid_weight.Add(o.avoid_weight), overshoot_weighted_sum_mps.Add(o.overshoot_weighted_sum_mps);
+  near_miss_weight.Add(o.near_miss_weight);
 }
 
 json AvoiderAggregateJson(const AvoiderAggregate& a) {
   const std::uint64_t n = a.runs - a.errors;  // flights with metrics
   // Failed runs count as collisions: over every run, never left out of the denominator.
-  const Interval wilson = WilsonInterval(a.counted(), a.runs);
+  const Interval wilson = WilsonInterval(a.counted(), a.runs), near = WilsonInterval(a.near_misses, a.runs);
   json entry = {
       {"runs", a.runs},
       {"collisions", a.collisions},
@@ -191,6 +195,10 @@ json AvoiderAggregateJson(const AvoiderAggregate& a) {
       {"collision_rate", a.runs ? json(static_cast<double>(a.counted()) / static_cast<double>(a.runs)) : json(nullptr)},
       {"collision_rate_ci95", {wilson.lo, wilson.hi}},
       {"collision_rate_upper95", ClopperPearsonUpper(a.counted(), a.runs, 0.95)},
+      {"near_miss_m", a.near_miss_m},
+      {"near_misses", a.near_misses},
+      {"near_miss_rate", a.runs ? json(static_cast<double>(a.near_misses) / static_cast<double>(a.runs)) : json(nullptr)},
+      {"near_miss_rate_ci95", {near.lo, near.hi}},
       {"min_rd_m",
        {{"mean", a.min_rd_m.total() ? json(a.min_rd_sum_m.Value() / static_cast<double>(a.min_rd_m.total())) : json(nullptr)},
         {"p01", NumberOrNull(a.min_rd_m.Quantile(0.01))},
@@ -233,6 +241,7 @@ json AvoiderAggregateJson(const AvoiderAggregate& a) {
     json& w = entry["weighted"];
     w["weight_total"] = a.weight_sum.Value() / runs;
     w["collision_rate"] = a.collision_weight.Value() / runs;
+    w["near_miss_rate"] = a.near_miss_weight.Value() / runs;
     w["min_rd_m"] = {{"mean", a.min_rd_weighted_sum_m.Value() / runs},
                      {"p01", NumberOrNull(a.min_rd_m.Quantile(0.01, runs))},
                      {"p05", NumberOrNull(a.min_rd_m.Quantile(0.05, runs))},
@@ -293,6 +302,12 @@ AvoiderAggregate AvoiderAggregateFromJson(const nlohmann::json& e, const std::st
   if (!e.contains("failed_runs"))
     throw fail("/failed_runs", "missing: a report of saa before 0.3.0, whose rates left failed runs out; run the campaign again");
   a.failed = count(e, "", "failed_runs");
+  a.near_misses = count(e, "", "near_misses");
+  {
+    const nlohmann::json& m = get(e, "", "near_miss_m");
+    if (!m.is_number() || !(m.get<double>() > 0.0)) throw fail("/near_miss_m", "must be a number > 0");
+    a.near_miss_m = m.get<double>();
+  }
   if (e.contains("induced_collisions"))
     a.induced = count(e, "", "induced_collisions"), a.resolved = count(e, "", "resolved_collisions");
   const nlohmann::json& rd = get(e, "", "min_rd_m");
@@ -334,14 +349,15 @@ AvoiderAggregate AvoiderAggregateFromJson(const nlohmann::json& e, const std::st
   // The unweighted sums of a campaign: every weight 1.
   a.weight_sum = ExactSum::FromTerms({static_cast<double>(a.runs)});
   a.collision_weight = ExactSum::FromTerms({static_cast<double>(a.counted())});
+  a.near_miss_weight = ExactSum::FromTerms({static_cast<double>(a.near_misses)});
   a.min_rd_weighted_sum_m = a.min_rd_sum_m, a.avoid_weight = ExactSum::FromTerms({static_cast<double>(a.avoid_runs)});
   a.overshoot_weighted_sum_mps = a.overshoot_sum_mps;
   if (a.collided_encounters.size() != a.collisions) throw fail("/collided_encounters", "must list one encounter per collision");
   if (a.failed_encounters.size() != a.failed) throw fail("/failed_encounters", "must list one encounter per failed run");
   // Every errored run is failed (it has no flight to collide in); a failed run errored or diverged.
   if (static_cast<std::uint64_t>(a.min_rd_m.total()) > a.runs || a.errors > a.runs || a.collisions > a.runs - a.errors ||
-      a.failed < a.errors || a.failed > a.errors + a.diverged || a.counted() > a.runs) {
-    throw fail("", "its counts disagree (runs, errors, diverged, collisions, failed_runs, histogram)");
+      a.failed < a.errors || a.failed > a.errors + a.diverged || a.counted() + a.near_misses > a.runs) {
+    throw fail("", "its counts disagree (runs, errors, diverged, collisions, failed_runs, near_misses, histogram)");
   }
   return a;
 }

@@ -56,6 +56,9 @@ struct AvoiderAggregate {
   /// Runs that diverged or failed without a collision: counted as collisions in every rate,
   /// bound and test, and listed beside the collisions.
   std::uint64_t failed = 0;
+  /// Runs that stayed clear by less than the margin: 0 <= min R_d < near_miss_m, no failure.
+  double near_miss_m = 0.5;
+  std::uint64_t near_misses = 0;
   std::uint64_t induced = 0, resolved = 0;  ///< vs `none` on the same encounter (if none flew)
   ExactSum min_rd_sum_m;
   Histogram min_rd_m{-5.0, 0.05, 1000};  // −5 … 45 m in 5 cm bins
@@ -74,12 +77,13 @@ struct AvoiderAggregate {
   ExactSum simulated_s;
   // Weighted sums (equal to the counts and sums above when every weight is 1).
   bool weighted = false;
-  ExactSum weight_sum, collision_weight, min_rd_weighted_sum_m, avoid_weight, overshoot_weighted_sum_mps;
+  ExactSum weight_sum, collision_weight, min_rd_weighted_sum_m, avoid_weight, overshoot_weighted_sum_mps, near_miss_weight;
 
   /// Runs that count as collisions: collisions and failed runs, the numerator of every rate.
   std::uint64_t counted() const { return collisions + failed; }
   void Add(const runner::EncounterRecord& r, double r_max_mps, double weight = 1.0);
-  /// Adds the aggregate of a disjoint set of encounters of the same campaign.
+  /// Adds the aggregate of a disjoint set of encounters of the same campaign; throws
+  /// std::invalid_argument when its near-miss margin is another.
   void Merge(const AvoiderAggregate& other);
 };
 

@@ -20,6 +20,7 @@ CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& o
   for (const std::string& name : c.avoiders) {
     AvoiderAggregate a;
     a.name = name;
+    a.near_miss_m = c.near_miss_m;
     result.avoiders.push_back(std::move(a));
   }
   const auto none = std::find(c.avoiders.begin(), c.avoiders.end(), "none");
@@ -110,7 +111,7 @@ std::string CampaignSummaryTable(const sampler::CampaignConfig& c, const Campaig
 std::string CampaignSummaryTable(const json& report) {
   std::string out;
   char line[512];
-  std::snprintf(line, sizeof line, "%-14s %6s %5s %-24s %-20s %8s %8s %9s %17s %8s %5s\n", "avoider", "runs", "coll",
+  std::snprintf(line, sizeof line, "%-14s %6s %5s %5s %-24s %-20s %8s %8s %9s %17s %8s %5s\n", "avoider", "runs", "coll", "near",
                 "collision rate [95% CI]", "risk ratio vs none", "minRd p5", "p50", "ovr p95", "solve us p50/p99", "fallback",
                 "div");
   out += line;
@@ -122,14 +123,16 @@ std::string CampaignSummaryTable(const json& report) {
                     a["risk_ratio_vs_none"]["ci95"][0].get<double>(), a["risk_ratio_vs_none"]["ci95"][1].get<double>());
     }
     const auto num = [](const json& v) { return v.is_number() ? v.get<double>() : NAN; };
-    std::snprintf(
-        line, sizeof line, "%-14s %6llu %5llu %6.3f [%.3f, %.3f]    %-20s %7.2fm %7.2fm %6.2fm/s %8.1f/%-8.1f %8llu %5llu\n",
-        name.c_str(), static_cast<unsigned long long>(a["runs"].get<std::uint64_t>()),
-        static_cast<unsigned long long>(a["collisions"].get<std::uint64_t>()), rate, a["collision_rate_ci95"][0].get<double>(),
-        a["collision_rate_ci95"][1].get<double>(), rr, num(a["min_rd_m"]["p05"]), num(a["min_rd_m"]["p50"]),
-        num(a["velocity_overshoot_mps"]["p95"]), num(a["solve_time_us"]["p50"]), num(a["solve_time_us"]["p99"]),
-        static_cast<unsigned long long>(a["solver_failures"].get<std::uint64_t>()),
-        static_cast<unsigned long long>(a["diverged"].get<std::uint64_t>()));
+    std::snprintf(line, sizeof line,
+                  "%-14s %6llu %5llu %5llu %6.3f [%.3f, %.3f]    %-20s %7.2fm %7.2fm %6.2fm/s %8.1f/%-8.1f %8llu %5llu\n",
+                  name.c_str(), static_cast<unsigned long long>(a["runs"].get<std::uint64_t>()),
+                  static_cast<unsigned long long>(a["collisions"].get<std::uint64_t>()),
+                  static_cast<unsigned long long>(a.value("near_misses", std::uint64_t{0})), rate,
+                  a["collision_rate_ci95"][0].get<double>(), a["collision_rate_ci95"][1].get<double>(), rr,
+                  num(a["min_rd_m"]["p05"]), num(a["min_rd_m"]["p50"]), num(a["velocity_overshoot_mps"]["p95"]),
+                  num(a["solve_time_us"]["p50"]), num(a["solve_time_us"]["p99"]),
+                  static_cast<unsigned long long>(a["solver_failures"].get<std::uint64_t>()),
+                  static_cast<unsigned long long>(a["diverged"].get<std::uint64_t>()));
     out += line;
   }
   for (const auto& [name, a] : report["avoiders"].items()) {

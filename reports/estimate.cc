@@ -66,6 +66,7 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
   result.threads = std::max(1, run.threads);
   const sampler::Layout layout = sampler::ModelLayout(c.distribution);
   result.aggregate.name = avoider;
+  result.aggregate.near_miss_m = c.near_miss_m;
   std::vector<EncounterRecord> batch;  // the batch scored last, for `weighted`
   std::uint64_t batch_first = 0;
   runner::ThreadExecutor threads(result.threads, run.cancel);

@@ -161,6 +161,8 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
     }
   }
   r.Integer("block_size", c.block_size, Between(1, kMaxBlockSize), "encounters per parallel block and journal line");
+  r.Number("near_miss_m", c.near_miss_m, Gt(0.0),
+           "a run that stays clear by less than this is a near miss (0 <= min R_d < near_miss_m), counted beside collisions");
   if (const json* inj = r.Find("inject_divergence")) {
     if (!inj->is_array()) r.Fail("inject_divergence", *inj, "must be an array of encounter indices");
     for (const json& k : *inj) {
@@ -299,6 +301,7 @@ ordered_json CampaignToJson(const CampaignConfig& c) {
       {"seed", c.seed},
       {"avoiders", c.avoiders},
       {"block_size", c.block_size},
+      {"near_miss_m", c.near_miss_m},
       {"inject_divergence", c.inject_divergence},
       {"distribution",
        {{"duration_s", x.duration_s},

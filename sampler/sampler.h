@@ -87,6 +87,8 @@ struct CampaignConfig {
   /// The cheap baselines fly by default; mpc (≈ 4 s of solver time per encounter) is opt-in.
   std::vector<std::string> avoiders = {"none", "guidance", "field", "velocity_limit", "vo"};
   int block_size = 64;           ///< encounters per block (journal and reduction unit)
+  /// A run that stays clear by less than this (0 <= min R_d < near_miss_m) is a near miss.
+  double near_miss_m = 0.5;
   EncounterDistribution distribution;
   std::vector<std::uint64_t> inject_divergence;  ///< encounter indices forced to diverge (testing)
   /// When not empty, every encounter is built from these parameter values (ModelLayout order)

@@ -152,6 +152,43 @@ TEST(Campaign, InjectedDivergenceIsCountedAndTheCampaignFinishes) {
   EXPECT_EQ(report["complete"], true);
 }
 
+TEST(Campaign, NearMissesAreTheRunsThatStayedClearByLessThanTheMargin) {
+  sampler::CampaignConfig c = Small(24);
+  c.near_miss_m = 3.0;  // wide, so that the small campaign has some
+  c.inject_divergence = {5};
+  RunOptions o;
+  o.records = ::testing::TempDir() + "/records_near_miss.jsonl";
+  const CampaignResult r = RunCampaign(c, o);
+  const nlohmann::ordered_json report = CampaignReportJson(c, r);
+  const std::vector<EncounterRecord> records = Records(o.records, c);
+  std::uint64_t total = 0;
+  for (std::size_t a = 0; a < c.avoiders.size(); ++a) {
+    const auto& entry = report["avoiders"][c.avoiders[a]];
+    // By brute force: clear (min R_d >= 0), by less than the margin, and neither collided nor failed.
+    std::uint64_t near = 0;
+    for (const EncounterRecord& rec : records) {
+      if (rec.avoider != static_cast<int>(a)) continue;
+      near += !rec.collision && rec.outcome == runner::Outcome::kOk && rec.min_rd_m >= 0.0 && rec.min_rd_m < 3.0;
+    }
+    EXPECT_EQ(entry["near_misses"], near) << c.avoiders[a];
+    EXPECT_EQ(entry["near_miss_m"], 3.0);
+    EXPECT_DOUBLE_EQ(entry["near_miss_rate"].get<double>(), static_cast<double>(near) / 24.0);
+    const Interval w = WilsonInterval(near, 24);
+    EXPECT_DOUBLE_EQ(entry["near_miss_rate_ci95"][0].get<double>(), w.lo);
+    EXPECT_DOUBLE_EQ(entry["near_miss_rate_ci95"][1].get<double>(), w.hi);
+    total += near;
+  }
+  EXPECT_GT(total, 0u) << "no near miss at all: the test tests nothing";
+  // The margin is part of the campaign: aggregates of another margin do not merge.
+  AvoiderAggregate other = r.avoiders[0];
+  other.near_miss_m = 0.5;
+  AvoiderAggregate mine = r.avoiders[0];
+  EXPECT_THROW(mine.Merge(other), std::invalid_argument);
+  // And the reader holds it to its rule.
+  nlohmann::json bad = {{"campaign", {{"near_miss_m", 0}}}};
+  EXPECT_THROW(sampler::CampaignFromJson(bad, "near.json"), engine::ConfigError);
+}
+
 TEST(Campaign, SampledEncounterReplaysToTheSameRecord) {
   // What `saa sample --encounter K` prints, parsed back, flies exactly the campaign's encounter.
   const sampler::CampaignConfig c = Small(8);
