@@ -19,6 +19,42 @@ Batch Slice(const Batch& batch, std::uint64_t lo, std::uint64_t hi) {
   return s;
 }
 
+namespace {
+
+// The critical object's milestones, from the run's metrics and events (nothing in the loop).
+void NoteCriticalObject(const engine::RunMetrics& m, EncounterRecord& r) {
+  // The first to collide; without a collision, the closest (the first of equals).
+  int critical = -1;
+  for (std::size_t i = 0; i < m.objects.size(); ++i) {
+    const engine::ObjectMetrics& o = m.objects[i];
+    if (critical < 0) {
+      critical = static_cast<int>(i);
+      continue;
+    }
+    const engine::ObjectMetrics& c = m.objects[static_cast<std::size_t>(critical)];
+    const bool better =
+        o.collided() ? !c.collided() || o.first_collision_s < c.first_collision_s : !c.collided() && o.min_rd_m < c.min_rd_m;
+    if (better) critical = static_cast<int>(i);
+  }
+  if (critical < 0) return;
+  const engine::ObjectMetrics& o = m.objects[static_cast<std::size_t>(critical)];
+  r.object = critical + 1;
+  r.object_closest_s = o.t_min_rd_s;
+  r.first_in_range_s = o.first_in_range_s, r.first_confirmed_s = o.first_confirmed_s, r.first_threat_s = o.first_threat_s;
+  if (o.in_range_cycles > 0) r.tracked_share = static_cast<double>(o.tracked_cycles) / static_cast<double>(o.in_range_cycles);
+  r.warning_time_s = (o.collided() ? o.first_collision_s : o.t_min_rd_s) - o.first_threat_s;
+  if (!o.collided()) return;
+  // The mode that flew the step into the collision: the last change strictly before it.
+  engine::Mode mode = engine::Mode::kPilot;
+  for (const engine::Event& e : m.events) {
+    if (e.t_s >= o.first_collision_s) break;
+    if (e.type == engine::EventType::kMode) mode = e.mode;
+  }
+  r.mode_at_collision = std::string(engine::ToString(mode));
+}
+
+}  // namespace
+
 std::optional<EncounterRecord> RunEncounter(const engine::Config& encounter, std::uint64_t k, int avoider_index,
                                             const std::atomic<bool>* stop) {
   EncounterRecord r;
@@ -46,6 +82,7 @@ std::optional<EncounterRecord> RunEncounter(const engine::Config& encounter, std
     r.solve_time_mean_us = a.solves > 0 ? a.solve_time_total_us / static_cast<double>(a.solves) : 0.0;
     r.solve_time_max_us = a.solve_time_max_us;
     r.simulated_s = m.end_time_s;
+    NoteCriticalObject(m, r);
     if (m.divergence != engine::Divergence::kNone) {
       r.outcome = Outcome::kDiverged;
       r.reason = std::string(engine::ToString(m.divergence)) + " at t = " + std::to_string(m.end_time_s) + " s";

@@ -46,7 +46,11 @@ bool EncounterRecord::operator==(const EncounterRecord& o) const {
          SameDouble(max_speed_in_avoid_mps, o.max_speed_in_avoid_mps) && time_in_avoid_s == o.time_in_avoid_s &&
          time_in_coast_s == o.time_in_coast_s && interventions == o.interventions && mode_changes == o.mode_changes &&
          SameDouble(first_trigger_s, o.first_trigger_s) && solves == o.solves && solver_failures == o.solver_failures &&
-         solver_stopped == o.solver_stopped && solver_statuses == o.solver_statuses && simulated_s == o.simulated_s;
+         solver_stopped == o.solver_stopped && solver_statuses == o.solver_statuses && simulated_s == o.simulated_s &&
+         object == o.object && SameDouble(object_closest_s, o.object_closest_s) &&
+         SameDouble(first_in_range_s, o.first_in_range_s) && SameDouble(first_confirmed_s, o.first_confirmed_s) &&
+         SameDouble(first_threat_s, o.first_threat_s) && SameDouble(tracked_share, o.tracked_share) &&
+         SameDouble(warning_time_s, o.warning_time_s) && mode_at_collision == o.mode_at_collision;
   // Solve times are wall-clock measurements: deliberately not part of equality.
 }
 
@@ -78,7 +82,15 @@ json RecordToJson(const EncounterRecord& r, const std::vector<std::string>& avoi
           {"solver_statuses", SolverStatusesJson(r.solver_statuses)},
           {"solve_time_mean_us", r.solve_time_mean_us},
           {"solve_time_max_us", r.solve_time_max_us},
-          {"simulated_s", r.simulated_s}};
+          {"simulated_s", r.simulated_s},
+          {"object", r.object},
+          {"object_closest_s", NumberOrNull(r.object_closest_s)},
+          {"first_in_range_s", NumberOrNull(r.first_in_range_s)},
+          {"first_confirmed_s", NumberOrNull(r.first_confirmed_s)},
+          {"first_threat_s", NumberOrNull(r.first_threat_s)},
+          {"tracked_share", NumberOrNull(r.tracked_share)},
+          {"warning_time_s", NumberOrNull(r.warning_time_s)},
+          {"mode_at_collision", r.mode_at_collision.empty() ? json(nullptr) : json(r.mode_at_collision)}};
 }
 
 namespace {
@@ -118,6 +130,18 @@ EncounterRecord RecordFromJson(const nlohmann::json& j, const std::vector<std::s
   r.solve_time_mean_us = j.at("solve_time_mean_us").get<double>();
   r.solve_time_max_us = j.at("solve_time_max_us").get<double>();
   r.simulated_s = j.at("simulated_s").get<double>();
+  // The critical object's milestones: absent from the records and journals of saa before 0.3.0.
+  if (j.contains("object")) {
+    r.object = j.at("object").get<int>();
+    r.object_closest_s = NumberOrNan(j.at("object_closest_s"));
+    r.first_in_range_s = NumberOrNan(j.at("first_in_range_s"));
+    r.first_confirmed_s = NumberOrNan(j.at("first_confirmed_s"));
+    r.first_threat_s = NumberOrNan(j.at("first_threat_s"));
+    r.tracked_share = NumberOrNan(j.at("tracked_share"));
+    r.warning_time_s = NumberOrNan(j.at("warning_time_s"));
+    const nlohmann::json& mode = j.at("mode_at_collision");
+    if (!mode.is_null()) r.mode_at_collision = mode.get<std::string>();
+  }
   return r;
 }
 
@@ -143,13 +167,21 @@ std::string RecordToWire(const EncounterRecord& r) {
                       statuses,
                       Hex(r.solve_time_mean_us),
                       Hex(r.solve_time_max_us),
-                      Hex(r.simulated_s)})
+                      Hex(r.simulated_s),
+                      r.object,
+                      Hex(r.object_closest_s),
+                      Hex(r.first_in_range_s),
+                      Hex(r.first_confirmed_s),
+                      Hex(r.first_threat_s),
+                      Hex(r.tracked_share),
+                      Hex(r.warning_time_s),
+                      r.mode_at_collision})
       .dump();
 }
 
 EncounterRecord RecordFromWire(std::string_view text) {
   const nlohmann::json j = nlohmann::json::parse(text);
-  if (!j.is_array() || j.size() != 20) throw std::invalid_argument("not a record on the wire");
+  if (!j.is_array() || j.size() != 28) throw std::invalid_argument("not a record on the wire");
   EncounterRecord r;
   r.encounter = j[0].get<std::uint64_t>();
   r.avoider = j[1].get<int>();
@@ -164,6 +196,10 @@ EncounterRecord RecordFromWire(std::string_view text) {
   r.solver_stopped = j[15].get<std::int64_t>();
   for (const nlohmann::json& s : j[16]) r.solver_statuses.emplace_back(s.at(0).get<std::string>(), s.at(1).get<std::int64_t>());
   r.solve_time_mean_us = FromHex(j[17]), r.solve_time_max_us = FromHex(j[18]), r.simulated_s = FromHex(j[19]);
+  r.object = j[20].get<int>();
+  r.object_closest_s = FromHex(j[21]), r.first_in_range_s = FromHex(j[22]), r.first_confirmed_s = FromHex(j[23]);
+  r.first_threat_s = FromHex(j[24]), r.tracked_share = FromHex(j[25]), r.warning_time_s = FromHex(j[26]);
+  r.mode_at_collision = j[27].get<std::string>();
   return r;
 }
 

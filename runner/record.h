@@ -42,6 +42,18 @@ struct EncounterRecord {
   std::vector<std::pair<std::string, std::int64_t>> solver_statuses;
   double solve_time_mean_us = 0.0, solve_time_max_us = 0.0;
   double simulated_s = 0.0;
+  // The run's critical object and what the stack knew of it (docs/outputs.md, "Records"): the
+  // first object to collide, else the one that came closest (set min R_d).
+  int object = 0;                                                       ///< 1-based, config order; 0: no object
+  double object_closest_s = std::numeric_limits<double>::quiet_NaN();   ///< when it came closest
+  double first_in_range_s = std::numeric_limits<double>::quiet_NaN();   ///< its periphery within LIDAR range
+  double first_confirmed_s = std::numeric_limits<double>::quiet_NaN();  ///< first held by a confirmed track
+  double first_threat_s = std::numeric_limits<double>::quiet_NaN();     ///< first a threat: the alert
+  double tracked_share = std::numeric_limits<double>::quiet_NaN();      ///< of its perception cycles in range, tracked
+  /// Warning: the first collision's time (or, without one, the closest approach's) minus the
+  /// alert's; NaN when it never became a threat.
+  double warning_time_s = std::numeric_limits<double>::quiet_NaN();
+  std::string mode_at_collision;  ///< PILOT, AVOID or COAST flying into the first collision; empty without one
 
   /// Every field but the solve times, which are wall-clock measurements; NaN equals NaN.
   bool operator==(const EncounterRecord&) const;

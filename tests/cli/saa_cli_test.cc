@@ -170,8 +170,8 @@ TEST(SaaCli, TheDefaultCampaignFliesToTheReferenceBitsOnEveryBuild) {
   std::ofstream(normalised) << text;
   const Result digest = saa::testing::Shell("sha256sum < " + normalised);
   ASSERT_EQ(digest.exit_code, 0);
-  EXPECT_EQ(digest.output.substr(0, 64), "1a9022961420306fc5505ccb1372c7434d966bbcb7da258441fc5483a6c080dd")
-      << "the records:\n" << text;
+  EXPECT_EQ(digest.output.substr(0, 64), "af06118dc61394042cde767fd5dde51dd638afc24f9340096f18bc652da55fa7") << "the records:\n"
+                                                                                                             << text;
 }
 
 TEST(SaaCli, CampaignKilledWithSigkillResumesToTheUninterruptedReport) {
@@ -227,7 +227,7 @@ TEST(SaaCli, AJournalOfAnotherBuildResumesOnlyWhenAllowedAndTheReportNamesBoth) 
   };
   for (const std::string& command :
        {"campaign " + config + " --stop-after 4", "estimate " + config + " --avoider field --method mc --max-runs 8"}) {
-    const std::string journal = dir + "/other_build.journal", out = dir + "/other_build_report.json";
+    const std::string journal = dir + "/cli_other_build.journal", out = dir + "/cli_other_build_report.json";
     std::remove(journal.c_str());
     std::remove(out.c_str());
     const Result first = Saa(command + " --journal " + journal + " --out " + out);

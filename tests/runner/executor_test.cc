@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <limits>
+#include <memory>
 #include <sstream>
 
 #include "avoiders/avoider.h"
@@ -23,6 +24,46 @@ using saa::testing::ProbeBatch;
 using saa::testing::ProbeCampaign;
 
 // Solve times are wall-clock: equality leaves them out (EncounterRecord::operator==).
+
+// The paper's scenario (the built-in config) with ground truth: the pilot alone flies into
+// object 1, which becomes a threat at the first 5 ms evaluation after the analytic t1 = 3.112 s
+// (docs/paper.md); object 2 passes 15 m clear.
+TEST(Executor, ARecordNamesItsCriticalObjectAndWhatTheStackKnewOfIt) {
+  engine::Config paper;
+  paper.perception.mode = engine::PerceptionMode::kGroundTruth;
+  paper.avoider.name = "none";
+  const std::optional<EncounterRecord> alone = RunEncounter(paper, 0, 0);
+  ASSERT_TRUE(alone && alone->collision);
+  EXPECT_EQ(alone->object, 1);
+  EXPECT_GE(alone->first_threat_s, 3.112);
+  EXPECT_LT(alone->first_threat_s, 3.112 + 0.005 + 1e-9);
+  EXPECT_DOUBLE_EQ(alone->warning_time_s, alone->first_collision_s - alone->first_threat_s);
+  // Ground truth holds every object from the start, in LIDAR range or not; object 1 starts just
+  // beyond the LIDAR's 30 m and is within it well before it becomes a threat.
+  EXPECT_EQ(alone->first_confirmed_s, 0.0);
+  EXPECT_GT(alone->first_in_range_s, 0.0);
+  EXPECT_LT(alone->first_in_range_s, alone->first_threat_s);
+  EXPECT_EQ(alone->mode_at_collision, "AVOID") << "alerted, but the pilot alone keeps flying";
+  EXPECT_GT(alone->object_closest_s, alone->first_collision_s) << "it goes deepest after it first touches";
+  EXPECT_GT(alone->tracked_share, 0.9) << "ground truth holds every object in range";
+  // The guidance law misses both: the record then names the closer one, and its warning runs
+  // to the closest approach.
+  paper.avoider.name = "guidance";
+  const std::optional<EncounterRecord> avoided = RunEncounter(paper, 0, 1);
+  ASSERT_TRUE(avoided && !avoided->collision);
+  const std::unique_ptr<engine::Avoider> guidance = avoiders::MakeAvoider("guidance", paper);
+  engine::Simulation sim(paper, guidance.get());
+  sim.Run();
+  const auto& objects = sim.metrics().objects;
+  const int closest = objects[0].min_rd_m <= objects[1].min_rd_m ? 1 : 2;
+  EXPECT_EQ(avoided->object, closest);
+  EXPECT_DOUBLE_EQ(avoided->object_closest_s, objects[static_cast<std::size_t>(closest - 1)].t_min_rd_s);
+  EXPECT_DOUBLE_EQ(avoided->warning_time_s, avoided->object_closest_s - avoided->first_threat_s);
+  EXPECT_TRUE(avoided->mode_at_collision.empty());
+  // On the wire and in records and journals, every field survives.
+  EXPECT_EQ(RecordFromWire(RecordToWire(*alone)), *alone);
+  EXPECT_EQ(RecordFromJson(nlohmann::json::parse(RecordToJson(*alone, {"none"}).dump()), {"none"}), *alone);
+}
 
 TEST(Executor, AThrowingRunIsAnErrorRecordAndTheOthersFlyOnWhateverTheThreads) {
   const sampler::CampaignConfig c = ProbeCampaign();
