@@ -29,7 +29,7 @@ std::string VersionText();
 struct Build {
   std::string tool_version, tool_commit;
   bool operator==(const Build&) const = default;
-  /// "saa 0.2.0 (commit 0123456789ab)", or "a saa that did not record its build".
+  /// "saa 0.3.0 (commit 0123456789ab)", or "a saa that did not record its build".
   std::string Describe() const;
 };
 /// This build.
