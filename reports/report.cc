@@ -102,8 +102,9 @@ CampaignReport ParseCampaignReport(const json& report, const std::string& source
                " and runs - collisions = " + std::to_string(counts.runs - counts.collisions));
     }
     std::set<std::uint64_t> seen;  // over both lists: an encounter collided or failed, not both
+    const json& entry = a;         // a lambda may not capture a structured binding (C++20, clang 14)
     const auto encounters = [&](const char* key, std::uint64_t count, const char* what) {
-      const json* list = a.contains(key) ? &a.at(key) : nullptr;
+      const json* list = entry.contains(key) ? &entry.at(key) : nullptr;
       if (!list || !list->is_array()) Fail(source, at + "/" + key, "must be an array");
       if (list->size() != count) {
         Fail(source, at + "/" + key,
