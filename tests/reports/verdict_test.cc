@@ -29,6 +29,13 @@ nlohmann::json CampaignJson(std::uint64_t runs, const std::vector<std::pair<std:
   return AsRead(j);
 }
 
+// A ce estimate of guidance, p = 1e-4 with bound 3e-4 over 5 000 runs, reliable unless it warns.
+nlohmann::json EstimateJson(const std::vector<std::string>& warnings) {
+  return {{"schema", "saa.estimate"}, {"version", 1},    {"avoider", "guidance"},           {"method", "ce"},
+          {"p", 1e-4},                {"upper95", 3e-4}, {"runs", 5000},                    {"reliable", warnings.empty()},
+          {"warnings", warnings}};
+}
+
 // log of n choose i.
 double LogChoose(int n, int i) { return std::lgamma(n + 1.0) - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0); }
 
@@ -80,15 +87,7 @@ TEST(Gate, ACampaignPassesExactlyWhenItsClopperPearsonBoundIsAtMostTheLimit) {
 }
 
 TEST(Gate, AnEstimatePassesOnItsNinetyFivePercentBoundAndOnlyWithAnEstimate) {
-  nlohmann::json j = {{"schema", "saa.estimate"},
-                      {"version", 1},
-                      {"avoider", "guidance"},
-                      {"method", "ce"},
-                      {"p", 1e-4},
-                      {"upper95", 3e-4},
-                      {"runs", 5000},
-                      {"reliable", true},
-                      {"warnings", nlohmann::json::array()}};
+  nlohmann::json j = EstimateJson({});
   const EstimateReport e = ParseEstimateReport(AsRead(j), "e.json");
   EXPECT_EQ(e.method, sampler::EstimateMethod::kCe);
   EXPECT_TRUE(GateEstimate(e, "guidance", 3e-4, 0.95).pass);
@@ -109,15 +108,7 @@ TEST(Gate, AnEstimatePassesOnItsNinetyFivePercentBoundAndOnlyWithAnEstimate) {
 }
 
 TEST(Gate, AnEstimateItsReportDistrustsFailsUnlessTheUserAcceptsIt) {
-  nlohmann::json j = {{"schema", "saa.estimate"},
-                      {"version", 1},
-                      {"avoider", "guidance"},
-                      {"method", "ce"},
-                      {"p", 1e-4},
-                      {"upper95", 3e-4},
-                      {"runs", 5000},
-                      {"reliable", false},
-                      {"warnings", {"unreliable importance sampling: ESS 3", "other"}}};
+  nlohmann::json j = EstimateJson({"unreliable importance sampling: ESS 3", "other"});
   const EstimateReport e = ParseEstimateReport(AsRead(j), "e.json");
   const Verdict refused = GateEstimate(e, "guidance", 1e-3, 0.95);
   EXPECT_FALSE(refused.pass) << "a bound the estimate itself distrusts lets nothing through";
