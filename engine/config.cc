@@ -118,6 +118,8 @@ ObjectConfig ReadObject(SettingsReader r) {
   r.Number("turn_rate_deg_s", c.turn_rate_deg_s, Between(-360.0, 360.0),
            "constant turn rate (positive: clockwise seen from above)");
   r.Number("acceleration_mps2", c.acceleration_mps2, Between(-20.0, 20.0), "constant along-track acceleration");
+  r.String("label", c.label, kMaxLabelLength,
+           "what the object is (\"car\", \"static\", …), for reports; no effect on the flight");
   r.Finish();
   return c;
 }
@@ -151,6 +153,7 @@ PilotConfig ReadPilot(SettingsReader r) {
       c.steps.push_back(step);
     }
   }
+  r.String("label", c.label, kMaxLabelLength, "what kind of pilot (\"careless\", …), for reports; no effect on the flight");
   r.Finish();
   return c;
 }
@@ -360,7 +363,9 @@ ordered_json ConfigToJson(const Config& c) {
                        {"radius_m", o.radius_m},
                        {"turn_rate_deg_s", o.turn_rate_deg_s},
                        {"acceleration_mps2", o.acceleration_mps2}});
+    if (!o.label.empty()) objects.back()["label"] = o.label;
   }
+  if (!c.scenario.pilot.label.empty()) pilot["label"] = c.scenario.pilot.label;
   const VehicleParams& v = c.vehicle;
   const ControlConfig& k = c.control;
   const PerceptionConfig& p = c.perception;

@@ -20,6 +20,7 @@ namespace saa::engine {
 inline constexpr double kMinDtS = 1e-5;                  ///< 100 kHz dynamics
 inline constexpr double kMaxDurationS = 3600.0;          ///< one hour of flight per encounter
 inline constexpr std::size_t kMaxObjects = 256;          ///< objects in one scenario
+inline constexpr std::size_t kMaxLabelLength = 64;       ///< bytes in an object's or a pilot's label
 inline constexpr std::size_t kMaxPilotSteps = 10000;     ///< pilot schedule entries
 inline constexpr double kMinLidarResolutionDeg = 0.01;   ///< at most 36 000 beams a scan
 inline constexpr double kMaxLidarRateHz = 1000.0;

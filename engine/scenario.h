@@ -1,9 +1,9 @@
 #pragma once
 
-#include <optional>
-#include <vector>
-
 #include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
 
 namespace saa::engine {
 
@@ -28,6 +28,7 @@ struct ObjectConfig {
   double radius_m = 1.0;  ///< λ, > 0
   double turn_rate_deg_s = 0.0;      ///< positive turns right (like yaw)
   double acceleration_mps2 = 0.0;    ///< along the track
+  std::string label{};               ///< what it is ("car", "static", …), for reports; no effect on the flight
 
   bool operator==(const ObjectConfig&) const = default;
 };
@@ -50,6 +51,7 @@ struct PilotConfig {
   PilotModel model = PilotModel::kConstant;
   Eigen::Vector2d velocity_mps{1.0, 0.0};  ///< kConstant
   std::vector<PilotStep> steps;            ///< kSchedule: sorted by t_s; before the first, at rest
+  std::string label{};                     ///< what kind of pilot ("careless", …), for reports; no effect on the flight
 
   bool operator==(const PilotConfig&) const = default;
 };

@@ -119,6 +119,17 @@ void SettingsReader::Bool(std::string_view key, bool& v, std::string_view doc) {
   v = x->get<bool>();
 }
 
+void SettingsReader::String(std::string_view key, std::string& v, std::size_t max_length, std::string_view doc) {
+  Document(key, "string", v, doc);
+  const nlohmann::json* x = Find(key);
+  if (!x) return;
+  if (!x->is_string()) Fail(key, *x, "must be a string");
+  if (x->get_ref<const std::string&>().size() > max_length) {
+    Fail(key, *x, "must be at most " + std::to_string(max_length) + " bytes long");
+  }
+  v = x->get<std::string>();
+}
+
 void SettingsReader::Integer(std::string_view key, int& v, Rule rule, std::string_view doc) {
   Document(key, "integer", v, doc, rule);
   const nlohmann::json* x = Find(key);

@@ -77,6 +77,8 @@ class SettingsReader {
   // Each reads `key` into `v` when the file has it; `doc` is the key's one-line meaning.
   void Number(std::string_view key, double& v, Rule rule, std::string_view doc);
   void Bool(std::string_view key, bool& v, std::string_view doc);
+  /// A string of at most `max_length` bytes.
+  void String(std::string_view key, std::string& v, std::size_t max_length, std::string_view doc);
   /// An integer (a JSON number without fraction) that satisfies `rule`.
   void Integer(std::string_view key, int& v, Rule rule, std::string_view doc);
   /// A non-negative integer up to 2^64 − 1 (seeds, indices).

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <numbers>
 
 #include "engine/angles.h"
 #include "engine/pilot.h"
@@ -48,6 +49,11 @@ std::int64_t StepsPer(double rate_hz, double dt_s) {
   return std::max<std::int64_t>(1, std::llround(1.0 / (rate_hz * dt_s)));
 }
 }  // namespace
+
+double Snapshot::BearingRad() const {
+  const Eigen::Vector2d r = object_position_m - uav_position_m;
+  return WrapAngle(std::atan2(r.y(), r.x()) - uav_yaw_rad);
+}
 
 double ObjectMetrics::position_rmse_m() const {
   return tracked_cycles > 0 ? std::sqrt(position_se_sum_m2 / static_cast<double>(tracked_cycles))
@@ -107,6 +113,10 @@ Simulation::Simulation(const Config& config, Avoider* avoider)
       dynamics_(config.vehicle),
       x_(InitialState(config.scenario)),
       nearest_d2_(config.scenario.objects.size(), std::numeric_limits<double>::infinity()),
+      seen_(config.scenario.objects.size()),
+      unreturned_(config.scenario.objects.size()),
+      half_fov_cos_(std::cos(DegToRad(config.perception.lidar.fov_deg) / 2.0)),
+      half_fov_sin_(std::sin(DegToRad(config.perception.lidar.fov_deg) / 2.0)),
       objects_(config.scenario.objects.size()),
       max_attitude_rad_(DegToRad(config.sim.max_attitude_deg)),
       perception_(config.perception, config.scenario.objects.size(),
@@ -115,7 +125,14 @@ Simulation::Simulation(const Config& config, Avoider* avoider)
   paths_.reserve(config.scenario.objects.size());
   for (const ObjectConfig& o : config.scenario.objects) paths_.emplace_back(o);
   for (std::size_t i = 0; i < paths_.size(); ++i) objects_[i] = paths_[i].At(0.0);  // what Observe() updates
+  for (const ObjectConfig& o : config.scenario.objects) {
+    const ZonesConfig& z = config.zones;
+    const auto square = [](double d) { return d * d; };
+    zone_d2_.push_back({square(z.gamma4_m + o.radius_m), square(z.gamma3_m + o.radius_m), square(z.gamma2_m + o.radius_m)});
+  }
   metrics_.objects.resize(config.scenario.objects.size());
+  contact_.resize(config.scenario.objects.size());
+  zone_cycles_.resize(config.scenario.objects.size());
   metrics_.events.reserve(kEventCapacity);
   const auto max_tracks = static_cast<std::size_t>(std::max<int>(config.perception.tracking.max_tracks,
                                                                   static_cast<int>(config.scenario.objects.size())));
@@ -276,7 +293,10 @@ void Simulation::Evaluate(double t_s) {
       }
       am.solver_evaluations += out.evaluations;
       am.solver_stopped += out.solved && out.status == SolveStatus::kStopped;
-      am.solver_fallbacks += out.solved && out.status == SolveStatus::kFallback;
+      if (out.solved && out.status == SolveStatus::kFallback) {
+        ++am.solver_fallbacks;
+        if (std::isnan(am.first_fallback_s)) am.first_fallback_s = t_s;
+      }
       avoid_command_ = out.velocity_mps.allFinite() ? out.velocity_mps : Eigen::Vector2d::Zero();
       if (std::isfinite(out.altitude_m)) command_.z_m = -out.altitude_m;
     } else {
@@ -293,27 +313,79 @@ void Simulation::Evaluate(double t_s) {
     if (now.engagement.zone != was.engagement.zone) AddEvent({t_s, EventType::kZone, object, now.engagement.zone, mode});
     if (now.threat != was.threat) {
       AddEvent({t_s, now.threat ? EventType::kThreatOn : EventType::kThreatOff, object, now.engagement.zone, mode});
-      if (now.threat && std::isnan(metrics_.objects[i].first_threat_s)) metrics_.objects[i].first_threat_s = t_s;
+      if (now.threat && std::isnan(metrics_.objects[i].first_threat_s)) {
+        metrics_.objects[i].first_threat_s = t_s;
+        metrics_.objects[i].at_first_threat = SnapshotOf(i, t_s);
+      }
     }
     views_[i] = now;
   }
 }
 
+Snapshot Simulation::SnapshotOf(std::size_t object, double t_s) const {
+  using namespace state;
+  Snapshot s;
+  s.t_s = t_s;
+  s.uav_position_m = {x_[kX], x_[kY]};
+  s.uav_velocity_mps = {x_[kVx], x_[kVy]};
+  s.uav_yaw_rad = WrapAngle(x_[kYaw]);
+  s.object_position_m = objects_[object].center_m;
+  s.object_velocity_mps = objects_[object].velocity_mps;
+  s.object_radius_m = objects_[object].radius_m;
+  return s;
+}
+
 void Simulation::ScorePerception(double t_s) {
   const Eigen::Vector2d p(x_[state::kX], x_[state::kY]);
   const double range_max = config_.perception.lidar.range_max_m;
+  const bool lidar = config_.perception.mode == PerceptionMode::kLidar;
+  // The nose, for the field of view: an object is in view when the angle between the nose and
+  // its centre is at most half the field of view plus its angular radius hw (sin hw = λ / d),
+  // compared by cosines (both angles lie in [0, π]) without an inverse trigonometric call.
+  const double yaw = x_[state::kYaw];
+  const Eigen::Vector2d nose(std::cos(yaw), std::sin(yaw));
   for (std::size_t i = 0; i < objects_.size(); ++i) {
     ObjectMetrics& m = metrics_.objects[i];
+    Seen& seen = seen_[i];
     const int j = TrackOf(i);
     if (j >= 0 && std::isnan(m.first_confirmed_s)) m.first_confirmed_s = t_s;
-    if ((objects_[i].center_m - p).norm() - objects_[i].radius_m > range_max) continue;
-    if (std::isnan(m.first_in_range_s)) m.first_in_range_s = t_s;
+    seen.tracked = j >= 0, seen.in_view = false;
+    if (j >= 0) seen.last_confirmed_s = t_s;
+    const Eigen::Vector2d r = objects_[i].center_m - p;
+    // Perception cycles in each zone, by the truth: Ω, A, C or beyond.
+    const double d2 = r.squaredNorm();
+    const std::array<double, 3>& z = zone_d2_[i];
+    ++zone_cycles_[i][static_cast<std::size_t>(d2 > z[0]) + (d2 > z[1]) + (d2 > z[2])];
+    const double distance = std::sqrt(d2);
+    if (distance - objects_[i].radius_m > range_max) continue;
+    const double sin_hw = objects_[i].radius_m / distance;
+    if (!(sin_hw < 1.0) || half_fov_cos_ <= -1.0) {  // inside the object, or a 360° field of view
+      seen.in_view = true;
+    } else {
+      const double cos_hw = std::sqrt(1.0 - sin_hw * sin_hw);
+      const double cos_max = half_fov_cos_ * cos_hw - half_fov_sin_ * sin_hw;  // cos(half fov + hw)
+      seen.in_view = half_fov_sin_ * cos_hw + half_fov_cos_ * sin_hw < 0.0 || r.dot(nose) >= cos_max * distance;
+    }
+    if (std::isnan(m.first_in_range_s)) {
+      m.first_in_range_s = t_s;
+      m.approach_bearing_rad = WrapAngle(std::atan2(r.y(), r.x()) - yaw);
+    }
+    if (seen.in_view && std::isnan(m.first_in_view_s)) m.first_in_view_s = t_s;
+    if (!lidar && std::isnan(m.first_return_s)) m.first_return_s = t_s, --unreturned_;
     ++m.in_range_cycles;
     if (j < 0) continue;
     const Track& tr = perception_.tracks()[static_cast<std::size_t>(j)];
     ++m.tracked_cycles;
     m.position_se_sum_m2 += (tr.position_m - objects_[i].center_m).squaredNorm();
     m.velocity_se_sum_m2ps2 += (tr.velocity_mps - objects_[i].velocity_mps).squaredNorm();
+  }
+  if (!lidar || unreturned_ == 0) return;
+  const LidarScan& scan = perception_.scan();
+  for (const int k : scan.hit_beams) {
+    const int object = scan.object[static_cast<std::size_t>(k)];
+    if (object < 0 || !scan.has_return(k)) continue;
+    double& first = metrics_.objects[static_cast<std::size_t>(object)].first_return_s;
+    if (std::isnan(first)) first = t_s, --unreturned_;
   }
 }
 
@@ -340,7 +412,12 @@ void Simulation::Observe() {
     nearest_d2_[i] = d2;
     const double rd = SeparationRdOfSquared(d2, o.radius_m, config_.zones.gamma4_m);
     ObjectMetrics& m = metrics_.objects[i];
-    if (rd < m.min_rd_m) m.min_rd_m = rd, m.t_min_rd_s = t;
+    if (rd < m.min_rd_m) {
+      m.min_rd_m = rd, m.t_min_rd_s = t;
+      // A new contact, the closest so far or the first collision: the UAV's state and what the
+      // stack saw, kept; the object's own state is its path's at t, found when the run ends.
+      if (!m.collided()) contact_[i] = {t, {x_[kX], x_[kY], x_[kVx], x_[kVy], x_[kYaw]}, seen_[i]};
+    }
     // A first collision is always a new minimum: before it, every R_d was ≥ 0.
     if (rd < 0.0 && !m.collided()) {
       m.first_collision_s = t;
@@ -374,10 +451,33 @@ void Simulation::Observe() {
     metrics_.divergence = Divergence::kAttitudeLimit;
   }
   done_ = metrics_.divergence != Divergence::kNone || step_ >= total_steps_;
-  if (done_ && avoider_) {  // the avoider's raw solver statuses, once, at the end
+  if (done_) Finish();
+}
+
+void Simulation::Finish() {
+  if (avoider_) {  // the avoider's raw solver statuses, once, at the end
     for (const SolverStatusCount& st : avoider_->solver_statuses()) {
       if (st.count > 0) metrics_.avoidance.solver_statuses.emplace_back(std::string(st.status), st.count);
     }
+  }
+  for (std::size_t i = 0; i < objects_.size(); ++i) {
+    ObjectMetrics& m = metrics_.objects[i];
+    const std::array<std::int64_t, 4>& cycles = zone_cycles_[i];
+    const double period = static_cast<double>(perception_period_) * config_.sim.dt_s;
+    m.time_in_omega_s = static_cast<double>(cycles[0]) * period;
+    m.time_in_a_s = static_cast<double>(cycles[1]) * period;
+    m.time_in_c_s = static_cast<double>(cycles[2]) * period;
+    const Contact& c = contact_[i];
+    if (std::isnan(c.t_s)) continue;
+    const ObjectState o = paths_[i].At(c.t_s);
+    Snapshot& s = m.at_contact;
+    s.t_s = c.t_s;
+    s.uav_position_m = {c.uav[0], c.uav[1]};
+    s.uav_velocity_mps = {c.uav[2], c.uav[3]};
+    s.uav_yaw_rad = WrapAngle(c.uav[4]);
+    s.object_position_m = o.center_m, s.object_velocity_mps = o.velocity_mps, s.object_radius_m = o.radius_m;
+    m.last_confirmed_s = c.seen.last_confirmed_s;
+    m.tracked_at_contact = c.seen.tracked, m.in_view_at_contact = c.seen.in_view;
   }
 }
 

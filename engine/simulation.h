@@ -1,5 +1,6 @@
 #pragma once
 
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstdint>
@@ -28,6 +29,23 @@ enum class Divergence {
 };
 std::string_view ToString(Divergence d);
 
+/// The UAV and one object at one instant, from ground truth (the evidence behind a run's cause:
+/// docs/failures.md).
+struct Snapshot {
+  static constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  double t_s = kNaN;
+  Eigen::Vector2d uav_position_m{kNaN, kNaN}, uav_velocity_mps{kNaN, kNaN};
+  double uav_yaw_rad = kNaN;
+  Eigen::Vector2d object_position_m{kNaN, kNaN}, object_velocity_mps{kNaN, kNaN};
+  double object_radius_m = kNaN;
+
+  bool known() const { return !std::isnan(t_s); }
+  /// Of the object's centre seen from the UAV's nose, in (−π, π], positive to the right (like yaw).
+  double BearingRad() const;
+  double ObjectSpeedMps() const { return object_velocity_mps.norm(); }
+  double RelativeSpeedMps() const { return (object_velocity_mps - uav_velocity_mps).norm(); }
+};
+
 /// Ground-truth metrics of one object over a run.
 struct ObjectMetrics {
   double min_rd_m = std::numeric_limits<double>::infinity();
@@ -43,6 +61,23 @@ struct ObjectMetrics {
   double first_in_range_s = std::numeric_limits<double>::quiet_NaN();
   double first_confirmed_s = std::numeric_limits<double>::quiet_NaN();
   double first_threat_s = std::numeric_limits<double>::quiet_NaN();
+  /// In range with some of its width inside the LIDAR's field of view (its centre's bearing
+  /// within half the field of view plus its angular radius).
+  double first_in_view_s = std::numeric_limits<double>::quiet_NaN();
+  /// Its first LIDAR return (ground-truth perception: its first cycle in range).
+  double first_return_s = std::numeric_limits<double>::quiet_NaN();
+  double approach_bearing_rad = std::numeric_limits<double>::quiet_NaN();  ///< its bearing when first in range
+
+  Snapshot at_first_threat;  ///< at its first threat: the alert
+  /// At its contact: its first collision, or without one its closest approach (min R_d). The
+  /// perception fields hold at the last perception cycle before the contact.
+  Snapshot at_contact;
+  double last_confirmed_s = std::numeric_limits<double>::quiet_NaN();  ///< last held by a confirmed track before the contact
+  bool tracked_at_contact = false;
+  bool in_view_at_contact = false;
+  /// Simulated time it spent (ground truth) in the UAV's zones Ω, A and C, sampled at every
+  /// perception cycle.
+  double time_in_omega_s = 0.0, time_in_a_s = 0.0, time_in_c_s = 0.0;
 
   bool collided() const { return !std::isnan(first_collision_s); }
   double position_rmse_m() const;    ///< NaN if never tracked
@@ -68,6 +103,7 @@ struct AvoidanceMetrics {
   std::int64_t mode_changes = 0;
   std::int64_t interventions = 0;  ///< PILOT → AVOID transitions
   double first_trigger_s = std::numeric_limits<double>::quiet_NaN();
+  double first_fallback_s = std::numeric_limits<double>::quiet_NaN();  ///< the first solve that used the fallback
   double max_speed_in_avoid_mps = 0.0;  ///< overshoot = this − r_max (only meaningful if AVOID occurred)
   std::int64_t solves = 0;          ///< avoider calls that ran its solver
   std::int64_t held_commands = 0;   ///< avoider calls answered from a held plan (no solve)
@@ -162,6 +198,7 @@ class Simulation {
   void ScorePerception(double t_s);
   void Evaluate(double t_s);
   void AddEvent(const Event& e);
+  void Finish();  // the metrics that are only put together when the run ends
 
   Config config_;
   std::int64_t total_steps_;
@@ -186,6 +223,24 @@ class Simulation {
   VelocityCommand command_;
   AttitudeSetpoint setpoint_;
   std::vector<double> nearest_d2_;  // per object: the squared distance of its least R_d so far
+  // Per object: the squared centre distances that bound Ω, A and C (d ≤ γ4, γ3, γ2).
+  std::vector<std::array<double, 3>> zone_d2_;
+  // Per object, as of the last perception cycle: for the record of its contact.
+  struct Seen {
+    double last_confirmed_s = std::numeric_limits<double>::quiet_NaN();
+    bool tracked = false, in_view = false;
+  };
+  std::vector<Seen> seen_;
+  struct Contact {
+    double t_s = std::numeric_limits<double>::quiet_NaN();
+    std::array<double, 5> uav{};  // x, y, vx, vy, yaw
+    Seen seen;
+  };
+  std::vector<Contact> contact_;                          // per object, as Observe() last found it
+  std::vector<std::array<std::int64_t, 4>> zone_cycles_;  // per object: perception cycles in Ω, A, C, beyond
+  std::size_t unreturned_;                                // objects without a LIDAR return yet
+  double half_fov_cos_, half_fov_sin_;                    // of half the LIDAR's field of view
+  Snapshot SnapshotOf(std::size_t object, double t_s) const;
   double max_speed2_ = -std::numeric_limits<double>::infinity();  // of metrics_.max_speed_mps
   double max_speed2_in_avoid_ = -std::numeric_limits<double>::infinity();
   std::vector<ObjectState> objects_;

@@ -197,6 +197,13 @@ CampaignConfig CampaignFromJson(const json& j, const std::string& file) {
         if (const json* name = o.Find("name")) {
           if (!name->is_string() || name->get<std::string>().empty()) o.Fail("name", *name, "must be a non-empty string");
           oc.name = name->get<std::string>();
+          if (oc.name.size() > engine::kMaxLabelLength) {
+            o.Fail("name", *name,
+                   "must be at most " + std::to_string(engine::kMaxLabelLength) + " bytes long (it labels objects)");
+          }
+          if (oc.name == "static" || oc.name == "moving") {
+            o.Fail("name", *name, "must not be \"static\" or \"moving\": those label the unclassed objects");
+          }
         }
         o.Number("weight", oc.weight, Ge(0.0), "the class's share (normalised)");
         ReadDist(o, "speed_mps", oc.speed_mps, Ge(0.0), "the class's speed");
@@ -652,13 +659,14 @@ engine::Config Walk(const CampaignConfig& c, std::uint64_t k, const Slots& sl, W
     const double radius = w.Continuous(s[0], x.static_radius_m, kGeo);
     const double along = w.Continuous(s[1], {x.clear_start_m + radius, x.static_corridor_length_m}, kGeo);
     const double lateral = w.Continuous(s[2], {-x.static_corridor_half_width_m, x.static_corridor_half_width_m}, kGeo);
-    if (i < n_static) e.scenario.objects.push_back({{along, lateral}, {0.0, 0.0}, radius});
+    if (i < n_static) e.scenario.objects.push_back({{along, lateral}, {0.0, 0.0}, radius, 0.0, 0.0, "static"});
   }
 
   // The pilot.
   const int model = w.Choose(sl.pilot_model, PilotChoice(x.pilot), kPil);
   double course = 0.0;
   engine::PilotConfig& p = e.scenario.pilot;
+  p.label = model == 0 ? "constant" : model == 1 ? "heading_changes" : "careless";
   if (model == 2 && n_static > 0) {
     // Careless: straight at the first static obstacle.
     const Eigen::Vector2d target = e.scenario.objects.front().position_m;
@@ -707,7 +715,7 @@ engine::Config Walk(const CampaignConfig& c, std::uint64_t k, const Slots& sl, W
     const Eigen::Vector2d n = Eigen::Vector2d(-v_rel.y(), v_rel.x()).normalized();
     // At t_cpa the relative position is perpendicular to v_rel with length `miss`.
     const Eigen::Vector2d p_obj0 = v_cmd * t_cpa + side * miss * n - v_obj * t_cpa;
-    engine::ObjectConfig object{p_obj0, v_obj, radius};
+    engine::ObjectConfig object{p_obj0, v_obj, radius, 0.0, 0.0, cls ? cls->name : "moving"};
     const bool maneuvering = w.Choose(m.maneuvering, Bernoulli(x.maneuvering_share), kGeo) == 0;
     if (maneuvering || all) {
       const double turn = w.Continuous(m.turn_rate, x.turn_rate_deg_s, kGeo);

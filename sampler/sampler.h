@@ -75,6 +75,9 @@ struct EncounterDistribution {
   bool operator==(const EncounterDistribution&) const = default;
 };
 
+/// A run that stays clear by less than this is a near miss, unless a campaign says otherwise.
+inline constexpr double kDefaultNearMissM = 0.5;
+
 /// Bounds on a campaign's size (engine/config.h bounds each encounter).
 inline constexpr std::uint64_t kMaxEncounters = 1'000'000'000;  ///< per run; split larger ones with --first
 inline constexpr int kMaxBlockSize = 65536;  ///< encounters per block: bounds one journal line
@@ -88,7 +91,7 @@ struct CampaignConfig {
   std::vector<std::string> avoiders = {"none", "guidance", "field", "velocity_limit", "vo"};
   int block_size = 64;           ///< encounters per block (journal and reduction unit)
   /// A run that stays clear by less than this (0 <= min R_d < near_miss_m) is a near miss.
-  double near_miss_m = 0.5;
+  double near_miss_m = kDefaultNearMissM;
   EncounterDistribution distribution;
   std::vector<std::uint64_t> inject_divergence;  ///< encounter indices forced to diverge (testing)
   /// When not empty, every encounter is built from these parameter values (ModelLayout order)

@@ -1,12 +1,13 @@
 #include "sampler/sampler.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
-#include <string>
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
+#include <map>
+#include <string>
 
 #include "engine/simulation.h"
 
@@ -136,18 +137,50 @@ TEST(Sampler, ShippedCampaignConfigsLoadAndTheDefaultMatches) {
   EXPECT_EQ(LoadCampaign(SAA_SOURCE_DIR "/configs/campaign_default.json"), DefaultCampaign());
 }
 
-
 // The stress model's encounters, pinned: a fingerprint of the first 3000 encounters of the
 // default campaign (and of a variant with every pilot turning), taken before the encounter
 // model became a parameter vector. A change that moves any draw changes every campaign result.
+// The labels (what each object and the pilot are), which came later and change no flight, are
+// left out.
 std::string Fingerprint(const CampaignConfig& c, std::uint64_t n) {
   std::uint64_t h = 1469598103934665603ULL;
   for (std::uint64_t k = 0; k < n; ++k) {
-    for (unsigned char ch : engine::ConfigToJson(SampleEncounter(c, k)).dump()) h = (h ^ ch) * 1099511628211ULL;
+    nlohmann::ordered_json j = engine::ConfigToJson(SampleEncounter(c, k));
+    j["scenario"]["pilot"].erase("label");
+    for (auto& object : j["scenario"]["objects"]) object.erase("label");
+    for (unsigned char ch : j.dump()) h = (h ^ ch) * 1099511628211ULL;
   }
   char buf[17];
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
   return buf;
+}
+
+// Every sampled object and pilot says what it is, as the record of its run will: the class
+// that set its speed, "static" or "moving", and the pilot model drawn.
+TEST(Sampler, SampledObjectsAndPilotsCarryTheirLabels) {
+  CampaignConfig c;
+  std::map<std::string, int> pilots;
+  for (std::uint64_t k = 0; k < 300; ++k) {
+    const engine::Config e = SampleEncounter(c, k);
+    ++pilots[e.scenario.pilot.label];
+    for (const engine::ObjectConfig& o : e.scenario.objects) {
+      EXPECT_EQ(o.label, o.velocity_mps.isZero() ? "static" : "moving") << k;
+    }
+    if (e.scenario.pilot.label == "heading_changes") {
+      EXPECT_EQ(e.scenario.pilot.model, engine::PilotModel::kSchedule) << k;
+    }
+  }
+  EXPECT_GT(pilots["constant"], 0);
+  EXPECT_GT(pilots["heading_changes"], 0);
+  EXPECT_GT(pilots["careless"], 0);
+  EXPECT_EQ(pilots.size(), 3u);
+  c = LoadCampaign(SAA_SOURCE_DIR "/configs/campaign_nominal.json");
+  std::map<std::string, int> classes;
+  for (std::uint64_t k = 0; k < 300; ++k) {
+    for (const engine::ObjectConfig& o : SampleEncounter(c, k).scenario.objects) ++classes[o.label];
+  }
+  for (const char* name : {"pedestrian", "cyclist", "drone", "car", "static"}) EXPECT_GT(classes[name], 0) << name;
+  EXPECT_EQ(classes.size(), 5u);
 }
 
 TEST(Sampler, StressModelEncountersAreUnchanged) {
