@@ -100,6 +100,7 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
       return e.config;
     };
     b.known = journaled ? &known : nullptr;
+    b.near_miss_m = c.near_miss_m;
     std::vector<EncounterRecord> records;
     if (!executor.Fly(b, records)) throw EstimateInterrupted();  // the batch in flight is dropped
     std::vector<sampler::Evaluation> out(n);

@@ -48,6 +48,7 @@ EncounterFalsification FalsifyEncounters(const sampler::CampaignConfig& c, const
     bool built = false;
     runner::Batch batch;
     batch.size = search.avoiders.size();
+    batch.near_miss_m = c.near_miss_m;
     batch.id = [](std::uint64_t) { return std::pair<std::uint64_t, int>(kNoiseEncounter, 0); };
     batch.make = [&](std::uint64_t i) {
       if (!built) {

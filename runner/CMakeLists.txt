@@ -8,14 +8,14 @@ add_custom_target(saa_git_commit
           -P ${PROJECT_SOURCE_DIR}/cmake/GitCommit.cmake
   BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/git_commit.cc
   COMMENT "Reading the git commit")
-add_library(saa_runner record.cc ranges.cc executor.cc campaign.cc journal.cc output_file.cc versions.cc
+add_library(saa_runner record.cc cause.cc ranges.cc executor.cc campaign.cc journal.cc output_file.cc versions.cc
   ${CMAKE_CURRENT_BINARY_DIR}/git_commit.cc)
 add_dependencies(saa_runner saa_git_commit)
 add_library(saa::runner ALIAS saa_runner)
 target_link_libraries(saa_runner PUBLIC saa::sampler saa::engine nlohmann_json::nlohmann_json
   PRIVATE saa::avoiders Boost::headers OpenMP::OpenMP_CXX $<BUILD_INTERFACE:saa_warnings>)
 target_sources(saa_runner PUBLIC FILE_SET HEADERS BASE_DIRS ${PROJECT_SOURCE_DIR}
-  FILES campaign.h executor.h journal.h output_file.h ranges.h record.h versions.h)
+  FILES campaign.h cause.h executor.h journal.h output_file.h ranges.h record.h versions.h)
 set_target_properties(saa_runner PROPERTIES EXPORT_NAME runner)
 target_compile_definitions(saa_runner PRIVATE SAA_VERSION="${PROJECT_VERSION}")
 

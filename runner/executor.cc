@@ -7,6 +7,7 @@
 
 #include "avoiders/avoider.h"
 #include "engine/simulation.h"
+#include "runner/cause.h"
 #include "runner/ranges.h"
 
 namespace saa::runner {
@@ -16,13 +17,33 @@ Batch Slice(const Batch& batch, std::uint64_t lo, std::uint64_t hi) {
   s.size = hi - lo;
   s.id = [&batch, lo](std::uint64_t i) { return batch.id(lo + i); };
   s.make = [&batch, lo](std::uint64_t i) { return batch.make(lo + i); };
+  s.near_miss_m = batch.near_miss_m;
   return s;
 }
 
 namespace {
 
-// The critical object's milestones, from the run's metrics and events (nothing in the loop).
-void NoteCriticalObject(const engine::RunMetrics& m, EncounterRecord& r) {
+// The mode that flew the step into time t: the last change strictly before it.
+engine::Mode ModeBefore(const std::vector<engine::Event>& events, double t) {
+  engine::Mode mode = engine::Mode::kPilot;
+  for (const engine::Event& e : events) {
+    if (e.t_s >= t) break;
+    if (e.type == engine::EventType::kMode) mode = e.mode;
+  }
+  return mode;
+}
+
+double BearingDeg(const engine::Snapshot& s) { return s.known() ? engine::RadToDeg(s.BearingRad()) : s.t_s; }
+double Speed(const engine::Snapshot& s) { return s.known() ? s.ObjectSpeedMps() : s.t_s; }
+double RelativeSpeed(const engine::Snapshot& s) { return s.known() ? s.RelativeSpeedMps() : s.t_s; }
+
+void NoteCause(EncounterRecord& r, double r_max_mps, double near_miss_m) {
+  if (!NeedsCause(r, near_miss_m)) return;
+  const CauseFinding f = Attribute(r, r_max_mps);
+  r.cause = std::string(ToString(f.cause)), r.cause_detail = std::string(f.detail);
+}
+
+void NoteCriticalObject(const engine::Config& encounter, const engine::RunMetrics& m, EncounterRecord& r) {
   // The first to collide; without a collision, the closest (the first of equals).
   int critical = -1;
   for (std::size_t i = 0; i < m.objects.size(); ++i) {
@@ -36,65 +57,86 @@ void NoteCriticalObject(const engine::RunMetrics& m, EncounterRecord& r) {
         o.collided() ? !c.collided() || o.first_collision_s < c.first_collision_s : !c.collided() && o.min_rd_m < c.min_rd_m;
     if (better) critical = static_cast<int>(i);
   }
+  r.pilot = encounter.scenario.pilot.label;
+  r.first_fallback_s = m.avoidance.first_fallback_s;
   if (critical < 0) return;
   const engine::ObjectMetrics& o = m.objects[static_cast<std::size_t>(critical)];
   r.object = critical + 1;
+  r.object_class = encounter.scenario.objects[static_cast<std::size_t>(critical)].label;
   r.object_closest_s = o.t_min_rd_s;
   r.first_in_range_s = o.first_in_range_s, r.first_confirmed_s = o.first_confirmed_s, r.first_threat_s = o.first_threat_s;
+  r.first_in_view_s = o.first_in_view_s, r.first_return_s = o.first_return_s, r.last_confirmed_s = o.last_confirmed_s;
+  r.tracked_at_contact = o.tracked_at_contact, r.in_view_at_contact = o.in_view_at_contact;
   if (o.in_range_cycles > 0) r.tracked_share = static_cast<double>(o.tracked_cycles) / static_cast<double>(o.in_range_cycles);
-  r.warning_time_s = (o.collided() ? o.first_collision_s : o.t_min_rd_s) - o.first_threat_s;
-  if (!o.collided()) return;
-  // The mode that flew the step into the collision: the last change strictly before it.
-  engine::Mode mode = engine::Mode::kPilot;
-  for (const engine::Event& e : m.events) {
-    if (e.t_s >= o.first_collision_s) break;
-    if (e.type == engine::EventType::kMode) mode = e.mode;
+  const double contact = o.collided() ? o.first_collision_s : o.t_min_rd_s;
+  r.warning_time_s = contact - o.first_threat_s;
+  r.mode_at_contact = std::string(engine::ToString(ModeBefore(m.events, contact)));
+  r.approach_bearing_deg = engine::RadToDeg(o.approach_bearing_rad);
+  r.object_speed_at_threat_mps = Speed(o.at_first_threat);
+  r.relative_speed_at_threat_mps = RelativeSpeed(o.at_first_threat);
+  r.bearing_at_threat_deg = BearingDeg(o.at_first_threat);
+  r.object_speed_at_contact_mps = Speed(o.at_contact);
+  r.relative_speed_at_contact_mps = RelativeSpeed(o.at_contact);
+  r.bearing_at_contact_deg = BearingDeg(o.at_contact);
+  r.time_in_omega_s = o.time_in_omega_s, r.time_in_a_s = o.time_in_a_s, r.time_in_c_s = o.time_in_c_s;
+  r.omega_depth_m = std::max(0.0, -o.min_rd_m);
+  if (o.at_first_threat.known()) {
+    r.escape_speed_mps = EscapeSpeed(o.at_first_threat, encounter.zones.gamma4_m, 0.0, m.end_time_s - o.at_first_threat.t_s);
   }
-  r.mode_at_collision = std::string(engine::ToString(mode));
 }
 
 }  // namespace
 
-std::optional<EncounterRecord> RunEncounter(const engine::Config& encounter, std::uint64_t k, int avoider_index,
-                                            const std::atomic<bool>* stop) {
+EncounterRecord ErrorRecord(std::uint64_t k, int avoider_index, std::string reason, double near_miss_m) {
+  EncounterRecord r;
+  r.encounter = k, r.avoider = avoider_index, r.outcome = Outcome::kError, r.reason = std::move(reason);
+  NoteCause(r, 0.0, near_miss_m);
+  return r;
+}
+
+EncounterRecord RecordOf(const engine::Config& encounter, const engine::RunMetrics& m, std::uint64_t k, int avoider_index,
+                         double near_miss_m) {
   EncounterRecord r;
   r.encounter = k;
   r.avoider = avoider_index;
+  const engine::AvoidanceMetrics& a = m.avoidance;
+  r.collision = m.collision();
+  r.min_rd_m = m.min_rd_m;
+  r.first_collision_s = m.first_collision_s();
+  r.max_speed_in_avoid_mps = a.time_in_avoid_s > 0.0 ? a.max_speed_in_avoid_mps : std::numeric_limits<double>::quiet_NaN();
+  r.time_in_avoid_s = a.time_in_avoid_s;
+  r.time_in_coast_s = a.time_in_coast_s;
+  r.interventions = a.interventions;
+  r.mode_changes = a.mode_changes;
+  r.first_trigger_s = a.first_trigger_s;
+  r.solves = a.solves;
+  r.solver_failures = a.solver_fallbacks;
+  r.solver_stopped = a.solver_stopped;
+  r.solver_statuses = a.solver_statuses;
+  r.solve_time_mean_us = a.solves > 0 ? a.solve_time_total_us / static_cast<double>(a.solves) : 0.0;
+  r.solve_time_max_us = a.solve_time_max_us;
+  r.simulated_s = m.end_time_s;
+  NoteCriticalObject(encounter, m, r);
+  if (m.divergence != engine::Divergence::kNone) {
+    r.outcome = Outcome::kDiverged;
+    r.reason = std::string(engine::ToString(m.divergence)) + " at t = " + std::to_string(m.end_time_s) + " s";
+  }
+  NoteCause(r, encounter.avoider.r_max_mps, near_miss_m);
+  return r;
+}
+
+std::optional<EncounterRecord> RunEncounter(const engine::Config& encounter, std::uint64_t k, int avoider_index,
+                                            const std::atomic<bool>* stop, double near_miss_m) {
   try {
     const std::unique_ptr<engine::Avoider> avoider = avoiders::MakeAvoider(encounter.avoider.name, encounter);
     engine::Simulation sim(encounter, avoider.get());
     if (!sim.Run(stop)) return std::nullopt;
-    const engine::RunMetrics& m = sim.metrics();
-    const engine::AvoidanceMetrics& a = m.avoidance;
-    r.collision = m.collision();
-    r.min_rd_m = m.min_rd_m;
-    r.first_collision_s = m.first_collision_s();
-    r.max_speed_in_avoid_mps = a.time_in_avoid_s > 0.0 ? a.max_speed_in_avoid_mps : std::numeric_limits<double>::quiet_NaN();
-    r.time_in_avoid_s = a.time_in_avoid_s;
-    r.time_in_coast_s = a.time_in_coast_s;
-    r.interventions = a.interventions;
-    r.mode_changes = a.mode_changes;
-    r.first_trigger_s = a.first_trigger_s;
-    r.solves = a.solves;
-    r.solver_failures = a.solver_fallbacks;
-    r.solver_stopped = a.solver_stopped;
-    r.solver_statuses = a.solver_statuses;
-    r.solve_time_mean_us = a.solves > 0 ? a.solve_time_total_us / static_cast<double>(a.solves) : 0.0;
-    r.solve_time_max_us = a.solve_time_max_us;
-    r.simulated_s = m.end_time_s;
-    NoteCriticalObject(m, r);
-    if (m.divergence != engine::Divergence::kNone) {
-      r.outcome = Outcome::kDiverged;
-      r.reason = std::string(engine::ToString(m.divergence)) + " at t = " + std::to_string(m.end_time_s) + " s";
-    }
+    return RecordOf(encounter, sim.metrics(), k, avoider_index, near_miss_m);
   } catch (const std::exception& e) {
-    r.outcome = Outcome::kError;
-    r.reason = e.what();
+    return ErrorRecord(k, avoider_index, e.what(), near_miss_m);
   } catch (...) {
-    r.outcome = Outcome::kError;
-    r.reason = "unknown exception";
+    return ErrorRecord(k, avoider_index, "unknown exception", near_miss_m);
   }
-  return r;
 }
 
 std::optional<EncounterRecord> FlyRun(const Batch& batch, std::uint64_t i, const std::atomic<bool>* stop) {
@@ -103,21 +145,18 @@ std::optional<EncounterRecord> FlyRun(const Batch& batch, std::uint64_t i, const
   try {
     encounter = batch.make(i);
   } catch (const std::exception& e) {  // building the encounter failed: still an outcome
-    EncounterRecord r;
-    r.encounter = k, r.avoider = avoider, r.outcome = Outcome::kError, r.reason = e.what();
-    return r;
+    return ErrorRecord(k, avoider, e.what(), batch.near_miss_m);
   } catch (...) {
-    EncounterRecord r;
-    r.encounter = k, r.avoider = avoider, r.outcome = Outcome::kError, r.reason = "unknown exception";
-    return r;
+    return ErrorRecord(k, avoider, "unknown exception", batch.near_miss_m);
   }
-  return RunEncounter(encounter, k, avoider, stop);
+  return RunEncounter(encounter, k, avoider, stop, batch.near_miss_m);
 }
 
 Batch BlockBatch(const sampler::CampaignConfig& c, std::uint64_t block) {
   const std::uint64_t k0 = BlockFirst(c, block), n = c.avoiders.size();
   Batch b;
   b.size = BlockEncounters(c, block) * n;
+  b.near_miss_m = c.near_miss_m;
   b.id = [k0, n](std::uint64_t t) { return std::pair<std::uint64_t, int>(k0 + t / n, static_cast<int>(t % n)); };
   b.make = [&c, k0, n](std::uint64_t t) {
     engine::Config e = sampler::SampleEncounter(c, k0 + t / n);

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "engine/config.h"
+#include "engine/simulation.h"
 #include "runner/record.h"
 #include "sampler/sampler.h"
 
@@ -33,6 +34,8 @@ struct Batch {
   /// When not null (on the process that coordinates): the batch's records, known already (a
   /// journaled batch). They are handed to every participant instead of being flown.
   const std::vector<EncounterRecord>* known = nullptr;
+  /// The campaign's near-miss margin: a near miss gets a cause (runner/cause.h).
+  double near_miss_m = sampler::kDefaultNearMissM;
 };
 
 /// Runs [lo, hi) of `batch` as a batch of their own (run i is the batch's run lo + i).
@@ -41,9 +44,18 @@ Batch Slice(const Batch& batch, std::uint64_t lo, std::uint64_t hi);
 /// Flies one avoider through one encounter config (the unit of every batch): its metrics, or
 /// a diverged outcome with the reason. Throws nothing: an exception is an error record. When
 /// `stop` (if given) becomes true during the flight, the flight ends within a step and there is
-/// no record (nullopt): a stopped run is flown again, whole, when the work resumes.
+/// no record (nullopt): a stopped run is flown again, whole, when the work resumes. A run that
+/// counts as a collision or comes within `near_miss_m` gets its cause.
 std::optional<EncounterRecord> RunEncounter(const engine::Config& encounter, std::uint64_t k, int avoider_index,
-                                            const std::atomic<bool>* stop = nullptr);
+                                            const std::atomic<bool>* stop = nullptr,
+                                            double near_miss_m = sampler::kDefaultNearMissM);
+
+/// The record of a finished flight of `encounter` (RunEncounter's second half): its metrics,
+/// its critical object and what the stack knew of it, and its cause when it needs one.
+EncounterRecord RecordOf(const engine::Config& encounter, const engine::RunMetrics& m, std::uint64_t k, int avoider_index,
+                         double near_miss_m);
+/// The record of a run that raised an error: a failed run, its cause "solver".
+EncounterRecord ErrorRecord(std::uint64_t k, int avoider_index, std::string reason, double near_miss_m);
 
 /// Builds run i of `batch` and flies it: an exception while building is an error record too.
 std::optional<EncounterRecord> FlyRun(const Batch& batch, std::uint64_t i, const std::atomic<bool>* stop = nullptr);

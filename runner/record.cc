@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <iterator>
 #include <stdexcept>
 
 #include "engine/names.h"
@@ -34,6 +35,49 @@ double FromHex(const nlohmann::json& j) {
   return v;
 }
 
+// The fields that tell why a run failed (docs/outputs.md, "Records"), after mode_at_contact, in
+// the order records, journals and the wire write them. Absent from the records of saa before
+// 0.4.0, and then read as their defaults.
+struct StringField {
+  const char* name;
+  std::string EncounterRecord::*member;
+};
+constexpr StringField kCauseStrings[] = {{"object_class", &EncounterRecord::object_class},
+                                         {"pilot", &EncounterRecord::pilot},
+                                         {"cause", &EncounterRecord::cause},
+                                         {"cause_detail", &EncounterRecord::cause_detail}};
+struct DoubleField {
+  const char* name;
+  double EncounterRecord::*member;
+};
+constexpr DoubleField kCauseDoubles[] = {{"first_in_view_s", &EncounterRecord::first_in_view_s},
+                                         {"first_return_s", &EncounterRecord::first_return_s},
+                                         {"last_confirmed_s", &EncounterRecord::last_confirmed_s},
+                                         {"approach_bearing_deg", &EncounterRecord::approach_bearing_deg},
+                                         {"object_speed_at_threat_mps", &EncounterRecord::object_speed_at_threat_mps},
+                                         {"relative_speed_at_threat_mps", &EncounterRecord::relative_speed_at_threat_mps},
+                                         {"bearing_at_threat_deg", &EncounterRecord::bearing_at_threat_deg},
+                                         {"object_speed_at_contact_mps", &EncounterRecord::object_speed_at_contact_mps},
+                                         {"relative_speed_at_contact_mps", &EncounterRecord::relative_speed_at_contact_mps},
+                                         {"bearing_at_contact_deg", &EncounterRecord::bearing_at_contact_deg},
+                                         {"time_in_omega_s", &EncounterRecord::time_in_omega_s},
+                                         {"time_in_a_s", &EncounterRecord::time_in_a_s},
+                                         {"time_in_c_s", &EncounterRecord::time_in_c_s},
+                                         {"omega_depth_m", &EncounterRecord::omega_depth_m},
+                                         {"escape_speed_mps", &EncounterRecord::escape_speed_mps},
+                                         {"first_fallback_s", &EncounterRecord::first_fallback_s}};
+struct BoolField {
+  const char* name;
+  bool EncounterRecord::*member;
+};
+constexpr BoolField kCauseBools[] = {{"tracked_at_contact", &EncounterRecord::tracked_at_contact},
+                                     {"in_view_at_contact", &EncounterRecord::in_view_at_contact}};
+constexpr std::size_t kWireFields = 28 + std::size(kCauseStrings) + std::size(kCauseDoubles) + std::size(kCauseBools);
+
+// An empty string is written as null.
+json StringOrNull(const std::string& s) { return s.empty() ? json(nullptr) : json(s); }
+std::string StringOrEmpty(const nlohmann::json& j) { return j.is_null() ? std::string() : j.get<std::string>(); }
+
 }  // namespace
 
 std::string_view ToString(Outcome o) { return kOutcomes.Of(o); }
@@ -50,7 +94,13 @@ bool EncounterRecord::operator==(const EncounterRecord& o) const {
          object == o.object && SameDouble(object_closest_s, o.object_closest_s) &&
          SameDouble(first_in_range_s, o.first_in_range_s) && SameDouble(first_confirmed_s, o.first_confirmed_s) &&
          SameDouble(first_threat_s, o.first_threat_s) && SameDouble(tracked_share, o.tracked_share) &&
-         SameDouble(warning_time_s, o.warning_time_s) && mode_at_collision == o.mode_at_collision;
+         SameDouble(warning_time_s, o.warning_time_s) && mode_at_contact == o.mode_at_contact &&
+         std::all_of(std::begin(kCauseStrings), std::end(kCauseStrings),
+                     [&](const StringField& f) { return this->*f.member == o.*f.member; }) &&
+         std::all_of(std::begin(kCauseDoubles), std::end(kCauseDoubles),
+                     [&](const DoubleField& f) { return SameDouble(this->*f.member, o.*f.member); }) &&
+         std::all_of(std::begin(kCauseBools), std::end(kCauseBools),
+                     [&](const BoolField& f) { return this->*f.member == o.*f.member; });
   // Solve times are wall-clock measurements: deliberately not part of equality.
 }
 
@@ -63,34 +113,38 @@ json SolverStatusesJson(const std::vector<std::pair<std::string, std::int64_t>>&
 }
 
 json RecordToJson(const EncounterRecord& r, const std::vector<std::string>& avoiders) {
-  return {{"encounter", r.encounter},
-          {"avoider", avoiders.at(static_cast<std::size_t>(r.avoider))},
-          {"outcome", std::string(ToString(r.outcome))},
-          {"reason", r.reason},
-          {"collision", r.collision},
-          {"min_rd_m", NumberOrNull(r.min_rd_m)},
-          {"first_collision_s", NumberOrNull(r.first_collision_s)},
-          {"max_speed_in_avoid_mps", NumberOrNull(r.max_speed_in_avoid_mps)},
-          {"time_in_avoid_s", r.time_in_avoid_s},
-          {"time_in_coast_s", r.time_in_coast_s},
-          {"interventions", r.interventions},
-          {"mode_changes", r.mode_changes},
-          {"first_trigger_s", NumberOrNull(r.first_trigger_s)},
-          {"solves", r.solves},
-          {"solver_failures", r.solver_failures},
-          {"solver_stopped", r.solver_stopped},
-          {"solver_statuses", SolverStatusesJson(r.solver_statuses)},
-          {"solve_time_mean_us", r.solve_time_mean_us},
-          {"solve_time_max_us", r.solve_time_max_us},
-          {"simulated_s", r.simulated_s},
-          {"object", r.object},
-          {"object_closest_s", NumberOrNull(r.object_closest_s)},
-          {"first_in_range_s", NumberOrNull(r.first_in_range_s)},
-          {"first_confirmed_s", NumberOrNull(r.first_confirmed_s)},
-          {"first_threat_s", NumberOrNull(r.first_threat_s)},
-          {"tracked_share", NumberOrNull(r.tracked_share)},
-          {"warning_time_s", NumberOrNull(r.warning_time_s)},
-          {"mode_at_collision", r.mode_at_collision.empty() ? json(nullptr) : json(r.mode_at_collision)}};
+  json j = {{"encounter", r.encounter},
+            {"avoider", avoiders.at(static_cast<std::size_t>(r.avoider))},
+            {"outcome", std::string(ToString(r.outcome))},
+            {"reason", r.reason},
+            {"collision", r.collision},
+            {"min_rd_m", NumberOrNull(r.min_rd_m)},
+            {"first_collision_s", NumberOrNull(r.first_collision_s)},
+            {"max_speed_in_avoid_mps", NumberOrNull(r.max_speed_in_avoid_mps)},
+            {"time_in_avoid_s", r.time_in_avoid_s},
+            {"time_in_coast_s", r.time_in_coast_s},
+            {"interventions", r.interventions},
+            {"mode_changes", r.mode_changes},
+            {"first_trigger_s", NumberOrNull(r.first_trigger_s)},
+            {"solves", r.solves},
+            {"solver_failures", r.solver_failures},
+            {"solver_stopped", r.solver_stopped},
+            {"solver_statuses", SolverStatusesJson(r.solver_statuses)},
+            {"solve_time_mean_us", r.solve_time_mean_us},
+            {"solve_time_max_us", r.solve_time_max_us},
+            {"simulated_s", r.simulated_s},
+            {"object", r.object},
+            {"object_closest_s", NumberOrNull(r.object_closest_s)},
+            {"first_in_range_s", NumberOrNull(r.first_in_range_s)},
+            {"first_confirmed_s", NumberOrNull(r.first_confirmed_s)},
+            {"first_threat_s", NumberOrNull(r.first_threat_s)},
+            {"tracked_share", NumberOrNull(r.tracked_share)},
+            {"warning_time_s", NumberOrNull(r.warning_time_s)},
+            {"mode_at_contact", StringOrNull(r.mode_at_contact)}};
+  for (const StringField& f : kCauseStrings) j[f.name] = StringOrNull(r.*f.member);
+  for (const DoubleField& f : kCauseDoubles) j[f.name] = NumberOrNull(r.*f.member);
+  for (const BoolField& f : kCauseBools) j[f.name] = r.*f.member;
+  return j;
 }
 
 namespace {
@@ -139,8 +193,13 @@ EncounterRecord RecordFromJson(const nlohmann::json& j, const std::vector<std::s
     r.first_threat_s = NumberOrNan(j.at("first_threat_s"));
     r.tracked_share = NumberOrNan(j.at("tracked_share"));
     r.warning_time_s = NumberOrNan(j.at("warning_time_s"));
-    const nlohmann::json& mode = j.at("mode_at_collision");
-    if (!mode.is_null()) r.mode_at_collision = mode.get<std::string>();
+    // saa 0.3.0 wrote the mode at a collision only, under another name.
+    r.mode_at_contact = StringOrEmpty(j.contains("mode_at_contact") ? j.at("mode_at_contact") : j.at("mode_at_collision"));
+  }
+  if (j.contains("cause")) {
+    for (const StringField& f : kCauseStrings) r.*f.member = StringOrEmpty(j.at(f.name));
+    for (const DoubleField& f : kCauseDoubles) r.*f.member = NumberOrNan(j.at(f.name));
+    for (const BoolField& f : kCauseBools) r.*f.member = j.at(f.name).get<bool>();
   }
   return r;
 }
@@ -148,40 +207,43 @@ EncounterRecord RecordFromJson(const nlohmann::json& j, const std::vector<std::s
 std::string RecordToWire(const EncounterRecord& r) {
   json statuses = json::array();
   for (const auto& [status, count] : r.solver_statuses) statuses.push_back({status, count});
-  return json::array({r.encounter,
-                      r.avoider,
-                      std::string(ToString(r.outcome)),
-                      r.reason,
-                      r.collision,
-                      Hex(r.min_rd_m),
-                      Hex(r.first_collision_s),
-                      Hex(r.max_speed_in_avoid_mps),
-                      Hex(r.time_in_avoid_s),
-                      Hex(r.time_in_coast_s),
-                      r.interventions,
-                      r.mode_changes,
-                      Hex(r.first_trigger_s),
-                      r.solves,
-                      r.solver_failures,
-                      r.solver_stopped,
-                      statuses,
-                      Hex(r.solve_time_mean_us),
-                      Hex(r.solve_time_max_us),
-                      Hex(r.simulated_s),
-                      r.object,
-                      Hex(r.object_closest_s),
-                      Hex(r.first_in_range_s),
-                      Hex(r.first_confirmed_s),
-                      Hex(r.first_threat_s),
-                      Hex(r.tracked_share),
-                      Hex(r.warning_time_s),
-                      r.mode_at_collision})
-      .dump();
+  json wire = json::array({r.encounter,
+                           r.avoider,
+                           std::string(ToString(r.outcome)),
+                           r.reason,
+                           r.collision,
+                           Hex(r.min_rd_m),
+                           Hex(r.first_collision_s),
+                           Hex(r.max_speed_in_avoid_mps),
+                           Hex(r.time_in_avoid_s),
+                           Hex(r.time_in_coast_s),
+                           r.interventions,
+                           r.mode_changes,
+                           Hex(r.first_trigger_s),
+                           r.solves,
+                           r.solver_failures,
+                           r.solver_stopped,
+                           statuses,
+                           Hex(r.solve_time_mean_us),
+                           Hex(r.solve_time_max_us),
+                           Hex(r.simulated_s),
+                           r.object,
+                           Hex(r.object_closest_s),
+                           Hex(r.first_in_range_s),
+                           Hex(r.first_confirmed_s),
+                           Hex(r.first_threat_s),
+                           Hex(r.tracked_share),
+                           Hex(r.warning_time_s),
+                           r.mode_at_contact});
+  for (const StringField& f : kCauseStrings) wire.push_back(r.*f.member);
+  for (const DoubleField& f : kCauseDoubles) wire.push_back(Hex(r.*f.member));
+  for (const BoolField& f : kCauseBools) wire.push_back(r.*f.member);
+  return wire.dump();
 }
 
 EncounterRecord RecordFromWire(std::string_view text) {
   const nlohmann::json j = nlohmann::json::parse(text);
-  if (!j.is_array() || j.size() != 28) throw std::invalid_argument("not a record on the wire");
+  if (!j.is_array() || j.size() != kWireFields) throw std::invalid_argument("not a record on the wire");
   EncounterRecord r;
   r.encounter = j[0].get<std::uint64_t>();
   r.avoider = j[1].get<int>();
@@ -199,7 +261,11 @@ EncounterRecord RecordFromWire(std::string_view text) {
   r.object = j[20].get<int>();
   r.object_closest_s = FromHex(j[21]), r.first_in_range_s = FromHex(j[22]), r.first_confirmed_s = FromHex(j[23]);
   r.first_threat_s = FromHex(j[24]), r.tracked_share = FromHex(j[25]), r.warning_time_s = FromHex(j[26]);
-  r.mode_at_collision = j[27].get<std::string>();
+  r.mode_at_contact = j[27].get<std::string>();
+  std::size_t at = 28;
+  for (const StringField& f : kCauseStrings) r.*f.member = j[at++].get<std::string>();
+  for (const DoubleField& f : kCauseDoubles) r.*f.member = FromHex(j[at++]);
+  for (const BoolField& f : kCauseBools) r.*f.member = j[at++].get<bool>();
   return r;
 }
 

@@ -53,7 +53,34 @@ struct EncounterRecord {
   /// Warning: the first collision's time (or, without one, the closest approach's) minus the
   /// alert's; NaN when it never became a threat.
   double warning_time_s = std::numeric_limits<double>::quiet_NaN();
-  std::string mode_at_collision;  ///< PILOT, AVOID or COAST flying into the first collision; empty without one
+  /// Its contact is its first collision, or without one its closest approach. The mode flying
+  /// into it: PILOT, AVOID or COAST; empty without an object.
+  std::string mode_at_contact;
+  std::string object_class;  ///< its label in the encounter ("car", "static", …); empty: unlabelled
+  std::string pilot;         ///< the pilot's label ("constant", "careless", …); empty: unlabelled
+  double first_in_view_s = std::numeric_limits<double>::quiet_NaN();   ///< in range and in the field of view
+  double first_return_s = std::numeric_limits<double>::quiet_NaN();    ///< its first LIDAR return
+  double last_confirmed_s = std::numeric_limits<double>::quiet_NaN();  ///< last held by a confirmed track before the contact
+  bool tracked_at_contact = false;  ///< held by a confirmed track at the last perception cycle before the contact
+  bool in_view_at_contact = false;  ///< in range and in the field of view then
+  double approach_bearing_deg = std::numeric_limits<double>::quiet_NaN();  ///< its bearing when first in range
+  // Ground truth at the alert and at the contact: the object's speed, its speed relative to the
+  // UAV, and its bearing from the UAV's nose (degrees, positive to the right).
+  double object_speed_at_threat_mps = std::numeric_limits<double>::quiet_NaN();
+  double relative_speed_at_threat_mps = std::numeric_limits<double>::quiet_NaN();
+  double bearing_at_threat_deg = std::numeric_limits<double>::quiet_NaN();
+  double object_speed_at_contact_mps = std::numeric_limits<double>::quiet_NaN();
+  double relative_speed_at_contact_mps = std::numeric_limits<double>::quiet_NaN();
+  double bearing_at_contact_deg = std::numeric_limits<double>::quiet_NaN();
+  double time_in_omega_s = 0.0, time_in_a_s = 0.0, time_in_c_s = 0.0;  ///< ground truth, in the UAV's zones
+  double omega_depth_m = 0.0;                                          ///< how far inside Ω it came: max(0, −its min R_d)
+  /// The least speed that, held from the alert, keeps clear of its straight path until the run
+  /// ends (docs/failures.md, "Escapable"); NaN without an alert.
+  double escape_speed_mps = std::numeric_limits<double>::quiet_NaN();
+  double first_fallback_s = std::numeric_limits<double>::quiet_NaN();  ///< the avoider's first fallback
+  /// Why it failed (runner/cause.h), for a run that counts as a collision or is a near miss;
+  /// empty for the others.
+  std::string cause, cause_detail;
 
   /// Every field but the solve times, which are wall-clock measurements; NaN equals NaN.
   bool operator==(const EncounterRecord&) const;

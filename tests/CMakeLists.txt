@@ -40,7 +40,7 @@ saa_test(model_test SOURCES sampler/model_test.cc LIBS saa::sampler)
 saa_test(estimate_test SOURCES sampler/estimate_test.cc LIBS saa::sampler)
 saa_test(falsify_test SOURCES sampler/falsify_test.cc LIBS saa::sampler)
 saa_test(runner_test SOURCES runner/output_file_test.cc runner/journal_test.cc runner/executor_test.cc runner/record_test.cc
-  runner/ranges_test.cc
+  runner/ranges_test.cc runner/cause_test.cc
   LIBS saa::reports)
 # The MPI executor, run by runner_test under mpirun and held against this process's threads.
 if(TARGET saa_runner_mpi)

@@ -170,7 +170,7 @@ TEST(SaaCli, TheDefaultCampaignFliesToTheReferenceBitsOnEveryBuild) {
   std::ofstream(normalised) << text;
   const Result digest = saa::testing::Shell("sha256sum < " + normalised);
   ASSERT_EQ(digest.exit_code, 0);
-  EXPECT_EQ(digest.output.substr(0, 64), "af06118dc61394042cde767fd5dde51dd638afc24f9340096f18bc652da55fa7") << "the records:\n"
+  EXPECT_EQ(digest.output.substr(0, 64), "d8ce98e038227c9e6184b22a318bd89252c59d072ef3da6380d618e1b2deda68") << "the records:\n"
                                                                                                              << text;
 }
 

@@ -43,7 +43,7 @@ TEST(Executor, ARecordNamesItsCriticalObjectAndWhatTheStackKnewOfIt) {
   EXPECT_EQ(alone->first_confirmed_s, 0.0);
   EXPECT_GT(alone->first_in_range_s, 0.0);
   EXPECT_LT(alone->first_in_range_s, alone->first_threat_s);
-  EXPECT_EQ(alone->mode_at_collision, "AVOID") << "alerted, but the pilot alone keeps flying";
+  EXPECT_EQ(alone->mode_at_contact, "AVOID") << "alerted, but the pilot alone keeps flying";
   EXPECT_GT(alone->object_closest_s, alone->first_collision_s) << "it goes deepest after it first touches";
   EXPECT_GT(alone->tracked_share, 0.9) << "ground truth holds every object in range";
   // The guidance law misses both: the record then names the closer one, and its warning runs
@@ -59,7 +59,7 @@ TEST(Executor, ARecordNamesItsCriticalObjectAndWhatTheStackKnewOfIt) {
   EXPECT_EQ(avoided->object, closest);
   EXPECT_DOUBLE_EQ(avoided->object_closest_s, objects[static_cast<std::size_t>(closest - 1)].t_min_rd_s);
   EXPECT_DOUBLE_EQ(avoided->warning_time_s, avoided->object_closest_s - avoided->first_threat_s);
-  EXPECT_TRUE(avoided->mode_at_collision.empty());
+  EXPECT_EQ(avoided->mode_at_contact, "AVOID") << "it comes closest while it avoids";
   // On the wire and in records and journals, every field survives.
   EXPECT_EQ(RecordFromWire(RecordToWire(*alone)), *alone);
   EXPECT_EQ(RecordFromJson(nlohmann::json::parse(RecordToJson(*alone, {"none"}).dump()), {"none"}), *alone);

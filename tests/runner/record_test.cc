@@ -28,6 +28,10 @@ EncounterRecord Awkward() {
   r.solver_statuses = {{"Solve_Succeeded", 2}, {"held_plan", 1}};
   r.solve_time_mean_us = 1.0 / 3.0, r.solve_time_max_us = 1e300;
   r.simulated_s = 29.999999999999996;
+  r.object = 3, r.mode_at_contact = "COAST", r.object_class = "car \"big\"", r.pilot = "careless";
+  r.first_in_view_s = 0.1, r.first_return_s = -0.0, r.last_confirmed_s = kInf, r.escape_speed_mps = kInf;
+  r.bearing_at_contact_deg = std::nextafter(180.0, 0.0), r.time_in_omega_s = 1.0 / 3.0, r.omega_depth_m = 1e-300;
+  r.tracked_at_contact = true, r.cause = "track_lost", r.cause_detail = "in_view";
   return r;
 }
 
@@ -53,7 +57,53 @@ TEST(Record, JsonKeepsFiniteValuesExactlyAndWritesNonFiniteOnesAsNull) {
   const EncounterRecord back = RecordFromJson(nlohmann::json::parse(j.dump()), avoiders);
   EXPECT_TRUE(std::isnan(back.min_rd_m)) << "JSON has no infinity: a report reads it as no value";
   r.min_rd_m = back.min_rd_m;
+  r.last_confirmed_s = r.escape_speed_mps = std::nan("");
   EXPECT_EQ(back, r);
+}
+
+// A record of saa 0.3.0 has no cause and names the mode at a collision mode_at_collision; one
+// of saa before 0.3.0 has no critical object either. Both are read, the rest at its defaults.
+TEST(Record, RecordsOfEarlierVersionsAreRead) {
+  nlohmann::json j = nlohmann::json::parse(RecordToJson(Awkward(), {"none", "guidance", "field"}).dump());
+  for (const char* key : {"object_class",
+                          "pilot",
+                          "cause",
+                          "cause_detail",
+                          "first_in_view_s",
+                          "first_return_s",
+                          "last_confirmed_s",
+                          "approach_bearing_deg",
+                          "object_speed_at_threat_mps",
+                          "relative_speed_at_threat_mps",
+                          "bearing_at_threat_deg",
+                          "object_speed_at_contact_mps",
+                          "relative_speed_at_contact_mps",
+                          "bearing_at_contact_deg",
+                          "time_in_omega_s",
+                          "time_in_a_s",
+                          "time_in_c_s",
+                          "omega_depth_m",
+                          "escape_speed_mps",
+                          "first_fallback_s",
+                          "tracked_at_contact",
+                          "in_view_at_contact"}) {
+    ASSERT_EQ(j.erase(key), 1u) << key;
+  }
+  j.erase("mode_at_contact");
+  j["mode_at_collision"] = "AVOID";
+  const EncounterRecord v030 = RecordFromJson(j, {"none", "guidance", "field"});
+  EXPECT_EQ(v030.object, 3);
+  EXPECT_EQ(v030.mode_at_contact, "AVOID");
+  EXPECT_TRUE(v030.cause.empty());
+  EXPECT_FALSE(v030.tracked_at_contact);
+  EXPECT_TRUE(std::isnan(v030.escape_speed_mps));
+  for (const char* key : {"object", "object_closest_s", "first_in_range_s", "first_confirmed_s", "first_threat_s",
+                          "tracked_share", "warning_time_s", "mode_at_collision"}) {
+    ASSERT_EQ(j.erase(key), 1u) << key;
+  }
+  const EncounterRecord v020 = RecordFromJson(j, {"none", "guidance", "field"});
+  EXPECT_EQ(v020.object, 0);
+  EXPECT_TRUE(v020.mode_at_contact.empty());
 }
 
 TEST(Record, AnOutcomeIsOneOfThreeNamesAndAnyOtherIsRefused) {
