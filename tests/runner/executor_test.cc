@@ -226,6 +226,11 @@ TEST(Executor, MpiRanksFlyTheSameBatchAndBlocksToTheSameRecords) {
   std::istringstream lines(saa::testing::Slurp(out));
   std::vector<EncounterRecord> got;
   for (std::string line; std::getline(lines, line);) got.push_back(RecordFromWire(line));
+  // An unknown avoider's error lists the registered ones, and other tests of this binary
+  // register theirs: the probe's processes hold only the built-ins.
+  for (std::vector<EncounterRecord>* records : {&got, &expected}) {
+    for (EncounterRecord& r : *records) r.reason = r.reason.substr(0, r.reason.find("; valid:"));
+  }
   EXPECT_EQ(got, expected);
 }
 #endif
