@@ -7,7 +7,7 @@ namespace saa::cli {
 namespace {
 
 int Print(const reports::Verdict& v) {
-  Out(v.line + "\n");
+  Out(v.line + "\n" + v.details);
   return v.pass ? 0 : kExitVerdict;
 }
 

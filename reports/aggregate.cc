@@ -12,110 +12,6 @@ using runner::EncounterRecord;
 using runner::NumberOrNull;
 using runner::Outcome;
 
-void Histogram::Add(double x, double weight) {
-  if (std::isnan(x)) return;
-  if (weight != 1.0 && !weighted) {
-    weighted = true;  // the mass so far is the count so far
-    mass.assign(counts.begin(), counts.end());
-    underflow_mass = static_cast<double>(underflow), overflow_mass = static_cast<double>(overflow);
-  }
-  if (log10) x = x > 0.0 ? std::log10(x) : -std::numeric_limits<double>::infinity();
-  const double pos = (x - lo) / width;
-  if (pos < 0.0) {
-    ++underflow;
-    if (weighted) underflow_mass += weight;
-  } else if (pos >= static_cast<double>(counts.size())) {
-    ++overflow;
-    if (weighted) overflow_mass += weight;
-  } else {
-    ++counts[static_cast<std::size_t>(pos)];
-    if (weighted) mass[static_cast<std::size_t>(pos)] += weight;
-  }
-}
-
-std::int64_t Histogram::total() const {
-  std::int64_t n = underflow + overflow;
-  for (std::int64_t c : counts) n += c;
-  return n;
-}
-
-double Histogram::total_mass() const {
-  if (!weighted) return static_cast<double>(total());
-  double m = underflow_mass + overflow_mass;
-  for (double v : mass) m += v;
-  return m;
-}
-
-double Histogram::Quantile(double q, double normaliser) const {
-  const double n = normaliser > 0.0 ? normaliser : total_mass();
-  if (!(n > 0.0) || total() == 0) return std::numeric_limits<double>::quiet_NaN();
-  const double target = q * n;
-  double seen = weighted ? underflow_mass : static_cast<double>(underflow);
-  const auto unlog = [&](double v) { return log10 ? std::pow(10.0, v) : v; };
-  if (target <= seen) return unlog(lo);
-  for (std::size_t i = 0; i < counts.size(); ++i) {
-    const double c = weighted ? mass[i] : static_cast<double>(counts[i]);
-    if (c > 0 && seen + c >= target) return unlog(lo + width * (static_cast<double>(i) + (target - seen) / c));
-    seen += c;
-  }
-  if (normaliser > 0.0 && seen + (weighted ? overflow_mass : static_cast<double>(overflow)) < target) {
-    return std::numeric_limits<double>::quiet_NaN();  // the weights never reach q of the normaliser
-  }
-  return unlog(lo + width * static_cast<double>(counts.size()));
-}
-
-json Histogram::ToJson() const {
-  json j = {{"lo", lo}, {"width", width}, {"log10", log10}, {"counts", counts}, {"underflow", underflow}, {"overflow", overflow}};
-  if (weighted) j["mass"] = mass, j["underflow_mass"] = underflow_mass, j["overflow_mass"] = overflow_mass;
-  return j;
-}
-
-void Histogram::Merge(const Histogram& o) {
-  if (o.lo != lo || o.width != width || o.log10 != log10 || o.counts.size() != counts.size()) {
-    throw std::invalid_argument("histograms with different bins do not merge");
-  }
-  if (o.weighted && !weighted) {
-    weighted = true;
-    mass.assign(counts.begin(), counts.end());
-    underflow_mass = static_cast<double>(underflow), overflow_mass = static_cast<double>(overflow);
-  }
-  for (std::size_t i = 0; i < counts.size(); ++i) {
-    counts[i] += o.counts[i];
-    if (weighted) mass[i] += o.weighted ? o.mass[i] : static_cast<double>(o.counts[i]);
-  }
-  underflow += o.underflow, overflow += o.overflow;
-  if (weighted) {
-    underflow_mass += o.weighted ? o.underflow_mass : static_cast<double>(o.underflow);
-    overflow_mass += o.weighted ? o.overflow_mass : static_cast<double>(o.overflow);
-  }
-}
-
-Histogram Histogram::FromJson(const nlohmann::json& j, const Histogram& like) {
-  if (!j.is_object()) throw std::runtime_error("must be a histogram object");
-  if (j.contains("mass")) throw std::runtime_error("a weighted histogram does not merge");
-  const auto number = [&](const char* key) {
-    if (!j.contains(key) || !j[key].is_number()) throw std::runtime_error(std::string("/") + key + ": must be a number");
-    return j[key].get<double>();
-  };
-  const auto count = [&](const nlohmann::json& v, const std::string& at) {
-    if (!v.is_number_unsigned() ||
-        v.get<std::uint64_t>() > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max())) {
-      throw std::runtime_error(at + ": must be a count");
-    }
-    return v.get<std::int64_t>();
-  };
-  if (number("lo") != like.lo || number("width") != like.width || !j.contains("log10") || j["log10"] != like.log10 ||
-      !j.contains("counts") || !j["counts"].is_array() || j["counts"].size() != like.counts.size()) {
-    throw std::runtime_error("has other bins than this saa's (" + std::to_string(like.counts.size()) + " from " +
-                             std::to_string(like.lo) + " by " + std::to_string(like.width) + ")");
-  }
-  Histogram h = like;
-  for (std::size_t i = 0; i < h.counts.size(); ++i) h.counts[i] = count(j["counts"][i], "/counts/" + std::to_string(i));
-  h.underflow = count(j.value("underflow", nlohmann::json()), "/underflow");
-  h.overflow = count(j.value("overflow", nlohmann::json()), "/overflow");
-  return h;
-}
-
 void AvoiderAggregate::Add(const EncounterRecord& r, double r_max_mps, double weight) {
   ++runs;
   weighted = weighted || weight != 1.0;
@@ -123,12 +19,14 @@ void AvoiderAggregate::Add(const EncounterRecord& r, double r_max_mps, double we
   if (r.outcome == Outcome::kDiverged) ++diverged;
   if (r.CountsAsCollision()) collision_weight.Add(weight);
   if (r.CountsAsCollision() && !r.collision) ++failed, failed_encounters.push_back(r.encounter);
+  const bool near_miss = !r.CountsAsCollision() && r.min_rd_m >= 0.0 && r.min_rd_m < near_miss_m;
+  failures.Add(r, r.CountsAsCollision(), near_miss, weight);
   if (r.outcome == Outcome::kError) {
     ++errors;
     return;  // no flight metrics
   }
   if (r.collision) ++collisions, collided_encounters.push_back(r.encounter);
-  if (!r.CountsAsCollision() && r.min_rd_m >= 0.0 && r.min_rd_m < near_miss_m) ++near_misses, near_miss_weight.Add(weight);
+  if (near_miss) ++near_misses, near_miss_weight.Add(weight);
   if (std::isfinite(r.min_rd_m)) {
     min_rd_sum_m.Add(r.min_rd_m), min_rd_weighted_sum_m.Add(weight * r.min_rd_m);
     min_rd_m.Add(r.min_rd_m, weight);
@@ -182,6 +80,7 @@ void AvoiderAggregate::Merge(const AvoiderAggregate& o) {
   weight_sum.Add(o.weight_sum), collision_weight.Add(o.collision_weight), min_rd_weighted_sum_m.Add(o.min_rd_weighted_sum_m);
   avoid_weight.Add(o.avoid_weight), overshoot_weighted_sum_mps.Add(o.overshoot_weighted_sum_mps);
   near_miss_weight.Add(o.near_miss_weight);
+  failures.Merge(o.failures);
 }
 
 json AvoiderAggregateJson(const AvoiderAggregate& a) {
@@ -234,6 +133,7 @@ json AvoiderAggregateJson(const AvoiderAggregate& a) {
         {"interventions", a.interventions_sum},
         {"simulated_s", a.simulated_s.Canonical()}}},
   };
+  AddFailuresJson(a.failures, a.runs, a.counted(), a.weighted, entry);
   if (a.weighted) {
     // Each run counts weight / runs: sums estimate expectations under p (unbiasedly; the total
     // weight is near 1, not exactly), and the percentiles are those of that distribution.
@@ -352,6 +252,22 @@ AvoiderAggregate AvoiderAggregateFromJson(const nlohmann::json& e, const std::st
   a.near_miss_weight = ExactSum::FromTerms({static_cast<double>(a.near_misses)});
   a.min_rd_weighted_sum_m = a.min_rd_sum_m, a.avoid_weight = ExactSum::FromTerms({static_cast<double>(a.avoid_runs)});
   a.overshoot_weighted_sum_mps = a.overshoot_sum_mps;
+  a.failures = FailuresFromJson(e, at);
+  const auto sum_of = [](const Tallies& t, std::uint64_t Tally::*field) {
+    std::uint64_t n = 0;
+    for (const auto& [key, tally] : t) n += tally.*field;
+    return n;
+  };
+  if (sum_of(a.failures.causes, &Tally::collisions) != a.counted() ||
+      sum_of(a.failures.causes, &Tally::near_misses) != a.near_misses) {
+    throw fail("/causes", "must give every counted collision and near miss one cause");
+  }
+  for (const auto& [breakdown, t] : {std::pair{"object_class", &a.failures.by_class}, std::pair{"pilot", &a.failures.by_pilot},
+                                     std::pair{"approach_sector", &a.failures.by_sector}}) {
+    if (sum_of(*t, &Tally::runs) != a.runs || sum_of(*t, &Tally::collisions) != a.counted()) {
+      throw fail(std::string("/breakdowns/") + breakdown, "must sum to the runs and the counted collisions");
+    }
+  }
   if (a.collided_encounters.size() != a.collisions) throw fail("/collided_encounters", "must list one encounter per collision");
   if (a.failed_encounters.size() != a.failed) throw fail("/failed_encounters", "must list one encounter per failed run");
   // Every errored run is failed (it has no flight to collide in); a failed run errored or diverged.

@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "reports/text.h"
+#include "runner/cause.h"
 #include "runner/output_file.h"
 #include "runner/versions.h"
 
@@ -38,7 +39,9 @@ CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& o
             AvoiderAggregate& agg = result.avoiders[a];
             agg.Add(row[a], c.base.avoider.r_max_mps);
             if (none_index >= 0 && static_cast<int>(a) != none_index) {
-              agg.induced += row[a].CountsAsCollision() && !none_collided;
+              const bool induced = row[a].CountsAsCollision() && !none_collided;
+              agg.induced += induced;
+              if (induced) agg.failures.NoteInduced(row[a]);
               agg.resolved += !row[a].CountsAsCollision() && none_collided;
             }
             if (records) records->Write(runner::RecordToJson(row[a], c.avoiders).dump() + "\n");
@@ -141,7 +144,41 @@ std::string CampaignSummaryTable(const json& report) {
                     static_cast<unsigned long long>(failed));
     }
   }
+  std::vector<std::pair<std::string, nlohmann::json>> columns;
+  for (const auto& [name, a] : report["avoiders"].items()) columns.emplace_back(name, nlohmann::json::parse(a.dump()));
+  out += CauseTable(columns);
   return out;
+}
+
+std::string CauseTable(const std::vector<std::pair<std::string, nlohmann::json>>& columns) {
+  std::vector<std::string> rows;
+  for (int i = 0; i < runner::kCauses; ++i) rows.emplace_back(runner::ToString(static_cast<runner::Cause>(i)));
+  rows.emplace_back("unattributed");
+  const auto cell = [](const nlohmann::json& entry, const std::string& cause, const char* field) -> std::uint64_t {
+    if (!entry.contains("causes") || !entry["causes"].contains(cause)) return 0;
+    return entry["causes"][cause].value(field, std::uint64_t{0});
+  };
+  std::size_t width = 12;
+  for (const auto& [name, entry] : columns) width = std::max(width, name.size() + 2);
+  std::string out = Format("\n%-22s", "cause (coll/near)");
+  bool any_cause = false;
+  for (const auto& [name, entry] : columns) {
+    out += Format("%*s", static_cast<int>(width), name.c_str());
+    any_cause = any_cause || (entry.contains("causes") && !entry["causes"].empty());
+  }
+  if (!any_cause) return "";
+  out += "\n";
+  for (const std::string& cause : rows) {
+    std::string line = Format("%-22s", cause.c_str());
+    bool any = false;
+    for (const auto& [name, entry] : columns) {
+      const std::uint64_t c = cell(entry, cause, "collisions"), n = cell(entry, cause, "near_misses");
+      any = any || c > 0 || n > 0;
+      line += Format("%*s", static_cast<int>(width), (std::to_string(c) + "/" + std::to_string(n)).c_str());
+    }
+    if (any) out += line + "\n";
+  }
+  return out + "(why each run failed: docs/failures.md; the records hold each run's cause and evidence)\n";
 }
 
 }  // namespace saa::reports

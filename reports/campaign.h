@@ -44,6 +44,10 @@ nlohmann::ordered_json CampaignReportJson(const sampler::CampaignConfig& c, cons
 
 /// One row per avoider for a person.
 std::string CampaignSummaryTable(const sampler::CampaignConfig& c, const CampaignResult& r);
+/// The causes of each column's counted collisions and near misses ("collisions/near misses"),
+/// in the decision list's order, a column per (header, avoider entry of a report); empty when
+/// no entry has causes.
+std::string CauseTable(const std::vector<std::pair<std::string, nlohmann::json>>& columns);
 std::string CampaignSummaryTable(const nlohmann::ordered_json& report);
 
 }  // namespace saa::reports

@@ -6,6 +6,7 @@
 #include <iterator>
 
 #include "engine/config.h"
+#include "reports/campaign.h"
 #include "reports/statistics.h"
 #include "reports/text.h"
 
@@ -101,6 +102,11 @@ Verdict Compare(const CampaignReport& base, const CampaignReport& fresh, const s
   v.line = Format("compare %s: %s (BASE %s) vs %s (NEW %s); %s; p(NEW worse) = %.4g, p(NEW better) = %.4g, alpha %.3g",
                   v.pass ? "PASS" : "FAIL", base_avoider.c_str(), base.source.c_str(), avoider.c_str(), fresh.source.c_str(),
                   c.how.c_str(), c.p_worse, c.p_better, alpha);
+  const auto entry = [](const CampaignReport& r, const std::string& name) {
+    const nlohmann::json& avoiders = r.document.at("avoiders");
+    return avoiders.contains(name) ? avoiders.at(name) : nlohmann::json::object();
+  };
+  v.details = CauseTable({{"BASE " + base_avoider, entry(base, base_avoider)}, {"NEW " + avoider, entry(fresh, avoider)}});
   return v;
 }
 

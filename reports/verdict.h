@@ -14,6 +14,7 @@ namespace saa::reports {
 struct Verdict {
   bool pass = false;
   std::string line;
+  std::string details;  ///< printed after the line (compare: both sides' causes); may be empty
 };
 
 /// Passes when the one-sided Clopper–Pearson upper bound at `confidence` on the avoider's

@@ -61,6 +61,26 @@ TEST(SaaEstimateStatistical, TheThreeMethodsAgreeOnThePilotAloneUnderTheNominalM
   EXPECT_FALSE(mc["aggregate"].contains("weighted"));
   EXPECT_EQ(mc["aggregate"]["collision_rate"].get<double>(), p);
   EXPECT_TRUE(ams["aggregate"].is_null());
+  // Causes under the nominal model: ce's weighted per-cause rates add up to its p, and each
+  // cause's share of the collisions agrees with naive Monte Carlo's within sampling error.
+  double total = 0.0;
+  for (const auto& [cause, c] : ce["aggregate"]["causes"].items()) total += c["weighted"]["collision_rate"].get<double>();
+  EXPECT_NEAR(total, ce["p"].get<double>(), 1e-12);
+  const double mc_collisions = static_cast<double>(mc["aggregate"]["collisions"].get<std::uint64_t>() +
+                                                   mc["aggregate"]["failed_runs"].get<std::uint64_t>());
+  int compared = 0;
+  for (const auto& [cause, c] : mc["aggregate"]["causes"].items()) {
+    const double n = static_cast<double>(c["collisions"].get<std::uint64_t>());
+    if (n < 20.0) continue;
+    const double share = n / mc_collisions;
+    const json& weighted = ce["aggregate"]["causes"].value(cause, json::object());
+    const double ce_share = weighted.empty() ? 0.0 : weighted["weighted"]["collision_rate"].get<double>() / ce["p"].get<double>();
+    // Binomial standard error of mc's share, times √2 for ce's own (as large, if no smaller): 3 sigma.
+    const double se = std::sqrt(share * (1.0 - share) / mc_collisions);
+    EXPECT_NEAR(ce_share, share, 3.0 * std::sqrt(2.0) * se + 0.02) << cause;
+    ++compared;
+  }
+  EXPECT_GE(compared, 1);
 }
 
 TEST(SaaEstimate, AKeptEncounterReplaysToItsScoreExactly) {

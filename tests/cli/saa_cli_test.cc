@@ -118,6 +118,17 @@ TEST(SaaCli, CampaignGateAndCompareExitCodes) {
   const Result better = Saa("compare " + report + " " + report + " --base-avoider none --avoider guidance --require-better");
   EXPECT_EQ(better.exit_code, 0) << better.output;
   EXPECT_NE(better.output.find("paired, exact McNemar"), std::string::npos) << better.output;
+  // Both sides' causes follow the verdict, as the report counts them.
+  EXPECT_NE(better.output.find("BASE none"), std::string::npos) << better.output;
+  EXPECT_NE(better.output.find("NEW guidance"), std::string::npos) << better.output;
+  const nlohmann::json& none_avoider = j["avoiders"]["none"]["causes"]["avoider"];
+  const std::string cell =
+      std::to_string(none_avoider["collisions"].get<int>()) + "/" + std::to_string(none_avoider["near_misses"].get<int>());
+  const std::size_t row = better.output.find("\navoider ");
+  ASSERT_NE(row, std::string::npos) << better.output;
+  EXPECT_NE(better.output.substr(row, better.output.find('\n', row + 1) - row).find(" " + cell + " "), std::string::npos)
+      << better.output;
+  EXPECT_NE(r.output.find("cause (coll/near)"), std::string::npos) << r.output;
   // … and none is significantly worse than guidance.
   EXPECT_EQ(Saa("compare " + report + " " + report + " --base-avoider guidance --avoider none").exit_code, 1);
   EXPECT_EQ(Saa("gate " + report + " --avoider mpc --max-collision-rate 0.1").exit_code, 2);  // not flown

@@ -56,7 +56,7 @@ TEST(Merge, AggregatesOfDisjointPartsMergeIntoTheAggregateOfTheirUnion) {
     EncounterRecord r;
     r.encounter = k;
     r.outcome = u(rng) < 0.01 ? runner::Outcome::kError : u(rng) < 0.01 ? runner::Outcome::kDiverged : runner::Outcome::kOk;
-    r.collision = u(rng) < 0.1;
+    r.collision = u(rng) < 0.1 && r.outcome != runner::Outcome::kError;  // an errored run has no flight
     r.min_rd_m = -5.0 + 60.0 * u(rng) * u(rng);  // reaches both overflow and underflow bins
     r.max_speed_in_avoid_mps = u(rng) < 0.5 ? 3.0 * u(rng) : std::numeric_limits<double>::quiet_NaN();
     r.time_in_avoid_s = 10.0 * u(rng);
@@ -66,6 +66,19 @@ TEST(Merge, AggregatesOfDisjointPartsMergeIntoTheAggregateOfTheirUnion) {
     r.solve_time_max_us = 2e3 * u(rng);
     if (r.solves) r.solver_statuses = {{u(rng) < 0.5 ? "Solve_Succeeded" : "Maximum_Iterations_Exceeded", r.solves}};
     r.simulated_s = 30.0 * u(rng);
+    // What the failure parts sum: causes with and without details, labels, bearings, warnings.
+    static const char* const kCauses[] = {"avoider", "track_lost", "solver", ""};
+    static const char* const kClasses[] = {"car", "static", "moving", ""};
+    const bool near = !r.collision && r.outcome == runner::Outcome::kOk && r.min_rd_m >= 0.0 && r.min_rd_m < 0.5;
+    if (r.collision || r.outcome != runner::Outcome::kOk || near) {
+      r.cause = kCauses[rng() % 4];
+      if (r.cause == "track_lost") r.cause_detail = u(rng) < 0.5 ? "in_view" : "blind_sector";
+    }
+    r.object = static_cast<int>(rng() % 3);
+    r.object_class = kClasses[rng() % 4], r.pilot = u(rng) < 0.5 ? "careless" : "constant";
+    r.approach_bearing_deg = u(rng) < 0.1 ? std::numeric_limits<double>::quiet_NaN() : -180.0 + 360.0 * u(rng);
+    r.warning_time_s = u(rng) < 0.2 ? std::numeric_limits<double>::quiet_NaN() : -2.0 + 20.0 * u(rng);
+    r.omega_depth_m = r.collision ? 2.0 * u(rng) : 0.0;
     records.push_back(r);
   }
   AvoiderAggregate whole;
@@ -78,6 +91,29 @@ TEST(Merge, AggregatesOfDisjointPartsMergeIntoTheAggregateOfTheirUnion) {
   AvoiderAggregate merged = parts[0];
   for (std::size_t i = 1; i < parts.size(); ++i) merged.Merge(parts[i]);
   EXPECT_EQ(AvoiderAggregateJson(merged), AvoiderAggregateJson(whole));
+  // Every counted collision and near miss has one cause (records without one: unattributed),
+  // and every run is in one group of each breakdown.
+  const nlohmann::ordered_json j = AvoiderAggregateJson(whole);
+  std::uint64_t caused = 0, near = 0, detailed = 0;
+  for (const auto& [cause, c] : j["causes"].items()) {
+    caused += c["collisions"].get<std::uint64_t>(), near += c["near_misses"].get<std::uint64_t>();
+    if (c.contains("details")) {
+      for (const auto& [detail, d] : c["details"].items()) detailed += d["collisions"].get<std::uint64_t>();
+    }
+  }
+  EXPECT_EQ(caused, whole.counted());
+  EXPECT_EQ(near, whole.near_misses);
+  EXPECT_GT(j["causes"]["unattributed"]["collisions"].get<std::uint64_t>(), 0u);
+  EXPECT_EQ(detailed, j["causes"]["track_lost"]["collisions"].get<std::uint64_t>());
+  for (const char* breakdown : {"object_class", "pilot", "approach_sector"}) {
+    std::uint64_t runs = 0, collisions = 0;
+    for (const auto& [group, g] : j["breakdowns"][breakdown].items()) {
+      runs += g["runs"].get<std::uint64_t>(), collisions += g["collisions"].get<std::uint64_t>();
+    }
+    EXPECT_EQ(runs, whole.runs) << breakdown;
+    EXPECT_EQ(collisions, whole.counted()) << breakdown;
+  }
+  EXPECT_EQ(j["breakdowns"]["approach_sector"].size(), 10u) << "eight sectors, never in range, no object";
   // Each part also reads back from its report entry exactly.
   const nlohmann::json entry = nlohmann::json::parse(AvoiderAggregateJson(parts[1]).dump());
   EXPECT_EQ(AvoiderAggregateJson(AvoiderAggregateFromJson(entry, "x")), AvoiderAggregateJson(parts[1]));
