@@ -3,11 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-
 #include <nlohmann/json.hpp>
 
 #include "avoiders/avoider.h"
 #include "engine/angles.h"
+#include "reports/text.h"
+#include "runner/executor.h"
 #include "runner/record.h"
 #include "runner/versions.h"
 
@@ -200,12 +201,22 @@ json ReplaySummaryJson(const engine::Config& config, const RunMetrics& m) {
       {"avoidance", avoidance},
       {"events", events},
       {"saturation",
-       {{"velocity_updates", s.velocity_updates}, {"accel_limited", s.accel_limited},
-        {"tilt_limited", s.tilt_limited}, {"thrust_limited", s.thrust_limited},
-        {"attitude_updates", s.attitude_updates}, {"mixer_yaw_reduced", s.mixer_yaw_reduced},
-        {"mixer_thrust_clipped", s.mixer_thrust_clipped}, {"mixer_roll_pitch_reduced", s.mixer_roll_pitch_reduced}}},
+       {{"velocity_updates", s.velocity_updates},
+        {"accel_limited", s.accel_limited},
+        {"tilt_limited", s.tilt_limited},
+        {"thrust_limited", s.thrust_limited},
+        {"attitude_updates", s.attitude_updates},
+        {"mixer_yaw_reduced", s.mixer_yaw_reduced},
+        {"mixer_thrust_clipped", s.mixer_thrust_clipped},
+        {"mixer_roll_pitch_reduced", s.mixer_roll_pitch_reduced}}},
+      // The run as a campaign would record it: its critical object, the evidence and its cause.
+      {"record", runner::RecordToJson(ReplayRecord(config, m), {config.avoider.name})},
       {"config", engine::ConfigToJson(config)},
   };
+}
+
+runner::EncounterRecord ReplayRecord(const engine::Config& config, const RunMetrics& m) {
+  return runner::RecordOf(config, m, config.sim.encounter, 0, sampler::kDefaultNearMissM);
 }
 
 std::string ReplaySummaryText(const engine::Config& config, const RunMetrics& m) {
@@ -245,6 +256,24 @@ std::string ReplaySummaryText(const engine::Config& config, const RunMetrics& m)
     add(std::snprintf(line, sizeof line, "collision: yes, first at t = %.3f s\n", m.first_collision_s()));
   } else {
     out += "collision: no\n";
+  }
+  const runner::EncounterRecord r = ReplayRecord(config, m);
+  if (!r.cause.empty()) {  // why, as docs/failures.md's decision list decides
+    const double contact = r.collision ? r.first_collision_s : r.object_closest_s;
+    const auto at = [](double t) { return std::isnan(t) ? std::string("never") : Format("%.3f s", t); };
+    out +=
+        Format("why: %s%s%s%s, object %d%s\n", r.cause.c_str(), r.cause_detail.empty() ? "" : " (", r.cause_detail.c_str(),
+               r.cause_detail.empty() ? "" : ")", r.object, r.object_class.empty() ? "" : (" (" + r.object_class + ")").c_str());
+    if (r.object > 0) {
+      out += Format("     in range %s, in view %s, first return %s, confirmed %s, alert %s, last confirmed %s;\n",
+                    at(r.first_in_range_s).c_str(), at(r.first_in_view_s).c_str(), at(r.first_return_s).c_str(),
+                    at(r.first_confirmed_s).c_str(), at(r.first_threat_s).c_str(), at(r.last_confirmed_s).c_str());
+      out +=
+          Format("     %s at %.3f s in %s from bearing %+.0f deg, %s; escape speed at the alert %s (r_max %.2f m/s)\n",
+                 r.collision ? "contact" : "closest approach", contact, r.mode_at_contact.c_str(), r.bearing_at_contact_deg,
+                 r.tracked_at_contact ? "tracked" : "not tracked",
+                 std::isnan(r.escape_speed_mps) ? "-" : Format("%.2f m/s", r.escape_speed_mps).c_str(), config.avoider.r_max_mps);
+    }
   }
   add(std::snprintf(line, sizeof line, "max horizontal speed: %.3f m/s at t = %.3f s; max tilt %.1f deg; max altitude error %.3f m\n",
                     m.max_speed_mps, m.t_max_speed_s, engine::RadToDeg(m.max_tilt_rad), m.max_altitude_error_m));

@@ -2,14 +2,14 @@
 
 #include <cstdint>
 #include <functional>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <utility>
 #include <vector>
 
-#include <nlohmann/json_fwd.hpp>
-
 #include "engine/config.h"
 #include "engine/simulation.h"
+#include "runner/record.h"
 
 namespace saa::reports {
 
@@ -55,6 +55,9 @@ engine::RunMetrics RunReplay(const engine::Config& config, const std::function<v
 nlohmann::ordered_json ReplaySummaryJson(const engine::Config& config, const engine::RunMetrics& m);
 
 /// A few lines for a person: min R_d per object and when, collision, max speed, divergence.
+/// The flight as a campaign's record of it (critical object, evidence, cause; near misses by
+/// the default margin).
+runner::EncounterRecord ReplayRecord(const engine::Config& config, const engine::RunMetrics& m);
 std::string ReplaySummaryText(const engine::Config& config, const engine::RunMetrics& m);
 
 }  // namespace saa::reports

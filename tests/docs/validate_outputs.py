@@ -140,6 +140,7 @@ with open(sim) as f:
     replay_doc = json.load(f)
 check(replay, replay_doc, "replay summary")
 check(config, replay_doc["config"], "replay summary: config")
+check(record, replay_doc["record"], "replay summary: record")
 
 # The schemas must reject broken documents.
 def broken(doc, edit):

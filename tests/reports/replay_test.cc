@@ -1,13 +1,15 @@
 #include "reports/replay.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
-
+#include "runner/executor.h"
+#include "sampler/sampler.h"
 #include "testing/flight.h"
 
 namespace saa::reports {
@@ -70,6 +72,22 @@ TEST(Replay, SummaryJsonCarriesTheRequiredFields) {
   EXPECT_EQ(j["diverged"], false);
   // The embedded config reproduces the run.
   EXPECT_EQ(engine::ConfigFromJson(nlohmann::json::parse(j["config"].dump()), "embedded"), c);
+}
+
+// A replay says why as a campaign would: its record is the campaign's record of the same
+// encounter, cause and evidence included, and its text prints the cause.
+TEST(Replay, ItsRecordIsTheCampaignsRecordOfTheEncounter) {
+  sampler::CampaignConfig c = sampler::DefaultCampaign();
+  engine::Config e = sampler::SampleEncounter(c, 25);
+  e.avoider.name = "guidance";
+  const engine::RunMetrics m = RunReplay(e);
+  const runner::EncounterRecord replayed = ReplayRecord(e, m);
+  const std::optional<runner::EncounterRecord> flown = runner::RunEncounter(e, 25, 0);
+  ASSERT_TRUE(flown);
+  EXPECT_EQ(replayed, *flown);
+  ASSERT_FALSE(replayed.cause.empty()) << "encounter 25 collides (the README's example)";
+  EXPECT_NE(ReplaySummaryText(e, m).find("why: " + replayed.cause), std::string::npos);
+  EXPECT_EQ(ReplaySummaryJson(e, m)["record"]["cause"], replayed.cause);
 }
 
 TEST(Replay, NoObjectsGivesNullSeparation) {
