@@ -36,7 +36,7 @@ void FailureAggregate::Add(const EncounterRecord& r, bool counted, bool near_mis
     causes[r.cause.empty() ? "unattributed" : r.cause].Add(counted, near_miss, weight);
     if (!r.cause_detail.empty()) cause_details[r.cause + "/" + r.cause_detail].Add(counted, near_miss, weight);
   }
-  by_class[r.object_class].Add(counted, near_miss, weight);
+  by_class[r.object > 0 ? r.object_class : "no_object"].Add(counted, near_miss, weight);
   by_pilot[r.pilot].Add(counted, near_miss, weight);
   by_sector[r.object > 0 ? ApproachSector(r.approach_bearing_deg) : "no_object"].Add(counted, near_miss, weight);
   if (!counted || r.outcome == runner::Outcome::kError) return;

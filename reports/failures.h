@@ -36,7 +36,7 @@ struct FailureAggregate {
   /// 0.4.0, which gave none).
   Tallies causes;
   Tallies cause_details;  ///< by "cause/detail", for the causes that have details
-  Tallies by_class;       ///< every run, by its critical object's label ("" : unlabelled, or no object)
+  Tallies by_class;       ///< every run, by its critical object's label ("": unlabelled; "no_object")
   Tallies by_pilot;       ///< every run, by its pilot's label
   Tallies by_sector;      ///< every run, by its critical object's approach sector
   /// Counted collisions: warning time (contact minus alert, those with an alert) and how far
