@@ -81,6 +81,7 @@ void AvoiderAggregate::Merge(const AvoiderAggregate& o) {
   avoid_weight.Add(o.avoid_weight), overshoot_weighted_sum_mps.Add(o.overshoot_weighted_sum_mps);
   near_miss_weight.Add(o.near_miss_weight);
   failures.Merge(o.failures);
+  sensitivity.Merge(o.sensitivity);
 }
 
 json AvoiderAggregateJson(const AvoiderAggregate& a) {
@@ -134,6 +135,7 @@ json AvoiderAggregateJson(const AvoiderAggregate& a) {
         {"simulated_s", a.simulated_s.Canonical()}}},
   };
   AddFailuresJson(a.failures, a.runs, a.counted(), a.weighted, entry);
+  entry["sensitivity"] = SensitivityJson(a.sensitivity);
   if (a.weighted) {
     // Each run counts weight / runs: sums estimate expectations under p (unbiasedly; the total
     // weight is near 1, not exactly), and the percentiles are those of that distribution.
@@ -253,6 +255,7 @@ AvoiderAggregate AvoiderAggregateFromJson(const nlohmann::json& e, const std::st
   a.min_rd_weighted_sum_m = a.min_rd_sum_m, a.avoid_weight = ExactSum::FromTerms({static_cast<double>(a.avoid_runs)});
   a.overshoot_weighted_sum_mps = a.overshoot_sum_mps;
   a.failures = FailuresFromJson(e, at);
+  a.sensitivity = SensitivityFromJson(e.contains("sensitivity") ? e.at("sensitivity") : nlohmann::json(), at + "/sensitivity");
   const auto sum_of = [](const Tallies& t, std::uint64_t Tally::*field) {
     std::uint64_t n = 0;
     for (const auto& [key, tally] : t) n += tally.*field;

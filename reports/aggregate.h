@@ -12,6 +12,7 @@
 
 #include "reports/failures.h"
 #include "reports/histogram.h"
+#include "reports/sensitivity.h"
 #include "reports/statistics.h"
 #include "runner/record.h"
 
@@ -51,10 +52,18 @@ struct AvoiderAggregate {
   bool weighted = false;
   ExactSum weight_sum, collision_weight, min_rd_weighted_sum_m, avoid_weight, overshoot_weighted_sum_mps, near_miss_weight;
   FailureAggregate failures;  ///< causes, breakdowns, warning time and depth into Ω
+  /// Which model components drive the collisions; fed by the caller, which knows each run's x
+  /// (AddEncounter).
+  SensitivityAggregate sensitivity;
 
   /// Runs that count as collisions: collisions and failed runs, the numerator of every rate.
   std::uint64_t counted() const { return collisions + failed; }
   void Add(const runner::EncounterRecord& r, double r_max_mps, double weight = 1.0);
+  /// The run's encounter, at x of the model's `layout`, for the sensitivity ranking.
+  void AddEncounter(const sampler::Layout& layout, const sampler::ParameterVector& x, const runner::EncounterRecord& r,
+                    double weight = 1.0) {
+    sensitivity.Add(layout, x, r.CountsAsCollision(), weight);
+  }
   /// Adds the aggregate of a disjoint set of encounters of the same campaign; throws
   /// std::invalid_argument when its near-miss margin is another.
   void Merge(const AvoiderAggregate& other);

@@ -24,6 +24,7 @@ CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& o
     a.near_miss_m = c.near_miss_m;
     result.avoiders.push_back(std::move(a));
   }
+  const sampler::Layout layout = sampler::ModelLayout(c.distribution);
   const auto none = std::find(c.avoiders.begin(), c.avoiders.end(), "none");
   const int none_index = none == c.avoiders.end() ? -1 : static_cast<int>(none - c.avoiders.begin());
   // Opened before any work: a destination that cannot be written fails now.
@@ -35,9 +36,13 @@ CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& o
         for (std::size_t i = 0; i < block.size() / n_avoiders; ++i) {
           const EncounterRecord* row = &block[i * n_avoiders];
           const bool none_collided = none_index >= 0 && row[none_index].CountsAsCollision();
+          // The encounter's point of the model, for the sensitivity ranking: built again here
+          // (microseconds, against the milliseconds of its flights), wherever it was flown.
+          const sampler::ParameterVector x = sampler::DrawEncounter(c, row[0].encounter).x;
           for (std::size_t a = 0; a < n_avoiders; ++a) {
             AvoiderAggregate& agg = result.avoiders[a];
             agg.Add(row[a], c.base.avoider.r_max_mps);
+            agg.AddEncounter(layout, x, row[a]);
             if (none_index >= 0 && static_cast<int>(a) != none_index) {
               const bool induced = row[a].CountsAsCollision() && !none_collided;
               agg.induced += induced;

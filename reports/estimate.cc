@@ -68,6 +68,7 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
   result.aggregate.name = avoider;
   result.aggregate.near_miss_m = c.near_miss_m;
   std::vector<EncounterRecord> batch;  // the batch scored last, for `weighted`
+  std::vector<sampler::ParameterVector> xs;  // and each of its runs' x
   std::uint64_t batch_first = 0;
   runner::ThreadExecutor threads(result.threads, run.cancel);
   runner::Executor& executor = run.executor ? *run.executor : threads;
@@ -78,8 +79,10 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
     // encounter, and found again for runs built elsewhere (other ranks, the journal).
     std::vector<std::vector<char>> active(n);
     std::vector<char> noted(n, 0);
+    xs.assign(n, sampler::ParameterVector{});
     const auto note = [&](std::uint64_t i, const sampler::Encounter& e) {
       active[i] = sampler::ActiveInSpaceOrder(layout, e.x.active);
+      xs[i] = e.x;
       noted[i] = 1;
     };
     std::vector<std::string> texts;
@@ -142,6 +145,7 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
   };
   problem.weighted = [&](std::uint64_t k, double weight) {
     result.aggregate.Add(batch.at(k - batch_first), c.base.avoider.r_max_mps, weight);
+    result.aggregate.AddEncounter(layout, xs.at(k - batch_first), batch.at(k - batch_first), weight);
   };
   if (run.journal) result.builds = run.journal->mixed_builds();
   result.estimate = sampler::RunEstimate(problem, options);

@@ -62,6 +62,8 @@ struct ParameterVector {
   std::vector<double> values;
   std::vector<char> active;  ///< inactive components (an unused slot) do not change the encounter
   double log_p = 0.0;
+  /// Each continuous component's standard coordinate Φ⁻¹(F(value)); NaN for a discrete or fixed one.
+  std::vector<double> z;
 };
 
 /// x as JSON: {name: value} in layout order (discrete components by label).

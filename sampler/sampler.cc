@@ -591,11 +591,13 @@ class Walker {
   Walker(const Layout& layout, Source& source) : layout_(layout), source_(source) {
     x.values.assign(layout.components.size(), 0.0);
     x.active.assign(layout.components.size(), 0);
+    x.z.assign(layout.components.size(), std::numeric_limits<double>::quiet_NaN());
   }
   double Continuous(int i, const Dist& d, std::uint64_t stream) {
     if (filling && x.active[Index(i)]) return x.values[Index(i)];
     const double v = source_.Continuous(i, d, filling ? kSpare : stream);
     Set(i, v, d.fixed() ? 0.0 : d.LogPdf(v));
+    if (standard && !d.fixed()) x.z[Index(i)] = NormalQuantile(std::clamp(d.Cdf(v), 1e-300, 1.0 - 1e-16));
     return v;
   }
   int Count(int i, const CountDist& d, std::uint64_t stream) {
@@ -611,6 +613,7 @@ class Walker {
     return v;
   }
   bool filling = false;
+  bool standard = true;  // fill x.z (a flight alone does not need it)
   ParameterVector x;
 
  private:
@@ -746,8 +749,10 @@ struct Model {
   Slots slots;
 };
 
-Encounter Build(const CampaignConfig& c, std::uint64_t k, const Model& m, Source& source, std::vector<IntendedCpa>* intended) {
+Encounter Build(const CampaignConfig& c, std::uint64_t k, const Model& m, Source& source, std::vector<IntendedCpa>* intended,
+                bool standard = true) {
   Walker w(m.layout, source);
+  w.standard = standard;
   Encounter out;
   out.config = Walk(c, k, m.slots, w, false, intended);
   w.filling = true;
@@ -756,14 +761,14 @@ Encounter Build(const CampaignConfig& c, std::uint64_t k, const Model& m, Source
   return out;
 }
 
-Encounter Draw(const CampaignConfig& c, std::uint64_t k, std::vector<IntendedCpa>* intended) {
+Encounter Draw(const CampaignConfig& c, std::uint64_t k, std::vector<IntendedCpa>* intended, bool standard = true) {
   const Model m(c.distribution);
   if (!c.x.empty()) {
     ValueSource source(m.layout, c.x, "x");
-    return Build(c, k, m, source, intended);
+    return Build(c, k, m, source, intended, standard);
   }
   StreamSource source(c.seed, k);
-  return Build(c, k, m, source, intended);
+  return Build(c, k, m, source, intended, standard);
 }
 
 }  // namespace
@@ -802,7 +807,7 @@ Encounter EncounterAt(const CampaignConfig& c, std::uint64_t k, const StandardPo
   return Build(c, k, m, source, nullptr);
 }
 
-engine::Config SampleEncounter(const CampaignConfig& c, std::uint64_t k) { return Draw(c, k, nullptr).config; }
+engine::Config SampleEncounter(const CampaignConfig& c, std::uint64_t k) { return Draw(c, k, nullptr, false).config; }
 
 std::vector<IntendedCpa> IntendedGeometry(const CampaignConfig& c, std::uint64_t k) {
   std::vector<IntendedCpa> out;

@@ -51,7 +51,7 @@ if(TARGET saa_runner_mpi)
   target_compile_definitions(runner_test PRIVATE SAA_MPIEXEC="${MPIEXEC_EXECUTABLE}" SAA_MPI_PROBE="$<TARGET_FILE:mpi_probe>")
 endif()
 saa_test(reports_test SOURCES reports/replay_test.cc reports/statistics_test.cc reports/campaign_test.cc
-  reports/merge_test.cc reports/config_doc_test.cc reports/verdict_test.cc LIBS saa::reports)
+  reports/merge_test.cc reports/config_doc_test.cc reports/verdict_test.cc reports/sensitivity_test.cc LIBS saa::reports)
 saa_test(pages_test SOURCES pages/pages_test.cc LIBS saa::pages)
 saa_test(cli_test SOURCES cli/saa_cli_test.cc cli/hardening_test.cc LIBS nlohmann_json::nlohmann_json LABEL cli)
 target_compile_definitions(cli_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
