@@ -13,6 +13,7 @@
 #include "reports/campaign.h"
 #include "reports/report.h"
 #include "runner/campaign.h"
+#include "runner/cause.h"
 #include "runner/record.h"
 #include "sampler/sampler.h"
 
@@ -118,6 +119,7 @@ struct Worst {
   double min_rd_m = std::nan("");
   runner::Outcome outcome = runner::Outcome::kOk;
   bool collision = false;
+  std::string cause{};  ///< empty for a run that needs none (or a record of saa before 0.4.0)
 };
 
 // The records of the campaign, per avoider, worst first (errors and divergences before all).
@@ -147,6 +149,7 @@ std::map<std::string, std::vector<Worst>> ReadRecords(const std::string& path, c
     if (!outcome) Fail(where, "/outcome", "must be \"ok\", \"diverged\" or \"error\"");
     w.outcome = *outcome;
     w.collision = At(r, "collision", where, "").is_boolean() && r["collision"].get<bool>();
+    if (r.contains("cause") && r["cause"].is_string()) w.cause = r["cause"].get<std::string>();
     if (!seen.insert({avoider, w.encounter}).second) {
       Fail(where, "/encounter", std::to_string(w.encounter) + " for " + avoider + " twice: not one campaign's records");
     }
@@ -188,6 +191,81 @@ std::string Identifier(const std::string& name) {
 
 std::string Rate(double v) { return std::isfinite(v) ? Num(v, 4) : "–"; }
 
+// The decision list's order, for the colours and the legend (docs/failures.md).
+json CauseDomain() {
+  json domain = json::array();
+  for (int i = 0; i < runner::kCauses; ++i) domain.push_back(std::string(runner::ToString(static_cast<runner::Cause>(i))));
+  domain.push_back("unattributed");
+  return domain;
+}
+
+Section WhySection(const json& causes, const json& breakdown, const json& warning,
+                   const std::map<std::string, std::vector<std::string>>& sensitivity_rows, const json& names, Page& page) {
+  page.AddData({{"report_causes", causes}, {"report_class_rates", breakdown}, {"report_warning_cdf", warning}});
+  Section why{"Why it fails",
+              "<p>Every counted collision and near miss has one cause, from the decision list of docs/failures.md; "
+              "the records hold each run's cause and its evidence.</p>\n",
+              {},
+              ""};
+  why.figures.push_back({"causes",
+                         "Causes of the counted collisions and of the near misses, per avoider",
+                         {{"$schema", kSchema},
+                          {"data", {{"name", "report_causes"}}},
+                          {"mark", {{"type", "bar"}, {"name", "cause_bars"}}},
+                          {"width", 270},
+                          {"encoding",
+                           {{"y", AvoiderAxis(names)},
+                            {"x", {{"field", "count"}, {"type", "quantitative"}, {"title", "runs"}, {"stack", "zero"}}},
+                            {"column", {{"field", "kind"}, {"type", "nominal"}, {"title", nullptr}}},
+                            {"color",
+                             {{"field", "cause"},
+                              {"type", "nominal"},
+                              {"title", "cause"},
+                              {"scale", {{"domain", CauseDomain()}, {"scheme", "category10"}}}}},
+                            {"tooltip", json::array({Field("avoider", "nominal", "avoider"), Field("cause", "nominal", "cause"),
+                                                     Field("kind", "nominal", ""), Field("count", "quantitative", "runs")})}}}}});
+  if (!breakdown.empty()) {
+    json layer =
+        json::array({{{"mark", {{"type", "rule"}, {"name", "class_rate_intervals"}, {"strokeWidth", 2}}},
+                      {"encoding",
+                       {{"y", {{"field", "group"}, {"type", "nominal"}, {"title", nullptr}}},
+                        {"yOffset", {{"field", "avoider"}, {"sort", names}}},
+                        {"x", Field("lo", "quantitative", "collision rate given the class")},
+                        {"x2", {{"field", "hi"}}},
+                        {"color", AvoiderColor(names)}}}},
+                     {{"mark", {{"type", "point"}, {"name", "class_rates"}, {"filled", true}, {"size", 40}}},
+                      {"encoding",
+                       {{"y", {{"field", "group"}, {"type", "nominal"}, {"title", nullptr}}},
+                        {"yOffset", {{"field", "avoider"}, {"sort", names}}},
+                        {"x", {{"field", "value"}, {"type", "quantitative"}, {"scale", {{"type", "sqrt"}}}}},
+                        {"color", AvoiderColor(names)},
+                        {"tooltip", json::array({Field("avoider", "nominal", "avoider"), Field("group", "nominal", "class"),
+                                                 Field("value", "quantitative", "rate"), Field("lo", "quantitative", "95% low"),
+                                                 Field("hi", "quantitative", "95% high"), Field("detail", "nominal", "")})}}}}});
+    layer[0]["encoding"]["x"]["scale"] = {{"type", "sqrt"}};
+    why.figures.push_back({"class_rates",
+                           "Collision rate given the critical object's class, with its 95 % interval (square-root axis)",
+                           {{"$schema", kSchema}, {"width", 560}, {"data", {{"name", "report_class_rates"}}}, {"layer", layer}}});
+  }
+  if (!warning.empty()) {
+    why.figures.push_back({"warning_cdf", "Warning time of the counted collisions: contact minus alert",
+                           CdfSpec("report_warning_cdf", "warning_cdf", "warning (s)", false, {}, names)});
+  }
+  std::string table;
+  for (const auto& [name, rows] : sensitivity_rows) {
+    for (const std::string& row : rows) table += row;
+  }
+  if (!table.empty()) {
+    why.html +=
+        "<p>The model's components whose distribution over the collisions differs most from that over every run "
+        "(Kullback–Leibler divergence of the standard coordinate; at least ten collisions; what it does and does not "
+        "mean: docs/failures.md, Sensitivity):</p>\n<table class=\"worst\"><tr><th>avoider</th><th>component</th>"
+        "<th>divergence</th><th>collisions</th><th>how</th></tr>\n" +
+        table + "</table>\n";
+  }
+  return why;
+}
+
 Page CampaignPage(const njson& r, const ReportPageOptions& o) {
   const std::string& src = o.source;
   const sampler::CampaignConfig campaign = sampler::CampaignFromJson(At(r, "config", src, ""), src + " (its config)");
@@ -215,7 +293,8 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
     if (std::find(names.begin(), names.end(), name) == names.end()) names.push_back(name);
   }
   json rates = json::array(), rr = json::array(), min_rd = json::array(), overshoot = json::array(), solve = json::array(),
-       statuses = json::array();
+       statuses = json::array(), causes = json::array(), breakdown = json::array(), warning = json::array();
+  std::map<std::string, std::vector<std::string>> sensitivity_rows;
   std::string table =
       "<div class=\"wide\"><table class=\"summary\"><tr><th>avoider</th><th>runs</th><th>collisions</th><th>rate</th><th>95% "
       "interval</th>"
@@ -270,6 +349,59 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
     }
     const std::vector<CdfPoint> solve_cdf = HistogramCdf(At(st, "histogram", src, at + "/solve_time_us"), src, at + "/solve_time_us/histogram");
     for (const CdfPoint& p : solve_cdf) solve.push_back({{"avoider", name}, {"x", p.x}, {"f", p.f}});
+    // Why it fails: causes, the class breakdown, warning times and the sensitivity ranking
+    // (reports before 0.4.0 have none of them).
+    if (a.contains("causes") && a["causes"].is_object()) {
+      for (const auto& [cause, c] : a["causes"].items()) {
+        const std::string where = at + "/causes/" + cause;
+        causes.push_back(
+            {{"avoider", name}, {"cause", cause}, {"kind", "collisions"}, {"count", Count(c, "collisions", src, where)}});
+        causes.push_back(
+            {{"avoider", name}, {"cause", cause}, {"kind", "near misses"}, {"count", Count(c, "near_misses", src, where)}});
+      }
+    }
+    if (a.contains("breakdowns") && a["breakdowns"].is_object() && a["breakdowns"].contains("object_class")) {
+      for (const auto& [group, g] : a["breakdowns"]["object_class"].items()) {
+        const std::string where = at + "/breakdowns/object_class/" + group;
+        const njson& gci = At(g, "collision_rate_ci95", src, where);
+        if (!gci.is_array() || gci.size() != 2 || !gci[0].is_number() || !gci[1].is_number())
+          Fail(src, where, "must hold [low, high]");
+        if (Count(g, "runs", src, where) == 0) continue;
+        breakdown.push_back({{"avoider", name},
+                             {"group", group},
+                             {"value", Number(g, "collision_rate", src, where)},
+                             {"lo", gci[0]},
+                             {"hi", gci[1]},
+                             {"detail", std::to_string(Count(g, "collisions", src, where)) + " of " +
+                                            std::to_string(Count(g, "runs", src, where))}});
+      }
+    }
+    if (a.contains("warning_time_s") && a["warning_time_s"].is_object() &&
+        Count(a["warning_time_s"], "runs", src, at + "/warning_time_s") > 0) {
+      for (const CdfPoint& p : HistogramCdf(At(a["warning_time_s"], "histogram", src, at + "/warning_time_s"), src,
+                                            at + "/warning_time_s/histogram")) {
+        warning.push_back({{"avoider", name}, {"x", p.x}, {"f", p.f}});
+      }
+    }
+    if (a.contains("sensitivity") && a["sensitivity"].is_object() && a["sensitivity"].contains("ranking")) {
+      for (const njson& c : a["sensitivity"]["ranking"]) {
+        if (sensitivity_rows[name].size() >= 5) break;
+        std::string how = "–";
+        if (c.contains("shift") && c["shift"].is_number()) {
+          how = "mean shift " + Num(c["shift"].get<double>(), 3) + " sd, spread ×" +
+                (c["sd_ratio"].is_number() ? Num(c["sd_ratio"].get<double>(), 3) : std::string("–"));
+        } else if (c.contains("shares")) {
+          how = "category shares (all → collisions):";
+          for (const auto& [k, sh] : c["shares"].items()) {
+            how += " " + Escape(k) + ": " + Num(sh["all"].get<double>(), 2) + "→" + Num(sh["collisions"].get<double>(), 2);
+          }
+        }
+        sensitivity_rows[name].push_back(
+            "<tr><td>" + Escape(name) + "</td><td><code>" + Escape(c["component"].get<std::string>()) + "</code></td><td>" +
+            Num(c["distance"].get<double>(), 3) + "</td><td>" + std::to_string(c["collisions"].get<std::uint64_t>()) + " of " +
+            std::to_string(c["runs"].get<std::uint64_t>()) + "</td><td>" + how + "</td></tr>\n");
+      }
+    }
     const njson& ss = At(a, "solver_statuses", src, at);
     if (!ss.is_object()) Fail(src, at + "/solver_statuses", "must be an object");
     for (const auto& [status, count] : ss.items()) {
@@ -308,6 +440,7 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
                             IntervalSpec("report_risk_ratio", "risk_ratios", "risk ratio vs none", "log", 1.0, names)});
   }
   page.Add(rate);
+  if (!causes.empty()) page.Add(WhySection(causes, breakdown, warning, sensitivity_rows, names, page));
   page.Add({"Separation and speed", "<p>Empirical CDFs drawn from the report's histograms (linear within a bin). "
                                     "The CDF of min R_d at 0 is the collision rate.</p>\n",
             {{"min_rd_cdf", "Minimum separation R_d per encounter",
@@ -353,6 +486,25 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
   page.Add({"Worst encounters", intro, {}, ""});
   for (const std::string& name : names) {
     std::vector<Worst>& list = worst[name];
+    std::string cause_rows;
+    if (ranked) {  // each cause's worst run, with the command that replays it
+      std::set<std::string> shown;
+      std::string rows;
+      for (const Worst& w : list) {
+        if (w.cause.empty() || !shown.insert(w.cause).second) continue;
+        const std::string k = std::to_string(w.encounter);
+        rows += "<tr><td>" + Escape(w.cause) + "</td><td>" + k + "</td><td>" + Num(w.min_rd_m, 5) +
+                "</td><td class=\"cmd\">saa sample " + Escape(Quote(src)) + " --encounter " + k + " &gt; encounter_" + k +
+                ".json &amp;&amp; saa replay encounter_" + k + ".json --avoider " + Escape(Quote(name)) + " --html encounter_" +
+                k + ".html</td></tr>\n";
+      }
+      if (!rows.empty()) {
+        cause_rows +=
+            "<p>Each cause's worst run:</p>\n<table class=\"worst\"><tr><th>cause</th><th>encounter</th><th>min R_d (m)</th>"
+            "<th>replay it</th></tr>\n" +
+            rows + "</table>\n";
+      }
+    }
     if (list.size() > static_cast<std::size_t>(o.listed)) list.resize(static_cast<std::size_t>(o.listed));
     // Flown again once each: the few drawn below (their min R_d fills the table when unranked).
     std::vector<Flight> flights;
@@ -362,7 +514,8 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
       flights.push_back(FlyAndRecord(e, o.replay_rate_hz));
       if (!ranked) list[i].min_rd_m = flights.back().metrics.min_rd_m;
     }
-    std::string h = "<table class=\"worst\"><tr><th>encounter</th><th>min R_d (m)</th><th>outcome</th><th>replay it</th></tr>\n";
+    std::string h = cause_rows;
+    h += "<table class=\"worst\"><tr><th>encounter</th><th>min R_d (m)</th><th>outcome</th><th>replay it</th></tr>\n";
     for (const Worst& w : list) {
       const std::string k = std::to_string(w.encounter);
       h += "<tr><td>" + k + "</td><td>" + Num(w.min_rd_m, 5) + "</td><td>" +

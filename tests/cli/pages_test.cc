@@ -104,6 +104,21 @@ TEST(SaaPages, TheReportPagePlotsTheReportAndFliesItsWorstEncountersAgain) {
     EXPECT_NEAR(CdfAt(cdf, 0.0), a["collision_rate"].get<double>(), 1e-12) << name;
     EXPECT_EQ(cdf.back()["f"], 1.0);
   }
+  // Why it fails: the cause bars are the report's cause counts, and each cause's worst run is
+  // listed with its replay command.
+  std::uint64_t bars = 0;
+  for (const json& bar : d["report_causes"]) {
+    const json& c = rep["avoiders"][bar["avoider"].get<std::string>()]["causes"][bar["cause"].get<std::string>()];
+    EXPECT_EQ(bar["count"], c[bar["kind"] == "collisions" ? "collisions" : "near_misses"]) << bar;
+    bars += bar["count"].get<std::uint64_t>();
+  }
+  std::uint64_t counted = 0;
+  for (const auto& [name, a] : rep["avoiders"].items()) {
+    counted +=
+        a["collisions"].get<std::uint64_t>() + a["failed_runs"].get<std::uint64_t>() + a["near_misses"].get<std::uint64_t>();
+  }
+  EXPECT_EQ(bars, counted);
+  EXPECT_NE(Slurp(dir + "/report.html").find("Each cause's worst run"), std::string::npos);
   // The worst encounter of each avoider, by min R_d from the records, is flown again: its
   // plotted minimum is the record's.
   std::map<std::string, double> worst;
