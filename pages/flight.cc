@@ -293,9 +293,30 @@ json FlightDatasets(const Flight& f, const std::string& id) {
                          {"label", std::to_string(i + 1)}});
     }
   }
-  return {{id + "_uav", uav},         {id + "_path", path},         {id + "_objects", objects},
-          {id + "_modes", modes},     {id + "_threats", threats},   {id + "_instants", instants},
-          {id + "_circles", circles}, {id + "_sectors", sectors}, {id + "_markers", markers}};
+  return {{id + "_uav", uav},         {id + "_path", path},
+          {id + "_objects", objects}, {id + "_modes", modes},
+          {id + "_threats", threats}, {id + "_instants", instants},
+          {id + "_circles", circles}, {id + "_sectors", sectors},
+          {id + "_markers", markers}, {id + "_milestones", FlightMilestones(f)}};
+}
+
+json FlightMilestones(const Flight& f) {
+  // What the stack knew of the critical object and when (docs/failures.md): the run's record.
+  const runner::EncounterRecord r = reports::ReplayRecord(f.config, f.metrics);
+  json rows = json::array();
+  if (r.object == 0) return rows;
+  const std::string object = "object " + std::to_string(r.object);
+  const double contact = r.collision ? r.first_collision_s : r.object_closest_s;
+  for (const auto& [t, what] :
+       {std::pair{r.first_in_range_s, "in LIDAR range"}, std::pair{r.first_in_view_s, "in view"},
+        std::pair{r.first_return_s, "first return"}, std::pair{r.first_confirmed_s, "confirmed track"},
+        std::pair{r.first_threat_s, "alert (first threat)"}, std::pair{r.last_confirmed_s, "last confirmed before the contact"},
+        std::pair{contact, r.collision ? "collision" : "closest approach"}}) {
+    if (std::isfinite(t)) rows.push_back({{"t", t}, {"label", object + ": " + what + " at " + Num(t, 5) + " s"}});
+  }
+  std::stable_sort(rows.begin(), rows.end(),
+                   [](const json& a, const json& b) { return a["t"].get<double>() < b["t"].get<double>(); });
+  return rows;
 }
 
 std::vector<Figure> FlightFigures(const Flight& f, const std::string& id) {
@@ -538,7 +559,14 @@ std::vector<Figure> FlightFigures(const Flight& f, const std::string& id) {
                                                       }()}}}}},
                                    {"tooltip", json::array({Field("object", "nominal", "threat"), Field("t0", "quantitative", "on (s)"),
                                                             Field("t1", "quantitative", "off (s)")})}}}});
-    json p = panel("Supervisor mode, and when each object is a threat", layer, 22.0 * static_cast<double>(n + 1));
+    // The critical object's milestones across the strip, each with its label on hover.
+    layer.push_back({{"data", Data(id + "_milestones")},
+                     {"mark", {{"type", "rule"}, {"name", "milestones"}, {"color", "#000"}, {"strokeDash", {2, 2}}}},
+                     {"encoding",
+                      {{"x", {{"field", "t"}, {"type", "quantitative"}}},
+                       {"tooltip", json::array({Field("label", "nominal", "milestone")})}}}});
+    json p = panel("Supervisor mode, when each object is a threat, and the critical object's milestones (dotted)", layer,
+                   22.0 * static_cast<double>(n + 1));
     p["layer"][0]["encoding"]["y"]["scale"] = p["layer"][1]["encoding"]["y"]["scale"];
     p["layer"][0]["encoding"]["x"]["title"] = "t (s)";
     panels.push_back(p);
@@ -592,6 +620,13 @@ Section FlightSection(const Flight& f, const std::string& id, const std::string&
     html += "; <b>diverged</b> at t = " + Num(m.end_time_s, 6) + " s (" + Escape(std::string(engine::ToString(m.divergence))) + ")";
   }
   html += ".</p>\n";
+  const runner::EncounterRecord r = reports::ReplayRecord(f.config, f.metrics);
+  if (!r.cause.empty()) {
+    html += "<p>Why (docs/failures.md): <b>" + Escape(r.cause) +
+            (r.cause_detail.empty() ? "" : " (" + Escape(r.cause_detail) + ")") + "</b>, object " + std::to_string(r.object) +
+            (r.object_class.empty() ? "" : " (" + Escape(r.object_class) + ")") +
+            "; its milestones are the dotted rules of the mode strip.</p>\n";
+  }
   return {title, html, FlightFigures(f, id), FlightTablesHtml(f)};
 }
 

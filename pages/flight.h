@@ -43,6 +43,10 @@ struct Flight {
   std::vector<FlightSample> samples;
 };
 
+/// The critical object's perception milestones and contact ({t, label}, in time order): the
+/// dotted rules of the time series' mode strip.
+nlohmann::ordered_json FlightMilestones(const Flight& f);
+
 /// Flies `config` (its avoider from the registry) and records a sample every 1/sample_rate_hz
 /// (rounded to whole steps), at the start and the end, at every step that logs an event, and at
 /// each object's closest approach: so the plotted minimum of R_d is the reported min R_d, and

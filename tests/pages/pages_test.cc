@@ -127,6 +127,27 @@ TEST(FlightInstants, ShowTheFirstThreatsClosestApproachesAndModeChanges) {
   EXPECT_EQ(sectors, (std::set<std::string>{"LIDAR field of view", "blind sector"}));
 }
 
+// The replay page marks the critical object's milestones: the paper scenario's pilot alone
+// flies into object 1, alerted at the first evaluation after t1 = 3.112 s.
+TEST(FlightMilestones, AreTheCriticalObjectsRecordedMilestonesInOrder) {
+  engine::Config c;
+  c.perception.mode = engine::PerceptionMode::kGroundTruth;
+  const Flight f = FlyAndRecord(c, 20.0);
+  const json rows = FlightDatasets(f, "m")["m_milestones"];
+  ASSERT_GE(rows.size(), 3u);
+  const auto at = [&](const std::string& what) {
+    for (const json& r : rows) {
+      if (r["label"].get<std::string>().find(what) != std::string::npos) return r["t"].get<double>();
+    }
+    return std::nan("");
+  };
+  EXPECT_EQ(at("object 1: alert"), f.metrics.objects[0].first_threat_s);
+  EXPECT_GE(at("object 1: alert"), 3.112);
+  EXPECT_EQ(at("object 1: collision"), f.metrics.objects[0].first_collision_s);
+  EXPECT_EQ(at("object 1: confirmed track"), 0.0) << "ground truth holds it from the start";
+  for (std::size_t i = 1; i < rows.size(); ++i) EXPECT_LE(rows[i - 1]["t"].get<double>(), rows[i]["t"].get<double>());
+}
+
 TEST(HistogramCdf, IsTheCumulativeShareAtEachEdge) {
   const nlohmann::json h = {{"lo", -1.0}, {"width", 0.5}, {"log10", false}, {"counts", {1, 0, 2, 1}}, {"underflow", 1}, {"overflow", 0}};
   const std::vector<CdfPoint> p = HistogramCdf(h, "test", "/h");
