@@ -256,7 +256,7 @@ Section WhySection(const json& causes, const json& breakdown, const json& warnin
     for (const std::string& row : rows) table += row;
   }
   if (!table.empty()) {
-    why.html +=
+    why.html_after +=
         "<p>The model's components whose distribution over the collisions differs most from that over every run "
         "(Kullback–Leibler divergence of the standard coordinate; at least ten collisions; what it does and does not "
         "mean: docs/failures.md, Sensitivity):</p>\n<table class=\"worst\"><tr><th>avoider</th><th>component</th>"
@@ -385,7 +385,7 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
     }
     if (a.contains("sensitivity") && a["sensitivity"].is_object() && a["sensitivity"].contains("ranking")) {
       for (const njson& c : a["sensitivity"]["ranking"]) {
-        if (sensitivity_rows[name].size() >= 5) break;
+        if (sensitivity_rows[name].size() >= 3) break;
         std::string how = "–";
         if (c.contains("shift") && c["shift"].is_number()) {
           how = "mean shift " + Num(c["shift"].get<double>(), 3) + " sd, spread ×" +
