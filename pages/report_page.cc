@@ -189,6 +189,13 @@ std::string Identifier(const std::string& name) {
   return out;
 }
 
+// The command that rebuilds encounter k of the report at `src` and replays it with `avoider`, as HTML.
+std::string ReplayCommand(const std::string& src, std::uint64_t k, const std::string& avoider) {
+  const std::string n = std::to_string(k);
+  return "saa sample " + Escape(Quote(src)) + " --encounter " + n + " &gt; encounter_" + n + ".json &amp;&amp; saa replay encounter_" +
+         n + ".json --avoider " + Escape(Quote(avoider)) + " --html encounter_" + n + ".html";
+}
+
 std::string Rate(double v) { return std::isfinite(v) ? Num(v, 4) : "–"; }
 
 // The decision list's order, for the colours and the legend (docs/failures.md).
@@ -493,10 +500,8 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
       for (const Worst& w : list) {
         if (w.cause.empty() || !shown.insert(w.cause).second) continue;
         const std::string k = std::to_string(w.encounter);
-        rows += "<tr><td>" + Escape(w.cause) + "</td><td>" + k + "</td><td>" + Num(w.min_rd_m, 5) +
-                "</td><td class=\"cmd\">saa sample " + Escape(Quote(src)) + " --encounter " + k + " &gt; encounter_" + k +
-                ".json &amp;&amp; saa replay encounter_" + k + ".json --avoider " + Escape(Quote(name)) + " --html encounter_" +
-                k + ".html</td></tr>\n";
+        rows += "<tr><td>" + Escape(w.cause) + "</td><td>" + k + "</td><td>" + Num(w.min_rd_m, 5) + "</td><td class=\"cmd\">" +
+                ReplayCommand(src, w.encounter, name) + "</td></tr>\n";
       }
       if (!rows.empty()) {
         cause_rows +=
@@ -519,9 +524,8 @@ Page CampaignPage(const njson& r, const ReportPageOptions& o) {
     for (const Worst& w : list) {
       const std::string k = std::to_string(w.encounter);
       h += "<tr><td>" + k + "</td><td>" + Num(w.min_rd_m, 5) + "</td><td>" +
-           Escape(w.outcome == runner::Outcome::kOk ? (w.collision ? "collision" : "ok") : std::string(runner::ToString(w.outcome))) + "</td><td class=\"cmd\">saa sample " +
-           Escape(Quote(src)) + " --encounter " + k + " &gt; encounter_" + k + ".json &amp;&amp; saa replay encounter_" + k +
-           ".json --avoider " + Escape(Quote(name)) + " --html encounter_" + k + ".html</td></tr>\n";
+           Escape(w.outcome == runner::Outcome::kOk ? (w.collision ? "collision" : "ok") : std::string(runner::ToString(w.outcome))) +
+           "</td><td class=\"cmd\">" + ReplayCommand(src, w.encounter, name) + "</td></tr>\n";
     }
     if (list.empty()) h += "<tr><td colspan=\"4\">" + std::string(ranked ? "no runs" : "no collisions") + "</td></tr>\n";
     h += "</table>\n";

@@ -5,13 +5,15 @@
 #include <limits>
 #include <stdexcept>
 
+#include "runner/record.h"
+
 namespace saa::reports {
 
 using json = nlohmann::ordered_json;
+using runner::NumberOrNull;
 
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-json NumberOrNull(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
 }  // namespace
 
 void Moments::Add(double value, double w) {

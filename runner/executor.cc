@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <limits>
 #include <memory>
 
 #include "avoiders/avoider.h"
@@ -33,9 +34,11 @@ engine::Mode ModeBefore(const std::vector<engine::Event>& events, double t) {
   return mode;
 }
 
-double BearingDeg(const engine::Snapshot& s) { return s.known() ? engine::RadToDeg(s.BearingRad()) : s.t_s; }
-double Speed(const engine::Snapshot& s) { return s.known() ? s.ObjectSpeedMps() : s.t_s; }
-double RelativeSpeed(const engine::Snapshot& s) { return s.known() ? s.RelativeSpeedMps() : s.t_s; }
+// NaN for a snapshot never taken.
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+double BearingDeg(const engine::Snapshot& s) { return s.known() ? engine::RadToDeg(s.BearingRad()) : kNaN; }
+double Speed(const engine::Snapshot& s) { return s.known() ? s.ObjectSpeedMps() : kNaN; }
+double RelativeSpeed(const engine::Snapshot& s) { return s.known() ? s.RelativeSpeedMps() : kNaN; }
 
 void NoteCause(EncounterRecord& r, double r_max_mps, double near_miss_m) {
   if (!NeedsCause(r, near_miss_m)) return;
