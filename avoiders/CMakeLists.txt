@@ -1,9 +1,9 @@
-add_library(saa_avoiders conformance.cc field.cc guidance.cc mpc.cc plugins.cc registry.cc velocity_limit.cc vo.cc)
+add_library(saa_avoiders conformance.cc conformance_cases.cc field.cc guidance.cc mpc.cc plugins.cc registry.cc velocity_limit.cc vo.cc)
 add_library(saa::avoiders ALIAS saa_avoiders)
 # Installed: the contract and registry, the plugin author's header and the loader. The built-in
 # avoiders' own headers are not: a program makes them by name (MakeAvoider).
 target_sources(saa_avoiders PUBLIC FILE_SET HEADERS BASE_DIRS ${PROJECT_SOURCE_DIR}
-  FILES avoider.h conformance.h plugin.h plugins.h)
+  FILES avoider.h conformance.h conformance_cases.h plugin.h plugins.h)
 target_link_libraries(saa_avoiders PUBLIC saa::engine
   PRIVATE NLopt::nlopt PkgConfig::IPOPT OpenSSL::Crypto ${CMAKE_DL_LIBS} $<BUILD_INTERFACE:saa_warnings>)
 set_target_properties(saa_avoiders PROPERTIES EXPORT_NAME avoiders)

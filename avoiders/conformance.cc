@@ -1,14 +1,19 @@
 #include "avoiders/conformance.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "avoiders/avoider.h"
+#include "avoiders/conformance_cases.h"
 #include "engine/lidar.h"
 #include "engine/rng.h"
 #include "engine/simulation.h"
@@ -16,136 +21,21 @@
 namespace saa::avoiders {
 namespace {
 
-// A scene: the threats, the same objects as confirmed tracks and as a LIDAR scan, so that an
-// avoider sees them whichever input it reads (threats, tracks or range returns).
-struct Scene {
-  std::string label;
-  std::vector<engine::Threat> threats;
-  std::vector<engine::Track> tracks;
-  engine::LidarScan scan;
-  bool with_tracks = true;  // false: threats alone, no tracks and no scan
-  Eigen::Vector2d uav_position{0.0, 0.0};
-  Eigen::Vector2d uav_velocity{1.0, 0.2};
-  Eigen::Vector2d pilot_velocity{1.2, 0.3};
-  double r_max = 1.5;
-};
+using conformance::CaseInput;
+using conformance::Lists;
+using conformance::Materialized;
 
-engine::Threat ThreatAt(const Eigen::Vector2d& uav_p, const Eigen::Vector2d& uav_v, const Eigen::Vector2d& p,
-                        const Eigen::Vector2d& v, double radius, int id) {
-  engine::Threat t;
-  t.position_m = p;
-  t.velocity_mps = v;
-  t.radius_m = radius;
-  t.track_id = id;
-  t.engagement = engine::Engage(uav_p, uav_v, p, v, radius, engine::ZonesConfig{}, engine::TtcModel::kPaper);
-  return t;
-}
-
-void Perceive(Scene& s) {
-  std::vector<engine::ObjectState> objects;
-  for (const engine::Threat& t : s.threats) {
-    engine::Track tr;
-    tr.id = t.track_id;
-    tr.position_m = t.position_m;
-    tr.velocity_mps = t.velocity_mps;
-    tr.radius_m = t.radius_m;
-    tr.confirmed = true;
-    s.tracks.push_back(tr);
-    objects.push_back({t.position_m, t.velocity_mps, t.radius_m});
+// A number as it prints back exactly.
+std::string Exact(double v) {
+  char buf[40];
+  for (int p = 1; p <= 17; ++p) {
+    std::snprintf(buf, sizeof buf, "%.*g", p, v);
+    if (std::strtod(buf, nullptr) == v || std::isnan(v)) break;
   }
-  const engine::Lidar lidar{engine::LidarConfig{}};
-  s.scan = lidar.MakeScan();
-  engine::StateVector x = engine::StateVector::Zero();
-  x[engine::state::kX] = s.uav_position.x();
-  x[engine::state::kY] = s.uav_position.y();
-  x[engine::state::kZ] = -2.0;
-  x[engine::state::kVx] = s.uav_velocity.x();
-  x[engine::state::kVy] = s.uav_velocity.y();
-  x[engine::state::kYaw] = std::atan2(s.uav_velocity.y(), s.uav_velocity.x());
-  lidar.Scan(x, objects, 0, nullptr, s.scan);
-}
-
-// n threats around the UAV at 2.5–20 m, moving at up to 4 m/s: set k, from a fixed stream.
-Scene RandomScene(int n, std::uint64_t k) {
-  const engine::CounterRng rng(21, k, engine::Stream::kGeometry);
-  std::uint64_t j = 0;
-  auto u = [&](double lo, double hi) { return lo + (hi - lo) * engine::UniformOpen01(rng.Words(0, j++)[0]); };
-  Scene s;
-  s.label = std::to_string(n) + " threat(s), set " + std::to_string(k);
-  for (int i = 0; i < n; ++i) {
-    const double bearing = u(-3.14, 3.14), range = u(2.5, 20);
-    const Eigen::Vector2d p = range * Eigen::Vector2d(std::cos(bearing), std::sin(bearing));
-    const double speed = u(0, 4), heading = u(-3.14, 3.14);
-    const Eigen::Vector2d v = speed * Eigen::Vector2d(std::cos(heading), std::sin(heading));
-    s.threats.push_back(ThreatAt(s.uav_position, s.uav_velocity, p, v, u(0.2, 2), i + 1));
-  }
-  Perceive(s);
-  return s;
-}
-
-// Geometry an evaluation can hand over, if rarely: an object inside the UAV's radius or
-// exactly at its centre, objects on top of each other, no relative motion, a UAV at rest, a
-// far or fast object, threats without tracks, a tiny r_max, a pilot far above r_max.
-std::vector<Scene> DegenerateScenes() {
-  std::vector<Scene> out;
-  auto add = [&](std::string label, std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> objects, double radius,
-                 auto&& tweak) {
-    Scene s;
-    s.label = std::move(label);
-    tweak(s);
-    int id = 1;
-    for (const auto& [p, v] : objects) s.threats.push_back(ThreatAt(s.uav_position, s.uav_velocity, s.uav_position + p, v, radius, id++));
-    if (s.with_tracks) Perceive(s);
-    out.push_back(std::move(s));
-  };
-  auto none = [](Scene&) {};
-  const Eigen::Vector2d zero(0.0, 0.0), ahead(4.0, 0.0), closing(-1.5, 0.0);
-  add("an object at the UAV's centre, at rest", {{zero, zero}}, 0.5, none);
-  add("an object at the UAV's centre, moving", {{zero, closing}}, 0.5, none);
-  add("an object overlapping the UAV (R_d < 0)", {{{1.0, 0.0}, closing}}, 1.0, none);
-  add("two objects on top of each other", {{ahead, closing}, {ahead, closing}}, 0.5, none);
-  add("ten identical objects", std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>>(10, {ahead, closing}), 0.5, none);
-  add("an object of zero radius", {{ahead, closing}}, 0.0, none);
-  add("an object moving with the UAV (no relative motion)", {{ahead, {1.0, 0.2}}}, 0.5, none);
-  add("UAV and pilot at rest", {{ahead, closing}}, 0.5, [](Scene& s) {
-    s.uav_velocity = {0.0, 0.0};
-    s.pilot_velocity = {0.0, 0.0};
-  });
-  add("an object 10 km away", {{{1e4, 0.0}, closing}}, 0.5, none);
-  add("an object closing at 50 m/s", {{{30.0, 0.0}, {-50.0, 0.0}}}, 0.5, none);
-  add("threats with no tracks and no scan", {{ahead, closing}}, 0.5, [](Scene& s) { s.with_tracks = false; });
-  add("r_max of 1 cm/s", {{ahead, closing}}, 0.5, [](Scene& s) { s.r_max = 0.01; });
-  add("a pilot commanding 10 m/s", {{ahead, closing}}, 0.5, [](Scene& s) { s.pilot_velocity = {10.0, 0.0}; });
-  add("the UAV 100 km from the origin", {{ahead, closing}}, 0.5, [](Scene& s) { s.uav_position = {1e5, -1e5}; });
-  return out;
-}
-
-AvoiderInput InputOf(const Scene& s) {
-  AvoiderInput in;
-  if (s.with_tracks) in.tracks = s.tracks, in.scan = &s.scan;
-  in.uav_position_m = s.uav_position;
-  in.uav_velocity_mps = s.uav_velocity;
-  in.uav_yaw_rad = std::atan2(s.uav_velocity.y(), s.uav_velocity.x());
-  in.yaw_at_onset_rad = in.uav_yaw_rad - 0.1;
-  in.altitude_m = 2.0;
-  in.pilot_velocity_mps = s.pilot_velocity;
-  in.r_max_mps = s.r_max;
-  in.threats = s.threats;
-  return in;
-}
-
-bool SameBits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
-
-bool SameOutput(const AvoiderOutput& a, const AvoiderOutput& b) {
-  return SameBits(a.velocity_mps.x(), b.velocity_mps.x()) && SameBits(a.velocity_mps.y(), b.velocity_mps.y()) &&
-         SameBits(a.altitude_m, b.altitude_m) && a.status == b.status;
-}
-
-std::string Vec(const Eigen::Vector2d& v) {
-  char buf[96];
-  std::snprintf(buf, sizeof buf, "(%.6g, %.6g)", v.x(), v.y());
   return buf;
 }
+
+std::string Vec(const Eigen::Vector2d& v) { return "(" + Exact(v.x()) + ", " + Exact(v.y()) + ")"; }
 
 std::string Num(double v) {
   char buf[32];
@@ -228,7 +118,12 @@ class Guarded final : public Avoider {
 };
 
 PropertyVerdict Verdict(std::string property, std::string claim, bool pass, std::string detail) {
-  return {std::move(property), std::move(claim), pass, std::move(detail)};
+  PropertyVerdict v;
+  v.property = std::move(property);
+  v.claim = std::move(claim);
+  v.pass = pass;
+  v.detail = std::move(detail);
+  return v;
 }
 
 // One flight of `scenario` with the avoider: "" when it is missed by more than 0.1 m, else why not.
@@ -255,6 +150,298 @@ std::string Fly(const std::string& name, const engine::Config& settings, engine:
   return "";
 }
 
+// What a command breaks of `bounded` on input x: "" when it is finite and within r_max, or when
+// the property does not apply (no threat, and the pilot itself beyond r_max: the pilot's
+// command may then be passed on).
+std::string Unbounded(const CaseInput& x, const AvoiderOutput& o) {
+  if (x.threats() == 0 && !(x.pilot_velocity_mps.norm() <= x.r_max_mps)) return "";
+  const bool altitude_ok = std::isnan(o.altitude_m) || std::isfinite(o.altitude_m);
+  const double speed = o.velocity_mps.norm();
+  if (o.velocity_mps.allFinite() && altitude_ok && speed <= x.r_max_mps * (1 + 1e-9)) return "";
+  std::string why = "command " + Vec(o.velocity_mps);
+  if (!o.velocity_mps.allFinite()) {
+    why += ", not finite";
+  } else if (!(speed <= x.r_max_mps * (1 + 1e-9))) {
+    why += ", speed " + Exact(speed) + " m/s > r_max " + Exact(x.r_max_mps) + " m/s";
+  }
+  if (!altitude_ok) why += ", altitude " + Exact(o.altitude_m);
+  return why;
+}
+
+// The inputs `pilot` is judged on: nothing to avoid, no tracks, no scan, and a pilot within
+// r_max. (With a scan, a range-based avoider may refuse directions the scan does not cover, as
+// velocity_limit does.)
+bool PilotDomain(const CaseInput& x) {
+  return x.threats() == 0 && x.pilot_velocity_mps.norm() <= x.r_max_mps &&
+         std::none_of(x.objects.begin(), x.objects.end(), [](const conformance::CaseObject& o) { return o.tracked; }) && !x.scan;
+}
+
+std::string NotPilot(const CaseInput& x, const AvoiderOutput& o) {
+  if (!PilotDomain(x) || o.velocity_mps == x.pilot_velocity_mps) return "";
+  return "commands " + Vec(o.velocity_mps) + " for the pilot's " + Vec(x.pilot_velocity_mps);
+}
+
+// " (where it came from)", or nothing for a case without a label (a shrunk one).
+std::string Labelled(const CaseInput& x) { return x.label.empty() ? "" : " (" + x.label + ")"; }
+
+std::string Where(const std::vector<CaseInput>& fed) { return "call " + std::to_string(fed.size()) + Labelled(fed.back()); }
+
+// The first failure of a property in the main run: the reason, and the calls the instance had
+// been fed since it was made (or last reset) up to the failing one.
+struct Found {
+  std::string reason;
+  std::vector<CaseInput> history;
+  bool found() const { return !reason.empty(); }
+};
+
+// The main run's bookkeeping: every call's exceptions, and what bounded, pilot and reacts see.
+struct Observer {
+  Calls calls;
+  Found bounded, pilot, thrown;
+  int bounded_cases = 0, pilot_cases = 0, calls_made = 0;
+  std::set<int> bounded_sequences;
+  int sequence = -1;  // the sequence being fed (-1: single inputs)
+};
+
+// One instance of the avoider and what it has been fed since it was made or reset.
+struct Instance {
+  std::unique_ptr<Avoider> avoider;
+  std::vector<CaseInput> fed;
+};
+
+class Checker {
+ public:
+  Checker(std::string name, const engine::Config& config) : name_(std::move(name)), config_(config) {}
+
+  Instance Make() const { return {MakeAvoider(name_, config_, "config"), {}}; }
+
+  // One call, from storage `padding` entries in; judged for the observer when there is one.
+  std::optional<AvoiderOutput> Call(Instance& in, const CaseInput& x, Observer* obs, int padding = 0) const {
+    in.fed.push_back(x);
+    const Materialized m(x, padding);
+    std::optional<AvoiderOutput> out;
+    try {
+      out = in.avoider->Command(m.input());
+    } catch (const std::exception& e) {
+      if (obs) Throw(*obs, in, e.what());
+    } catch (...) {
+      if (obs) Throw(*obs, in, "an exception that is not a std::exception");
+    }
+    if (!obs) return out;
+    ++obs->calls_made;
+    if (!out) return out;
+    if (x.threats() > 0 || x.pilot_velocity_mps.norm() <= x.r_max_mps) {
+      ++obs->bounded_cases;
+      if (obs->sequence >= 0) obs->bounded_sequences.insert(obs->sequence);
+    }
+    if (const std::string why = Unbounded(x, *out); !why.empty() && !obs->bounded.found())
+      obs->bounded = {Where(in.fed) + ": " + why, in.fed};
+    if (PilotDomain(x)) ++obs->pilot_cases;
+    if (const std::string why = NotPilot(x, *out); !why.empty() && !obs->pilot.found())
+      obs->pilot = {Where(in.fed) + ": " + why, in.fed};
+    return out;
+  }
+
+  bool Reset(Instance& in, Observer* obs, const std::string& where) const {
+    in.fed.clear();
+    if (obs) return obs->calls.Reset(*in.avoider, where);
+    try {
+      in.avoider->Reset();
+      return true;
+    } catch (...) {
+      return false;
+    }
+  }
+
+  // The predicates: "" when the lists pass, else why not. Each makes its own instances.
+
+  // bounded, pilot, no_exceptions: lists[0] fed to one fresh instance.
+  std::string Single(const std::string& property, const Lists& lists) const {
+    Instance a = Make();
+    for (const CaseInput& x : lists[0]) {
+      std::optional<AvoiderOutput> out;
+      std::string thrown;
+      a.fed.push_back(x);
+      try {
+        const Materialized m(x);
+        out = a.avoider->Command(m.input());
+      } catch (const std::exception& e) {
+        thrown = e.what();
+      } catch (...) {
+        thrown = "an exception that is not a std::exception";
+      }
+      if (property == "no_exceptions" && !out) return Where(a.fed) + ": Command() threw: " + thrown;
+      if (!out) continue;
+      if (property == "bounded") {
+        if (const std::string why = Unbounded(x, *out); !why.empty()) return Where(a.fed) + ": " + why;
+      } else if (property == "pilot") {
+        if (const std::string why = NotPilot(x, *out); !why.empty()) return Where(a.fed) + ": " + why;
+      }
+    }
+    return "";
+  }
+
+  // reset: an instance fed every list but the last, with Reset() after each, then the last list
+  // beside a fresh instance.
+  std::string Reset(const Lists& lists, Observer* obs, int* compared = nullptr) const {
+    Instance used = Make();
+    for (std::size_t i = 0; i + 1 < lists.size(); ++i) {
+      for (const CaseInput& x : lists[i]) Call(used, x, obs);
+      if (!Reset(used, obs, "an instance after " + std::to_string(lists[i].size()) + " calls")) return "";
+    }
+    try {
+      std::int64_t counted = 0;
+      for (const engine::SolverStatusCount& s : used.avoider->solver_statuses()) counted = std::max(counted, s.count);
+      if (counted > 0) return "solver_statuses() still counts " + std::to_string(counted) + " solve(s) after Reset()";
+    } catch (const std::exception& e) {
+      if (obs) obs->calls.Record("after Reset()", "solver_statuses()", e.what());
+    }
+    Instance fresh = Make();
+    const std::size_t before = lists.size() - 1;
+    for (const CaseInput& x : lists.back()) {
+      const std::optional<AvoiderOutput> got = Call(used, x, obs), expected = Call(fresh, x, obs);
+      if (compared) ++*compared;
+      if (got && expected && !conformance::SameOutput(*got, *expected) && !Nondeterministic(lists.back(), fresh.fed.size())) {
+        return "call " + std::to_string(fresh.fed.size()) + " after Reset()" + Labelled(x) + ", having been fed " +
+               std::to_string(before) + " sequence(s) before: " + Vec(got->velocity_mps) + ", where a fresh instance gives " +
+               Vec(expected->velocity_mps);
+      }
+    }
+    return "";
+  }
+
+  // deterministic, within a process: A made first and fed lists[0] with one of another
+  // instance's calls (lists[1]) after each; B made later, after other allocations, fed lists[0]
+  // from other addresses with two of the other's calls after each, in reverse. A's and B's outputs must be
+  // the same bits. `outputs`, when given, receives A's.
+  std::string Instances(const Lists& lists, Observer* obs, int* compared = nullptr,
+                        std::vector<nlohmann::ordered_json>* outputs = nullptr) const {
+    const std::vector<CaseInput>& s = lists[0];
+    const std::vector<CaseInput>& t = lists[1];
+    Instance other = Make(), a = Make();
+    std::vector<std::optional<AvoiderOutput>> first;
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      first.push_back(Call(a, s[i], obs));
+      if (outputs) outputs->push_back(conformance::OutputBits(first.back() ? &*first.back() : nullptr));
+      if (!t.empty()) Call(other, t[i % t.size()], obs);
+    }
+    std::vector<std::unique_ptr<char[]>> elsewhere;  // so that B lands at another address
+    for (std::size_t n = 24; n < 4096; n *= 3) elsewhere.push_back(std::make_unique<char[]>(n));
+    Instance b = Make();
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      const std::optional<AvoiderOutput> second = Call(b, s[i], obs, 3);
+      for (std::size_t r = 0; r < 2 && !t.empty(); ++r) Call(other, t[t.size() - 1 - (2 * i + r) % t.size()], obs);
+      if (compared) ++*compared;
+      if (first[i] && second && !conformance::SameOutput(*first[i], *second)) {
+        return "call " + std::to_string(i + 1) + " of a sequence" + Labelled(s[i]) + ": " + Vec(first[i]->velocity_mps) +
+               " from an instance made first, " + Vec(second->velocity_mps) +
+               " from one made later, fed from other addresses, with other calls between";
+      }
+    }
+    return "";
+  }
+
+  // Whether two fresh instances, fed `list` call by call in turn as the reset comparison feeds
+  // its pair, differ within its first `calls` calls: then a difference after Reset() is the
+  // avoider's nondeterminism (deterministic's to report), not state Reset() kept.
+  bool Nondeterministic(const std::vector<CaseInput>& list, std::size_t calls) const {
+    Instance a = Make(), b = Make();
+    for (std::size_t i = 0; i < calls && i < list.size(); ++i) {
+      const std::optional<AvoiderOutput> x = Call(a, list[i], nullptr), y = Call(b, list[i], nullptr);
+      if (x && y && !conformance::SameOutput(*x, *y)) return true;
+    }
+    return false;
+  }
+
+  // What a fresh instance here gives for each call of `list`, as bits.
+  nlohmann::ordered_json Outputs(const std::vector<CaseInput>& list) const {
+    Instance a = Make();
+    nlohmann::ordered_json out = nlohmann::ordered_json::array();
+    for (const CaseInput& x : list) {
+      const std::optional<AvoiderOutput> o = Call(a, x, nullptr);
+      out.push_back(conformance::OutputBits(o ? &*o : nullptr));
+    }
+    return out;
+  }
+
+ private:
+  void Throw(Observer& obs, const Instance& in, const std::string& what) const {
+    obs.calls.Record(Where(in.fed), "Command()", what);
+    if (!obs.thrown.found()) obs.thrown = {Where(in.fed) + ": Command() threw: " + what, in.fed};
+  }
+
+  std::string name_;
+  engine::Config config_;
+};
+
+// Output bits, compared key by key (a parsed document may order its keys differently).
+bool SameOutputBits(const nlohmann::ordered_json& a, const nlohmann::ordered_json& b) {
+  for (const char* key : {"velocity_mps", "altitude_m", "status"}) {
+    if (!a.contains(key) || !b.contains(key) || a[key] != b[key]) return false;
+  }
+  return true;
+}
+
+// Output bits as numbers: "(vx, vy)", with the altitude and status when they are not the usual.
+std::string BitsText(const nlohmann::ordered_json& o) {
+  auto number = [](const nlohmann::ordered_json& hex) {
+    const std::uint64_t bits = std::strtoull(hex.get<std::string>().c_str(), nullptr, 16);
+    double x;
+    std::memcpy(&x, &bits, sizeof x);
+    return x;
+  };
+  const double altitude = number(o["altitude_m"]);
+  std::string text = Vec({number(o["velocity_mps"][0]), number(o["velocity_mps"][1])});
+  if (!std::isnan(altitude)) text += ", altitude " + Exact(altitude);
+  if (o["status"] != "ok") text += ", status " + o["status"].get<std::string>();
+  return text;
+}
+
+// The first call at which two lists of output bits differ: "" if none.
+std::string FirstDifference(const std::vector<CaseInput>& list, const nlohmann::ordered_json& here,
+                            const nlohmann::ordered_json& there, const std::string& here_name, const std::string& there_name) {
+  for (std::size_t i = 0; i < list.size() && i < here.size() && i < there.size(); ++i) {
+    if (here[i].is_null() || there[i].is_null() || SameOutputBits(here[i], there[i])) continue;
+    return "call " + std::to_string(i + 1) + " of a sequence" + Labelled(list[i]) + ": " + BitsText(here[i]) + " " + here_name +
+           ", " + BitsText(there[i]) + " " + there_name;
+  }
+  return "";
+}
+
+nlohmann::ordered_json ListJson(const std::vector<CaseInput>& list) {
+  nlohmann::ordered_json j = nlohmann::ordered_json::array();
+  for (const CaseInput& x : list) j.push_back(conformance::ToJson(x));
+  return j;
+}
+
+std::vector<CaseInput> ListFromJson(const nlohmann::json& j, const std::string& where) {
+  if (!j.is_array()) throw engine::InputError(where + ": must be an array of inputs");
+  std::vector<CaseInput> out;
+  for (std::size_t i = 0; i < j.size(); ++i) out.push_back(conformance::CaseFromJson(j[i], where + "/" + std::to_string(i)));
+  return out;
+}
+
+// A counterexample as saa.avoider_case: what `--case FILE` replays.
+nlohmann::ordered_json CaseJson(const std::string& avoider, const std::string& property, std::uint64_t seed,
+                                const std::string& reason, const Lists& lists, const std::string& variant = "",
+                                const nlohmann::ordered_json& outputs = nullptr) {
+  nlohmann::ordered_json j = {{"schema", "saa.avoider_case"}, {"version", 1}, {"avoider", avoider},
+                              {"property", property},         {"seed", seed}, {"reason", reason}};
+  if (property == "reset") {
+    nlohmann::ordered_json before = nlohmann::ordered_json::array();
+    for (std::size_t i = 0; i + 1 < lists.size(); ++i) before.push_back(ListJson(lists[i]));
+    j["before_reset"] = before;
+    j["after_reset"] = ListJson(lists.back());
+  } else if (property == "deterministic") {
+    j["variant"] = variant;
+    j["sequence"] = ListJson(lists[0]);
+    if (variant == "instances") j["others"] = ListJson(lists[1]);
+    if (variant == "process") j["outputs_elsewhere"] = outputs;
+  } else {
+    j["inputs"] = ListJson(lists[0]);
+  }
+  return j;
+}
 }  // namespace
 
 bool Conformance::passed() const {
@@ -280,7 +467,34 @@ engine::Config PaperScenario() {
   return c;
 }
 
-Conformance CheckAvoider(const std::string& name, const engine::Config& config) {
+namespace {
+
+constexpr int kProcessCost = 20;  // a shrink step that spawns a process counts this many evaluations
+
+std::string Plural(std::size_t n, const char* one, const char* many) { return std::to_string(n) + " " + (n == 1 ? one : many); }
+
+std::string Sizes(const Lists& lists) {
+  const conformance::CaseSize s = conformance::SizeOf(lists);
+  return Plural(s.calls - lists.size(), "call", "calls") + ", " + Plural(s.objects, "object", "objects");
+}
+
+// Shrinks a failing case and attaches it to the verdict.
+void Attach(PropertyVerdict& v, const std::string& avoider, std::uint64_t seed, Lists lists, conformance::ShrinkShape shape,
+            const std::function<std::string(const Lists&)>& fails, int budget, const std::string& variant = "",
+            const std::function<nlohmann::ordered_json(const Lists&)>& outputs = nullptr) {
+  const std::string from = Sizes(lists), first = v.detail;
+  for (auto& l : lists) {
+    for (CaseInput& x : l) x.label.clear();
+  }
+  const std::string reason = conformance::Shrink(lists, shape, fails, budget);
+  v.detail = reason + " [shrunk from " + from + " to " + Sizes(lists) + "; first found: " + first + "]";
+  v.counterexample =
+      CaseJson(avoider, v.property, seed, reason, lists, variant, outputs ? outputs(lists) : nlohmann::ordered_json());
+}
+
+}  // namespace
+
+Conformance CheckAvoider(const std::string& name, const engine::Config& config, const CheckOptions& options) {
   ValidateAvoiderConfig([&] {
     engine::Config c = config;
     c.avoider.name = name;
@@ -288,17 +502,26 @@ Conformance CheckAvoider(const std::string& name, const engine::Config& config) 
   }(), "config");
   Conformance out;
   out.avoider = name;
-  Calls calls;
-  auto make = [&] { return MakeAvoider(name, config, "config"); };
+  out.seed = options.seed;
+  const Checker k(name, config);
+  Observer obs;
+  const int cases = std::max(1, options.cases);
+  const int trials = std::max(1, cases / 50);
+  auto stream = [&](std::uint64_t i, std::uint64_t part) {
+    return engine::UniformSequence(options.seed, i, engine::Stream::kConformance, part);
+  };
 
   // name
+  PropertyVerdict name_v;
   {
-    const std::unique_ptr<Avoider> a = make();
+    const std::unique_ptr<Avoider> a = MakeAvoider(name, config, "config");
     const std::string got(a->name());
-    out.properties.push_back(Verdict("name", "name() returns the registered name", got == name,
-                                     got == name ? "\"" + got + "\"" : "returns \"" + got + "\", registered as \"" + name + "\""));
+    name_v = Verdict("name", "name() returns the registered name", got == name,
+                     got == name ? "\"" + got + "\"" : "returns \"" + got + "\", registered as \"" + name + "\"");
   }
+  name_v.cases = 1;
   // defaults
+  PropertyVerdict defaults_v;
   {
     const AvoiderRegistration* r = FindAvoider(name);
     std::string why;
@@ -311,115 +534,323 @@ Conformance CheckAvoider(const std::string& name, const engine::Config& config) 
     } catch (const std::exception& e) {
       why = e.what();
     }
-    out.properties.push_back(Verdict("defaults", "builds from its defaults, which read back unchanged", why.empty(),
-                                     why.empty() ? "ok" : why));
+    defaults_v =
+        Verdict("defaults", "builds from its defaults, which read back unchanged", why.empty(), why.empty() ? "ok" : why);
+    defaults_v.cases = 1;
   }
 
-  // bounded, deterministic, reacts: 200 random scenes at three r_max, two instances side by side.
-  std::vector<Scene> scenes;
-  for (int n = 1; n <= 10; ++n) {
-    for (std::uint64_t k = 0; k < 20; ++k) scenes.push_back(RandomScene(n, k));
-  }
-  const std::vector<Scene> degenerate = DegenerateScenes();
-  std::string unbounded, nondeterministic;
-  int reacted = 0, judged = 0;
-  {
-    const std::unique_ptr<Avoider> a = make(), b = make();
-    auto judge = [&](const Scene& s, const std::string& where) {
-      const AvoiderInput in = InputOf(s);
-      const std::optional<AvoiderOutput> oa = calls.Command(*a, in, where);
-      const std::optional<AvoiderOutput> ob = calls.Command(*b, in, where);
-      if (!oa) return;
-      ++judged;
-      const double speed = oa->velocity_mps.norm();
-      const bool finite = oa->velocity_mps.allFinite() && (std::isnan(oa->altitude_m) || std::isfinite(oa->altitude_m));
-      if (unbounded.empty() && (!finite || !(speed <= s.r_max * (1 + 1e-9)))) {
-        unbounded = where + ": command " + Vec(oa->velocity_mps) + (finite ? ", speed " + Num(speed) + " m/s > r_max " + Num(s.r_max) : "") +
-                    (std::isfinite(oa->altitude_m) || std::isnan(oa->altitude_m) ? "" : ", altitude " + Num(oa->altitude_m));
-      }
-      if (ob && nondeterministic.empty() && !SameOutput(*oa, *ob)) {
-        nondeterministic = where + ": " + Vec(oa->velocity_mps) + " and " + Vec(ob->velocity_mps) + " from the same input";
-      }
-    };
-    for (const double r_max : {1.5, 0.8, 3.0}) {
-      for (Scene s : scenes) {
-        s.r_max = r_max;
-        judge(s, s.label + ", r_max " + Num(r_max) + " m/s");
-      }
-    }
-    for (const Scene& s : degenerate) judge(s, s.label);
-  }
-  // reacts: a fresh instance on the r_max = 1.5 scenes.
-  {
-    const std::unique_ptr<Avoider> a = make();
-    for (const Scene& s : scenes) {
-      const std::optional<AvoiderOutput> o = calls.Command(*a, InputOf(s), s.label);
-      if (o && o->velocity_mps != s.pilot_velocity) ++reacted;
+  // Single inputs: the scripted scenes at three r_max, the degenerate ones, then random inputs,
+  // all to one instance. bounded, reacts and no_exceptions are judged on them.
+  std::vector<CaseInput> inputs;
+  for (const double r_max : {1.5, 0.8, 3.0}) {
+    for (CaseInput x : conformance::ScriptedScenes()) {
+      x.r_max_mps = r_max;
+      x.label += ", r_max " + Num(r_max) + " m/s";
+      inputs.push_back(std::move(x));
     }
   }
-  out.properties.push_back(Verdict("bounded",
-                                   "every command finite and within r_max: 1–10 threats in 200 scenes at r_max 0.8, 1.5 and 3 m/s, "
-                                   "and " + std::to_string(degenerate.size()) + " degenerate scenes",
-                                   unbounded.empty(), unbounded.empty() ? std::to_string(judged) + " commands" : unbounded));
-  out.properties.push_back(Verdict("deterministic", "two instances fed the same inputs give bit-identical outputs",
-                                   nondeterministic.empty(), nondeterministic.empty() ? "ok" : nondeterministic));
-
-  // pilot
-  {
-    const std::unique_ptr<Avoider> a = make();
-    Scene s;
-    s.label = "no threats and no tracks";
-    s.with_tracks = false;
-    const std::optional<AvoiderOutput> o = calls.Command(*a, InputOf(s), s.label);
-    const bool pass = !o || o->velocity_mps == s.pilot_velocity;
-    out.properties.push_back(Verdict("pilot", "with no threats and no tracks, the pilot's command exactly", pass,
-                                     pass ? "ok" : "commands " + Vec(o->velocity_mps) + " for the pilot's " + Vec(s.pilot_velocity)));
+  for (const CaseInput& x : conformance::DegenerateScenes()) inputs.push_back(x);
+  const std::size_t scripted = inputs.size();
+  for (int i = 0; i < cases; ++i) {
+    engine::UniformSequence u = stream(static_cast<std::uint64_t>(i), 0);
+    inputs.push_back(conformance::RandomCase(u));
+    inputs.back().label = "random input " + std::to_string(i);
   }
-  out.properties.push_back(Verdict("reacts", "1–10 threats: the command differs from the pilot's in more than 10 of 200 scenes",
-                                   reacted > 10, std::to_string(reacted) + " of 200 scenes"));
-
-  // reset: after unrelated inputs and Reset(), each probe gives a fresh instance's command.
+  int reacted = 0, with_threats = 0;
   {
+    Instance a = k.Make();
+    for (const CaseInput& x : inputs) {
+      const std::optional<AvoiderOutput> o = k.Call(a, x, &obs);
+      // Reacting is more than passing the pilot's command on, clipped to r_max or not.
+      if (o && x.threats() > 0) {
+        ++with_threats;
+        reacted +=
+            o->velocity_mps != x.pilot_velocity_mps && o->velocity_mps != engine::ClipSpeed(x.pilot_velocity_mps, x.r_max_mps);
+      }
+    }
+  }
+  // pilot: the scripted pilot with nothing around, and random inputs without objects.
+  {
+    Instance a = k.Make();
+    CaseInput x = conformance::DegenerateScenes().front();
+    x.label = "no threats and no tracks";
+    x.objects.clear();
+    x.scan = false;
+    k.Call(a, x, &obs);
+    for (int i = 0; i < std::max(1, cases / 4); ++i) {
+      engine::UniformSequence u = stream(static_cast<std::uint64_t>(i), 1);
+      x = conformance::RandomCase(u);
+      x.objects.clear();
+      x.scan = false;
+      x.label = "random input without objects " + std::to_string(i);
+      k.Call(a, x, &obs);
+    }
+  }
+
+  // reset: per trial, an instance driven through 1–3 varied sequences (the follow-up mirrored,
+  // many threats, a long run, another encounter), Reset(), then one and two follow-ups (with a
+  // Reset() between) beside fresh instances.
+  PropertyVerdict reset_v = Verdict("reset",
+                                    "after varied sequences and Reset(), follow-up sequences give a fresh instance's "
+                                    "commands; solver-status counts restart",
+                                    true, "");
+  {
+    int compared = 0, sequences = 0;
+    Lists failing;
     std::string why;
-    const std::unique_ptr<Avoider> fresh = make(), used = make();
-    for (std::uint64_t probe = 0; probe < 3 && why.empty(); ++probe) {
-      const Scene p = RandomScene(3, 7 + probe);
-      const std::optional<AvoiderOutput> expected = calls.Command(*fresh, InputOf(p), p.label + " (fresh instance)");
-      if (!calls.Reset(*fresh, "a fresh instance")) continue;
-      for (std::uint64_t k = 0; k < 5; ++k) {
-        const Scene other = RandomScene(2, 100 + k);
-        calls.Command(*used, InputOf(other), other.label);
+    for (int j = 0; j < trials && why.empty(); ++j) {
+      engine::UniformSequence u = stream(static_cast<std::uint64_t>(j), 2);
+      conformance::Draw d{u};
+      std::vector<CaseInput> f1 = conformance::RandomSequence(u, d.Int(1, 60), 8);
+      std::vector<CaseInput> f2 = conformance::RandomSequence(u, d.Int(1, 60), 8);
+      std::vector<CaseInput> prefix;
+      for (int n = d.Int(1, 3), i = 0; i < n; ++i) {
+        const int kind = d.Int(0, 3);
+        std::vector<CaseInput> part;
+        if (kind == 0) {
+          for (const CaseInput& x : f1) part.push_back(conformance::Mirrored(x));
+        } else {
+          part = conformance::RandomSequence(u,
+                                             kind == 1   ? d.Int(10, 60)
+                                             : kind == 2 ? d.Int(100, 250)
+                                                         : d.Int(1, 60),
+                                             kind == 1   ? 40
+                                             : kind == 2 ? 4
+                                                         : 8);
+        }
+        prefix.insert(prefix.end(), part.begin(), part.end());
       }
-      if (!calls.Reset(*used, "an instance after 5 commands")) continue;
-      const std::optional<std::int64_t> counts = calls.MaxStatusCount(*used, "after Reset()");
-      const std::optional<AvoiderOutput> got = calls.Command(*used, InputOf(p), p.label + " (after Reset())");
-      if (!expected || !got) continue;
-      if (!SameOutput(*expected, *got)) {
-        why = p.label + ": " + Vec(got->velocity_mps) + " after Reset(), " + Vec(expected->velocity_mps) + " from a fresh instance";
-      } else if (counts && *counts > 0) {
-        why = "solver_statuses() still counts " + std::to_string(*counts) + " solve(s) after Reset()";
+      for (CaseInput& x : prefix) x.label += ", before Reset()";
+      for (Lists lists : {Lists{prefix, f1}, Lists{prefix, f1, f2}}) {
+        obs.sequence = ++sequences;
+        why = k.Reset(lists, &obs, &compared);
+        if (!why.empty()) {
+          failing = std::move(lists);
+          break;
+        }
       }
-      calls.Reset(*fresh, "a fresh instance");
-      calls.Reset(*used, "an instance");
     }
-    out.properties.push_back(Verdict("reset", "after Reset(), the same input gives a fresh instance's command; solver-status counts restart",
-                                     why.empty(), why.empty() ? "3 probes" : why));
+    reset_v.cases = compared;
+    reset_v.sequences = sequences;
+    if (why.empty()) {
+      reset_v.detail = Plural(static_cast<std::size_t>(sequences), "follow-up sequence", "follow-up sequences") + ", " +
+                       std::to_string(compared) + " calls compared";
+    } else {
+      reset_v.pass = false;
+      reset_v.detail = why;
+      Attach(
+          reset_v, name, options.seed, std::move(failing), {1}, [&](const Lists& l) { return k.Reset(l, nullptr); },
+          options.shrink_budget);
+    }
   }
+
+  // deterministic: per trial, a sequence fed to two instances made at different times and places
+  // with another instance's calls between; then every sequence again in a fresh process.
+  PropertyVerdict deterministic_v = Verdict("deterministic",
+                                            "bit-identical outputs from instances made at different times and places, fed "
+                                            "the same sequences between other instances' calls, and from a fresh process",
+                                            true, "");
+  {
+    int compared = 0;
+    std::string why;
+    Lists failing;
+    std::vector<std::vector<CaseInput>> sequences;
+    nlohmann::ordered_json here = nlohmann::ordered_json::array();
+    for (int j = 0; j < trials && why.empty(); ++j) {
+      engine::UniformSequence u = stream(static_cast<std::uint64_t>(j), 3);
+      conformance::Draw d{u};
+      Lists lists = {conformance::RandomSequence(u, d.Int(1, 100), 8), conformance::RandomSequence(u, d.Int(1, 60), 8)};
+      std::vector<nlohmann::ordered_json> outputs;
+      obs.sequence = 1000000 + j;
+      why = k.Instances(lists, &obs, &compared, &outputs);
+      if (!why.empty()) failing = lists;
+      sequences.push_back(lists[0]);
+      here.push_back(outputs);
+    }
+    deterministic_v.cases = compared;
+    deterministic_v.sequences = static_cast<int>(sequences.size());
+    if (!why.empty()) {
+      deterministic_v.pass = false;
+      deterministic_v.detail = why;
+      Attach(
+          deterministic_v, name, options.seed, std::move(failing), {2}, [&](const Lists& l) { return k.Instances(l, nullptr); },
+          options.shrink_budget, "instances");
+    } else if (!options.other_process) {
+      deterministic_v.detail = Plural(sequences.size(), "sequence", "sequences") + ", " + std::to_string(compared) +
+                               " calls compared within this process (no second process: not compared across processes)";
+    } else {
+      nlohmann::ordered_json lists = nlohmann::ordered_json::array();
+      for (const auto& s : sequences) lists.push_back(ListJson(s));
+      const nlohmann::ordered_json there = options.other_process(lists);
+      std::size_t failed = sequences.size();
+      std::string first;
+      for (std::size_t j = 0; j < sequences.size() && failed == sequences.size(); ++j) {
+        first = FirstDifference(sequences[j], here[j], there.at(j), "in this process", "in a fresh one");
+        if (!first.empty()) failed = j;
+      }
+      deterministic_v.sequences += static_cast<int>(sequences.size());
+      if (failed == sequences.size()) {
+        deterministic_v.detail = Plural(sequences.size(), "sequence", "sequences") + " across instances (" +
+                                 std::to_string(compared) + " calls) and again in a fresh process";
+      } else {
+        deterministic_v.pass = false;
+        deterministic_v.detail = first;
+        auto fails = [&](const Lists& l) {
+          try {
+            return FirstDifference(l[0], k.Outputs(l[0]),
+                                   options.other_process(nlohmann::ordered_json::array({ListJson(l[0])})).at(0),
+                                   "in this process", "in a fresh one");
+          } catch (const std::exception&) {
+            return std::string();
+          }
+        };
+        Attach(deterministic_v, name, options.seed, {sequences[failed]}, {1}, fails, options.shrink_budget / kProcessCost,
+               "process", [&](const Lists& l) { return k.Outputs(l[0]); });
+      }
+    }
+  }
+
+  // bounded, pilot and no_exceptions: their first failure anywhere above, shrunk from the
+  // failing call alone or, when that passes, from everything its instance had been fed.
+  auto single = [&](PropertyVerdict& v, const Found& f) {
+    if (!f.found()) return;
+    v.pass = false;
+    v.detail = f.reason;
+    auto fails = [&](const Lists& l) { return k.Single(v.property, l); };
+    for (Lists lists : {Lists{{f.history.back()}}, Lists{f.history}}) {
+      if (!fails(lists).empty()) return Attach(v, name, options.seed, std::move(lists), {1}, fails, options.shrink_budget);
+    }
+    v.detail = f.reason + " (it does not recur on a fresh instance fed the same calls: no counterexample)";
+  };
+  PropertyVerdict bounded_v =
+      Verdict("bounded", "every command finite and within r_max", true,
+              std::to_string(obs.bounded_cases) + " commands: " + std::to_string(scripted) + " scripted scenes, " +
+                  std::to_string(cases) + " random inputs and " + Plural(obs.bounded_sequences.size(), "sequence", "sequences"));
+  bounded_v.cases = obs.bounded_cases;
+  bounded_v.sequences = static_cast<int>(obs.bounded_sequences.size());
+  single(bounded_v, obs.bounded);
+  PropertyVerdict pilot_v = Verdict("pilot", "with no threats and no tracks, a pilot within r_max is passed on exactly", true,
+                                    std::to_string(obs.pilot_cases) + " inputs without objects");
+  pilot_v.cases = obs.pilot_cases;
+  single(pilot_v, obs.pilot);
+  PropertyVerdict reacts_v =
+      Verdict("reacts", "with threats, the command is not the pilot's (clipped to r_max or not) in more than 5 % of inputs",
+              reacted * 20 > with_threats, "in " + std::to_string(reacted) + " of " + std::to_string(with_threats) + " inputs");
+  reacts_v.cases = with_threats;
 
   // head_on and paper_scenario: closed-loop flights, each with a fresh instance.
   std::string head_on;
   for (const double offset : {0.0, 0.3, -1.0}) {
-    const std::string why = Fly(name, config, HeadOnScenario(offset), calls, "head-on, offset " + Num(offset) + " m");
+    const std::string why = Fly(name, config, HeadOnScenario(offset), obs.calls, "head-on, offset " + Num(offset) + " m");
     if (head_on.empty()) head_on = why;
   }
-  const std::string paper = Fly(name, config, PaperScenario(), calls, "the paper's scenario");
+  const std::string paper = Fly(name, config, PaperScenario(), obs.calls, "the paper's scenario");
 
-  out.properties.push_back(Verdict("no_exceptions", "no exception escapes Command(), Reset() or solver_statuses()", calls.count() == 0,
-                                   calls.count() == 0 ? "ok" : std::to_string(calls.count()) + " exception(s); first: " + calls.first()));
-  out.properties.push_back(Verdict("head_on", "the head-on encounters (offsets 0, 0.3, −1 m) are missed by more than 0.1 m",
-                                   head_on.empty(), head_on.empty() ? "3 flights" : head_on));
-  out.properties.push_back(Verdict("paper_scenario", "the paper's Section VI scenario is missed by more than 0.1 m", paper.empty(),
-                                   paper.empty() ? "1 flight" : paper));
+  PropertyVerdict thrown_v =
+      Verdict("no_exceptions", "no exception escapes Command(), Reset() or solver_statuses()", obs.calls.count() == 0,
+              obs.calls.count() == 0 ? std::to_string(obs.calls_made) + " calls"
+                                     : std::to_string(obs.calls.count()) + " exception(s); first: " + obs.calls.first());
+  thrown_v.cases = obs.calls_made;
+  single(thrown_v, obs.thrown);
+  PropertyVerdict head_on_v = Verdict("head_on", "the head-on encounters (offsets 0, 0.3, −1 m) are missed by more than 0.1 m",
+                                      head_on.empty(), head_on.empty() ? "3 flights" : head_on);
+  head_on_v.cases = 3;
+  PropertyVerdict paper_v = Verdict("paper_scenario", "the paper's Section VI scenario is missed by more than 0.1 m",
+                                    paper.empty(), paper.empty() ? "1 flight" : paper);
+  paper_v.cases = 1;
+  out.properties = {name_v, defaults_v, bounded_v, deterministic_v, pilot_v, reacts_v, reset_v, thrown_v, head_on_v, paper_v};
+  return out;
+}
+
+std::string CounterexampleText(const nlohmann::ordered_json& c) {
+  // Lists of inputs (and of lists) one element per line; everything else on its key's line.
+  std::string out = "{\n";
+  std::size_t left = c.size();
+  for (const auto& [key, value] : c.items()) {
+    out += "  " + nlohmann::ordered_json(key).dump() + ": ";
+    const bool list = value.is_array() && !value.empty() && (value[0].is_object() || value[0].is_array() || value[0].is_null());
+    if (!list) {
+      out += value.dump();
+    } else {
+      out += "[\n";
+      for (std::size_t i = 0; i < value.size(); ++i) {
+        const nlohmann::ordered_json& e = value[i];
+        if (e.is_array() && !e.empty()) {
+          out += "    [\n";
+          for (std::size_t k = 0; k < e.size(); ++k) out += "      " + e[k].dump() + (k + 1 < e.size() ? ",\n" : "\n");
+          out += "    ]";
+        } else {
+          out += "    " + e.dump();
+        }
+        out += i + 1 < value.size() ? ",\n" : "\n";
+      }
+      out += "  ]";
+    }
+    out += --left ? ",\n" : "\n";
+  }
+  return out + "}\n";
+}
+
+PropertyVerdict ReplayCase(const std::string& name, const engine::Config& config, const nlohmann::json& c,
+                           const std::string& file) {
+  if (!c.is_object() || c.value("schema", "") != "saa.avoider_case") {
+    throw engine::InputError(file + ": not a counterexample (\"schema\": \"saa.avoider_case\")");
+  }
+  const std::string property = c.value("property", "");
+  const Checker k(name, config);
+  auto list = [&](const char* key) {
+    if (!c.contains(key)) throw engine::InputError(file + ": /" + key + ": missing");
+    return ListFromJson(c[key], file + ": /" + key);
+  };
+  PropertyVerdict v;
+  v.property = property;
+  std::string why;
+  if (property == "bounded" || property == "pilot" || property == "no_exceptions") {
+    const Lists lists = {list("inputs")};
+    v.claim = "the counterexample's inputs, in order, to a fresh instance";
+    why = k.Single(property, lists);
+    v.cases = static_cast<int>(lists[0].size());
+  } else if (property == "reset") {
+    Lists lists;
+    const nlohmann::json& before = c.contains("before_reset") ? c["before_reset"] : nlohmann::json();
+    if (!before.is_array()) throw engine::InputError(file + ": /before_reset: must be an array of sequences");
+    for (std::size_t i = 0; i < before.size(); ++i)
+      lists.push_back(ListFromJson(before[i], file + ": /before_reset/" + std::to_string(i)));
+    lists.push_back(list("after_reset"));
+    v.claim = "the counterexample's sequences, each followed by Reset(), then its follow-up beside a fresh instance";
+    why = k.Reset(lists, nullptr);
+    v.sequences = static_cast<int>(lists.size());
+  } else if (property == "deterministic") {
+    const std::string variant = c.value("variant", "");
+    const std::vector<CaseInput> s = list("sequence");
+    if (variant == "instances") {
+      v.claim = "the counterexample's sequence to instances made at different times and places, between other calls";
+      why = k.Instances({s, list("others")}, nullptr);
+    } else if (variant == "process") {
+      if (!c.contains("outputs_elsewhere") || !c["outputs_elsewhere"].is_array()) {
+        throw engine::InputError(file + ": /outputs_elsewhere: must be an array of outputs");
+      }
+      v.claim = "the counterexample's sequence in this process, against the outputs the checking process recorded";
+      why = FirstDifference(s, k.Outputs(s), nlohmann::ordered_json(c["outputs_elsewhere"]), "in this process",
+                            "in the checking process");
+    } else {
+      throw engine::InputError(file + ": /variant: must be \"instances\" or \"process\"");
+    }
+    v.sequences = 1;
+  } else {
+    throw engine::InputError(file + ": /property: \"" + property +
+                             "\" has no replayable counterexamples (bounded, deterministic, pilot, reset, no_exceptions)");
+  }
+  v.pass = why.empty();
+  v.detail = v.pass ? "holds" : why;
+  return v;
+}
+
+nlohmann::ordered_json OutputsOf(const std::string& name, const engine::Config& config, const nlohmann::json& lists) {
+  const Checker k(name, config);
+  nlohmann::ordered_json out = nlohmann::ordered_json::array();
+  if (!lists.is_array()) throw engine::InputError("outputs: the lists must be an array");
+  for (std::size_t i = 0; i < lists.size(); ++i) out.push_back(k.Outputs(ListFromJson(lists[i], "/" + std::to_string(i))));
   return out;
 }
 

@@ -858,6 +858,9 @@ AvoiderOutput MpcAvoider::Command(const AvoiderInput& in) {
       s.Solve(in, out);
     }
   }
+  // A plan keeps ‖u‖ ≤ r_max only to Ipopt's tolerance (kFeasibilityTol): the command keeps it
+  // exactly, as the contract asks.
+  out.velocity_mps = engine::ClipSpeed(out.velocity_mps, in.r_max_mps);
   s.applied = out.velocity_mps;
   s.applied_valid = true;
   return out;

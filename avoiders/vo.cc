@@ -188,6 +188,9 @@ AvoiderOutput VoAvoider::Command(const AvoiderInput& in) {
   AvoiderOutput out;
   const bool feasible = Solve(std::span<const Line>(lines_.data(), static_cast<std::size_t>(n)), in.r_max_mps,
                               in.pilot_velocity_mps, out.velocity_mps);
+  // The programs keep ‖v‖ ≤ r_max only to rounding (a projection onto the circle, a point on a
+  // line's intersection with it): the command keeps it exactly, as the contract asks.
+  out.velocity_mps = engine::ClipSpeed(out.velocity_mps, in.r_max_mps);
   out.status = feasible ? SolveStatus::kOk : SolveStatus::kFallback;
   ++statuses_[feasible ? 0 : 1].count;
   out.evaluations = n;

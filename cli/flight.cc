@@ -3,8 +3,18 @@
 
 #include "pages/flight.h"
 
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include "avoiders/avoider.h"
 #include "avoiders/conformance.h"
@@ -114,44 +124,178 @@ int Report(ReportArgs a) {
   return 0;
 }
 
-// The contract, one line per property; exit 1 on any failure.
-int CheckAvoider(const std::string& name, const std::string& config_path, const std::string& json_path) {
-  const engine::Config config = config_path.empty() ? engine::Config{} : engine::LoadConfig(config_path);
-  if (!avoiders::FindAvoider(name)) {
-    throw engine::ConfigError("check-avoider " + name + ": unknown avoider; registered: " + AvoiderNamesText() +
+struct CheckArgs {
+  std::string name, config, json, case_file, case_dir, feed, outputs;
+  std::uint64_t seed = 1;
+  int cases = 1000;
+};
+
+// A case or the second process's lists and outputs: up to 256 MB, for long sequences.
+nlohmann::ordered_json ReadJson(const std::string& path) {
+  engine::JsonLimits limits;
+  limits.max_bytes = std::size_t{256} << 20;
+  return engine::ReadJsonFile(path, limits);
+}
+
+// `saa check-avoider` as a fresh process fed `lists` (OutputsOf): the other side of the
+// deterministic property's comparison across process states.
+nlohmann::ordered_json OutputsInAnotherProcess(const CheckArgs& a, const nlohmann::ordered_json& lists) {
+  const std::filesystem::path dir = [] {
+    const char* t = std::getenv("TMPDIR");
+    std::string pattern = std::string(t && *t ? t : "/tmp") + "/saa-check-child-XXXXXX";
+    if (!mkdtemp(pattern.data()))
+      throw runner::OutputError(pattern + ": cannot make a temporary directory: " + std::strerror(errno));
+    return std::filesystem::path(pattern);
+  }();
+  struct Cleanup {
+    std::filesystem::path dir;
+    ~Cleanup() {
+      std::error_code ec;
+      std::filesystem::remove_all(dir, ec);
+    }
+  } cleanup{dir};
+  const std::string in = (dir / "feed.json").string(), out = (dir / "outputs.json").string(), err = (dir / "stderr").string();
+  {
+    runner::OutputFile f(in);
+    f.Write(lists.dump());
+    f.Commit();
+  }
+  std::vector<std::string> args = {"saa", "check-avoider", a.name};
+  if (!a.config.empty()) args.push_back(a.config);
+  for (const avoiders::PluginInfo& p : avoiders::LoadedPlugins()) args.insert(args.end(), {"--plugin", p.path});
+  args.insert(args.end(), {"--feed", in, "--outputs", out});
+  std::vector<char*> argv;
+  for (std::string& s : args) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+  posix_spawn_file_actions_addopen(&actions, 2, err.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+  pid_t pid = 0;
+  const int spawned = posix_spawn(&pid, "/proc/self/exe", &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (spawned != 0)
+    throw runner::OutputError(std::string("check-avoider: cannot start a second process: ") + std::strerror(spawned));
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+    std::string why;
+    try {
+      why = engine::ReadTextFile(err, 1 << 16, "the second process's errors");
+    } catch (const engine::InputError&) {
+    }
+    throw runner::OutputError(
+        "check-avoider: the second process failed (" +
+        (WIFEXITED(status) ? "exit " + std::to_string(WEXITSTATUS(status)) : "signal " + std::to_string(WTERMSIG(status))) + ")" +
+        (why.empty() ? "" : ": " + why));
+  }
+  return ReadJson(out);
+}
+
+engine::Config CheckedConfig(const CheckArgs& a) {
+  const engine::Config config = a.config.empty() ? engine::Config{} : engine::LoadConfig(a.config);
+  if (!avoiders::FindAvoider(a.name)) {
+    throw engine::ConfigError("check-avoider " + a.name + ": unknown avoider; registered: " + AvoiderNamesText() +
                               " (load a plugin's with --plugin LIB.so)");
   }
   engine::Config named = config;  // its section checked before any work, errors naming the file
-  named.avoider.name = name;
-  avoiders::ValidateAvoiderConfig(named, config_path.empty() ? "built-in default" : config_path);
+  named.avoider.name = a.name;
+  avoiders::ValidateAvoiderConfig(named, a.config.empty() ? "built-in default" : a.config);
+  return config;
+}
+
+// The command that replays a counterexample.
+std::string ReplayCommandFor(const CheckArgs& a, const std::string& file) {
+  std::string c = "saa check-avoider " + a.name;
+  if (!a.config.empty()) c += " " + a.config;
+  for (const avoiders::PluginInfo& p : avoiders::LoadedPlugins()) c += " --plugin " + p.path;
+  return c + " --case " + file;
+}
+
+// The contract, one line per property; exit 1 on any failure.
+int CheckAvoider(const CheckArgs& a) {
+  const engine::Config config = CheckedConfig(a);
+  if (!a.feed.empty()) {  // the second process of a check: outputs only
+    runner::OutputFile f(a.outputs);
+    f.Write(avoiders::OutputsOf(a.name, config, ReadJson(a.feed)).dump() + "\n");
+    f.Commit();
+    return 0;
+  }
   std::unique_ptr<runner::OutputFile> json_file;
-  if (!json_path.empty()) json_file = std::make_unique<runner::OutputFile>(json_path);  // before any work
-  const avoiders::PluginInfo* plugin = avoiders::PluginOfAvoider(name);
-  Out(Format(
-      "check-avoider: %s (%s)\n", name.c_str(),
-      plugin ? Format("plugin \"%s\", %s, sha256 %s", plugin->name.c_str(), plugin->path.c_str(), plugin->sha256.c_str()).c_str()
-             : "built in"));
-  const avoiders::Conformance c = avoiders::CheckAvoider(name, config);
+  if (!a.json.empty()) json_file = std::make_unique<runner::OutputFile>(a.json);  // before any work
+  if (!a.case_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(a.case_dir, ec);
+    if (ec || !std::filesystem::is_directory(a.case_dir)) {
+      throw runner::OutputError("--case-dir " + a.case_dir + ": cannot make the directory" + (ec ? ": " + ec.message() : ""));
+    }
+  }
+  const avoiders::PluginInfo* plugin = avoiders::PluginOfAvoider(a.name);
+  const std::string origin =
+      plugin ? Format("plugin \"%s\", %s, sha256 %s", plugin->name.c_str(), plugin->path.c_str(), plugin->sha256.c_str())
+             : "built in";
+  if (!a.case_file.empty()) {  // one counterexample, again
+    const nlohmann::ordered_json c = ReadJson(a.case_file);
+    const avoiders::PropertyVerdict v = avoiders::ReplayCase(a.name, config, c, a.case_file);
+    Out(Format("check-avoider: %s (%s), the %s counterexample %s\n", a.name.c_str(), origin.c_str(), v.property.c_str(),
+               a.case_file.c_str()));
+    Out(Format("  %s  %-15s %s: %s\n", v.pass ? "PASS" : "FAIL", v.property.c_str(), v.claim.c_str(), v.detail.c_str()));
+    return v.pass ? 0 : kExitVerdict;
+  }
+  Out(Format("check-avoider: %s (%s), seed %llu, %d cases\n", a.name.c_str(), origin.c_str(),
+             static_cast<unsigned long long>(a.seed), a.cases));
+  avoiders::CheckOptions options;
+  options.seed = a.seed;
+  options.cases = a.cases;
+  options.other_process = [&a](const nlohmann::ordered_json& lists) { return OutputsInAnotherProcess(a, lists); };
+  const avoiders::Conformance c = avoiders::CheckAvoider(a.name, config, options);
   int failed = 0;
+  std::string dir = a.case_dir;
   nlohmann::ordered_json properties = nlohmann::ordered_json::array();
   for (const avoiders::PropertyVerdict& p : c.properties) {
     failed += !p.pass;
     Out(Format("  %s  %-15s %s: %s\n", p.pass ? "PASS" : "FAIL", p.property.c_str(), p.claim.c_str(), p.detail.c_str()));
-    properties.push_back({{"property", p.property}, {"claim", p.claim}, {"pass", p.pass}, {"detail", p.detail}});
+    nlohmann::ordered_json j = {{"property", p.property},    {"claim", p.claim},    {"pass", p.pass},
+                                {"detail", p.detail},        {"cases", p.cases},    {"sequences", p.sequences},
+                                {"counterexample", nullptr}, {"reproduce", nullptr}};
+    if (!p.counterexample.is_null()) {
+      if (dir.empty()) {
+        const char* t = std::getenv("TMPDIR");
+        std::string pattern = std::string(t && *t ? t : "/tmp") + "/saa-check-XXXXXX";
+        if (!mkdtemp(pattern.data())) throw runner::OutputError(pattern + ": cannot make a directory: " + std::strerror(errno));
+        dir = pattern;
+      }
+      const std::string file = (std::filesystem::path(dir) / (a.name + "." + p.property + ".json")).string();
+      runner::OutputFile f(file);
+      const std::string text = avoiders::CounterexampleText(p.counterexample);
+      f.Write(text);
+      f.Commit();
+      const std::string command = ReplayCommandFor(a, file);
+      std::string indented;
+      std::istringstream lines(text);
+      for (std::string l; std::getline(lines, l);) indented += "        " + l + "\n";
+      Out(Format("        counterexample (%s):\n%s        reproduce: %s\n", file.c_str(), indented.c_str(), command.c_str()));
+      j["counterexample"] = file;
+      j["reproduce"] = command;
+    }
+    properties.push_back(j);
   }
   if (failed == 0) {
-    Out(Format("check-avoider: %s passes all %zu properties\n", name.c_str(), c.properties.size()));
+    Out(Format("check-avoider: %s passes all %zu properties\n", a.name.c_str(), c.properties.size()));
   } else {
-    Out(Format("check-avoider: %s FAILS %d of %zu properties\n", name.c_str(), failed, c.properties.size()));
+    Out(Format("check-avoider: %s FAILS %d of %zu properties\n", a.name.c_str(), failed, c.properties.size()));
   }
   if (json_file) {
     nlohmann::ordered_json j = {{"schema", "saa.check_avoider"},
-                                {"version", 1},
+                                {"version", 2},
                                 {"tool_version", runner::ToolVersion()},
-                                {"avoider", name},
+                                {"avoider", a.name},
+                                {"seed", a.seed},
+                                {"cases", a.cases},
                                 {"passed", failed == 0},
                                 {"properties", properties}};
-    j["plugins"] = runner::PluginsJson({name});
+    j["plugins"] = runner::PluginsJson({a.name});
     json_file->Write(j.dump(2) + "\n");
     json_file->Commit();
   }
@@ -192,17 +336,22 @@ Command AddReport(CLI::App& app) {
 }
 
 Command AddCheckAvoider(CLI::App& app) {
-  struct Args {
-    std::string name, config, json;
-  };
-  auto a = std::make_shared<Args>();
+  auto a = std::make_shared<CheckArgs>();
   CLI::App* sub = app.add_subcommand("check-avoider", "Check an avoider against the avoider contract; exit 1 on any failure");
   sub->add_option("NAME", a->name, "Registered avoider (a plugin's: with --plugin LIB.so)")->required();
   sub->add_option("CONFIG", a->config, "Config whose /avoider/NAME section sets it up; default: its defaults")
       ->check(CLI::ExistingFile);
   sub->add_option("--json", a->json, "Also write the verdicts here (JSON, written atomically)");
-  Command c{sub, [a] { return CheckAvoider(a->name, a->config, a->json); }};
-  c.exits = "0 when every property holds, 1 when any fails";
+  sub->add_option("--seed", a->seed, "Seed of the random inputs and sequences (default 1): the same seed, the same verdicts");
+  sub->add_option("--cases", a->cases, "Random inputs per property; the stateful properties fly cases / 50 trials (default 1000)")
+      ->check(CLI::Range(1, 10000000));
+  sub->add_option("--case", a->case_file, "Replay one counterexample (a file a failing check wrote) instead of the whole check")
+      ->check(CLI::ExistingFile);
+  sub->add_option("--case-dir", a->case_dir, "Write counterexamples here (default: a new directory under $TMPDIR)");
+  sub->add_option("--feed", a->feed)->group("");        // a second process of a check: feed these lists …
+  sub->add_option("--outputs", a->outputs)->group("");  // … and write each call's outputs here
+  Command c{sub, [a] { return CheckAvoider(*a); }};
+  c.exits = "0 when every property holds (with --case: the counterexample passes), 1 when any fails";
   return c;
 }
 

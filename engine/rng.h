@@ -11,11 +11,12 @@ namespace saa::engine {
 /// Which consumer a random draw belongs to. Each gets its own stream, so adding a noise source
 /// never moves the draws of another (STYLE: randomness).
 enum class Stream : std::uint64_t {
-  kGeometry = 1,    ///< the sampler's encounter geometry
-  kPilot = 2,       ///< pilot-model randomness
-  kLidarNoise = 3,  ///< range noise and dropout, indexed by (scan, beam)
-  kModelSpare = 4,  ///< the sampler's unused slots of the parameter vector x
-  kEstimator = 5,   ///< rare-event estimators' proposals and moves, indexed by run
+  kGeometry = 1,     ///< the sampler's encounter geometry
+  kPilot = 2,        ///< pilot-model randomness
+  kLidarNoise = 3,   ///< range noise and dropout, indexed by (scan, beam)
+  kModelSpare = 4,   ///< the sampler's unused slots of the parameter vector x
+  kEstimator = 5,    ///< rare-event estimators' proposals and moves, indexed by run
+  kConformance = 6,  ///< saa check-avoider's random inputs, indexed by case
 };
 
 /// Counter-based random numbers (Random123's Philox4x64-10): the draw at (seed, encounter,

@@ -24,15 +24,30 @@ const std::map<std::string, std::set<std::string>> kExpectedFailures = {
 
 class AvoiderContract : public ::testing::TestWithParam<std::string> {};
 
-TEST_P(AvoiderContract, KeepsEveryPropertyButThoseItFailsByDesign) {
-  const Conformance c = CheckAvoider(GetParam());
+void ExpectOnlyTheFailuresByDesign(const std::string& name, const CheckOptions& options) {
+  const Conformance c = CheckAvoider(name, {}, options);
   ASSERT_EQ(c.properties.size(), 10u);
-  const auto it = kExpectedFailures.find(GetParam());
+  const auto it = kExpectedFailures.find(name);
   const std::set<std::string> expected = it == kExpectedFailures.end() ? std::set<std::string>{} : it->second;
   for (const PropertyVerdict& p : c.properties) {
-    EXPECT_EQ(p.pass, !expected.count(p.property)) << p.property << ": " << p.detail;
+    EXPECT_EQ(p.pass, !expected.count(p.property)) << "seed " << options.seed << ", " << p.property << ": " << p.detail;
   }
 }
+
+TEST_P(AvoiderContract, KeepsEveryPropertyButThoseItFailsByDesign) { ExpectOnlyTheFailuresByDesign(GetParam(), {}); }
+
+// Random inputs on more seeds: a built-in that passes by luck on one would fail here.
+class AvoiderContractStatistical : public AvoiderContract {};
+TEST_P(AvoiderContractStatistical, KeepsThemOnManySeeds) {
+  const int seeds = GetParam() == "mpc" ? 2 : 10;  // mpc: half a minute a seed
+  for (int s = 2; s < 2 + seeds; ++s) {
+    CheckOptions options;
+    options.seed = static_cast<std::uint64_t>(s);
+    ExpectOnlyTheFailuresByDesign(GetParam(), options);
+  }
+}
+INSTANTIATE_TEST_SUITE_P(Registry, AvoiderContractStatistical, ::testing::ValuesIn(AvoiderNames()),
+                         [](const ::testing::TestParamInfo<std::string>& i) { return i.param; });
 
 INSTANTIATE_TEST_SUITE_P(Registry, AvoiderContract, ::testing::ValuesIn(AvoiderNames()),
                          [](const ::testing::TestParamInfo<std::string>& i) { return i.param; });

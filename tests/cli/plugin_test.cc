@@ -3,14 +3,14 @@
 // refuses every bad plugin before any work. `saa check-avoider` passes the example and fails
 // each deliberately broken avoider on exactly the property it breaks.
 
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 
-#include <gtest/gtest.h>
-
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
-#include <nlohmann/json.hpp>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -57,25 +57,94 @@ TEST(SaaPlugin, TheExampleAvoiderPassesTheContract) {
       << "check-avoider names the plugin by the hash sha256sum prints\n" << r.output;
 }
 
-TEST(SaaPlugin, EachBrokenAvoiderFailsExactlyThePropertyItBreaks) {
-  const std::vector<std::pair<std::string, std::string>> broken = {
-      {"broken_nan", "bounded"}, {"broken_throws", "no_exceptions"}, {"broken_reset", "reset"}};
-  for (const auto& [name, property] : broken) {
-    SCOPED_TRACE(name);
-    const std::string out = ::testing::TempDir() + "/" + name + "_check.json";
-    const auto r = Saa("check-avoider " + name + " --plugin " + Plugin("broken") + " --json " + out);
+// Each planted fault, its plugin and the property it breaks: the three deliberately broken
+// avoiders, and seven with the ordinary faults of real avoiders (tests/plugins/realistic_faults.cc).
+struct Planted {
+  std::string plugin, avoider, property;
+};
+const std::vector<Planted> kPlanted = {
+    {"broken", "broken_nan", "bounded"},
+    {"broken", "broken_throws", "no_exceptions"},
+    {"broken", "broken_reset", "reset"},
+    {"faults", "fault_polar_pilot", "pilot"},
+    {"faults", "fault_float_direction", "bounded"},
+    {"faults", "fault_static_object", "bounded"},
+    {"faults", "fault_side_latch", "reset"},
+    {"faults", "fault_first_input", "deterministic"},
+    {"faults", "fault_threat_buffer", "no_exceptions"},
+    {"faults", "fault_track_table", "no_exceptions"},
+};
+
+// Checks every planted fault with `options`: each fails exactly its property, the verdicts in
+// the JSON say the same, and the counterexample's command reproduces the failure, which the
+// fault-free example passes.
+void ExpectEachPlantedFaultCaught(const std::string& options, bool replay) {
+  for (const Planted& f : kPlanted) {
+    SCOPED_TRACE(f.avoider + options);
+    const std::string dir = FreshDir("planted_" + f.avoider);
+    const std::string out = dir + "/check.json";
+    const auto r =
+        Saa("check-avoider " + f.avoider + " --plugin " + Plugin(f.plugin) + options + " --case-dir " + dir + " --json " + out);
     EXPECT_EQ(r.exit_code, 1) << r.output;
     const auto v = Verdicts(r.output);
     ASSERT_EQ(v.size(), kProperties.size()) << r.output;
-    for (const std::string& p : kProperties) EXPECT_EQ(v.at(p), p == property ? "FAIL" : "PASS") << p << "\n" << r.output;
-    // The JSON verdicts say the same.
+    for (const std::string& p : kProperties) EXPECT_EQ(v.at(p), p == f.property ? "FAIL" : "PASS") << p << "\n" << r.output;
     const json j = json::parse(Slurp(out));
     EXPECT_EQ(j["schema"], "saa.check_avoider");
     EXPECT_FALSE(j["passed"].get<bool>());
-    for (const json& p : j["properties"]) EXPECT_EQ(p["pass"].get<bool>(), p["property"] != property) << p.dump();
-    EXPECT_EQ(j["plugins"][0]["name"], "broken");
-    EXPECT_EQ(j["plugins"][0]["avoiders"], json::array({"broken_nan", "broken_throws", "broken_reset"}));
+    for (const json& p : j["properties"]) {
+      EXPECT_EQ(p["pass"].get<bool>(), p["property"] != f.property) << p.dump();
+      EXPECT_GT(p["cases"].get<int>(), 0) << p.dump();
+      if (p["property"] != f.property) {
+        EXPECT_TRUE(p["counterexample"].is_null());
+      }
+    }
+    EXPECT_EQ(j["plugins"][0]["name"], f.plugin);
+    if (!replay) continue;
+    const json failed =
+        *std::find_if(j["properties"].begin(), j["properties"].end(), [&](const json& p) { return p["property"] == f.property; });
+    ASSERT_TRUE(failed["reproduce"].is_string()) << failed.dump();
+    const std::string command = failed["reproduce"].get<std::string>();
+    ASSERT_EQ(command.rfind("saa check-avoider " + f.avoider + " --plugin ", 0), 0u) << command;
+    const auto again = Saa(command.substr(4));
+    EXPECT_EQ(again.exit_code, 1) << command << "\n" << again.output;
+    EXPECT_NE(again.output.find("  FAIL  " + f.property), std::string::npos) << again.output;
+    const json c = json::parse(Slurp(failed["counterexample"].get<std::string>()));
+    EXPECT_EQ(c["schema"], "saa.avoider_case");
+    EXPECT_EQ(c["property"], f.property);
+    if (c.value("variant", "") == "process") continue;  // it holds the faulty build's outputs: only that build replays it
+    const auto fixed = Saa("check-avoider brake_and_turn --plugin " + Plugin("brake_and_turn") + " --case " +
+                           failed["counterexample"].get<std::string>());
+    EXPECT_EQ(fixed.exit_code, 0) << fixed.output;
   }
+}
+
+TEST(SaaPlugin, EachPlantedFaultFailsExactlyItsPropertyAndReplays) { ExpectEachPlantedFaultCaught("", true); }
+
+// The measured claim of docs/plugins.md: every planted fault caught at the default settings on
+// each of 20 seeds.
+TEST(SaaPluginStatistical, EachPlantedFaultIsCaughtOnEverySeed) {
+  for (int seed = 2; seed <= 21; ++seed) ExpectEachPlantedFaultCaught(" --seed " + std::to_string(seed), false);
+}
+
+TEST(SaaPlugin, TheSameSeedPrintsTheSameCheck) {
+  const std::string a = FreshDir("same_seed_a"), b = FreshDir("same_seed_b");
+  const std::string command = "check-avoider fault_side_latch --plugin " + Plugin("faults") + " --seed 7 --cases 500 --case-dir ";
+  const auto first = Saa(command + a), second = Saa(command + b);
+  EXPECT_EQ(first.exit_code, 1);
+  std::string replaced = second.output;
+  for (std::size_t at; (at = replaced.find(b)) != std::string::npos;) replaced.replace(at, b.size(), a);
+  EXPECT_EQ(first.output, replaced);
+  EXPECT_EQ(Slurp(a + "/fault_side_latch.reset.json"), Slurp(b + "/fault_side_latch.reset.json"));
+  EXPECT_NE(first.output.find("seed 7, 500 cases"), std::string::npos) << first.output;
+}
+
+TEST(SaaPlugin, AMalformedCaseIsBadInput) {
+  const std::string bad = saa::testing::WriteTemp("check_case_bad.json", R"({"schema": "saa.avoider_case", "property": "bounded",
+      "inputs": [{"t_s": 0}]})");
+  const auto r = Saa("check-avoider guidance --case " + bad);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find(bad + ": /inputs/0/uav_position_m: missing"), std::string::npos) << r.output;
 }
 
 TEST(SaaPlugin, CheckAvoiderChecksTheAvoiderAsConfigured) {

@@ -41,6 +41,11 @@ def reject(validator, doc, what):
         failures.append(f"broken document accepted: {what}")
 
 
+def broken(doc, edit):
+    d = copy.deepcopy(doc)
+    edit(d)
+    return d
+
 def run(*args):
     r = subprocess.run([saa, *args], capture_output=True, text=True)
     if r.returncode != 0:
@@ -53,8 +58,8 @@ def load_lines(path):
         return [json.loads(line) for line in f if line.strip()]
 
 
-config, report, record, replay, journal, estimate, falsify, check_avoider = (
-    schema(n) for n in ("config", "report", "record", "replay", "journal", "estimate", "falsify", "check_avoider"))
+config, report, record, replay, journal, estimate, falsify, check_avoider, avoider_case = (
+    schema(n) for n in ("config", "report", "record", "replay", "journal", "estimate", "falsify", "check_avoider", "avoider_case"))
 
 # Configs: the defaults, every shipped config, a sampled encounter.
 defaults = json.loads(run("defaults"))
@@ -78,6 +83,26 @@ for name, extra in (("guidance", []), ("brake_and_turn", ["--plugin", plugin])):
     with open(out) as f:
         checks[name] = json.load(f)
     check(check_avoider, checks[name], f"check-avoider {name}")
+# A failing check (the pilot alone breaks bounded): its verdicts name the counterexample, which
+# has its own schema and replays.
+cases = os.path.join(work, "cases")
+out = os.path.join(work, "check_none.json")
+r = subprocess.run([saa, "check-avoider", "none", "--cases", "200", "--case-dir", cases, "--json", out], capture_output=True, text=True)
+if r.returncode != 1:
+    failures.append(f"saa check-avoider none exited {r.returncode}, not 1: {r.stderr[-500:]}")
+with open(out) as f:
+    failed_check = json.load(f)
+check(check_avoider, failed_check, "check-avoider none")
+counterexamples = [p["counterexample"] for p in failed_check["properties"] if p["counterexample"]]
+if not counterexamples:
+    failures.append("check-avoider none wrote no counterexample")
+for path in counterexamples:
+    with open(path) as f:
+        case_doc = json.load(f)
+    check(avoider_case, case_doc, path)
+    reject(avoider_case, broken(case_doc, lambda d: d.pop("inputs")), "a bounded counterexample without inputs")
+    reject(avoider_case, broken(case_doc, lambda d: d["inputs"][0].update(r_max_mps=0)), "a counterexample with r_max 0")
+reject(check_avoider, broken(failed_check, lambda d: d["properties"][2].update(counterexample="")), "an empty counterexample path")
 run("replay", os.path.join(source, "configs", "paper_two_objects.json"), "--avoider", "guidance", "--json", sim)
 with open(rep) as f:
     report_doc = json.load(f)
@@ -143,11 +168,6 @@ check(config, replay_doc["config"], "replay summary: config")
 check(record, replay_doc["record"], "replay summary: record")
 
 # The schemas must reject broken documents.
-def broken(doc, edit):
-    d = copy.deepcopy(doc)
-    edit(d)
-    return d
-
 reject(config, broken(defaults, lambda d: d["sim"].update(dt_s=-1)), "config with a negative step")
 reject(config, broken(defaults, lambda d: d["zones"].update(gamma_m=2)), "config with an unknown key")
 reject(config, broken(defaults, lambda d: d["perception"].update(mode="radar")), "config with an unknown perception mode")
