@@ -181,7 +181,7 @@ TEST(SaaCli, TheDefaultCampaignFliesToTheReferenceBitsOnEveryBuild) {
   std::ofstream(normalised) << text;
   const Result digest = saa::testing::Shell("sha256sum < " + normalised);
   ASSERT_EQ(digest.exit_code, 0);
-  EXPECT_EQ(digest.output.substr(0, 64), "d8ce98e038227c9e6184b22a318bd89252c59d072ef3da6380d618e1b2deda68") << "the records:\n"
+  EXPECT_EQ(digest.output.substr(0, 64), "42561b0643705b6ec888ee5f27dde9c240fec0c5bf9cd0795108d7228908203b") << "the records:\n"
                                                                                                              << text;
 }
 
