@@ -487,7 +487,9 @@ void Attach(PropertyVerdict& v, const std::string& avoider, std::uint64_t seed, 
     for (CaseInput& x : l) x.label.clear();
   }
   const std::string reason = conformance::Shrink(lists, shape, fails, budget);
-  v.detail = reason + " [shrunk from " + from + " to " + Sizes(lists) + "; first found: " + first + "]";
+  const std::string to = Sizes(lists);
+  v.detail =
+      reason + " [" + (to == from ? "numbers simplified" : "shrunk from " + from + " to " + to) + "; first found: " + first + "]";
   v.counterexample =
       CaseJson(avoider, v.property, seed, reason, lists, variant, outputs ? outputs(lists) : nlohmann::ordered_json());
 }
@@ -729,7 +731,7 @@ Conformance CheckAvoider(const std::string& name, const engine::Config& config, 
   bounded_v.cases = obs.bounded_cases;
   bounded_v.sequences = static_cast<int>(obs.bounded_sequences.size());
   single(bounded_v, obs.bounded);
-  PropertyVerdict pilot_v = Verdict("pilot", "with no threats and no tracks, a pilot within r_max is passed on exactly", true,
+  PropertyVerdict pilot_v = Verdict("pilot", "with no threats, tracks or scan, a pilot within r_max is passed on exactly", true,
                                     std::to_string(obs.pilot_cases) + " inputs without objects");
   pilot_v.cases = obs.pilot_cases;
   single(pilot_v, obs.pilot);

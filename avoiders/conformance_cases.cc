@@ -132,8 +132,9 @@ struct Reader {
     return v.get<bool>();
   }
   void Only(std::initializer_list<const char*> keys) const {
-    for (const auto& [k, v] : j.items()) {
-      if (std::none_of(keys.begin(), keys.end(), [&](const char* known) { return k == known; })) {
+    for (const auto& item : j.items()) {
+      const std::string k = item.key();
+      if (std::none_of(keys.begin(), keys.end(), [&k](const char* known) { return k == known; })) {
         throw engine::InputError(where + "/" + k + ": unknown key");
       }
     }
