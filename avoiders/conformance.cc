@@ -184,7 +184,7 @@ std::string NotPilot(const CaseInput& x, const AvoiderOutput& o) {
 // " (where it came from)", or nothing for a case without a label (a shrunk one).
 std::string Labelled(const CaseInput& x) { return x.label.empty() ? "" : " (" + x.label + ")"; }
 
-std::string Where(const std::vector<CaseInput>& fed) { return "call " + std::to_string(fed.size()) + Labelled(fed.back()); }
+std::string Where(std::size_t call, const CaseInput& x) { return "call " + std::to_string(call) + Labelled(x); }
 
 // The first failure of a property in the main run: the reason, and the calls the instance had
 // been fed since it was made (or last reset) up to the failing one.
@@ -206,8 +206,13 @@ struct Observer {
 // One instance of the avoider and what it has been fed since it was made or reset.
 struct Instance {
   std::unique_ptr<Avoider> avoider;
-  std::vector<CaseInput> fed;
+  std::vector<CaseInput> fed;  ///< the last calls, at most 2 kHistory of them
+  std::size_t calls = 0;       ///< calls since made or reset
 };
+
+// Calls an instance remembers for a counterexample that needs its history (between kHistory and
+// twice that many): enough for any state a sequence builds, without keeping a long check's all.
+constexpr std::size_t kHistory = 500;
 
 class Checker {
  public:
@@ -218,6 +223,8 @@ class Checker {
   // One call, from storage `padding` entries in; judged for the observer when there is one.
   std::optional<AvoiderOutput> Call(Instance& in, const CaseInput& x, Observer* obs, int padding = 0) const {
     in.fed.push_back(x);
+    ++in.calls;
+    if (in.fed.size() > 2 * kHistory) in.fed.erase(in.fed.begin(), in.fed.begin() + static_cast<std::ptrdiff_t>(kHistory));
     const Materialized m(x, padding);
     std::optional<AvoiderOutput> out;
     try {
@@ -235,15 +242,16 @@ class Checker {
       if (obs->sequence >= 0) obs->bounded_sequences.insert(obs->sequence);
     }
     if (const std::string why = Unbounded(x, *out); !why.empty() && !obs->bounded.found())
-      obs->bounded = {Where(in.fed) + ": " + why, in.fed};
+      obs->bounded = {Where(in.calls, x) + ": " + why, in.fed};
     if (PilotDomain(x)) ++obs->pilot_cases;
     if (const std::string why = NotPilot(x, *out); !why.empty() && !obs->pilot.found())
-      obs->pilot = {Where(in.fed) + ": " + why, in.fed};
+      obs->pilot = {Where(in.calls, x) + ": " + why, in.fed};
     return out;
   }
 
   bool Reset(Instance& in, Observer* obs, const std::string& where) const {
     in.fed.clear();
+    in.calls = 0;
     if (obs) return obs->calls.Reset(*in.avoider, where);
     try {
       in.avoider->Reset();
@@ -270,12 +278,12 @@ class Checker {
       } catch (...) {
         thrown = "an exception that is not a std::exception";
       }
-      if (property == "no_exceptions" && !out) return Where(a.fed) + ": Command() threw: " + thrown;
+      if (property == "no_exceptions" && !out) return Where(a.fed.size(), x) + ": Command() threw: " + thrown;
       if (!out) continue;
       if (property == "bounded") {
-        if (const std::string why = Unbounded(x, *out); !why.empty()) return Where(a.fed) + ": " + why;
+        if (const std::string why = Unbounded(x, *out); !why.empty()) return Where(a.fed.size(), x) + ": " + why;
       } else if (property == "pilot") {
-        if (const std::string why = NotPilot(x, *out); !why.empty()) return Where(a.fed) + ": " + why;
+        if (const std::string why = NotPilot(x, *out); !why.empty()) return Where(a.fed.size(), x) + ": " + why;
       }
     }
     return "";
@@ -301,8 +309,8 @@ class Checker {
     for (const CaseInput& x : lists.back()) {
       const std::optional<AvoiderOutput> got = Call(used, x, obs), expected = Call(fresh, x, obs);
       if (compared) ++*compared;
-      if (got && expected && !conformance::SameOutput(*got, *expected) && !Nondeterministic(lists.back(), fresh.fed.size())) {
-        return "call " + std::to_string(fresh.fed.size()) + " after Reset()" + Labelled(x) + ", having been fed " +
+      if (got && expected && !conformance::SameOutput(*got, *expected) && !Nondeterministic(lists.back(), fresh.calls)) {
+        return "call " + std::to_string(fresh.calls) + " after Reset()" + Labelled(x) + ", having been fed " +
                std::to_string(before) + " sequence(s) before: " + Vec(got->velocity_mps) + ", where a fresh instance gives " +
                Vec(expected->velocity_mps);
       }
@@ -313,16 +321,14 @@ class Checker {
   // deterministic, within a process: A made first and fed lists[0] with one of another
   // instance's calls (lists[1]) after each; B made later, after other allocations, fed lists[0]
   // from other addresses with two of the other's calls after each, in reverse. A's and B's outputs must be
-  // the same bits. `outputs`, when given, receives A's.
-  std::string Instances(const Lists& lists, Observer* obs, int* compared = nullptr,
-                        std::vector<nlohmann::ordered_json>* outputs = nullptr) const {
+  // the same bits.
+  std::string Instances(const Lists& lists, Observer* obs, int* compared = nullptr) const {
     const std::vector<CaseInput>& s = lists[0];
     const std::vector<CaseInput>& t = lists[1];
     Instance other = Make(), a = Make();
     std::vector<std::optional<AvoiderOutput>> first;
     for (std::size_t i = 0; i < s.size(); ++i) {
       first.push_back(Call(a, s[i], obs));
-      if (outputs) outputs->push_back(conformance::OutputBits(first.back() ? &*first.back() : nullptr));
       if (!t.empty()) Call(other, t[i % t.size()], obs);
     }
     std::vector<std::unique_ptr<char[]>> elsewhere;  // so that B lands at another address
@@ -366,8 +372,8 @@ class Checker {
 
  private:
   void Throw(Observer& obs, const Instance& in, const std::string& what) const {
-    obs.calls.Record(Where(in.fed), "Command()", what);
-    if (!obs.thrown.found()) obs.thrown = {Where(in.fed) + ": Command() threw: " + what, in.fed};
+    obs.calls.Record(Where(in.calls, in.fed.back()), "Command()", what);
+    if (!obs.thrown.found()) obs.thrown = {Where(in.calls, in.fed.back()) + ": Command() threw: " + what, in.fed};
   }
 
   std::string name_;
@@ -553,15 +559,17 @@ Conformance CheckAvoider(const std::string& name, const engine::Config& config, 
   }
   for (const CaseInput& x : conformance::DegenerateScenes()) inputs.push_back(x);
   const std::size_t scripted = inputs.size();
-  for (int i = 0; i < cases; ++i) {
-    engine::UniformSequence u = stream(static_cast<std::uint64_t>(i), 0);
-    inputs.push_back(conformance::RandomCase(u));
-    inputs.back().label = "random input " + std::to_string(i);
-  }
   int reacted = 0, with_threats = 0;
   {
     Instance a = k.Make();
-    for (const CaseInput& x : inputs) {
+    for (std::size_t i = 0; i < scripted + static_cast<std::size_t>(cases); ++i) {
+      CaseInput random;
+      if (i >= scripted) {  // drawn as it is fed: a long check keeps only the instance's recent history
+        engine::UniformSequence u = stream(i - scripted, 0);
+        random = conformance::RandomCase(u);
+        random.label = "random input " + std::to_string(i - scripted);
+      }
+      const CaseInput& x = i < scripted ? inputs[i] : random;
       const std::optional<AvoiderOutput> o = k.Call(a, x, &obs);
       // Reacting is more than passing the pilot's command on, clipped to r_max or not.
       if (o && x.threats() > 0) {
@@ -656,21 +664,21 @@ Conformance CheckAvoider(const std::string& name, const engine::Config& config, 
     int compared = 0;
     std::string why;
     Lists failing;
-    std::vector<std::vector<CaseInput>> sequences;
-    nlohmann::ordered_json here = nlohmann::ordered_json::array();
-    for (int j = 0; j < trials && why.empty(); ++j) {
+    // Trial j's sequence and the other instance's calls: a function of (seed, j).
+    auto trial = [&](int j) {
       engine::UniformSequence u = stream(static_cast<std::uint64_t>(j), 3);
       conformance::Draw d{u};
-      Lists lists = {conformance::RandomSequence(u, d.Int(1, 100), 8), conformance::RandomSequence(u, d.Int(1, 60), 8)};
-      std::vector<nlohmann::ordered_json> outputs;
+      return Lists{conformance::RandomSequence(u, d.Int(1, 100), 8), conformance::RandomSequence(u, d.Int(1, 60), 8)};
+    };
+    int tried = 0;
+    for (int j = 0; j < trials && why.empty(); ++j, ++tried) {
+      Lists lists = trial(j);
       obs.sequence = 1000000 + j;
-      why = k.Instances(lists, &obs, &compared, &outputs);
-      if (!why.empty()) failing = lists;
-      sequences.push_back(lists[0]);
-      here.push_back(outputs);
+      why = k.Instances(lists, &obs, &compared);
+      if (!why.empty()) failing = std::move(lists);
     }
     deterministic_v.cases = compared;
-    deterministic_v.sequences = static_cast<int>(sequences.size());
+    deterministic_v.sequences = tried;
     if (!why.empty()) {
       deterministic_v.pass = false;
       deterministic_v.detail = why;
@@ -678,21 +686,32 @@ Conformance CheckAvoider(const std::string& name, const engine::Config& config, 
           deterministic_v, name, options.seed, std::move(failing), {2}, [&](const Lists& l) { return k.Instances(l, nullptr); },
           options.shrink_budget, "instances");
     } else if (!options.other_process) {
-      deterministic_v.detail = Plural(sequences.size(), "sequence", "sequences") + ", " + std::to_string(compared) +
+      deterministic_v.detail = Plural(static_cast<std::size_t>(tried), "sequence", "sequences") + ", " +
+                               std::to_string(compared) +
                                " calls compared within this process (no second process: not compared across processes)";
     } else {
-      nlohmann::ordered_json lists = nlohmann::ordered_json::array();
-      for (const auto& s : sequences) lists.push_back(ListJson(s));
-      const nlohmann::ordered_json there = options.other_process(lists);
-      std::size_t failed = sequences.size();
+      // The same sequences again, here (after everything above) and in a fresh process, in
+      // batches: one process each, and memory bounded by a batch.
+      constexpr int kBatch = 50;
+      std::vector<CaseInput> failed;
       std::string first;
-      for (std::size_t j = 0; j < sequences.size() && failed == sequences.size(); ++j) {
-        first = FirstDifference(sequences[j], here[j], there.at(j), "in this process", "in a fresh one");
-        if (!first.empty()) failed = j;
+      for (int j0 = 0; j0 < trials && failed.empty(); j0 += kBatch) {
+        std::vector<std::vector<CaseInput>> batch;
+        nlohmann::ordered_json lists = nlohmann::ordered_json::array(), here = nlohmann::ordered_json::array();
+        for (int j = j0; j < std::min(trials, j0 + kBatch); ++j) {
+          batch.push_back(trial(j)[0]);
+          lists.push_back(ListJson(batch.back()));
+          here.push_back(k.Outputs(batch.back()));
+        }
+        const nlohmann::ordered_json there = options.other_process(lists);
+        for (std::size_t i = 0; i < batch.size() && failed.empty(); ++i) {
+          first = FirstDifference(batch[i], here[i], there.at(i), "in this process", "in a fresh one");
+          if (!first.empty()) failed = batch[i];
+        }
+        deterministic_v.sequences += static_cast<int>(batch.size());
       }
-      deterministic_v.sequences += static_cast<int>(sequences.size());
-      if (failed == sequences.size()) {
-        deterministic_v.detail = Plural(sequences.size(), "sequence", "sequences") + " across instances (" +
+      if (failed.empty()) {
+        deterministic_v.detail = Plural(static_cast<std::size_t>(tried), "sequence", "sequences") + " across instances (" +
                                  std::to_string(compared) + " calls) and again in a fresh process";
       } else {
         deterministic_v.pass = false;
@@ -706,8 +725,8 @@ Conformance CheckAvoider(const std::string& name, const engine::Config& config, 
             return std::string();
           }
         };
-        Attach(deterministic_v, name, options.seed, {sequences[failed]}, {1}, fails, options.shrink_budget / kProcessCost,
-               "process", [&](const Lists& l) { return k.Outputs(l[0]); });
+        Attach(deterministic_v, name, options.seed, {failed}, {1}, fails, options.shrink_budget / kProcessCost, "process",
+               [&](const Lists& l) { return k.Outputs(l[0]); });
       }
     }
   }

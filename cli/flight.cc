@@ -344,7 +344,7 @@ Command AddCheckAvoider(CLI::App& app) {
   sub->add_option("--json", a->json, "Also write the verdicts here (JSON, written atomically)");
   sub->add_option("--seed", a->seed, "Seed of the random inputs and sequences (default 1): the same seed, the same verdicts");
   sub->add_option("--cases", a->cases, "Random inputs per property; the stateful properties fly cases / 50 trials (default 1000)")
-      ->check(CLI::Range(1, 10000000));
+      ->check(CLI::Range(1, 1000000));
   sub->add_option("--case", a->case_file, "Replay one counterexample (a file a failing check wrote) instead of the whole check")
       ->check(CLI::ExistingFile);
   sub->add_option("--case-dir", a->case_dir, "Write counterexamples here (default: a new directory under $TMPDIR)");

@@ -72,7 +72,7 @@ std::string Markdown(const std::vector<Command>& commands) {
     if (c.mpi) md += " Runs under `mpirun` too ([cluster.md](cluster.md)).";
     md += "\n\n```\n" + Usage(sub) + "\n```\n\n| argument or option | meaning |\n|---|---|\n";
     for (const CLI::Option* o : sub->get_options()) {
-      if (o->get_name() == "--help") continue;
+      if (o->get_name() == "--help" || o->get_group().empty()) continue;  // an empty group: internal, hidden
       std::string meaning = o->get_description();
       if (o->get_required()) meaning += " (required)";
       md += "| `" + reports::MarkdownCell(Spelling(o)) + "` | " + reports::MarkdownCell(meaning) + " |\n";
