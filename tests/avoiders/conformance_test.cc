@@ -166,7 +166,8 @@ TEST(Conformance, TheSameSeedGivesTheSameVerdictsAndCounterexamples) {
 TEST(Conformance, CountsWhatEachPropertyTried) {
   CheckOptions options;
   options.cases = 400;
-  const auto v = ByProperty(CheckAvoider("guidance", {}, options));
+  const Conformance c = CheckAvoider("guidance", {}, options);
+  const auto v = ByProperty(c);
   EXPECT_GE(v.at("bounded")->cases, 614 + 400);  // the scripted scenes and every random input, at least
   EXPECT_GT(v.at("bounded")->sequences, 0);
   EXPECT_EQ(v.at("reset")->sequences, 2 * (400 / 50));
