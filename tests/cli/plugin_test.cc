@@ -78,10 +78,10 @@ const std::vector<Planted> kPlanted = {
 // Checks every planted fault with `options`: each fails exactly its property, the verdicts in
 // the JSON say the same, and the counterexample's command reproduces the failure, which the
 // fault-free example passes.
-void ExpectEachPlantedFaultCaught(const std::string& options, bool replay) {
+void ExpectEachPlantedFaultCaught(const std::string& options, bool replay, const std::string& test) {
   for (const Planted& f : kPlanted) {
     SCOPED_TRACE(f.avoider + options);
-    const std::string dir = FreshDir("planted_" + f.avoider);
+    const std::string dir = FreshDir(test + "_" + f.avoider);  // the tests run side by side
     const std::string out = dir + "/check.json";
     const auto r =
         Saa("check-avoider " + f.avoider + " --plugin " + Plugin(f.plugin) + options + " --case-dir " + dir + " --json " + out);
@@ -119,12 +119,12 @@ void ExpectEachPlantedFaultCaught(const std::string& options, bool replay) {
   }
 }
 
-TEST(SaaPlugin, EachPlantedFaultFailsExactlyItsPropertyAndReplays) { ExpectEachPlantedFaultCaught("", true); }
+TEST(SaaPlugin, EachPlantedFaultFailsExactlyItsPropertyAndReplays) { ExpectEachPlantedFaultCaught("", true, "planted"); }
 
 // The measured claim of docs/plugins.md: every planted fault caught at the default settings on
 // each of 20 seeds.
 TEST(SaaPluginStatistical, EachPlantedFaultIsCaughtOnEverySeed) {
-  for (int seed = 2; seed <= 21; ++seed) ExpectEachPlantedFaultCaught(" --seed " + std::to_string(seed), false);
+  for (int seed = 2; seed <= 21; ++seed) ExpectEachPlantedFaultCaught(" --seed " + std::to_string(seed), false, "planted_seeds");
 }
 
 TEST(SaaPlugin, TheSameSeedPrintsTheSameCheck) {
