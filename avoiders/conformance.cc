@@ -673,7 +673,7 @@ Conformance CheckAvoider(const std::string& name, const engine::Config& config, 
     int tried = 0;
     for (int j = 0; j < trials && why.empty(); ++j, ++tried) {
       Lists lists = trial(j);
-      obs.sequence = 1000000 + j;
+      obs.sequence = 1000000 + j;  // numbered apart from the reset trials' sequences
       why = k.Instances(lists, &obs, &compared);
       if (!why.empty()) failing = std::move(lists);
     }
