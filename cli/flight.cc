@@ -222,6 +222,9 @@ int CheckAvoider(const CheckArgs& a) {
     f.Commit();
     return 0;
   }
+  if (!a.case_file.empty() && (!a.json.empty() || !a.case_dir.empty())) {
+    throw engine::InputError("--case replays one counterexample and prints its verdict: --json and --case-dir are for a whole check");
+  }
   std::unique_ptr<runner::OutputFile> json_file;
   if (!a.json.empty()) json_file = std::make_unique<runner::OutputFile>(a.json);  // before any work
   if (!a.case_dir.empty()) {

@@ -145,6 +145,11 @@ TEST(SaaPlugin, AMalformedCaseIsBadInput) {
   const auto r = Saa("check-avoider guidance --case " + bad);
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find(bad + ": /inputs/0/uav_position_m: missing"), std::string::npos) << r.output;
+  const std::string verdicts = ::testing::TempDir() + "/check_case_verdicts.json";
+  const auto both = Saa("check-avoider guidance --case " + bad + " --json " + verdicts);
+  EXPECT_EQ(both.exit_code, 2) << both.output;
+  EXPECT_NE(both.output.find("--json and --case-dir are for a whole check"), std::string::npos) << both.output;
+  EXPECT_FALSE(std::filesystem::exists(verdicts));
 }
 
 TEST(SaaPlugin, CheckAvoiderChecksTheAvoiderAsConfigured) {
