@@ -14,7 +14,6 @@
 
 #include "avoiders/avoider.h"
 #include "avoiders/conformance_cases.h"
-#include "engine/lidar.h"
 #include "engine/rng.h"
 #include "engine/simulation.h"
 
@@ -67,18 +66,6 @@ class Calls {
       Record(where, "Reset()", "an exception that is not a std::exception");
     }
     return false;
-  }
-  std::optional<std::int64_t> MaxStatusCount(const Avoider& a, const std::string& where) {
-    try {
-      std::int64_t m = 0;
-      for (const engine::SolverStatusCount& s : a.solver_statuses()) m = std::max(m, s.count);
-      return m;
-    } catch (const std::exception& e) {
-      Record(where, "solver_statuses()", e.what());
-    } catch (...) {
-      Record(where, "solver_statuses()", "an exception that is not a std::exception");
-    }
-    return std::nullopt;
   }
   void Record(const std::string& where, const std::string& call, const std::string& what) {
     if (first_.empty()) first_ = call + " threw on " + where + ": " + what;
@@ -208,6 +195,7 @@ struct Instance {
   std::unique_ptr<Avoider> avoider;
   std::vector<CaseInput> fed;  ///< the last calls, at most 2 kHistory of them
   std::size_t calls = 0;       ///< calls since made or reset
+  std::string thrown;          ///< what the last call threw ("" when it returned)
 };
 
 // Calls an instance remembers for a counterexample that needs its history (between kHistory and
@@ -218,7 +206,11 @@ class Checker {
  public:
   Checker(std::string name, const engine::Config& config) : name_(std::move(name)), config_(config) {}
 
-  Instance Make() const { return {MakeAvoider(name_, config_, "config"), {}}; }
+  Instance Make() const {
+    Instance in;
+    in.avoider = MakeAvoider(name_, config_, "config");
+    return in;
+  }
 
   // One call, from storage `padding` entries in; judged for the observer when there is one.
   std::optional<AvoiderOutput> Call(Instance& in, const CaseInput& x, Observer* obs, int padding = 0) const {
@@ -227,14 +219,16 @@ class Checker {
     if (in.fed.size() > 2 * kHistory) in.fed.erase(in.fed.begin(), in.fed.begin() + static_cast<std::ptrdiff_t>(kHistory));
     const Materialized m(x, padding);
     std::optional<AvoiderOutput> out;
+    in.thrown.clear();
     try {
       out = in.avoider->Command(m.input());
     } catch (const std::exception& e) {
-      if (obs) Throw(*obs, in, e.what());
+      in.thrown = e.what();
     } catch (...) {
-      if (obs) Throw(*obs, in, "an exception that is not a std::exception");
+      in.thrown = "an exception that is not a std::exception";
     }
     if (!obs) return out;
+    if (!out) Throw(*obs, in, in.thrown);
     ++obs->calls_made;
     if (!out) return out;
     if (x.threats() > 0 || x.pilot_velocity_mps.norm() <= x.r_max_mps) {
@@ -267,23 +261,13 @@ class Checker {
   std::string Single(const std::string& property, const Lists& lists) const {
     Instance a = Make();
     for (const CaseInput& x : lists[0]) {
-      std::optional<AvoiderOutput> out;
-      std::string thrown;
-      a.fed.push_back(x);
-      try {
-        const Materialized m(x);
-        out = a.avoider->Command(m.input());
-      } catch (const std::exception& e) {
-        thrown = e.what();
-      } catch (...) {
-        thrown = "an exception that is not a std::exception";
-      }
-      if (property == "no_exceptions" && !out) return Where(a.fed.size(), x) + ": Command() threw: " + thrown;
+      const std::optional<AvoiderOutput> out = Call(a, x, nullptr);
+      if (property == "no_exceptions" && !out) return Where(a.calls, x) + ": Command() threw: " + a.thrown;
       if (!out) continue;
       if (property == "bounded") {
-        if (const std::string why = Unbounded(x, *out); !why.empty()) return Where(a.fed.size(), x) + ": " + why;
+        if (const std::string why = Unbounded(x, *out); !why.empty()) return Where(a.calls, x) + ": " + why;
       } else if (property == "pilot") {
-        if (const std::string why = NotPilot(x, *out); !why.empty()) return Where(a.fed.size(), x) + ": " + why;
+        if (const std::string why = NotPilot(x, *out); !why.empty()) return Where(a.calls, x) + ": " + why;
       }
     }
     return "";
