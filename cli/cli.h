@@ -22,7 +22,9 @@
 #include "pages/export.h"
 #include "pages/page.h"
 #include "reports/text.h"
+#include "runner/campaign.h"
 #include "runner/executor.h"
+#include "runner/output_file.h"
 #include "sampler/sampler.h"
 
 namespace saa::cli {
@@ -53,9 +55,7 @@ int ExitForSignal(bool quiet = false);
 /// The exact command line that resumes this run from its journal, for the user to copy.
 std::string ResumeCommand(const std::vector<std::string>& argv);
 
-/// Two outputs naming one file would overwrite each other (a report renamed over its journal
-/// loses the journal): refused before any work. Devices and FIFOs may take several.
-void CheckDistinctOutputs(const std::vector<std::pair<std::string, std::string>>& outputs);
+using runner::CheckDistinctOutputs;
 
 /// A scenario config as every command sees it: the file (or the built-in default), command-line
 /// overrides, then the avoider section validated, all before any work.
@@ -152,7 +152,6 @@ Command AddCompare(CLI::App& app);
 /// the command reference docs/commands.md.
 Command AddCommands(CLI::App& app, const std::vector<Command>& commands);
 
-/// The avoiders a command line may name, for help texts.
-std::string AvoiderNamesText();
+using runner::AvoiderNamesText;
 
 }  // namespace saa::cli

@@ -35,12 +35,6 @@ std::string JoinCommas(const std::vector<std::string>& items) {
   return out;
 }
 
-std::string AvoiderNamesText() {
-  std::string names;
-  for (const std::string& n : avoiders::AvoiderNames()) names += (names.empty() ? "" : ", ") + n;
-  return names;
-}
-
 namespace {
 
 std::atomic<bool> g_stop{false};
@@ -121,63 +115,22 @@ std::string ResumeCommand(const std::vector<std::string>& argv) {
   return resume;
 }
 
-void CheckDistinctOutputs(const std::vector<std::pair<std::string, std::string>>& outputs) {
-  namespace fs = std::filesystem;
-  for (std::size_t i = 0; i < outputs.size(); ++i) {
-    for (std::size_t j = i + 1; j < outputs.size(); ++j) {
-      if (outputs[i].second.empty() || outputs[j].second.empty()) continue;
-      std::error_code e1, e2;
-      // A device or FIFO may take several outputs (e.g. /dev/null): nothing is renamed over it.
-      const fs::file_status st = fs::status(outputs[i].second, e1);
-      if (!e1 && fs::exists(st) && !fs::is_regular_file(st)) continue;
-      const fs::path p1 = fs::weakly_canonical(outputs[i].second, e1), p2 = fs::weakly_canonical(outputs[j].second, e2);
-      if (!e1 && !e2 && p1 == p2) {
-        throw engine::InputError(outputs[i].first + " and " + outputs[j].first + " name the same file, " + outputs[i].second +
-                                 ": give each its own");
-      }
-    }
-  }
-}
-
 engine::Config Load(const std::string& path, const Overrides& o) {
-  engine::Config c = path.empty() ? engine::Config{} : engine::LoadConfig(path);
-  const std::string source = path.empty() ? "built-in default" : path;
-  if (!o.avoider.empty()) c.avoider.name = o.avoider;
-  if (o.perception == "lidar") c.perception.mode = engine::PerceptionMode::kLidar;
-  if (o.perception == "ground_truth") c.perception.mode = engine::PerceptionMode::kGroundTruth;
-  avoiders::ValidateAvoiderConfig(c, o.avoider.empty() ? source : source + " with --avoider " + o.avoider);
-  return c;
+  return runner::ResolveScenario(path.empty() ? engine::Config{} : engine::LoadConfig(path),
+                                 path.empty() ? "built-in default" : path, o.avoider, o.perception);
 }
 
 int CampaignArgs::Threads() const { return threads > 0 ? threads : omp_get_max_threads(); }
 
 sampler::CampaignConfig LoadCampaign(const CampaignArgs& a) {
-  sampler::CampaignConfig c = a.config.empty() ? sampler::DefaultCampaign() : sampler::LoadCampaign(a.config);
-  const std::string source = a.config.empty() ? "built-in default campaign" : a.config;
-  if (a.encounters > sampler::kMaxEncounters) {
-    throw engine::ConfigError("--encounters " + std::to_string(a.encounters) + ": must be <= " +
-                              std::to_string(sampler::kMaxEncounters) + " (split larger campaigns with --first)");
-  }
-  if (a.encounters > 0) c.encounters = a.encounters;
-  if (a.has_first) c.first = a.first;
-  if (a.has_seed) c.seed = a.seed;
-  if (c.first > std::numeric_limits<std::uint64_t>::max() - c.encounters) {
-    throw engine::ConfigError("--first " + std::to_string(c.first) + ": first + encounters must not pass 2^64 - 1");
-  }
-  if (!a.avoiders.empty()) c.avoiders = SplitCommas(a.avoiders);
-  if (a.perception == "lidar") c.base.perception.mode = engine::PerceptionMode::kLidar;
-  if (a.perception == "ground_truth") c.base.perception.mode = engine::PerceptionMode::kGroundTruth;
-  const std::vector<std::string> known = avoiders::AvoiderNames();
-  for (const std::string& name : c.avoiders) {
-    if (std::find(known.begin(), known.end(), name) == known.end()) {
-      throw engine::ConfigError(source + ": /campaign/avoiders: \"" + name + "\" is not an avoider; valid: " +
-                                AvoiderNamesText() + " (a plugin's avoiders need --plugin LIB.so)");
-    }
-    engine::Config probe = c.base;
-    probe.avoider.name = name;
-    avoiders::ValidateAvoiderConfig(probe, source);
-  }
-  return c;
+  runner::CampaignOverrides o;
+  o.encounters = a.encounters;
+  if (a.has_first) o.first = a.first;
+  if (a.has_seed) o.seed = a.seed;
+  if (!a.avoiders.empty()) o.avoiders = SplitCommas(a.avoiders);
+  o.perception = a.perception;
+  return runner::ResolveCampaign(a.config.empty() ? sampler::DefaultCampaign() : sampler::LoadCampaign(a.config),
+                                 a.config.empty() ? "built-in default campaign" : a.config, o);
 }
 
 void AddModelOptions(CLI::App* app, CampaignArgs& a, const std::string& seed_doc) {

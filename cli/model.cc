@@ -26,12 +26,9 @@ struct EstimateArgs {
 // The estimate's journal (rank 0 alone keeps one), read whole, every line checked, before any run.
 std::unique_ptr<runner::EstimateJournal> OpenEstimateJournal(const EstimateArgs& a, const sampler::CampaignConfig& c) {
   if (a.campaign.journal.empty()) return nullptr;
-  auto journal = std::make_unique<runner::EstimateJournal>(
-      a.campaign.journal, reports::EstimateJournalHeader(c, a.avoider, a.options), a.campaign.resume,
-      [&](const std::string& text, std::uint64_t k) { reports::CheckEstimateRunText(text, a.avoider, k); },
-      a.campaign.allow_other_build);
-  for (const std::string& w : journal->warnings()) std::fprintf(stderr, "saa: warning: %s\n", w.c_str());
-  return journal;
+  return reports::OpenEstimateJournal(a.campaign.journal, c, a.avoider, a.options, a.campaign.resume,
+                                      a.campaign.allow_other_build,
+                                      [](const std::string& w) { std::fprintf(stderr, "saa: warning: %s\n", w.c_str()); });
 }
 
 // An estimate cut short is not an estimate of p: no report, and what was flown is journaled.
@@ -66,12 +63,7 @@ void PrintEstimate(const reports::EncounterEstimate& r) {
 }
 
 int Estimate(EstimateArgs a, const std::vector<std::string>& argv) {
-  if (a.avoider.find(',') != std::string::npos)
-    throw engine::ConfigError("--avoider " + a.avoider + ": one avoider per estimate");
-  if (a.options.ams_kill >= a.options.ams_particles) {
-    throw engine::ConfigError("--kill " + std::to_string(a.options.ams_kill) + ": must be less than --particles " +
-                              std::to_string(a.options.ams_particles));
-  }
+  reports::CheckEstimateOptions(a.avoider, a.options);
   a.options.method = sampler::EstimateMethodFromName(a.method);
   a.campaign.avoiders = a.avoider;
   // Under mpirun every rank runs the same estimator; each batch's runs are spread over the ranks
@@ -132,16 +124,9 @@ struct FalsifyArgs {
 };
 
 int Falsify(FalsifyArgs a) {
-  if (a.avoider.empty() == a.differential.empty())
-    throw engine::ConfigError("give --avoider NAME or --differential A,B (one of them)");
   a.search.differential = !a.differential.empty();
   a.search.avoiders = a.search.differential ? SplitCommas(a.differential) : std::vector<std::string>{a.avoider};
-  if (a.search.differential && (a.search.avoiders.size() != 2 || a.search.avoiders[0] == a.search.avoiders[1])) {
-    throw engine::ConfigError("--differential " + a.differential + ": must name two different avoiders, A,B");
-  }
-  if (!a.search.differential && a.avoider.find(',') != std::string::npos) {
-    throw engine::ConfigError("--avoider " + a.avoider + ": one avoider (compare two with --differential A,B)");
-  }
+  reports::CheckFalsifySearch(a.search, a.avoider, a.differential);
   a.search.options.method = sampler::FalsifyMethodFromName(a.method);
   a.campaign.avoiders = JoinCommas(a.search.avoiders);
   const sampler::CampaignConfig c = LoadCampaign(a.campaign);  // validates every avoider

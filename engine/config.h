@@ -1,9 +1,9 @@
 #pragma once
 
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
-
-#include <nlohmann/json.hpp>
+#include <utility>
 
 #include "engine/controller.h"
 #include "engine/evaluation.h"
@@ -64,10 +64,15 @@ struct Config {
   bool operator==(const Config&) const = default;
 };
 
-/// A config that breaks a rule. what(): "FILE: /json/pointer = VALUE: rule".
+/// A config that breaks a rule. what(): "FILE: /json/pointer = VALUE: rule". An error raised
+/// at one key (settings::FailAt) also carries the file, the pointer and the rule apart, for
+/// front ends that hand them on (the Python package's exceptions); they are empty otherwise.
 class ConfigError : public InputError {
  public:
   using InputError::InputError;
+  ConfigError(const std::string& what, std::string in_file, std::string at_pointer, std::string broken_rule)
+      : InputError(what), file(std::move(in_file)), pointer(std::move(at_pointer)), rule(std::move(broken_rule)) {}
+  std::string file, pointer, rule;
 };
 
 /// JSON → Config. `file` names the source in messages. Unknown keys, wrong types, out-of-range

@@ -45,7 +45,7 @@ void FailAt(const std::string& file, const std::string& pointer, const nlohmann:
     if (v.size() > 80) v = v.substr(0, 72) + " ... " + (value.is_array() ? "]" : value.is_object() ? "}" : "");
     where += " = " + v;
   }
-  throw ConfigError(where + ": " + rule);
+  throw ConfigError(where + ": " + rule, file, pointer.empty() ? "/" : pointer, rule);
 }
 
 namespace {

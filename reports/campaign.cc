@@ -50,6 +50,7 @@ CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& o
               agg.resolved += !row[a].CountsAsCollision() && none_collided;
             }
             if (records) records->Write(runner::RecordToJson(row[a], c.avoiders).dump() + "\n");
+            if (options.keep) options.keep(row[a]);
           }
         }
       });

@@ -3,10 +3,10 @@
 // A campaign's report: every avoider's aggregate over the encounters the runner flew
 // (runner/campaign.h), the comparison with the pilot alone, and the report document.
 
+#include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "reports/aggregate.h"
 #include "runner/campaign.h"
@@ -16,6 +16,9 @@ namespace saa::reports {
 
 struct RunOptions : runner::FlyOptions {
   std::string records;  ///< write every EncounterRecord as JSON lines (atomically, at the end)
+  /// When set: called with every EncounterRecord, in the records file's order (encounter-major,
+  /// avoider-minor), from the calling thread.
+  std::function<void(const runner::EncounterRecord&)> keep;
 };
 
 /// What the runner covered (which encounters, from the journal or flown, interrupted or not),

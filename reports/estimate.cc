@@ -59,6 +59,39 @@ sampler::Encounter EstimateRunEncounter(const sampler::CampaignConfig& c, const 
   return run.has_point ? sampler::EncounterAt(c, run.run, run.point) : sampler::DrawEncounter(c, run.run);
 }
 
+void CheckEstimateOptions(const std::string& avoider, const sampler::EstimateOptions& o) {
+  if (avoider.find(',') != std::string::npos) throw engine::ConfigError("--avoider " + avoider + ": one avoider per estimate");
+  const auto check = [](bool ok, const std::string& option, const std::string& value, const std::string& rule) {
+    if (!ok) throw engine::ConfigError(option + " " + value + ": " + rule);
+  };
+  check(o.relative_error >= 1e-6 && o.relative_error <= 10.0, "--relative-error", std::to_string(o.relative_error),
+        "must be in [1e-06, 10]");
+  check(o.max_runs >= 1 && o.max_runs <= sampler::kMaxEncounters, "--max-runs", std::to_string(o.max_runs),
+        "must be in [1, " + std::to_string(sampler::kMaxEncounters) + "]");
+  check(o.keep_worst >= 0 && o.keep_worst <= 10000, "--keep", std::to_string(o.keep_worst), "must be in [0, 10000]");
+  check(o.ce_samples >= 10 && o.ce_samples <= 10000000, "--ce-samples", std::to_string(o.ce_samples),
+        "must be in [10, 10000000]");
+  check(o.ams_particles >= 2 && o.ams_particles <= 10000000, "--particles", std::to_string(o.ams_particles),
+        "must be in [2, 10000000]");
+  check(o.ams_kill >= 1 && o.ams_kill <= 10000000, "--kill", std::to_string(o.ams_kill), "must be in [1, 10000000]");
+  check(o.ams_moves >= 1 && o.ams_moves <= 1000, "--moves", std::to_string(o.ams_moves), "must be in [1, 1000]");
+  check(o.ams_kill < o.ams_particles, "--kill", std::to_string(o.ams_kill),
+        "must be less than --particles " + std::to_string(o.ams_particles));
+}
+
+std::unique_ptr<runner::EstimateJournal> OpenEstimateJournal(const std::string& path, const sampler::CampaignConfig& c,
+                                                             const std::string& avoider, const sampler::EstimateOptions& options,
+                                                             bool resume, bool allow_other_build,
+                                                             const std::function<void(const std::string&)>& warn) {
+  auto journal = std::make_unique<runner::EstimateJournal>(
+      path, EstimateJournalHeader(c, avoider, options), resume,
+      [&](const std::string& text, std::uint64_t k) { CheckEstimateRunText(text, avoider, k); }, allow_other_build);
+  if (warn) {
+    for (const std::string& w : journal->warnings()) warn(w);
+  }
+  return journal;
+}
+
 EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const std::string& avoider,
                                         const sampler::EstimateOptions& options, const EstimateRunOptions& run) {
   const auto start = std::chrono::steady_clock::now();

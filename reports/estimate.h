@@ -9,11 +9,12 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
+#include <memory>
+#include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "reports/aggregate.h"
 #include "runner/executor.h"
@@ -62,6 +63,19 @@ struct EstimateRunOptions {
   /// remaining runs are skipped). Read by this process's threads, not by an executor given.
   const std::atomic<bool>* cancel = nullptr;
 };
+
+/// Checks what a caller chose apart from the model: one avoider, and each estimator option within
+/// its range (the relative error in [1e-6, 10], at least 10 runs per cross-entropy stage, fewer
+/// particles killed per level than there are, …). Throws engine::ConfigError naming the option
+/// as the command line spells it.
+void CheckEstimateOptions(const std::string& avoider, const sampler::EstimateOptions& options);
+
+/// The estimate's journal at `path`, read whole and every line checked, before any run; what
+/// its reader found worth telling goes to `warn`.
+std::unique_ptr<runner::EstimateJournal> OpenEstimateJournal(const std::string& path, const sampler::CampaignConfig& c,
+                                                             const std::string& avoider, const sampler::EstimateOptions& options,
+                                                             bool resume, bool allow_other_build,
+                                                             const std::function<void(const std::string&)>& warn);
 
 /// Runs the estimator for `avoider` (validated by the caller) on c's encounter model. Through
 /// any executor or from a journal, batches give the same runs, scores and estimate. Throws

@@ -35,6 +35,28 @@ double FalsifyObjectiveValue(const FalsifySearch& search, const std::vector<doub
   return v;
 }
 
+void CheckFalsifySearch(const FalsifySearch& search, const std::string& avoider, const std::string& differential) {
+  if (avoider.empty() == differential.empty())
+    throw engine::ConfigError("give --avoider NAME or --differential A,B (one of them)");
+  if (search.differential && (search.avoiders.size() != 2 || search.avoiders[0] == search.avoiders[1])) {
+    throw engine::ConfigError("--differential " + differential + ": must name two different avoiders, A,B");
+  }
+  if (!search.differential && avoider.find(',') != std::string::npos) {
+    throw engine::ConfigError("--avoider " + avoider + ": one avoider (compare two with --differential A,B)");
+  }
+  const sampler::FalsifyOptions& o = search.options;
+  if (o.budget < 1 || o.budget > sampler::kMaxEncounters) {
+    throw engine::ConfigError("--budget " + std::to_string(o.budget) + ": must be in [1, " +
+                              std::to_string(sampler::kMaxEncounters) + "]");
+  }
+  if (o.starts < 1 || o.starts > 4096)
+    throw engine::ConfigError("--starts " + std::to_string(o.starts) + ": must be in [1, 4096]");
+  if (o.keep < 0 || o.keep > 10000) throw engine::ConfigError("--keep " + std::to_string(o.keep) + ": must be in [0, 10000]");
+  if (!(o.density_penalty >= 0.0 && o.density_penalty <= 1e6)) {
+    throw engine::ConfigError("--density-penalty " + std::to_string(o.density_penalty) + ": must be in [0, 1e+06]");
+  }
+}
+
 EncounterFalsification FalsifyEncounters(const sampler::CampaignConfig& c, const FalsifySearch& search) {
   const auto start = std::chrono::steady_clock::now();
   EncounterFalsification out;

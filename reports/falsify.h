@@ -27,6 +27,11 @@ struct EncounterFalsification {
   double wall_time_s = 0.0, simulated_s = 0.0;
 };
 
+/// Checks a search as the caller asked for it: `avoider` (one) or `differential` ("A,B"), the one
+/// given already split into search.avoiders, and the budget, starts, keep and penalty within
+/// their ranges. Throws engine::ConfigError naming the option as the command line spells it.
+void CheckFalsifySearch(const FalsifySearch& search, const std::string& avoider, const std::string& differential);
+
 /// The objective's value from the avoiders' scores and log p (exposed for tests).
 double FalsifyObjectiveValue(const FalsifySearch& search, const std::vector<double>& scores, double log_p);
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "avoiders/avoider.h"
@@ -19,16 +20,6 @@ using json = nlohmann::ordered_json;
 using runner::NumberOrNull;
 using runner::SolverStatusesJson;
 
-namespace {
-
-void AppendNumber(std::string& out, double v) {
-  char buf[32];
-  const int n = std::snprintf(buf, sizeof buf, ",%.9g", v);
-  out.append(buf, static_cast<std::size_t>(n));
-}
-
-}  // namespace
-
 SampleSchedule::SampleSchedule(double rate_hz, double dt_s)
     : period_(std::max<std::int64_t>(1, std::llround(1.0 / (rate_hz * dt_s)))) {}
 
@@ -37,77 +28,137 @@ bool SampleSchedule::Due(const engine::Simulation& sim) const {
 }
 
 TraceRecorder::TraceRecorder(const engine::Config& config) : schedule_(config.sim.trace_rate_hz, config.sim.dt_s) {
-  csv_ =
-      "t_s,x_m,y_m,z_m,vx_mps,vy_mps,vz_mps,roll_rad,pitch_rad,yaw_rad,roll_rate_radps,pitch_rate_radps,"
-      "yaw_rate_radps,"
-      "rotor1_radps,rotor2_radps,rotor3_radps,rotor4_radps,"
-      "cmd_vx_mps,cmd_vy_mps,cmd_z_m,roll_d_rad,pitch_d_rad,yaw_d_rad,thrust_n,"
-      "accel_limited,tilt_limited,thrust_limited,mixer_yaw_reduced,mixer_thrust_clipped";
-  for (std::size_t i = 1; i <= config.scenario.objects.size(); ++i) csv_ += ",rd" + std::to_string(i) + "_m";
-  csv_ += ",mode,cmd_speed_mps,cmd_heading_rad,tracks_confirmed";
-  for (std::size_t i = 1; i <= config.scenario.objects.size(); ++i) {
+  using K = TraceKind;
+  const auto add = [&](const std::string& name, K kind = K::kNumber) { columns_.push_back({name, kind}); };
+  for (const char* name : {"t_s",
+                           "x_m",
+                           "y_m",
+                           "z_m",
+                           "vx_mps",
+                           "vy_mps",
+                           "vz_mps",
+                           "roll_rad",
+                           "pitch_rad",
+                           "yaw_rad",
+                           "roll_rate_radps",
+                           "pitch_rate_radps",
+                           "yaw_rate_radps",
+                           "rotor1_radps",
+                           "rotor2_radps",
+                           "rotor3_radps",
+                           "rotor4_radps",
+                           "cmd_vx_mps",
+                           "cmd_vy_mps",
+                           "cmd_z_m",
+                           "roll_d_rad",
+                           "pitch_d_rad",
+                           "yaw_d_rad",
+                           "thrust_n"}) {
+    add(name);
+  }
+  for (const char* name : {"accel_limited", "tilt_limited", "thrust_limited", "mixer_yaw_reduced", "mixer_thrust_clipped"}) {
+    add(name, K::kFlag);
+  }
+  const std::size_t n = config.scenario.objects.size();
+  for (std::size_t i = 1; i <= n; ++i) add("rd" + std::to_string(i) + "_m");
+  add("mode", K::kMode), add("cmd_speed_mps"), add("cmd_heading_rad"), add("tracks_confirmed", K::kInteger);
+  for (std::size_t i = 1; i <= n; ++i) {
     const std::string o = "obj" + std::to_string(i) + "_";
-    csv_ += "," + o + "sigma_dot_radps," + o + "range_rate_mps," + o + "ttc_s," + o + "zone," + o + "threat";
+    add(o + "sigma_dot_radps", K::kOptional), add(o + "range_rate_mps", K::kOptional), add(o + "ttc_s", K::kOptional);
+    add(o + "zone", K::kZone), add(o + "threat", K::kFlag);
   }
-  for (std::size_t i = 1; i <= config.scenario.objects.size(); ++i) {
+  for (std::size_t i = 1; i <= n; ++i) {
     const std::string o = "trk" + std::to_string(i) + "_";
-    csv_ += "," + o + "id," + o + "x_m," + o + "y_m," + o + "vx_mps," + o + "vy_mps," + o + "radius_m";
+    add(o + "id", K::kInteger);
+    for (const char* q : {"x_m", "y_m", "vx_mps", "vy_mps", "radius_m"}) add(o + q, K::kOptional);
   }
-  csv_ += '\n';
 }
 
 void TraceRecorder::Record(const engine::Simulation& sim) {
-  char buf[32];
-  csv_.append(buf, static_cast<std::size_t>(std::snprintf(buf, sizeof buf, "%.6f", sim.time_s())));
+  const auto put = [&](double v) { values_.push_back(v); };
+  put(sim.time_s());
   const engine::StateVector& x = sim.state();
-  for (int i = 0; i < 12; ++i) AppendNumber(csv_, i == engine::state::kYaw ? engine::WrapAngle(x[i]) : x[i]);
-  for (int i = 0; i < 4; ++i) AppendNumber(csv_, sim.allocation().rotor_speeds_radps[i]);
+  for (int i = 0; i < 12; ++i) put(i == engine::state::kYaw ? engine::WrapAngle(x[i]) : x[i]);
+  for (int i = 0; i < 4; ++i) put(sim.allocation().rotor_speeds_radps[i]);
   const engine::VelocityCommand& c = sim.command();
   const engine::AttitudeSetpoint& sp = sim.setpoint();
-  for (double v : {c.velocity_mps.x(), c.velocity_mps.y(), c.z_m, sp.roll_rad, sp.pitch_rad, sp.yaw_rad, sp.thrust_n}) {
-    AppendNumber(csv_, v);
-  }
+  for (double v : {c.velocity_mps.x(), c.velocity_mps.y(), c.z_m, sp.roll_rad, sp.pitch_rad, sp.yaw_rad, sp.thrust_n}) put(v);
   const engine::VelocityLoopFlags& f = sim.velocity_flags();
   for (bool b : {f.accel_limited, f.tilt_limited, f.thrust_limited, sim.allocation().yaw_reduced,
                  sim.allocation().thrust_clipped}) {
-    csv_ += b ? ",1" : ",0";
+    put(b ? 1.0 : 0.0);
   }
-  for (std::size_t i = 0; i < sim.objects().size(); ++i) AppendNumber(csv_, sim.rd_m(i));
+  for (std::size_t i = 0; i < sim.objects().size(); ++i) put(sim.rd_m(i));
   const std::vector<engine::Track>& tracks = sim.perception().tracks();
-  csv_ += ',';
-  csv_ += engine::ToString(sim.mode());
-  AppendNumber(csv_, c.velocity_mps.norm());
-  AppendNumber(csv_, std::atan2(c.velocity_mps.y(), c.velocity_mps.x()));
-  csv_ += ',' + std::to_string(std::count_if(tracks.begin(), tracks.end(), [](const engine::Track& t) { return t.confirmed; }));
-  // Fig. 7's quantities per object, from the track that holds it (empty when untracked).
+  put(static_cast<double>(sim.mode()));
+  put(c.velocity_mps.norm());
+  put(std::atan2(c.velocity_mps.y(), c.velocity_mps.x()));
+  put(static_cast<double>(std::count_if(tracks.begin(), tracks.end(), [](const engine::Track& t) { return t.confirmed; })));
+  // Fig. 7's quantities per object, from the track that holds it (none when untracked).
+  const double none = std::numeric_limits<double>::quiet_NaN();
   for (const engine::ObjectView& v : sim.object_views()) {
     if (!v.tracked) {
-      csv_ += ",,,,outside,0";
+      for (double cell : {none, none, none, static_cast<double>(engine::Zone::kOutside), 0.0}) put(cell);
       continue;
     }
-    AppendNumber(csv_, v.engagement.los_rate_radps);
-    AppendNumber(csv_, v.engagement.range_rate_mps);
-    if (std::isfinite(v.engagement.ttc_s)) AppendNumber(csv_, v.engagement.ttc_s);
-    else csv_ += ",inf";
-    csv_ += ',';
-    csv_ += engine::ToString(v.engagement.zone);
-    csv_ += v.threat ? ",1" : ",0";
+    put(v.engagement.los_rate_radps), put(v.engagement.range_rate_mps), put(v.engagement.ttc_s);
+    put(static_cast<double>(v.engagement.zone)), put(v.threat ? 1.0 : 0.0);
   }
-  // Per object, the confirmed track that holds it (empty cells when none).
+  // Per object, the confirmed track that holds it (none when no track does).
   for (std::size_t i = 0; i < sim.objects().size(); ++i) {
     const int j = sim.TrackOf(i);
     if (j < 0) {
-      csv_ += ",,,,,,";
+      for (double cell : {-1.0, none, none, none, none, none}) put(cell);
       continue;
     }
     const engine::Track& t = tracks[static_cast<std::size_t>(j)];
-    csv_ += ',' + std::to_string(t.id);
-    for (double v : {t.position_m.x(), t.position_m.y(), t.velocity_mps.x(), t.velocity_mps.y(), t.radius_m}) {
-      AppendNumber(csv_, v);
+    for (double v :
+         {static_cast<double>(t.id), t.position_m.x(), t.position_m.y(), t.velocity_mps.x(), t.velocity_mps.y(), t.radius_m}) {
+      put(v);
     }
   }
-  csv_ += '\n';
   ++rows_;
+}
+
+std::string TraceRecorder::csv() const {
+  std::string out;
+  for (const TraceColumn& col : columns_) out += (out.empty() ? "" : ",") + col.name;
+  out += '\n';
+  char buf[32];
+  const std::size_t n = columns_.size();
+  for (std::size_t r = 0; r < rows_; ++r) {
+    const double* row = &values_[r * n];
+    for (std::size_t j = 0; j < n; ++j) {
+      const double v = row[j];
+      if (j == 0) {  // the time, to the microsecond
+        out.append(buf, static_cast<std::size_t>(std::snprintf(buf, sizeof buf, "%.6f", v)));
+        continue;
+      }
+      out += ',';
+      switch (columns_[j].kind) {
+        case TraceKind::kOptional:
+          if (std::isnan(v)) break;
+          [[fallthrough]];
+        case TraceKind::kNumber:
+          out.append(buf, static_cast<std::size_t>(std::snprintf(buf, sizeof buf, "%.9g", v)));
+          break;
+        case TraceKind::kInteger:
+          if (v >= 0) out += std::to_string(static_cast<long long>(v));
+          break;
+        case TraceKind::kFlag:
+          out += v != 0.0 ? '1' : '0';
+          break;
+        case TraceKind::kMode:
+          out += engine::ToString(static_cast<engine::Mode>(static_cast<int>(v)));
+          break;
+        case TraceKind::kZone:
+          out += engine::ToString(static_cast<engine::Zone>(static_cast<int>(v)));
+          break;
+      }
+    }
+    out += '\n';
+  }
+  return out;
 }
 
 RunMetrics RunReplay(const engine::Config& config, const std::function<void(const engine::Simulation&)>& observe) {

@@ -25,8 +25,18 @@ class SampleSchedule {
   std::int64_t period_;  // steps between samples
 };
 
-/// Collects CSV trace rows while a simulation runs. Columns: time, position, velocity, Euler
-/// angles, rotor speeds, commanded velocity and altitude, limit flags, R_d per object.
+/// How a trace column's cells are written: a number (kOptional: empty where the stack holds
+/// none, NaN in values()), a whole number (a track id, −1 where none), a flag (0 or 1), or the
+/// supervisor's mode or a zone (their enum values in values(), their names in the CSV).
+enum class TraceKind { kNumber, kOptional, kInteger, kFlag, kMode, kZone };
+struct TraceColumn {
+  std::string name;
+  TraceKind kind = TraceKind::kNumber;
+};
+
+/// Collects trace rows while a simulation runs. Columns: time, position, velocity, Euler angles,
+/// rotor speeds, commanded velocity and altitude, limit flags, R_d per object, the mode and the
+/// command, and per object its evaluation and the confirmed track that holds it.
 class TraceRecorder {
  public:
   explicit TraceRecorder(const engine::Config& config);
@@ -35,11 +45,17 @@ class TraceRecorder {
   /// Records a row when one is due: at the start, every 1/sim.trace_rate_hz (rounded to whole
   /// steps) and at the end. Call it at the start and after every step.
   void Observe(const engine::Simulation& sim);
-  const std::string& csv() const { return csv_; }
+  /// The rows as CSV (what `saa replay --trace` writes): a header, then numbers to 9
+  /// significant digits (time to the microsecond).
+  std::string csv() const;
+  const std::vector<TraceColumn>& columns() const { return columns_; }
+  /// Every cell, row-major (rows() × columns().size()), at full precision.
+  const std::vector<double>& values() const { return values_; }
   std::size_t rows() const { return rows_; }
 
  private:
-  std::string csv_;
+  std::vector<TraceColumn> columns_;
+  std::vector<double> values_;
   std::size_t rows_ = 0;
   SampleSchedule schedule_;
 };

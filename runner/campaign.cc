@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <limits>
 #include <memory>
 #include <mutex>
 
+#include "avoiders/avoider.h"
 #include "avoiders/plugins.h"
 #include "runner/journal.h"
 
@@ -71,6 +73,54 @@ CampaignRun FlyCampaign(const sampler::CampaignConfig& c, const FlyOptions& opti
   run.interrupted = cancelled() && run.encounters_done < to_do;  // a stop after the last block changes nothing
   run.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return run;
+}
+
+std::string AvoiderNamesText() {
+  std::string names;
+  for (const std::string& n : avoiders::AvoiderNames()) names += (names.empty() ? "" : ", ") + n;
+  return names;
+}
+
+sampler::CampaignConfig ResolveCampaign(sampler::CampaignConfig c, const std::string& source, const CampaignOverrides& o) {
+  if (o.encounters > sampler::kMaxEncounters) {
+    throw engine::ConfigError("--encounters " + std::to_string(o.encounters) + ": must be <= " +
+                              std::to_string(sampler::kMaxEncounters) + " (split larger campaigns with --first)");
+  }
+  if (o.encounters > 0) c.encounters = o.encounters;
+  if (o.first) c.first = *o.first;
+  if (o.seed) c.seed = *o.seed;
+  if (c.first > std::numeric_limits<std::uint64_t>::max() - c.encounters) {
+    throw engine::ConfigError("--first " + std::to_string(c.first) + ": first + encounters must not pass 2^64 - 1");
+  }
+  if (!o.avoiders.empty()) c.avoiders = o.avoiders;
+  if (o.perception == "lidar") c.base.perception.mode = engine::PerceptionMode::kLidar;
+  if (o.perception == "ground_truth") c.base.perception.mode = engine::PerceptionMode::kGroundTruth;
+  if (!o.perception.empty() && o.perception != "lidar" && o.perception != "ground_truth") {
+    throw engine::ConfigError("perception " + o.perception + ": must be lidar or ground_truth");
+  }
+  const std::vector<std::string> known = avoiders::AvoiderNames();
+  for (const std::string& name : c.avoiders) {
+    if (std::find(known.begin(), known.end(), name) == known.end()) {
+      throw engine::ConfigError(source + ": /campaign/avoiders: \"" + name + "\" is not an avoider; valid: " +
+                                AvoiderNamesText() + " (a plugin's avoiders need --plugin LIB.so)");
+    }
+    engine::Config probe = c.base;
+    probe.avoider.name = name;
+    avoiders::ValidateAvoiderConfig(probe, source);
+  }
+  return c;
+}
+
+engine::Config ResolveScenario(engine::Config c, const std::string& source, const std::string& avoider,
+                               const std::string& perception) {
+  if (!avoider.empty()) c.avoider.name = avoider;
+  if (perception == "lidar") c.perception.mode = engine::PerceptionMode::kLidar;
+  if (perception == "ground_truth") c.perception.mode = engine::PerceptionMode::kGroundTruth;
+  if (!perception.empty() && perception != "lidar" && perception != "ground_truth") {
+    throw engine::ConfigError("perception " + perception + ": must be lidar or ground_truth");
+  }
+  avoiders::ValidateAvoiderConfig(c, avoider.empty() ? source : source + " with --avoider " + avoider);
+  return c;
 }
 
 std::string CampaignHash(const sampler::CampaignConfig& c) {

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <functional>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -62,6 +63,29 @@ using BlockReducer = std::function<void(std::uint64_t block, const std::vector<E
 /// journal that is not this campaign's and OutputError for one that cannot be written, both
 /// before any run.
 CampaignRun FlyCampaign(const sampler::CampaignConfig& c, const FlyOptions& options, const BlockReducer& reduce);
+
+/// What a command line (or a Python call) changes in a campaign config before it flies: each
+/// field left at its default keeps the config's value.
+struct CampaignOverrides {
+  std::uint64_t encounters = 0;  ///< 0: the config's
+  std::optional<std::uint64_t> first, seed;
+  std::vector<std::string> avoiders;  ///< empty: the config's
+  std::string perception;             ///< "lidar", "ground_truth" or empty: the config's
+};
+
+/// The campaign as it will fly: `c` (read from `source`, which messages name) with the
+/// overrides applied, and every avoider registered and its section valid. Throws
+/// engine::ConfigError before any work.
+sampler::CampaignConfig ResolveCampaign(sampler::CampaignConfig c, const std::string& source, const CampaignOverrides& o);
+
+/// A scenario config as it will fly: `c` (from `source`) flown by `avoider` and with
+/// `perception` when they are not empty, its avoider section validated. Throws
+/// engine::ConfigError before any work.
+engine::Config ResolveScenario(engine::Config c, const std::string& source, const std::string& avoider,
+                               const std::string& perception);
+
+/// The registered avoiders, comma-separated, for messages and help texts.
+std::string AvoiderNamesText();
 
 /// FNV-1a of the resolved campaign config: identifies a campaign in journals and reports.
 std::string CampaignHash(const sampler::CampaignConfig& c);

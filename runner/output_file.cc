@@ -8,6 +8,9 @@
 #include <cerrno>
 #include <climits>
 #include <cstring>
+#include <filesystem>
+
+#include "engine/json_input.h"
 
 namespace saa::runner {
 namespace {
@@ -187,6 +190,24 @@ void WriteAll(int fd, std::string_view data, const std::string& name) {
 void RemoveTemporaryFilesFromSignalHandler() noexcept {
   for (TempSlot& s : g_temp_slots) {
     if (s.state.load() == 2) ::unlink(s.path);
+  }
+}
+
+void CheckDistinctOutputs(const std::vector<std::pair<std::string, std::string>>& outputs) {
+  namespace fs = std::filesystem;
+  for (std::size_t i = 0; i < outputs.size(); ++i) {
+    for (std::size_t j = i + 1; j < outputs.size(); ++j) {
+      if (outputs[i].second.empty() || outputs[j].second.empty()) continue;
+      std::error_code e1, e2;
+      // A device or FIFO may take several outputs (e.g. /dev/null): nothing is renamed over it.
+      const fs::file_status st = fs::status(outputs[i].second, e1);
+      if (!e1 && fs::exists(st) && !fs::is_regular_file(st)) continue;
+      const fs::path p1 = fs::weakly_canonical(outputs[i].second, e1), p2 = fs::weakly_canonical(outputs[j].second, e2);
+      if (!e1 && !e2 && p1 == p2) {
+        throw engine::InputError(outputs[i].first + " and " + outputs[j].first + " name the same file, " + outputs[i].second +
+                                 ": give each its own");
+      }
+    }
   }
 }
 

@@ -5,6 +5,8 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
 
 namespace saa::runner {
 
@@ -73,5 +75,9 @@ void WriteAll(int fd, std::string_view data, const std::string& name);
 /// Removes every temporary file of an OutputFile not yet committed. Async-signal-safe: for a
 /// signal handler that is about to _exit().
 void RemoveTemporaryFilesFromSignalHandler() noexcept;
+
+/// Two outputs naming one file would overwrite each other (a report renamed over its journal
+/// loses the journal): refused before any work. Devices and FIFOs may take several.
+void CheckDistinctOutputs(const std::vector<std::pair<std::string, std::string>>& outputs);
 
 }  // namespace saa::runner
