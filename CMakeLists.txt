@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(saa VERSION 0.5.0 DESCRIPTION "Sense-and-avoid safety campaigns for piloted quadrotors" LANGUAGES CXX)
+project(saa VERSION 0.6.0 DESCRIPTION "Sense-and-avoid safety campaigns for piloted quadrotors" LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -13,6 +13,7 @@ option(SAA_WERROR "Treat compiler warnings as errors" OFF)
 set(SAA_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address;undefined")
 option(SAA_BUILD_TESTS "Build the test suite" ON)
 option(SAA_BUILD_BENCH "Build the benchmarks" ON)
+option(SAA_PYTHON "Build the Python package saa (pybind11-dev, python3-numpy)" OFF)
 option(SAA_FUZZ "Build the libFuzzer targets (clang; see the fuzz preset)" OFF)
 # The instruction set the code is generated for (docs/performance.md, "Instruction set"):
 # sse2 is x86-64's baseline and runs on any x86-64 processor; avx2 adds AVX2 without FMA, which
@@ -52,6 +53,16 @@ find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
 add_library(Random123::Random123 INTERFACE IMPORTED)
 target_include_directories(Random123::Random123 SYSTEM INTERFACE ${RANDOM123_INCLUDE_DIR})
 
+# The Python package is a shared module that links the static libraries: they are then built
+# position-independent, without semantic interposition so that calls within the engine inline as
+# they do in the executable.
+if(SAA_PYTHON)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-fno-semantic-interposition)
+  endif()
+endif()
+
 include(GNUInstallDirs)
 # The headers of this saa version, for plugins to check against (installed as engine/version.h).
 configure_file(cmake/version.h.in ${PROJECT_BINARY_DIR}/include/engine/version.h @ONLY)
@@ -64,6 +75,9 @@ add_subdirectory(runner)
 add_subdirectory(reports)
 add_subdirectory(pages)
 add_subdirectory(cli)
+if(SAA_PYTHON)
+  add_subdirectory(python)
+endif()
 include(cmake/SaaInstall.cmake)
 
 if(SAA_BUILD_TESTS)

@@ -139,6 +139,14 @@ foreach(bad NO_ENTRY ABI VERSION)
 endforeach()
 target_compile_definitions(cli_plugin_test PRIVATE SAA_PLUGIN_DIR="${CMAKE_CURRENT_BINARY_DIR}/plugins")
 
+# The Python package (pytest from python3-pytest), held against the saa executable's outputs.
+if(TARGET saa_python)
+  add_test(NAME python.package COMMAND ${SAA_SYSTEM_PYTHON} -m pytest -q -p no:cacheprovider
+    --basetemp=${SAA_TEST_TMPDIR}/pytest ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python.package PROPERTIES LABELS python TIMEOUT 600 ENVIRONMENT
+    "PYTHONPATH=${PROJECT_BINARY_DIR}/python;SAA_BINARY=$<TARGET_FILE:saa>;SAA_PLUGIN_DIR=${CMAKE_CURRENT_BINARY_DIR}/plugins;SAA_BUILD_DIR=${PROJECT_BINARY_DIR};PYTHONDONTWRITEBYTECODE=1")
+endif()
+
 # The installed CMake package, used from outside the tree (label install; builds two small
 # projects, so it needs the whole build first).
 add_test(NAME install.package_builds_and_runs_the_example_plugin
