@@ -106,8 +106,10 @@ class InterruptScope {
   struct sigaction previous_ {};
 };
 
-// Progress from the calling thread, with the GIL taken for the Python callback.
-std::function<void(std::uint64_t, std::uint64_t)> Progress(const py::object& callback) {
+// Progress from the calling thread, with the GIL taken for the Python callback. The callbacks
+// hold handles, not references: the runner copies its options with the GIL released, and the
+// caller's arguments outlive the call.
+std::function<void(std::uint64_t, std::uint64_t)> Progress(py::handle callback) {
   if (callback.is_none()) return nullptr;
   return [callback](std::uint64_t done, std::uint64_t total) {
     py::gil_scoped_acquire gil;
@@ -238,9 +240,9 @@ py::dict Campaign(const Source& src, const runner::CampaignOverrides& o, int thr
   options.journal = journal, options.resume = resume, options.allow_other_build = allow_other_build;
   options.stop_after = stop_after, options.records = records;
   options.progress = Progress(progress);
-  options.warn = [warn](const std::string& w) {
+  options.warn = [w = py::handle(warn)](const std::string& text) {
     py::gil_scoped_acquire gil;
-    warn(w);
+    w(text);
   };
   std::vector<runner::EncounterRecord> kept;
   options.keep = [&kept](const runner::EncounterRecord& r) { kept.push_back(r); };
@@ -267,17 +269,17 @@ py::dict Estimate(const Source& src, const runner::CampaignOverrides& o, const s
   one.avoiders = {avoider};
   const sampler::CampaignConfig c = LoadCampaign(src, one);
   options.seed = c.seed;  // one seed: the model's noise and the estimator's draws
-  const auto warn_cb = [warn](const std::string& w) {
+  const auto warn_cb = [w = py::handle(warn)](const std::string& text) {
     py::gil_scoped_acquire gil;
-    warn(w);
+    w(text);
   };
   const std::unique_ptr<runner::EstimateJournal> journal =
       journal_path.empty() ? nullptr
                            : reports::OpenEstimateJournal(journal_path, c, avoider, options, resume, allow_other_build, warn_cb);
   if (!progress.is_none()) {
-    options.progress = [progress](const std::string& line) {
+    options.progress = [p = py::handle(progress)](const std::string& line) {
       py::gil_scoped_acquire gil;
-      progress(line);
+      p(line);
     };
   }
   reports::EstimateRunOptions run;
@@ -402,9 +404,9 @@ std::string CheckAvoider(const std::string& name, const Source& src, std::uint64
   avoiders::CheckOptions options;
   options.seed = seed, options.cases = cases, options.shrink_budget = shrink_budget;
   if (!other_process.is_none()) {
-    options.other_process = [other_process](const json& lists) {
+    options.other_process = [feed = py::handle(other_process)](const json& lists) {
       py::gil_scoped_acquire gil;
-      return json::parse(py::str(other_process(lists.dump())).cast<std::string>());
+      return json::parse(py::str(feed(lists.dump())).cast<std::string>());
     };
   }
   avoiders::Conformance c;
@@ -429,7 +431,8 @@ std::string CheckAvoider(const std::string& name, const Source& src, std::uint64
               {"seed", seed},
               {"cases", cases},
               {"passed", c.passed()},
-              {"properties", properties}}
+              {"properties", properties},
+              {"plugins", runner::PluginsJson({name})}}
       .dump();
 }
 

@@ -191,6 +191,25 @@ def test_the_contract_check_passes_a_good_python_avoider_and_catches_broken_ones
     assert case["schema"] == "saa.avoider_case"
 
 
+def test_check_avoider_equals_saa_check_avoider(saa_binary, plugin_dir, tmp):
+    plugin = os.path.join(plugin_dir, "libfaults.so")
+    saa.load_plugin(plugin)
+    for name in ("vo", "fault_side_latch"):
+        cli = run_cli(saa_binary, "check-avoider", name, "--plugin", plugin, "--cases", 100, "--seed", 3,
+                      "--json", tmp / f"{name}.json", "--case-dir", tmp, check=False)
+        want = read_json(tmp / f"{name}.json")
+        got = saa.check_avoider(name, cases=100, seed=3)
+        assert cli.returncode == (0 if got["passed"] else 1)
+        assert {k: v for k, v in got.items() if k != "properties"} == {k: v for k, v in want.items() if k != "properties"}
+        for g, w in zip(got["properties"], want["properties"]):
+            assert {k: g[k] for k in ("property", "claim", "pass", "detail", "cases", "sequences")} == \
+                {k: w[k] for k in ("property", "claim", "pass", "detail", "cases", "sequences")}
+            if w["counterexample"]:  # the case the command wrote, the package returns
+                assert g["counterexample"] == read_json(w["counterexample"])
+            else:
+                assert g["counterexample"] is None
+
+
 def test_a_plugin_loads_and_flies_as_under_the_command(saa_binary, plugin_dir, tmp):
     plugin = os.path.join(plugin_dir, "libbrake_and_turn.so")
     assert "brake_and_turn" in saa.load_plugin(plugin) or "brake_and_turn" in saa.avoiders()
