@@ -22,6 +22,7 @@
 #include "cli/cli.h"
 #include "pages/report_page.h"
 #include "reports/replay.h"
+#include "reports/verdict.h"
 #include "runner/campaign.h"
 #include "runner/output_file.h"
 #include "runner/versions.h"
@@ -194,15 +195,8 @@ nlohmann::ordered_json OutputsInAnotherProcess(const CheckArgs& a, const nlohman
 }
 
 engine::Config CheckedConfig(const CheckArgs& a) {
-  const engine::Config config = a.config.empty() ? engine::Config{} : engine::LoadConfig(a.config);
-  if (!avoiders::FindAvoider(a.name)) {
-    throw engine::ConfigError("check-avoider " + a.name + ": unknown avoider; registered: " + AvoiderNamesText() +
-                              " (load a plugin's with --plugin LIB.so)");
-  }
-  engine::Config named = config;  // its section checked before any work, errors naming the file
-  named.avoider.name = a.name;
-  avoiders::ValidateAvoiderConfig(named, a.config.empty() ? "built-in default" : a.config);
-  return config;
+  return reports::CheckAvoiderConfig(a.config.empty() ? engine::Config{} : engine::LoadConfig(a.config),
+                                     a.config.empty() ? "built-in default" : a.config, a.name);
 }
 
 // The command that replays a counterexample.
@@ -253,36 +247,32 @@ int CheckAvoider(const CheckArgs& a) {
   options.cases = a.cases;
   options.other_process = [&a](const nlohmann::ordered_json& lists) { return OutputsInAnotherProcess(a, lists); };
   const avoiders::Conformance c = avoiders::CheckAvoider(a.name, config, options);
+  nlohmann::ordered_json doc = reports::CheckAvoiderJson(c, a.cases);
   int failed = 0;
   std::string dir = a.case_dir;
-  nlohmann::ordered_json properties = nlohmann::ordered_json::array();
-  for (const avoiders::PropertyVerdict& p : c.properties) {
+  for (std::size_t i = 0; i < c.properties.size(); ++i) {
+    const avoiders::PropertyVerdict& p = c.properties[i];
     failed += !p.pass;
     Out(Format("  %s  %-15s %s: %s\n", p.pass ? "PASS" : "FAIL", p.property.c_str(), p.claim.c_str(), p.detail.c_str()));
-    nlohmann::ordered_json j = {{"property", p.property},    {"claim", p.claim},    {"pass", p.pass},
-                                {"detail", p.detail},        {"cases", p.cases},    {"sequences", p.sequences},
-                                {"counterexample", nullptr}, {"reproduce", nullptr}};
-    if (!p.counterexample.is_null()) {
-      if (dir.empty()) {
-        const char* t = std::getenv("TMPDIR");
-        std::string pattern = std::string(t && *t ? t : "/tmp") + "/saa-check-XXXXXX";
-        if (!mkdtemp(pattern.data())) throw runner::OutputError(pattern + ": cannot make a directory: " + std::strerror(errno));
-        dir = pattern;
-      }
-      const std::string file = (std::filesystem::path(dir) / (a.name + "." + p.property + ".json")).string();
-      runner::OutputFile f(file);
-      const std::string text = avoiders::CounterexampleText(p.counterexample);
-      f.Write(text);
-      f.Commit();
-      const std::string command = ReplayCommandFor(a, file);
-      std::string indented;
-      std::istringstream lines(text);
-      for (std::string l; std::getline(lines, l);) indented += "        " + l + "\n";
-      Out(Format("        counterexample (%s):\n%s        reproduce: %s\n", file.c_str(), indented.c_str(), command.c_str()));
-      j["counterexample"] = file;
-      j["reproduce"] = command;
+    if (p.counterexample.is_null()) continue;
+    if (dir.empty()) {
+      const char* t = std::getenv("TMPDIR");
+      std::string pattern = std::string(t && *t ? t : "/tmp") + "/saa-check-XXXXXX";
+      if (!mkdtemp(pattern.data())) throw runner::OutputError(pattern + ": cannot make a directory: " + std::strerror(errno));
+      dir = pattern;
     }
-    properties.push_back(j);
+    const std::string file = (std::filesystem::path(dir) / (a.name + "." + p.property + ".json")).string();
+    runner::OutputFile f(file);
+    const std::string text = avoiders::CounterexampleText(p.counterexample);
+    f.Write(text);
+    f.Commit();
+    const std::string command = ReplayCommandFor(a, file);
+    std::string indented;
+    std::istringstream lines(text);
+    for (std::string l; std::getline(lines, l);) indented += "        " + l + "\n";
+    Out(Format("        counterexample (%s):\n%s        reproduce: %s\n", file.c_str(), indented.c_str(), command.c_str()));
+    doc["properties"][i]["counterexample"] = file;  // the command's document names the case's file
+    doc["properties"][i]["reproduce"] = command;
   }
   if (failed == 0) {
     Out(Format("check-avoider: %s passes all %zu properties\n", a.name.c_str(), c.properties.size()));
@@ -290,16 +280,7 @@ int CheckAvoider(const CheckArgs& a) {
     Out(Format("check-avoider: %s FAILS %d of %zu properties\n", a.name.c_str(), failed, c.properties.size()));
   }
   if (json_file) {
-    nlohmann::ordered_json j = {{"schema", "saa.check_avoider"},
-                                {"version", 2},
-                                {"tool_version", runner::ToolVersion()},
-                                {"avoider", a.name},
-                                {"seed", a.seed},
-                                {"cases", a.cases},
-                                {"passed", failed == 0},
-                                {"properties", properties}};
-    j["plugins"] = runner::PluginsJson({a.name});
-    json_file->Write(j.dump(2) + "\n");
+    json_file->Write(doc.dump(2) + "\n");
     json_file->Commit();
   }
   return failed == 0 ? 0 : kExitVerdict;

@@ -206,11 +206,7 @@ int Sample(const std::string& path, std::uint64_t k) {
   if (from_report) reports::ParseCampaignReport(probe, path);
   const sampler::CampaignConfig c =
       from_report ? sampler::CampaignFromJson(probe["config"], path + " /config") : LoadCampaign(sa);
-  const nlohmann::ordered_json j =
-      reports::EncounterConfigJson(c, sampler::DrawEncounter(c, k), k,
-                                   "encounter " + std::to_string(k) + " of campaign " + runner::CampaignHash(c) + " (seed " +
-                                       std::to_string(c.seed) + "); replay with saa replay FILE --avoider NAME");
-  Out(j.dump(2) + "\n");
+  Out(reports::SampledEncounterJson(c, k).dump(2) + "\n");
   return 0;
 }
 

@@ -12,9 +12,9 @@
 #include <atomic>
 #include <csignal>
 #include <cstdint>
-#include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "avoiders/avoider.h"
@@ -26,6 +26,7 @@
 #include "reports/estimate.h"
 #include "reports/falsify.h"
 #include "reports/replay.h"
+#include "reports/verdict.h"
 #include "runner/campaign.h"
 #include "runner/journal.h"
 #include "runner/output_file.h"
@@ -59,10 +60,16 @@ sampler::CampaignConfig LoadCampaign(const Source& s, const runner::CampaignOver
   return runner::ResolveCampaign(sampler::DefaultCampaign(), "built-in default campaign", o);
 }
 
+// The scenario config of `s`, and the name messages give its source.
+std::pair<engine::Config, std::string> ReadScenario(const Source& s) {
+  if (!s.path.empty()) return {engine::LoadConfig(s.path), s.path};
+  if (!s.text.empty()) return {engine::ConfigFromJson(ParseText(s), s.name), s.name};
+  return {engine::Config{}, "built-in default"};
+}
+
 engine::Config LoadScenario(const Source& s, const std::string& avoider, const std::string& perception) {
-  if (!s.path.empty()) return runner::ResolveScenario(engine::LoadConfig(s.path), s.path, avoider, perception);
-  if (!s.text.empty()) return runner::ResolveScenario(engine::ConfigFromJson(ParseText(s), s.name), s.name, avoider, perception);
-  return runner::ResolveScenario(engine::Config{}, "built-in default", avoider, perception);
+  auto [config, source] = ReadScenario(s);
+  return runner::ResolveScenario(std::move(config), source, avoider, perception);
 }
 
 runner::CampaignOverrides Overrides(std::uint64_t encounters, std::optional<std::uint64_t> first,
@@ -204,28 +211,9 @@ py::list RecordColumns(const std::vector<runner::EncounterRecord>& rs, const std
   number("tracked_share", &R::tracked_share);
   number("warning_time_s", &R::warning_time_s);
   text("mode_at_contact", [](const R& r) { return r.mode_at_contact; });
-  text("object_class", [](const R& r) { return r.object_class; });
-  text("pilot", [](const R& r) { return r.pilot; });
-  text("cause", [](const R& r) { return r.cause; });
-  text("cause_detail", [](const R& r) { return r.cause_detail; });
-  number("first_in_view_s", &R::first_in_view_s);
-  number("first_return_s", &R::first_return_s);
-  number("last_confirmed_s", &R::last_confirmed_s);
-  number("approach_bearing_deg", &R::approach_bearing_deg);
-  number("object_speed_at_threat_mps", &R::object_speed_at_threat_mps);
-  number("relative_speed_at_threat_mps", &R::relative_speed_at_threat_mps);
-  number("bearing_at_threat_deg", &R::bearing_at_threat_deg);
-  number("object_speed_at_contact_mps", &R::object_speed_at_contact_mps);
-  number("relative_speed_at_contact_mps", &R::relative_speed_at_contact_mps);
-  number("bearing_at_contact_deg", &R::bearing_at_contact_deg);
-  number("time_in_omega_s", &R::time_in_omega_s);
-  number("time_in_a_s", &R::time_in_a_s);
-  number("time_in_c_s", &R::time_in_c_s);
-  number("omega_depth_m", &R::omega_depth_m);
-  number("escape_speed_mps", &R::escape_speed_mps);
-  number("first_fallback_s", &R::first_fallback_s);
-  flag("tracked_at_contact", &R::tracked_at_contact);
-  flag("in_view_at_contact", &R::in_view_at_contact);
+  for (const runner::StringField& f : runner::kCauseStrings) text(f.name, [&f](const R& r) { return r.*f.member; });
+  for (const runner::DoubleField& f : runner::kCauseDoubles) number(f.name, f.member);
+  for (const runner::BoolField& f : runner::kCauseBools) flag(f.name, f.member);
   return cols;
 }
 
@@ -303,20 +291,12 @@ py::dict Estimate(const Source& src, const runner::CampaignOverrides& o, const s
   return out;
 }
 
+// `names`: the avoider, or differential's two split at the comma (by the Python layer).
 std::string Falsify(const Source& src, const runner::CampaignOverrides& o, const std::string& avoider,
-                    const std::string& differential, const std::string& method, sampler::FalsifyOptions options, int threads) {
+                    const std::string& differential, const std::vector<std::string>& names, const std::string& method,
+                    sampler::FalsifyOptions options, int threads) {
   reports::FalsifySearch search;
   search.differential = !differential.empty();
-  std::vector<std::string> names;
-  if (search.differential) {
-    for (std::size_t i = 0, j; i <= differential.size(); i = j + 1) {
-      j = differential.find(',', i);
-      if (j == std::string::npos) j = differential.size();
-      names.push_back(differential.substr(i, j - i));
-    }
-  } else {
-    names = {avoider};
-  }
   search.avoiders = names;
   search.options = options;
   reports::CheckFalsifySearch(search, avoider, differential);
@@ -354,39 +334,11 @@ py::dict Replay(const Source& src, const std::string& avoider, const std::string
   py::array_t<double> values({static_cast<py::ssize_t>(trace.rows()), static_cast<py::ssize_t>(trace.columns().size())});
   std::copy(trace.values().begin(), trace.values().end(), values.mutable_data());
   out["trace_values"] = values;
-  std::vector<std::string> types, zones, modes;
-  std::vector<double> times;
-  std::vector<std::int64_t> objects;
-  for (const engine::Event& e : m.events) {
-    times.push_back(e.t_s), objects.push_back(e.object);
-    types.emplace_back(engine::ToString(e.type));
-    const bool has_zone =
-        e.type == engine::EventType::kZone || e.type == engine::EventType::kThreatOn || e.type == engine::EventType::kThreatOff;
-    zones.emplace_back(has_zone ? std::string(engine::ToString(e.zone)) : std::string());
-    modes.emplace_back(engine::ToString(e.mode));
-  }
-  py::list events;
-  events.append(py::make_tuple("t_s", py::array_t<double>(static_cast<py::ssize_t>(times.size()), times.data())));
-  events.append(py::make_tuple("type", Strings(types)));
-  events.append(py::make_tuple("object", py::array_t<std::int64_t>(static_cast<py::ssize_t>(objects.size()), objects.data())));
-  events.append(py::make_tuple("zone", Strings(zones)));
-  events.append(py::make_tuple("mode", Strings(modes)));
-  out["events"] = events;
   return out;
 }
 
-py::dict Sample(const Source& src, const runner::CampaignOverrides& o, std::uint64_t k) {
-  const sampler::CampaignConfig c = LoadCampaign(src, o);
-  const sampler::Encounter e = sampler::DrawEncounter(c, k);
-  py::dict out;
-  out["config"] =
-      reports::EncounterConfigJson(c, e, k,
-                                   "encounter " + std::to_string(k) + " of campaign " + runner::CampaignHash(c) + " (seed " +
-                                       std::to_string(c.seed) + "); replay with saa replay FILE --avoider NAME")
-          .dump();
-  out["x"] = sampler::ParametersToJson(sampler::ModelLayout(c.distribution), e.x).dump();
-  out["log_p"] = e.x.log_p;
-  return out;
+std::string Sample(const Source& src, const runner::CampaignOverrides& o, std::uint64_t k) {
+  return reports::SampledEncounterJson(LoadCampaign(src, o), k).dump();
 }
 
 // The contract check, as `saa check-avoider NAME --json` reports it, with each counterexample
@@ -394,13 +346,8 @@ py::dict Sample(const Source& src, const runner::CampaignOverrides& o, std::uint
 // calls to a fresh process and returns its outputs (saa/_feed.py).
 std::string CheckAvoider(const std::string& name, const Source& src, std::uint64_t seed, int cases, int shrink_budget,
                          const py::object& other_process) {
-  const engine::Config config = LoadScenario(src, "", "");
-  if (!avoiders::FindAvoider(name)) {
-    throw engine::ConfigError("check-avoider " + name + ": unknown avoider; registered: " + runner::AvoiderNamesText());
-  }
-  engine::Config named = config;
-  named.avoider.name = name;
-  avoiders::ValidateAvoiderConfig(named, src.path.empty() ? "built-in default" : src.path);
+  const auto [read, source] = ReadScenario(src);
+  const engine::Config config = reports::CheckAvoiderConfig(read, source, name);
   avoiders::CheckOptions options;
   options.seed = seed, options.cases = cases, options.shrink_budget = shrink_budget;
   if (!other_process.is_none()) {
@@ -414,26 +361,7 @@ std::string CheckAvoider(const std::string& name, const Source& src, std::uint64
     py::gil_scoped_release release;
     c = avoiders::CheckAvoider(name, config, options);
   }
-  json properties = json::array();
-  for (const avoiders::PropertyVerdict& p : c.properties) {
-    properties.push_back({{"property", p.property},
-                          {"claim", p.claim},
-                          {"pass", p.pass},
-                          {"detail", p.detail},
-                          {"cases", p.cases},
-                          {"sequences", p.sequences},
-                          {"counterexample", p.counterexample}});
-  }
-  return json{{"schema", "saa.check_avoider"},
-              {"version", 2},
-              {"tool_version", runner::ToolVersion()},
-              {"avoider", name},
-              {"seed", seed},
-              {"cases", cases},
-              {"passed", c.passed()},
-              {"properties", properties},
-              {"plugins", runner::PluginsJson({name})}}
-      .dump();
+  return reports::CheckAvoiderJson(c, cases).dump();
 }
 
 // Python exceptions for the engine's errors: ConfigError carries the file, the JSON pointer

@@ -73,6 +73,12 @@ json EncounterConfigJson(const sampler::CampaignConfig& c, const sampler::Encoun
   return j;
 }
 
+json SampledEncounterJson(const sampler::CampaignConfig& c, std::uint64_t k) {
+  return EncounterConfigJson(c, sampler::DrawEncounter(c, k), k,
+                             "encounter " + std::to_string(k) + " of campaign " + runner::CampaignHash(c) + " (seed " +
+                                 std::to_string(c.seed) + "); replay with saa replay FILE --avoider NAME");
+}
+
 json CampaignReportJson(const sampler::CampaignConfig& c, const CampaignResult& r) {
   const json avoiders = AvoidersReportJson(r.avoiders);
   double simulated = 0.0;

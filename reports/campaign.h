@@ -3,6 +3,7 @@
 // A campaign's report: every avoider's aggregate over the encounters the runner flew
 // (runner/campaign.h), the comparison with the pilot alone, and the report document.
 
+#include <cstdint>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -39,6 +40,10 @@ CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& o
 /// campaign's "x" takes back), then the engine sections; flown by `avoider` when one is named.
 nlohmann::ordered_json EncounterConfigJson(const sampler::CampaignConfig& c, const sampler::Encounter& e, std::uint64_t k,
                                            const std::string& description, const std::string& avoider = {});
+
+/// Encounter k of campaign c drawn from its model, as `saa sample --encounter K` prints it: a
+/// replayable scenario config whose description says where it came from.
+nlohmann::ordered_json SampledEncounterJson(const sampler::CampaignConfig& c, std::uint64_t k);
 
 /// The report document ("schema": "saa.report", "version": 1). "complete" is false for a
 /// partial run or a shard; "covered_ranges" lists the encounter ranges it holds (and

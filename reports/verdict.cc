@@ -5,10 +5,14 @@
 #include <cstdio>
 #include <iterator>
 
+#include "avoiders/avoider.h"
+#include "avoiders/conformance.h"
 #include "engine/config.h"
 #include "reports/campaign.h"
 #include "reports/statistics.h"
 #include "reports/text.h"
+#include "runner/campaign.h"
+#include "runner/versions.h"
 
 namespace saa::reports {
 namespace {
@@ -108,6 +112,40 @@ Verdict Compare(const CampaignReport& base, const CampaignReport& fresh, const s
   };
   v.details = CauseTable({{"BASE " + base_avoider, entry(base, base_avoider)}, {"NEW " + avoider, entry(fresh, avoider)}});
   return v;
+}
+
+engine::Config CheckAvoiderConfig(const engine::Config& config, const std::string& source, const std::string& name) {
+  if (!avoiders::FindAvoider(name)) {
+    throw engine::ConfigError("check-avoider " + name + ": unknown avoider; registered: " + runner::AvoiderNamesText() +
+                              " (load a plugin's with --plugin LIB.so)");
+  }
+  engine::Config named = config;  // its section checked before any work, errors naming the file
+  named.avoider.name = name;
+  avoiders::ValidateAvoiderConfig(named, source);
+  return config;
+}
+
+nlohmann::ordered_json CheckAvoiderJson(const avoiders::Conformance& c, int cases) {
+  nlohmann::ordered_json properties = nlohmann::ordered_json::array();
+  for (const avoiders::PropertyVerdict& p : c.properties) {
+    properties.push_back({{"property", p.property},
+                          {"claim", p.claim},
+                          {"pass", p.pass},
+                          {"detail", p.detail},
+                          {"cases", p.cases},
+                          {"sequences", p.sequences},
+                          {"counterexample", p.counterexample},
+                          {"reproduce", nullptr}});
+  }
+  return {{"schema", "saa.check_avoider"},
+          {"version", 2},
+          {"tool_version", runner::ToolVersion()},
+          {"avoider", c.avoider},
+          {"seed", c.seed},
+          {"cases", cases},
+          {"passed", c.passed()},
+          {"properties", properties},
+          {"plugins", runner::PluginsJson({c.avoider})}};
 }
 
 }  // namespace saa::reports

@@ -1,12 +1,19 @@
 #pragma once
 
-// The verdicts CI gates on: `saa gate` (is an avoider's collision rate provably low enough?)
-// and `saa compare` (is NEW significantly worse, or better, than BASE?).
+// The verdicts CI gates on: `saa gate` (is an avoider's collision rate provably low enough?),
+// `saa compare` (is NEW significantly worse, or better, than BASE?), and the document of
+// `saa check-avoider` (does an avoider keep the contract?).
 
 #include <cstdint>
+#include <nlohmann/json.hpp>
 #include <string>
 
+#include "engine/config.h"
 #include "reports/report.h"
+
+namespace saa::avoiders {
+struct Conformance;
+}
 
 namespace saa::reports {
 
@@ -51,5 +58,15 @@ Comparison CompareCollisions(const CampaignReport& base, const AvoiderCounts& a0
 /// `avoider`. Throws engine::InputError when a report lacks its avoider.
 Verdict Compare(const CampaignReport& base, const CampaignReport& fresh, const std::string& avoider, std::string base_avoider,
                 double alpha, bool require_better);
+
+/// The config a contract check of avoider `name` runs with: `config` (read from `source`), once
+/// `name` is registered and its section valid. Throws engine::ConfigError naming `source`.
+engine::Config CheckAvoiderConfig(const engine::Config& config, const std::string& source, const std::string& name);
+
+/// A contract check's document ("schema": "saa.check_avoider", "version": 2) for a check of
+/// `cases` cases. Each failing property's "counterexample" is its case itself and "reproduce"
+/// is null: `saa check-avoider` replaces them with the file it writes the case to and the
+/// command that replays it.
+nlohmann::ordered_json CheckAvoiderJson(const avoiders::Conformance& c, int cases);
 
 }  // namespace saa::reports

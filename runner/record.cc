@@ -35,43 +35,6 @@ double FromHex(const nlohmann::json& j) {
   return v;
 }
 
-// The fields that tell why a run failed (docs/outputs.md, "Records"), after mode_at_contact, in
-// the order records, journals and the wire write them. Absent from the records of saa before
-// 0.4.0, and then read as their defaults.
-struct StringField {
-  const char* name;
-  std::string EncounterRecord::*member;
-};
-constexpr StringField kCauseStrings[] = {{"object_class", &EncounterRecord::object_class},
-                                         {"pilot", &EncounterRecord::pilot},
-                                         {"cause", &EncounterRecord::cause},
-                                         {"cause_detail", &EncounterRecord::cause_detail}};
-struct DoubleField {
-  const char* name;
-  double EncounterRecord::*member;
-};
-constexpr DoubleField kCauseDoubles[] = {{"first_in_view_s", &EncounterRecord::first_in_view_s},
-                                         {"first_return_s", &EncounterRecord::first_return_s},
-                                         {"last_confirmed_s", &EncounterRecord::last_confirmed_s},
-                                         {"approach_bearing_deg", &EncounterRecord::approach_bearing_deg},
-                                         {"object_speed_at_threat_mps", &EncounterRecord::object_speed_at_threat_mps},
-                                         {"relative_speed_at_threat_mps", &EncounterRecord::relative_speed_at_threat_mps},
-                                         {"bearing_at_threat_deg", &EncounterRecord::bearing_at_threat_deg},
-                                         {"object_speed_at_contact_mps", &EncounterRecord::object_speed_at_contact_mps},
-                                         {"relative_speed_at_contact_mps", &EncounterRecord::relative_speed_at_contact_mps},
-                                         {"bearing_at_contact_deg", &EncounterRecord::bearing_at_contact_deg},
-                                         {"time_in_omega_s", &EncounterRecord::time_in_omega_s},
-                                         {"time_in_a_s", &EncounterRecord::time_in_a_s},
-                                         {"time_in_c_s", &EncounterRecord::time_in_c_s},
-                                         {"omega_depth_m", &EncounterRecord::omega_depth_m},
-                                         {"escape_speed_mps", &EncounterRecord::escape_speed_mps},
-                                         {"first_fallback_s", &EncounterRecord::first_fallback_s}};
-struct BoolField {
-  const char* name;
-  bool EncounterRecord::*member;
-};
-constexpr BoolField kCauseBools[] = {{"tracked_at_contact", &EncounterRecord::tracked_at_contact},
-                                     {"in_view_at_contact", &EncounterRecord::in_view_at_contact}};
 constexpr std::size_t kWireFields = 28 + std::size(kCauseStrings) + std::size(kCauseDoubles) + std::size(kCauseBools);
 
 // An empty string is written as null.

@@ -62,7 +62,7 @@ def _names(avoiders):
     if avoiders is None:
         return []
     if isinstance(avoiders, str):
-        return [a for a in avoiders.split(",")]
+        return [a for a in avoiders.split(",") if a]  # as the command splits --avoiders
     return list(avoiders)
 
 
@@ -131,8 +131,8 @@ class Sample(NamedTuple):
 
 def sample(config=None, k=0, *, seed=None, perception=None):
     """Encounter k of a campaign: its x, log p(x), and a scenario config that replays it."""
-    r = _saa.sample(_source(config), _overrides(seed=seed, perception=perception), int(k))
-    return Sample(json.loads(r["x"]), r["log_p"], json.loads(r["config"]))
+    c = json.loads(_saa.sample(_source(config), _overrides(seed=seed, perception=perception), int(k)))
+    return Sample(c["encounter_model"]["x"], c["encounter_model"]["log_p"], c)
 
 
 class Replay(NamedTuple):
@@ -163,7 +163,14 @@ def _trace(columns, values):
 def replay(config=None, avoider=None, perception=None):
     """One encounter flown again: its summary, event timeline and trace (as saa replay)."""
     r = _saa.replay(_source(config), avoider or "", perception or "")
-    return Replay(json.loads(r["summary"]), _array(r["events"]), _trace(r["trace_columns"], r["trace_values"]), r["text"])
+    summary = json.loads(r["summary"])
+    events = summary["events"]
+    timeline = _array([("t_s", np.array([e["t_s"] for e in events], dtype=np.float64)),
+                       ("type", np.array([e["type"] for e in events], dtype=str)),
+                       ("object", np.array([e.get("object", 0) for e in events], dtype=np.int64)),
+                       ("zone", np.array([e.get("zone", "") for e in events], dtype=str)),
+                       ("mode", np.array([e["mode"] for e in events], dtype=str))])
+    return Replay(summary, timeline, _trace(r["trace_columns"], r["trace_values"]), r["text"])
 
 
 class Campaign(NamedTuple):
@@ -217,8 +224,9 @@ def falsify(config=None, *, avoider=None, differential=None, method="crs2", budg
     o.min_log_density, o.density_penalty = float(min_log_density), float(density_penalty)
     if differential is not None and not isinstance(differential, str):
         differential = ",".join(differential)
+    names = _names(differential) if differential else [avoider or ""]
     return json.loads(_saa.falsify(_source(config), _overrides(seed=seed, perception=perception), avoider or "",
-                                   differential or "", method, o, _threads(threads)))
+                                   differential or "", names, method, o, _threads(threads)))
 
 
 def avoiders():
