@@ -88,7 +88,8 @@ def _array(columns):
 
 
 class _CampaignProgress:
-    """The saa command's progress lines: one per tenth of the campaign, on stderr."""
+    """The saa command's progress lines, one per tenth of the campaign, written to Python's
+    sys.stderr (which a notebook shows) rather than the process's stderr (which it does not)."""
 
     def __init__(self, what):
         self.what, self.start, self.decile = what, time.monotonic(), 0
