@@ -1,5 +1,5 @@
 # The saa command: one small function per subcommand (cli/*.cc), dispatched by main.cc.
-add_executable(saa main.cc common.cc campaign.cc config.cc flight.cc model.cc reference.cc verdicts.cc)
+add_executable(saa main.cc common.cc campaign.cc config.cc flight.cc model.cc reference.cc sweep.cc verdicts.cc)
 target_link_libraries(saa PRIVATE saa::pages saa::reports saa::runner saa::sampler saa::avoiders saa::engine CLI11::CLI11
   OpenMP::OpenMP_CXX saa_warnings)
 target_include_directories(saa PRIVATE ${PROJECT_SOURCE_DIR})

@@ -9,34 +9,11 @@
 
 #include "cli/cli.h"
 #include "reports/merge.h"
+#include "reports/sweep.h"
 #include "runner/output_file.h"
 
 namespace saa::cli {
 namespace {
-
-// Progress on stderr: a bar on a terminal, a line per tenth of the campaign otherwise.
-std::function<void(std::uint64_t, std::uint64_t)> ProgressPrinter() {
-  const bool tty = ::isatty(STDERR_FILENO) != 0;
-  const auto start = std::chrono::steady_clock::now();
-  auto last_decile = std::make_shared<std::uint64_t>(0);
-  return [=](std::uint64_t done, std::uint64_t total) {
-    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const double rate = elapsed > 0 ? static_cast<double>(done) / elapsed : 0.0;
-    const double eta = rate > 0 ? static_cast<double>(total - done) / rate : 0.0;
-    if (tty) {
-      const int width = 30, filled = static_cast<int>(width * done / std::max<std::uint64_t>(total, 1));
-      std::fprintf(stderr, "\r[%s%s] %llu/%llu  %.1f enc/s  ETA %.0f s ", std::string(filled, '#').c_str(),
-                   std::string(width - filled, ' ').c_str(), static_cast<unsigned long long>(done),
-                   static_cast<unsigned long long>(total), rate, eta);
-      if (done == total) std::fputc('\n', stderr);
-    } else if (const std::uint64_t decile = 10 * done / std::max<std::uint64_t>(total, 1);
-               decile > *last_decile || done == total) {
-      *last_decile = decile;
-      std::fprintf(stderr, "campaign: %llu/%llu encounters, %.1f enc/s, ETA %.0f s\n", static_cast<unsigned long long>(done),
-                   static_cast<unsigned long long>(total), rate, eta);
-    }
-  };
-}
 
 // What the campaign is about to fly: its size, its shard, its plugins.
 void PrintPlan(const sampler::CampaignConfig& c, const reports::RunOptions& o) {
@@ -108,7 +85,7 @@ int Campaign(const CampaignArgs& a, const std::vector<std::string>& argv) {
   options.allow_other_build = a.allow_other_build;
   options.cancel = StopFlag();
   options.warn = [](const std::string& w) { std::fprintf(stderr, "saa: warning: %s\n", w.c_str()); };
-  options.progress = ProgressPrinter();
+  options.progress = ProgressPrinter("campaign", "encounters");
   PrintPlan(c, options);
   const reports::CampaignResult r = reports::RunCampaign(c, options);
   Out(ranks.Finish(StopRequested()));
@@ -144,6 +121,17 @@ int Merge(const MergeArgs& a) {
   for (const std::string& p : part_records) files.emplace_back("part records", p);
   CheckDistinctOutputs(files);     // a part named twice, or an output over an input, is refused
   runner::OutputFile report(out);  // before any work: an unwritable report fails now
+  if (reports::IsSweepDocument(nlohmann::json(reports::ReadReportPart(parts.front()).report))) {
+    if (!a.records.empty()) throw engine::InputError("merge: --records: a sweep's parts have no records files");
+    const nlohmann::ordered_json doc = reports::MergeSweeps(parts, a.allow_partial);
+    Out(Format("merge: %zu part(s) of sweep %s: %llu points\n", parts.size(), doc["sweep_hash"].get<std::string>().c_str(),
+               static_cast<unsigned long long>(doc["points_count"].get<std::uint64_t>())));
+    Out(reports::SweepSummaryTable(doc));
+    report.Write(doc.dump(2) + "\n");
+    report.Commit();
+    Out(Format("report: %s%s\n", out.c_str(), doc["complete"].get<bool>() ? "" : " (incomplete)"));
+    return 0;
+  }
   std::unique_ptr<runner::OutputFile> records;
   if (!a.records.empty()) records = std::make_unique<runner::OutputFile>(a.records);
   const reports::MergeResult m = reports::MergeReports(parts, a.allow_partial);
@@ -203,8 +191,8 @@ Command AddCampaign(CLI::App& app, const std::vector<std::string>& argv) {
 
 Command AddMerge(CLI::App& app) {
   auto a = std::make_shared<MergeArgs>();
-  CLI::App* sub = app.add_subcommand("merge", "Combine the reports of disjoint parts of one campaign into its report");
-  sub->add_option("PART", a->parts, "Reports of shards or encounter ranges of one campaign")
+  CLI::App* sub = app.add_subcommand("merge", "Combine the reports of disjoint parts of one campaign (or sweep) into its report");
+  sub->add_option("PART", a->parts, "Reports of shards or encounter ranges of one campaign, or of shards of one sweep")
       ->required()
       ->check(CLI::ExistingFile);
   sub->add_option("--out", a->out, "Merged report (JSON, written atomically; default saa_report.json)");

@@ -52,6 +52,10 @@ bool StopRequested();
 /// 128 + the signal that stopped the run, after saying which on stderr (unless quiet).
 int ExitForSignal(bool quiet = false);
 
+/// Progress on stderr: a bar on a terminal, a line per tenth of the work otherwise ("COMMAND:
+/// DONE/TOTAL UNIT, …").
+std::function<void(std::uint64_t, std::uint64_t)> ProgressPrinter(const std::string& command, const std::string& unit);
+
 /// The exact command line that resumes this run from its journal, for the user to copy.
 std::string ResumeCommand(const std::vector<std::string>& argv);
 
@@ -141,6 +145,7 @@ Command AddValidate(CLI::App& app);
 Command AddDefaults(CLI::App& app);
 Command AddCampaign(CLI::App& app, const std::vector<std::string>& argv);
 Command AddMerge(CLI::App& app);
+Command AddSweep(CLI::App& app, const std::vector<std::string>& argv);
 Command AddSample(CLI::App& app);
 Command AddEstimate(CLI::App& app, const std::vector<std::string>& argv);
 Command AddFalsify(CLI::App& app);

@@ -108,6 +108,30 @@ int ExitForSignal(bool quiet) {
   return 128 + static_cast<int>(g_signal);
 }
 
+// Progress on stderr: a bar on a terminal, a line per tenth of the campaign otherwise.
+std::function<void(std::uint64_t, std::uint64_t)> ProgressPrinter(const std::string& command, const std::string& unit) {
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  const auto start = std::chrono::steady_clock::now();
+  auto last_decile = std::make_shared<std::uint64_t>(0);
+  return [=](std::uint64_t done, std::uint64_t total) {
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double rate = elapsed > 0 ? static_cast<double>(done) / elapsed : 0.0;
+    const double eta = rate > 0 ? static_cast<double>(total - done) / rate : 0.0;
+    if (tty) {
+      const int width = 30, filled = static_cast<int>(width * done / std::max<std::uint64_t>(total, 1));
+      std::fprintf(stderr, "\r[%s%s] %llu/%llu  %.1f enc/s  ETA %.0f s ", std::string(filled, '#').c_str(),
+                   std::string(width - filled, ' ').c_str(), static_cast<unsigned long long>(done),
+                   static_cast<unsigned long long>(total), rate, eta);
+      if (done == total) std::fputc('\n', stderr);
+    } else if (const std::uint64_t decile = 10 * done / std::max<std::uint64_t>(total, 1);
+               decile > *last_decile || done == total) {
+      *last_decile = decile;
+      std::fprintf(stderr, "%s: %llu/%llu %s, %.1f enc/s, ETA %.0f s\n", command.c_str(), static_cast<unsigned long long>(done),
+                   static_cast<unsigned long long>(total), unit.c_str(), rate, eta);
+    }
+  };
+}
+
 std::string ResumeCommand(const std::vector<std::string>& argv) {
   std::string resume;
   for (const std::string& arg : argv) resume += (resume.empty() ? "" : " ") + ShellQuote(arg);

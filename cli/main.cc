@@ -39,7 +39,8 @@ int Run(const std::vector<saa::cli::Command>& commands, const std::vector<std::s
     for (const cli::Command& c : commands) {
       if (!*c.app) continue;
       if (cli::LaunchedByMpi() && !c.mpi) {
-        throw engine::InputError("only saa campaign and saa estimate run under mpirun (every rank would run this command alone)");
+        throw engine::InputError(
+            "only saa campaign, saa sweep and saa estimate run under mpirun (every rank would run this command alone)");
       }
       return c.run();
     }
@@ -73,10 +74,11 @@ int main(int argc, char** argv) {
   std::string version = runner::VersionText();
   version.pop_back();  // CLI11 adds the newline
   app.set_version_flag("--version", version);
-  std::vector<cli::Command> commands = {cli::AddReplay(app),       cli::AddReport(app),         cli::AddValidate(app),
-                                        cli::AddDefaults(app),     cli::AddCampaign(app, args), cli::AddMerge(app),
-                                        cli::AddSample(app),       cli::AddEstimate(app, args), cli::AddFalsify(app),
-                                        cli::AddCheckAvoider(app), cli::AddGate(app),           cli::AddCompare(app)};
+  std::vector<cli::Command> commands = {cli::AddReplay(app),   cli::AddReport(app),         cli::AddValidate(app),
+                                        cli::AddDefaults(app), cli::AddCampaign(app, args), cli::AddSweep(app, args),
+                                        cli::AddMerge(app),    cli::AddSample(app),         cli::AddEstimate(app, args),
+                                        cli::AddFalsify(app),  cli::AddCheckAvoider(app),   cli::AddGate(app),
+                                        cli::AddCompare(app)};
   commands.push_back(cli::AddCommands(app, commands));  // reads the list when it runs
   // Avoider plugins: loaded after parsing, before anything else runs.
   std::vector<std::string> plugins;

@@ -17,6 +17,7 @@ enum class Stream : std::uint64_t {
   kModelSpare = 4,   ///< the sampler's unused slots of the parameter vector x
   kEstimator = 5,    ///< rare-event estimators' proposals and moves, indexed by run
   kConformance = 6,  ///< saa check-avoider's random inputs, indexed by case
+  kDesign = 7,       ///< a sweep's Latin hypercube, indexed by axis
 };
 
 /// Counter-based random numbers (Random123's Philox4x64-10): the draw at (seed, encounter,

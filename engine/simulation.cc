@@ -122,6 +122,22 @@ Simulation::Simulation(const Config& config, Avoider* avoider)
       perception_(config.perception, config.scenario.objects.size(),
                   CounterRng(config.sim.seed, config.sim.encounter, Stream::kLidarNoise)) {
   velocity_.Reset(x_[state::kYaw]);
+  {
+    // The intended track: from the start, each of the pilot's commands held until the next one
+    // (a schedule's steps), to the end of the encounter.
+    const PilotConfig& pilot = config.scenario.pilot;
+    const double end = config.scenario.duration_s;
+    Eigen::Vector2d at(x_[state::kX], x_[state::kY]);
+    intended_path_m_.push_back(at);
+    double t = 0.0;
+    if (pilot.model == PilotModel::kSchedule) {
+      for (const PilotStep& step : pilot.steps) {
+        const double until = std::min(step.t_s, end);
+        if (until > t) at += PilotCommand(pilot, t) * (until - t), t = until, intended_path_m_.push_back(at);
+      }
+    }
+    if (end > t) intended_path_m_.push_back(at + PilotCommand(pilot, t) * (end - t));
+  }
   paths_.reserve(config.scenario.objects.size());
   for (const ObjectConfig& o : config.scenario.objects) paths_.emplace_back(o);
   for (std::size_t i = 0; i < paths_.size(); ++i) objects_[i] = paths_[i].At(0.0);  // what Observe() updates
@@ -164,6 +180,11 @@ void Simulation::Step() {
   }
   if (step_ == next_velocity_) {
     next_velocity_ += velocity_period_;
+    // The UAV's distance from the pilot's intended track, read at the loop that follows commands.
+    if (const double d2 = PathDeviation2({x_[state::kX], x_[state::kY]}); d2 > max_deviation2_m2_) {
+      max_deviation2_m2_ = d2;
+      metrics_.avoidance.max_path_deviation_m = std::sqrt(d2);
+    }
     switch (supervisor_.mode()) {
       case Mode::kPilot: command_.velocity_mps = PilotCommand(config_.scenario.pilot, t); break;
       case Mode::kAvoid: command_.velocity_mps = avoid_command_; break;
@@ -188,6 +209,17 @@ void Simulation::Step() {
   x_ = dynamics_.Step(x_, allocation_.rotor_speeds_radps, allocation_.applied, config_.sim.dt_s);
   ++step_;
   Observe();
+}
+
+double Simulation::PathDeviation2(const Eigen::Vector2d& p) const {
+  double best = (p - intended_path_m_.front()).squaredNorm();
+  for (std::size_t i = 1; i < intended_path_m_.size(); ++i) {
+    const Eigen::Vector2d a = intended_path_m_[i - 1], ab = intended_path_m_[i] - a;
+    const double len2 = ab.squaredNorm();
+    const double f = len2 > 0.0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+    best = std::min(best, (p - a - f * ab).squaredNorm());
+  }
+  return best;
 }
 
 bool Simulation::Run(const std::atomic<bool>* stop) {

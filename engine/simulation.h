@@ -105,6 +105,11 @@ struct AvoidanceMetrics {
   double first_trigger_s = std::numeric_limits<double>::quiet_NaN();
   double first_fallback_s = std::numeric_limits<double>::quiet_NaN();  ///< the first solve that used the fallback
   double max_speed_in_avoid_mps = 0.0;  ///< overshoot = this − r_max (only meaningful if AVOID occurred)
+  /// The largest horizontal distance between the UAV and the pilot's intended path: the track
+  /// the pilot's velocity commands alone, followed exactly from the start, would have flown
+  /// over the whole encounter (docs/model.md, "Metrics"). A cross-track distance: a UAV that
+  /// only falls behind on the track deviates by nothing. Read at every velocity-loop update.
+  double max_path_deviation_m = 0.0;
   std::int64_t solves = 0;          ///< avoider calls that ran its solver
   std::int64_t held_commands = 0;   ///< avoider calls answered from a held plan (no solve)
   double solve_time_total_us = 0.0;
@@ -213,6 +218,11 @@ class Simulation {
   std::vector<ObjectView> views_;
   std::vector<std::pair<int, double>> threat_hold_;  // (track id, held until) for alert persistence
   Eigen::Vector2d avoid_command_ = Eigen::Vector2d::Zero();
+  // The pilot's intended path: the vertices of its track (where its commands change, and its
+  // ends), and the least squared distance to it seen so far.
+  std::vector<Eigen::Vector2d> intended_path_m_;
+  double max_deviation2_m2_ = 0.0;
+  double PathDeviation2(const Eigen::Vector2d& p) const;
   double yaw_at_onset_rad_ = 0.0;
   VelocityController velocity_;
   AttitudeController attitude_;

@@ -193,6 +193,7 @@ py::list RecordColumns(const std::vector<runner::EncounterRecord>& rs, const std
   number("max_speed_in_avoid_mps", &R::max_speed_in_avoid_mps);
   number("time_in_avoid_s", &R::time_in_avoid_s);
   number("time_in_coast_s", &R::time_in_coast_s);
+  number("path_deviation_m", &R::path_deviation_m);
   integer("interventions", &R::interventions);
   integer("mode_changes", &R::mode_changes);
   number("first_trigger_s", &R::first_trigger_s);

@@ -41,6 +41,12 @@ void AvoiderAggregate::Add(const EncounterRecord& r, double r_max_mps, double we
     overshoot_mps.Add(over, weight);
   }
   if (std::isfinite(r.time_in_avoid_s)) time_in_avoid_sum_s.Add(r.time_in_avoid_s);
+  if (std::isfinite(r.time_in_coast_s)) time_in_coast_sum_s.Add(r.time_in_coast_s);
+  if (std::isfinite(r.path_deviation_m)) {
+    path_deviation_sum_m.Add(r.path_deviation_m);
+    path_deviation_m.Add(r.path_deviation_m, weight);
+    path_deviation_max_m = std::max(path_deviation_max_m, r.path_deviation_m);
+  }
   interventions_sum += static_cast<std::uint64_t>(r.interventions);
   if (r.solves > 0) solve_time_us.Add(r.solve_time_mean_us);
   solve_time_max_us = std::max(solve_time_max_us, r.solve_time_max_us);
@@ -48,6 +54,11 @@ void AvoiderAggregate::Add(const EncounterRecord& r, double r_max_mps, double we
   solver_stopped += static_cast<std::uint64_t>(r.solver_stopped);
   for (const auto& [status, count] : r.solver_statuses) solver_statuses[status] += static_cast<std::uint64_t>(count);
   if (std::isfinite(r.simulated_s)) simulated_s.Add(r.simulated_s);
+}
+
+void AvoiderAggregate::AddPilotComparison(const EncounterRecord& r, const EncounterRecord& pilot_alone, double weight) {
+  const bool pilot_clear = !pilot_alone.CountsAsCollision() && pilot_alone.min_rd_m >= near_miss_m;
+  if (r.outcome != Outcome::kError && r.interventions > 0 && pilot_clear) ++unnecessary, unnecessary_weight.Add(weight);
 }
 
 void AvoiderAggregate::Merge(const AvoiderAggregate& o) {
@@ -62,7 +73,13 @@ void AvoiderAggregate::Merge(const AvoiderAggregate& o) {
   overshoot_max_mps = std::max(overshoot_max_mps, o.overshoot_max_mps);
   overshoot_mps.Merge(o.overshoot_mps);
   time_in_avoid_sum_s.Add(o.time_in_avoid_sum_s);
+  time_in_coast_sum_s.Add(o.time_in_coast_sum_s);
   interventions_sum += o.interventions_sum;
+  unnecessary += o.unnecessary;
+  unnecessary_weight.Add(o.unnecessary_weight);
+  path_deviation_sum_m.Add(o.path_deviation_sum_m);
+  path_deviation_m.Merge(o.path_deviation_m);
+  path_deviation_max_m = std::max(path_deviation_max_m, o.path_deviation_max_m);
   solve_time_us.Merge(o.solve_time_us);
   solve_time_max_us = std::max(solve_time_max_us, o.solve_time_max_us);
   solver_failures += o.solver_failures, solver_stopped += o.solver_stopped;
@@ -88,6 +105,7 @@ json AvoiderAggregateJson(const AvoiderAggregate& a) {
   const std::uint64_t n = a.runs - a.errors;  // flights with metrics
   // Failed runs count as collisions: over every run, never left out of the denominator.
   const Interval wilson = WilsonInterval(a.counted(), a.runs), near = WilsonInterval(a.near_misses, a.runs);
+  const Interval intervened = WilsonInterval(a.avoid_runs, a.runs), unnecessary = WilsonInterval(a.unnecessary, a.runs);
   json entry = {
       {"runs", a.runs},
       {"collisions", a.collisions},
@@ -113,7 +131,21 @@ json AvoiderAggregateJson(const AvoiderAggregate& a) {
         {"max", a.avoid_runs ? json(a.overshoot_max_mps) : json(nullptr)},
         {"histogram", a.overshoot_mps.ToJson()}}},
       {"time_in_avoid_s", {{"mean", n ? json(a.time_in_avoid_sum_s.Value() / static_cast<double>(n)) : json(nullptr)}}},
-      {"interventions", {{"mean", n ? json(static_cast<double>(a.interventions_sum) / static_cast<double>(n)) : json(nullptr)}}},
+      {"time_in_coast_s", {{"mean", n ? json(a.time_in_coast_sum_s.Value() / static_cast<double>(n)) : json(nullptr)}}},
+      {"interventions",
+       {{"mean", n ? json(static_cast<double>(a.interventions_sum) / static_cast<double>(n)) : json(nullptr)},
+        {"rate", a.runs ? json(static_cast<double>(a.avoid_runs) / static_cast<double>(a.runs)) : json(nullptr)},
+        {"rate_ci95", {intervened.lo, intervened.hi}},
+        {"unnecessary", a.unnecessary},
+        {"unnecessary_rate", a.runs ? json(static_cast<double>(a.unnecessary) / static_cast<double>(a.runs)) : json(nullptr)},
+        {"unnecessary_rate_ci95", {unnecessary.lo, unnecessary.hi}}}},
+      {"path_deviation_m",
+       {{"mean", a.path_deviation_m.total()
+                     ? json(a.path_deviation_sum_m.Value() / static_cast<double>(a.path_deviation_m.total()))
+                     : json(nullptr)},
+        {"p95", NumberOrNull(a.path_deviation_m.Quantile(0.95))},
+        {"max", a.path_deviation_m.total() ? json(a.path_deviation_max_m) : json(nullptr)},
+        {"histogram", a.path_deviation_m.ToJson()}}},
       {"solve_time_us",
        {{"p50", NumberOrNull(a.solve_time_us.Quantile(0.50))},
         {"p99", NumberOrNull(a.solve_time_us.Quantile(0.99))},
@@ -131,6 +163,8 @@ json AvoiderAggregateJson(const AvoiderAggregate& a) {
        {{"min_rd_m", a.min_rd_sum_m.Canonical()},
         {"velocity_overshoot_mps", a.overshoot_sum_mps.Canonical()},
         {"time_in_avoid_s", a.time_in_avoid_sum_s.Canonical()},
+        {"time_in_coast_s", a.time_in_coast_sum_s.Canonical()},
+        {"path_deviation_m", a.path_deviation_sum_m.Canonical()},
         {"interventions", a.interventions_sum},
         {"simulated_s", a.simulated_s.Canonical()}}},
   };
@@ -144,6 +178,7 @@ json AvoiderAggregateJson(const AvoiderAggregate& a) {
     w["weight_total"] = a.weight_sum.Value() / runs;
     w["collision_rate"] = a.collision_weight.Value() / runs;
     w["near_miss_rate"] = a.near_miss_weight.Value() / runs;
+    w["unnecessary_intervention_rate"] = a.unnecessary_weight.Value() / runs;
     w["min_rd_m"] = {{"mean", a.min_rd_weighted_sum_m.Value() / runs},
                      {"p01", NumberOrNull(a.min_rd_m.Quantile(0.01, runs))},
                      {"p05", NumberOrNull(a.min_rd_m.Quantile(0.05, runs))},
@@ -246,7 +281,14 @@ AvoiderAggregate AvoiderAggregateFromJson(const nlohmann::json& e, const std::st
   a.min_rd_sum_m = sum(sums, "min_rd_m");
   a.overshoot_sum_mps = sum(sums, "velocity_overshoot_mps");
   a.time_in_avoid_sum_s = sum(sums, "time_in_avoid_s");
+  a.time_in_coast_sum_s = sum(sums, "time_in_coast_s");
+  a.path_deviation_sum_m = sum(sums, "path_deviation_m");
   a.interventions_sum = count(sums, "/sums", "interventions");
+  a.unnecessary = count(get(e, "", "interventions"), "/interventions", "unnecessary");
+  a.unnecessary_weight = ExactSum::FromTerms({static_cast<double>(a.unnecessary)});
+  const nlohmann::json& deviation = get(e, "", "path_deviation_m");
+  a.path_deviation_max_m = number_or(deviation, "/path_deviation_m", "max", 0.0);
+  a.path_deviation_m = histogram(deviation, "/path_deviation_m", a.path_deviation_m);
   a.simulated_s = sum(sums, "simulated_s");
   // The unweighted sums of a campaign: every weight 1.
   a.weight_sum = ExactSum::FromTerms({static_cast<double>(a.runs)});
@@ -275,8 +317,10 @@ AvoiderAggregate AvoiderAggregateFromJson(const nlohmann::json& e, const std::st
   if (a.failed_encounters.size() != a.failed) throw fail("/failed_encounters", "must list one encounter per failed run");
   // Every errored run is failed (it has no flight to collide in); a failed run errored or diverged.
   if (static_cast<std::uint64_t>(a.min_rd_m.total()) > a.runs || a.errors > a.runs || a.collisions > a.runs - a.errors ||
-      a.failed < a.errors || a.failed > a.errors + a.diverged || a.counted() + a.near_misses > a.runs) {
-    throw fail("", "its counts disagree (runs, errors, diverged, collisions, failed_runs, near_misses, histogram)");
+      a.failed < a.errors || a.failed > a.errors + a.diverged || a.counted() + a.near_misses > a.runs ||
+      a.unnecessary > a.avoid_runs || static_cast<std::uint64_t>(a.path_deviation_m.total()) > a.runs) {
+    throw fail("",
+               "its counts disagree (runs, errors, diverged, collisions, failed_runs, near_misses, interventions, histograms)");
   }
   return a;
 }

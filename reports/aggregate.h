@@ -39,8 +39,16 @@ struct AvoiderAggregate {
   ExactSum overshoot_sum_mps;
   double overshoot_max_mps = -std::numeric_limits<double>::infinity();
   Histogram overshoot_mps{-1.5, 0.01, 700};  // −1.5 … 5.5 m/s in 1 cm/s bins
-  ExactSum time_in_avoid_sum_s;
-  std::uint64_t interventions_sum = 0;
+  ExactSum time_in_avoid_sum_s, time_in_coast_sum_s;
+  std::uint64_t interventions_sum = 0;  ///< AVOID episodes (PILOT → AVOID), summed over runs
+  /// Runs that entered AVOID where the pilot alone, on the same encounter, passes clear by at
+  /// least the near-miss margin: interventions the pilot did not need (fed by the caller, which
+  /// has the pilot's run; 0 when `none` did not fly).
+  std::uint64_t unnecessary = 0;
+  ExactSum unnecessary_weight;
+  ExactSum path_deviation_sum_m;
+  Histogram path_deviation_m{0.0, 0.05, 1000};  // 0 … 50 m in 5 cm bins
+  double path_deviation_max_m = 0.0;
   Histogram solve_time_us{-2.0, 0.02, 400, true};  // 0.01 µs … 1e6 µs, 50 bins a decade (by run mean)
   double solve_time_max_us = 0.0;
   std::uint64_t solver_failures = 0, solver_stopped = 0;
@@ -59,6 +67,9 @@ struct AvoiderAggregate {
   /// Runs that count as collisions: collisions and failed runs, the numerator of every rate.
   std::uint64_t counted() const { return collisions + failed; }
   void Add(const runner::EncounterRecord& r, double r_max_mps, double weight = 1.0);
+  /// Compares run r with the pilot alone's run on the same encounter (`none`'s record): an
+  /// intervention it did not need is counted in `unnecessary`.
+  void AddPilotComparison(const runner::EncounterRecord& r, const runner::EncounterRecord& pilot_alone, double weight = 1.0);
   /// The run's encounter, at x of the model's `layout`, for the sensitivity ranking.
   void AddEncounter(const sampler::Layout& layout, const sampler::ParameterVector& x, const runner::EncounterRecord& r,
                     double weight = 1.0) {

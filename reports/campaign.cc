@@ -43,6 +43,7 @@ CampaignResult RunCampaign(const sampler::CampaignConfig& c, const RunOptions& o
             AvoiderAggregate& agg = result.avoiders[a];
             agg.Add(row[a], c.base.avoider.r_max_mps);
             agg.AddEncounter(layout, x, row[a]);
+            if (none_index >= 0) agg.AddPilotComparison(row[a], row[none_index]);
             if (none_index >= 0 && static_cast<int>(a) != none_index) {
               const bool induced = row[a].CountsAsCollision() && !none_collided;
               agg.induced += induced;

@@ -73,15 +73,15 @@ std::string FirstChange(const nlohmann::json& from, const nlohmann::json& to) {
   return it != patch[0].end() && it->is_string() ? it->get<std::string>() : "";
 }
 
-Part ReadPart(const std::string& path) {
-  const std::string text = ReadText(path);
-  const nlohmann::json strict = engine::ParseJsonStrictly(text, path, engine::kReportLimits);
+Part ReadPart(const ReportPart& part) {
+  const std::string& path = part.where;
+  const nlohmann::json strict = nlohmann::json(part.report);
   // The fields every reader needs, checked; covered_ranges among them, each a range that starts
   // after the one before it ends.
   const CampaignReport checked = ParseCampaignReport(strict, path);
   Part p;
   p.path = path;
-  p.report = ojson::parse(text);
+  p.report = part.report;
   const ojson& r = p.report;
   if (!r.contains("covered_ranges")) {
     throw InputError(path + ": /covered_ranges: missing: a report written by a saa without merge data (rerun it with this saa)");
@@ -178,12 +178,24 @@ void CheckSameCampaign(const Part& a, const Part& b) {
 
 }  // namespace
 
+ReportPart ReadReportPart(const std::string& path) {
+  const std::string text = ReadText(path);
+  (void)engine::ParseJsonStrictly(text, path, engine::kReportLimits);  // size, depth, duplicate keys
+  return {path, ojson::parse(text)};
+}
+
 MergeResult MergeReports(const std::vector<std::string>& paths, bool allow_partial) {
-  if (paths.empty()) throw InputError("merge: give the reports to merge");
+  std::vector<ReportPart> parts;
+  for (const std::string& path : paths) parts.push_back(ReadReportPart(path));
+  return MergeReportParts(parts, allow_partial);
+}
+
+MergeResult MergeReportParts(const std::vector<ReportPart>& given, bool allow_partial) {
+  if (given.empty()) throw InputError("merge: give the reports to merge");
   std::vector<Part> parts;
-  parts.reserve(paths.size());
-  for (const std::string& path : paths) {
-    parts.push_back(ReadPart(path));
+  parts.reserve(given.size());
+  for (const ReportPart& part : given) {
+    parts.push_back(ReadPart(part));
     if (parts.size() > 1) CheckSameCampaign(parts.front(), parts.back());
   }
   // No encounter twice: sort every part's ranges and look at neighbours.

@@ -32,6 +32,16 @@ struct MergeResult {
 /// the ranges it covers.
 MergeResult MergeReports(const std::vector<std::string>& paths, bool allow_partial);
 
+/// A report to merge, already read: where it came from (for messages), and its document.
+struct ReportPart {
+  std::string where;
+  nlohmann::ordered_json report;
+};
+/// Reads a report file strictly (size, depth, duplicate keys), in its key order.
+ReportPart ReadReportPart(const std::string& path);
+/// MergeReports over reports already read (a sweep's parts hold one per point).
+MergeResult MergeReportParts(const std::vector<ReportPart>& parts, bool allow_partial);
+
 /// Writes the records file of the merged campaign to `out`: every line of the parts' records
 /// files, in encounter order and, within an encounter, in the campaign's avoider order, as one
 /// run over the parts' union writes them. `records[i]` is the records file of `parts[i]`, the

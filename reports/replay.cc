@@ -219,6 +219,7 @@ json ReplaySummaryJson(const engine::Config& config, const RunMetrics& m) {
       {"first_trigger_s", NumberOrNull(a.first_trigger_s)},
       {"time_in_avoid_s", a.time_in_avoid_s},
       {"time_in_coast_s", a.time_in_coast_s},
+      {"path_deviation_m", a.max_path_deviation_m},
       {"max_speed_in_avoid_mps", avoided ? json(a.max_speed_in_avoid_mps) : json(nullptr)},
       {"velocity_overshoot_mps", avoided ? json(a.max_speed_in_avoid_mps - config.avoider.r_max_mps) : json(nullptr)},
       {"solves", a.solves},

@@ -23,13 +23,15 @@ CampaignRun FlyCampaign(const sampler::CampaignConfig& c, const FlyOptions& opti
   run.shard = options.shard;
 
   // The journal is opened before any work: a destination that cannot be written fails now.
-  std::unique_ptr<CampaignJournal> journal;
+  std::unique_ptr<CampaignJournal> own;
+  BlockJournal* journal = options.blocks;
   if (!options.journal.empty()) {
-    journal = std::make_unique<CampaignJournal>(options.journal, c, n_blocks, options.resume, options.allow_other_build);
-    run.builds = journal->mixed_builds();
+    own = std::make_unique<CampaignJournal>(options.journal, c, n_blocks, options.resume, options.allow_other_build);
+    run.builds = own->mixed_builds();
     if (options.warn) {
-      for (const std::string& w : journal->warnings()) options.warn(w);
+      for (const std::string& w : own->warnings()) options.warn(w);
     }
+    journal = own.get();
   }
   const auto cancelled = [&] { return options.cancel && options.cancel->load(std::memory_order_relaxed); };
 
@@ -123,15 +125,39 @@ engine::Config ResolveScenario(engine::Config c, const std::string& source, cons
   return c;
 }
 
-std::string CampaignHash(const sampler::CampaignConfig& c) {
-  sampler::CampaignConfig identity = c;
-  identity.encounters = 0;  // a journal may be resumed for the same campaign with any count
-  const std::string text = sampler::CampaignToJson(identity).dump();
+namespace {
+
+std::string Fnv1a(const std::string& text) {
   std::uint64_t h = 1469598103934665603ULL;
   for (unsigned char ch : text) h = (h ^ ch) * 1099511628211ULL;
   char buf[17];
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
   return buf;
+}
+
+}  // namespace
+
+std::string CampaignHash(const sampler::CampaignConfig& c) {
+  sampler::CampaignConfig identity = c;
+  identity.encounters = 0;  // a journal may be resumed for the same campaign with any count
+  return Fnv1a(sampler::CampaignToJson(identity).dump());
+}
+
+sampler::SweepConfig ResolveSweep(const nlohmann::json& j, const std::string& source) {
+  return sampler::SweepFromJson(
+      j, source,
+      [](sampler::CampaignConfig& c, const std::string& point) { c = ResolveCampaign(std::move(c), point, CampaignOverrides{}); },
+      avoiders::AvoiderDefaults());
+}
+
+sampler::SweepConfig LoadSweep(const std::string& path) { return ResolveSweep(engine::ReadConfigJson(path), path); }
+
+std::string SweepHash(const sampler::SweepConfig& s) {
+  json identity = json::array();
+  for (const sampler::SweepPoint& p : s.points) identity.push_back(CampaignHash(p.campaign));
+  json axes = json::array();
+  for (const sampler::SweepAxis& a : s.axes) axes.push_back({a.name, a.pointer});
+  return Fnv1a(json{{"points", identity}, {"axes", axes}}.dump());
 }
 
 json PluginsJson(const std::vector<std::string>& avoiders) {

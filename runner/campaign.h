@@ -14,16 +14,21 @@
 #include <vector>
 
 #include "runner/executor.h"
+#include "runner/journal.h"
 #include "runner/ranges.h"
 #include "runner/record.h"
 #include "runner/versions.h"
 #include "sampler/sampler.h"
+#include "sampler/sweep.h"
 
 namespace saa::runner {
 
 struct FlyOptions {
   int threads = 1;
   std::string journal;  ///< append finished blocks here (and read them with resume)
+  /// When set (and `journal` empty), finished blocks are kept here instead: a point's part of a
+  /// sweep's journal, opened by its caller.
+  BlockJournal* blocks = nullptr;
   bool resume = false;
   /// Resume a journal that holds another build's results (the run then names every build).
   bool allow_other_build = false;
@@ -83,6 +88,16 @@ sampler::CampaignConfig ResolveCampaign(sampler::CampaignConfig c, const std::st
 /// engine::ConfigError before any work.
 engine::Config ResolveScenario(engine::Config c, const std::string& source, const std::string& avoider,
                                const std::string& perception);
+
+/// A sweep file's sweep as it will fly: every point's campaign resolved as ResolveCampaign
+/// resolves a campaign (its avoiders registered, their sections valid). Throws
+/// engine::ConfigError before any work, a bad point naming its axis, value and rule.
+sampler::SweepConfig ResolveSweep(const nlohmann::json& j, const std::string& source);
+sampler::SweepConfig LoadSweep(const std::string& path);
+
+/// FNV-1a of what a sweep flies (every point's campaign hash, in order, and its axes):
+/// identifies it in journals and reports.
+std::string SweepHash(const sampler::SweepConfig& s);
 
 /// The registered avoiders, comma-separated, for messages and help texts.
 std::string AvoiderNamesText();

@@ -109,6 +109,7 @@ EncounterRecord RecordOf(const engine::Config& encounter, const engine::RunMetri
   r.max_speed_in_avoid_mps = a.time_in_avoid_s > 0.0 ? a.max_speed_in_avoid_mps : std::numeric_limits<double>::quiet_NaN();
   r.time_in_avoid_s = a.time_in_avoid_s;
   r.time_in_coast_s = a.time_in_coast_s;
+  r.path_deviation_m = a.max_path_deviation_m;
   r.interventions = a.interventions;
   r.mode_changes = a.mode_changes;
   r.first_trigger_s = a.first_trigger_s;

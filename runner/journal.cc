@@ -526,4 +526,93 @@ void EstimateJournal::Append(std::uint64_t first, const std::vector<std::string>
   ++batch_count_;
 }
 
+// One point's part of a sweep journal.
+class SweepJournal::View final : public BlockJournal {
+ public:
+  View(SweepJournal& journal, std::size_t point) : journal_(journal), point_(point) {}
+  bool Has(std::uint64_t block) const override {
+    const auto& blocks = journal_.index_[point_];
+    return block < blocks.size() && blocks[block].offset >= 0;
+  }
+  std::vector<EncounterRecord> Read(std::uint64_t block) const override {
+    const JournalIndex::Line& l = journal_.index_[point_][block];
+    const std::string where = journal_.file_.path() + ": point " + std::to_string(point_) + ", block " + std::to_string(block);
+    const json j =
+        engine::ParseJsonStrictly(journal_.file_.ReadLine(l.offset, l.length, where), where, engine::kJournalLineLimits);
+    return BlockFromJson(j, block, where, *journal_.points_[point_]);
+  }
+  void Append(std::uint64_t block, const std::vector<EncounterRecord>& records) override {
+    nlohmann::ordered_json line = {{"point", point_}, {"block", block}, {"records", nlohmann::ordered_json::array()}};
+    for (const EncounterRecord& r : records) line["records"].push_back(RecordToJson(r, journal_.points_[point_]->avoiders));
+    journal_.file_.Append(line.dump());
+  }
+
+ private:
+  SweepJournal& journal_;
+  std::size_t point_;
+};
+
+SweepJournal::~SweepJournal() = default;
+
+BlockJournal& SweepJournal::Point(std::size_t i) { return *views_[i]; }
+
+std::string SweepJournal::Header(const std::string& sweep_hash) const {
+  const sampler::CampaignConfig& c = *points_.front();
+  nlohmann::ordered_json h{{"journal", "saa.sweep"},   {"version", kJournalVersion}, {"sweep_hash", sweep_hash},
+                           {"points", points_.size()}, {"first", c.first},           {"block_size", c.block_size}};
+  if (nlohmann::ordered_json plugins = PluginsJson(c.avoiders); !plugins.empty()) h["plugins"] = std::move(plugins);
+  const nlohmann::ordered_json build = BuildJson(ThisBuild());
+  for (const auto& [key, value] : build.items()) h[key] = value;
+  return h.dump();
+}
+
+JournalFormat SweepJournal::Format(const std::string& sweep_hash) {
+  index_.assign(points_.size(), {});
+  for (std::size_t p = 0; p < points_.size(); ++p) index_[p].assign(CampaignBlocks(*points_[p]), {});
+  JournalFormat f;
+  f.kind = "sweep", f.unit = "block";
+  f.header = Header(sweep_hash);
+  f.check_header = [mine_text = f.header](const json& theirs) -> std::string {
+    if (!theirs.is_object() || !theirs.contains("journal") || theirs["journal"] != "saa.sweep") {
+      return "not a saa sweep journal (its first line is not a saa.sweep header)";
+    }
+    nlohmann::ordered_json mine = nlohmann::ordered_json::parse(mine_text);
+    mine.erase("tool_version"), mine.erase("tool_commit");
+    if (const std::string why = FirstDifference(WithoutBuild(theirs), mine, ""); !why.empty()) {
+      const bool sweep = why.rfind("/sweep_hash", 0) == 0;
+      return "the journal of another sweep: " + why +
+             (sweep ? " (the sweep file, its base campaign or its avoiders differ)" : "") +
+             "; resume with the same sweep, or start a new journal";
+    }
+    return "";
+  };
+  f.entry = [this](const JournalLine& line) {
+    const json& j = line.value;
+    if (!j.is_object() || !j.contains("point") || !j["point"].is_number_unsigned() || !j.contains("block") ||
+        !j["block"].is_number_unsigned()) {
+      throw InputError(line.where + ": not a sweep block (an object with an unsigned \"point\", \"block\" and \"records\")");
+    }
+    const auto p = j["point"].get<std::uint64_t>(), b = j["block"].get<std::uint64_t>();
+    if (p >= points_.size()) {
+      throw InputError(line.where + ": point " + std::to_string(p) + " of a sweep of " + std::to_string(points_.size()) +
+                       " points");
+    }
+    const sampler::CampaignConfig& c = *points_[p];
+    const std::uint64_t max_block =
+        (std::numeric_limits<std::uint64_t>::max() - c.first) / static_cast<std::uint64_t>(c.block_size);
+    if (b > max_block) throw InputError(line.where + ": block " + std::to_string(b) + " lies beyond the last encounter index");
+    const std::vector<EncounterRecord> records = BlockFromJson(j, b, line.where, c);
+    // A block of a run of another length (its encounter count differs): kept, not used now.
+    if (b >= index_[p].size() || records.size() != BlockEncounters(c, b) * c.avoiders.size()) return;
+    if (index_[p][b].offset < 0) index_[p][b] = {line.offset, line.length}, ++journaled_;
+  };
+  return f;
+}
+
+SweepJournal::SweepJournal(const std::string& path, const std::string& sweep_hash,
+                           const std::vector<const sampler::CampaignConfig*>& points, bool resume, bool allow_other_build)
+    : points_(points), file_(path, Format(sweep_hash), resume, allow_other_build) {
+  for (std::size_t p = 0; p < points_.size(); ++p) views_.push_back(std::make_unique<View>(*this, p));
+}
+
 }  // namespace saa::runner

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
@@ -120,18 +121,28 @@ struct JournalIndex : JournalScan {
 /// differs from this run's) is ignored and run again.
 JournalIndex ScanJournal(int fd, const std::string& path, const sampler::CampaignConfig& c, std::uint64_t n_blocks);
 
+/// Where a campaign's finished blocks are kept: a campaign's journal, or one point's part of a
+/// sweep's journal.
+class BlockJournal {
+ public:
+  virtual ~BlockJournal() = default;
+  virtual bool Has(std::uint64_t block) const = 0;
+  /// The records of a journaled block.
+  virtual std::vector<EncounterRecord> Read(std::uint64_t block) const = 0;
+  /// Appends a finished block and syncs it to disk. Throws OutputError.
+  virtual void Append(std::uint64_t block, const std::vector<EncounterRecord>& records) = 0;
+};
+
 /// A campaign's journal. Resuming reads nothing into memory but the index: a block's records
 /// are read back from the file when the campaign reduces them.
-class CampaignJournal {
+class CampaignJournal final : public BlockJournal {
  public:
   CampaignJournal(const std::string& path, const sampler::CampaignConfig& c, std::uint64_t n_blocks, bool resume,
                   bool allow_other_build = false);
 
-  bool Has(std::uint64_t block) const { return index_.blocks[block].offset >= 0; }
-  /// The records of a journaled block.
-  std::vector<EncounterRecord> Read(std::uint64_t block) const;
-  /// Appends a finished block and syncs it to disk. Throws OutputError.
-  void Append(std::uint64_t block, const std::vector<EncounterRecord>& records);
+  bool Has(std::uint64_t block) const override { return index_.blocks[block].offset >= 0; }
+  std::vector<EncounterRecord> Read(std::uint64_t block) const override;
+  void Append(std::uint64_t block, const std::vector<EncounterRecord>& records) override;
   /// What resuming found worth telling (a torn line dropped, a fresh start).
   const std::vector<std::string>& warnings() const { return file_.warnings(); }
   const std::vector<Build>& mixed_builds() const { return file_.mixed_builds(); }
@@ -142,6 +153,35 @@ class CampaignJournal {
   const sampler::CampaignConfig& c_;
   JournalIndex index_;
   JournalFile file_;
+};
+
+/// A sweep's journal (saa sweep --journal): the header names the sweep (its hash, its points,
+/// their encounters' first index and block size, the plugins), then one line per finished
+/// block of any point, {"point": P, "block": B, "records": [...]}, in the order they finished.
+/// Each point's part is a BlockJournal of its own, so every point flies as a campaign does.
+class SweepJournal {
+ public:
+  /// `points`: every point's campaign, in order (they outlive the journal).
+  SweepJournal(const std::string& path, const std::string& sweep_hash, const std::vector<const sampler::CampaignConfig*>& points,
+               bool resume, bool allow_other_build = false);
+  ~SweepJournal();
+  SweepJournal(const SweepJournal&) = delete;
+  SweepJournal& operator=(const SweepJournal&) = delete;
+  BlockJournal& Point(std::size_t i);
+  std::uint64_t journaled_blocks() const { return journaled_; }
+  const std::vector<std::string>& warnings() const { return file_.warnings(); }
+  const std::vector<Build>& mixed_builds() const { return file_.mixed_builds(); }
+
+ private:
+  class View;
+  JournalFormat Format(const std::string& sweep_hash);
+  std::string Header(const std::string& sweep_hash) const;
+
+  std::vector<const sampler::CampaignConfig*> points_;
+  std::vector<std::vector<JournalIndex::Line>> index_;  // per point, per block
+  std::uint64_t journaled_ = 0;
+  JournalFile file_;
+  std::vector<std::unique_ptr<View>> views_;
 };
 
 /// An estimate's journal (saa estimate --journal): the header names the estimate (the

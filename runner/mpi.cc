@@ -266,6 +266,13 @@ void MpiExecutor::Greet(const sampler::CampaignConfig& c) {
 }
 
 void MpiExecutor::Start(const sampler::CampaignConfig& c, const std::vector<std::uint64_t>& blocks, BlockSink journal) {
+  // One executor flies campaigns one after another (a sweep's points): each starts afresh,
+  // after the last one's Finish has stopped the workers (and they have greeted again).
+  if (s_->started && !s_->finished) throw std::logic_error("MpiExecutor::Start before the last campaign's Finish");
+  s_->shutdown = false, s_->abandon = false, s_->finished = false;
+  s_->error = nullptr;
+  s_->done.clear();
+  for (auto& a : s_->assigned) a.clear();
   s_->c = &c;
   s_->queue.assign(blocks.begin(), blocks.end());
   s_->journal = std::move(journal);

@@ -63,7 +63,9 @@ class MpiExecutor final : public Executor {
   /// Rank 0, before a campaign: waits for every worker's hello and throws engine::InputError
   /// when one runs another campaign (every worker is then told to stop).
   void Greet(const sampler::CampaignConfig& c);
-  /// Rank 0: the campaign's blocks, flown here and by the workers.
+  /// Rank 0: the campaign's blocks, flown here and by the workers. Campaigns may follow one
+  /// another (a sweep's points): each is greeted, started and finished in turn, and each
+  /// worker serves each in the same order.
   void Start(const sampler::CampaignConfig& c, const std::vector<std::uint64_t>& blocks, BlockSink journal) override;
   bool Next(std::uint64_t block, std::vector<EncounterRecord>& records) override;
   /// Rank 0, after the campaign: tells the workers to stop and waits for them (cancelled: does

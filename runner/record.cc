@@ -35,7 +35,7 @@ double FromHex(const nlohmann::json& j) {
   return v;
 }
 
-constexpr std::size_t kWireFields = 28 + std::size(kCauseStrings) + std::size(kCauseDoubles) + std::size(kCauseBools);
+constexpr std::size_t kWireFields = 29 + std::size(kCauseStrings) + std::size(kCauseDoubles) + std::size(kCauseBools);
 
 // An empty string is written as null.
 json StringOrNull(const std::string& s) { return s.empty() ? json(nullptr) : json(s); }
@@ -51,13 +51,14 @@ bool EncounterRecord::operator==(const EncounterRecord& o) const {
   return encounter == o.encounter && avoider == o.avoider && outcome == o.outcome && reason == o.reason &&
          collision == o.collision && SameDouble(min_rd_m, o.min_rd_m) && SameDouble(first_collision_s, o.first_collision_s) &&
          SameDouble(max_speed_in_avoid_mps, o.max_speed_in_avoid_mps) && time_in_avoid_s == o.time_in_avoid_s &&
-         time_in_coast_s == o.time_in_coast_s && interventions == o.interventions && mode_changes == o.mode_changes &&
-         SameDouble(first_trigger_s, o.first_trigger_s) && solves == o.solves && solver_failures == o.solver_failures &&
-         solver_stopped == o.solver_stopped && solver_statuses == o.solver_statuses && simulated_s == o.simulated_s &&
-         object == o.object && SameDouble(object_closest_s, o.object_closest_s) &&
-         SameDouble(first_in_range_s, o.first_in_range_s) && SameDouble(first_confirmed_s, o.first_confirmed_s) &&
-         SameDouble(first_threat_s, o.first_threat_s) && SameDouble(tracked_share, o.tracked_share) &&
-         SameDouble(warning_time_s, o.warning_time_s) && mode_at_contact == o.mode_at_contact &&
+         time_in_coast_s == o.time_in_coast_s && SameDouble(path_deviation_m, o.path_deviation_m) &&
+         interventions == o.interventions && mode_changes == o.mode_changes && SameDouble(first_trigger_s, o.first_trigger_s) &&
+         solves == o.solves && solver_failures == o.solver_failures && solver_stopped == o.solver_stopped &&
+         solver_statuses == o.solver_statuses && simulated_s == o.simulated_s && object == o.object &&
+         SameDouble(object_closest_s, o.object_closest_s) && SameDouble(first_in_range_s, o.first_in_range_s) &&
+         SameDouble(first_confirmed_s, o.first_confirmed_s) && SameDouble(first_threat_s, o.first_threat_s) &&
+         SameDouble(tracked_share, o.tracked_share) && SameDouble(warning_time_s, o.warning_time_s) &&
+         mode_at_contact == o.mode_at_contact &&
          std::all_of(std::begin(kCauseStrings), std::end(kCauseStrings),
                      [&](const StringField& f) { return this->*f.member == o.*f.member; }) &&
          std::all_of(std::begin(kCauseDoubles), std::end(kCauseDoubles),
@@ -86,6 +87,7 @@ json RecordToJson(const EncounterRecord& r, const std::vector<std::string>& avoi
             {"max_speed_in_avoid_mps", NumberOrNull(r.max_speed_in_avoid_mps)},
             {"time_in_avoid_s", r.time_in_avoid_s},
             {"time_in_coast_s", r.time_in_coast_s},
+            {"path_deviation_m", NumberOrNull(r.path_deviation_m)},
             {"interventions", r.interventions},
             {"mode_changes", r.mode_changes},
             {"first_trigger_s", NumberOrNull(r.first_trigger_s)},
@@ -136,6 +138,8 @@ EncounterRecord RecordFromJson(const nlohmann::json& j, const std::vector<std::s
   r.max_speed_in_avoid_mps = NumberOrNan(j.at("max_speed_in_avoid_mps"));
   r.time_in_avoid_s = j.at("time_in_avoid_s").get<double>();
   r.time_in_coast_s = j.at("time_in_coast_s").get<double>();
+  // Absent from the records and journals of saa before 0.7.0.
+  if (j.contains("path_deviation_m")) r.path_deviation_m = NumberOrNan(j.at("path_deviation_m"));
   r.interventions = j.at("interventions").get<std::int64_t>();
   r.mode_changes = j.at("mode_changes").get<std::int64_t>();
   r.first_trigger_s = NumberOrNan(j.at("first_trigger_s"));
@@ -201,6 +205,7 @@ std::string RecordToWire(const EncounterRecord& r) {
   for (const StringField& f : kCauseStrings) wire.push_back(r.*f.member);
   for (const DoubleField& f : kCauseDoubles) wire.push_back(Hex(r.*f.member));
   for (const BoolField& f : kCauseBools) wire.push_back(r.*f.member);
+  wire.push_back(Hex(r.path_deviation_m));
   return wire.dump();
 }
 
@@ -229,6 +234,7 @@ EncounterRecord RecordFromWire(std::string_view text) {
   for (const StringField& f : kCauseStrings) r.*f.member = j[at++].get<std::string>();
   for (const DoubleField& f : kCauseDoubles) r.*f.member = FromHex(j[at++]);
   for (const BoolField& f : kCauseBools) r.*f.member = j[at++].get<bool>();
+  r.path_deviation_m = FromHex(j[at++]);
   return r;
 }
 

@@ -34,6 +34,9 @@ struct EncounterRecord {
   double first_collision_s = std::numeric_limits<double>::quiet_NaN();
   double max_speed_in_avoid_mps = std::numeric_limits<double>::quiet_NaN();  ///< NaN: never in AVOID
   double time_in_avoid_s = 0.0, time_in_coast_s = 0.0;
+  /// How far the stack took the UAV from the pilot's intended path (engine::AvoidanceMetrics);
+  /// NaN for an error record and for the records of saa before 0.7.0.
+  double path_deviation_m = std::numeric_limits<double>::quiet_NaN();
   std::int64_t interventions = 0, mode_changes = 0;
   double first_trigger_s = std::numeric_limits<double>::quiet_NaN();
   std::int64_t solves = 0, solver_failures = 0;  ///< failures: solves that used the avoider's fallback

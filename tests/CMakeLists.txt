@@ -35,7 +35,7 @@ saa_test(avoiders_test SOURCES avoiders/contract_test.cc avoiders/conformance_te
   avoiders/vo_test.cc
   LIBS saa::avoiders)
 saa_test(avoiders_allocation_test SOURCES avoiders/allocation_free_test.cc testing/counting_new.cc LIBS saa::avoiders)
-saa_test(sampler_test SOURCES sampler/sampler_test.cc LIBS saa::sampler)
+saa_test(sampler_test SOURCES sampler/sampler_test.cc sampler/sweep_test.cc LIBS saa::sampler)
 saa_test(model_test SOURCES sampler/model_test.cc LIBS saa::sampler)
 saa_test(estimate_test SOURCES sampler/estimate_test.cc LIBS saa::sampler)
 saa_test(falsify_test SOURCES sampler/falsify_test.cc LIBS saa::sampler)
@@ -51,7 +51,8 @@ if(TARGET saa_runner_mpi)
   target_compile_definitions(runner_test PRIVATE SAA_MPIEXEC="${MPIEXEC_EXECUTABLE}" SAA_MPI_PROBE="$<TARGET_FILE:mpi_probe>")
 endif()
 saa_test(reports_test SOURCES reports/replay_test.cc reports/statistics_test.cc reports/campaign_test.cc
-  reports/merge_test.cc reports/config_doc_test.cc reports/verdict_test.cc reports/sensitivity_test.cc LIBS saa::reports)
+  reports/merge_test.cc reports/config_doc_test.cc reports/verdict_test.cc reports/sensitivity_test.cc reports/sweep_test.cc
+  LIBS saa::reports)
 saa_test(pages_test SOURCES pages/pages_test.cc LIBS saa::pages)
 saa_test(cli_test SOURCES cli/saa_cli_test.cc cli/hardening_test.cc LIBS nlohmann_json::nlohmann_json LABEL cli)
 target_compile_definitions(cli_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
@@ -68,6 +69,13 @@ add_dependencies(cli_cluster_test saa)
 saa_test(cli_falsify_test SOURCES cli/falsify_test.cc LIBS nlohmann_json::nlohmann_json LABEL cli)
 target_compile_definitions(cli_falsify_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
 add_dependencies(cli_falsify_test saa)
+
+saa_test(cli_sweep_test SOURCES cli/sweep_test.cc LIBS nlohmann_json::nlohmann_json LABEL cli)
+target_compile_definitions(cli_sweep_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")
+if(TARGET saa_runner_mpi)
+  target_compile_definitions(cli_sweep_test PRIVATE SAA_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()
+add_dependencies(cli_sweep_test saa)
 
 saa_test(cli_pages_test SOURCES cli/pages_test.cc LIBS nlohmann_json::nlohmann_json LABEL cli)
 target_compile_definitions(cli_pages_test PRIVATE SAA_BINARY="$<TARGET_FILE:saa>")

@@ -87,16 +87,7 @@ TEST(SaaShards, ShardsRunAloneResumeAndMergeIntoTheSingleRunsReport) {
 }
 
 // Records without their wall-clock solve times, in file order.
-std::vector<nlohmann::json> Records(const std::string& path) {
-  std::vector<nlohmann::json> out;
-  std::istringstream lines(Slurp(path));
-  for (std::string line; std::getline(lines, line);) {
-    nlohmann::json r = nlohmann::json::parse(line);
-    r.erase("solve_time_mean_us"), r.erase("solve_time_max_us");
-    out.push_back(r);
-  }
-  return out;
-}
+std::vector<nlohmann::json> Records(const std::string& path) { return saa::testing::ComparableRecords(path); }
 
 // The records of shards, merged, are the single run's records, line for line (solve times aside):
 // interleaved shards found beside their reports, contiguous ones named in another order.
@@ -358,7 +349,7 @@ TEST(SaaMpi, RanksThatDisagreeAndOtherCommandsAreRefused) {
   EXPECT_FALSE(std::filesystem::exists(dir + "/r.json"));
   r = Sh(Mpirun(2) + SAA_BINARY " replay");
   EXPECT_NE(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("only saa campaign and saa estimate run under mpirun"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("only saa campaign, saa sweep and saa estimate run under mpirun"), std::string::npos) << r.output;
   // A rank-0-only failure (its report cannot be written) ends the job, never hangs it.
   r = Sh(Mpirun(2) + SAA_BINARY " campaign " + config + " --out " + dir + "/no/such/dir/r.json");
   EXPECT_EQ(r.exit_code, 3) << r.output;  // as without MPI: an output that cannot be written

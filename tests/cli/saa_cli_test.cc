@@ -181,7 +181,7 @@ TEST(SaaCli, TheDefaultCampaignFliesToTheReferenceBitsOnEveryBuild) {
   std::ofstream(normalised) << text;
   const Result digest = saa::testing::Shell("sha256sum < " + normalised);
   ASSERT_EQ(digest.exit_code, 0);
-  EXPECT_EQ(digest.output.substr(0, 64), "42561b0643705b6ec888ee5f27dde9c240fec0c5bf9cd0795108d7228908203b") << "the records:\n"
+  EXPECT_EQ(digest.output.substr(0, 64), "37f49f1269f6c688157a7d5333894bfc7e7cfdbd8166ea41ef582de9f9731300") << "the records:\n"
                                                                                                              << text;
 }
 

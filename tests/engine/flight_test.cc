@@ -163,6 +163,46 @@ StateVector FlyWithStep(double dt_s) {
   return sim.state();
 }
 
+TEST(Flight, ThePilotsOwnFlightDeviatesFromItsIntendedPathByNothing) {
+  Simulation sim(OpenSky({1.5, 0.0}, {1.5, 0.0}, 10.0));
+  sim.Run();
+  EXPECT_LT(sim.metrics().avoidance.max_path_deviation_m, 1e-3);
+}
+
+// The deviation is the cross-track distance to the intended track (a polyline through the
+// schedule's turns), read at the velocity loop: checked against every step's distance,
+// brute force. A right-angle turn is cut inside the corner; a reversal overshoots the turn
+// point (and swings out sideways as it turns).
+TEST(Flight, PathDeviationIsTheLargestDistanceFromTheIntendedTrack) {
+  for (const Eigen::Vector2d& second : {Eigen::Vector2d(0.0, 1.5), Eigen::Vector2d(-1.5, 0.0)}) {
+    Config c = OpenSky({1.5, 0.0}, {1.5, 0.0}, 8.0);
+    c.scenario.pilot.model = PilotModel::kSchedule;
+    c.scenario.pilot.steps = {{0.0, {1.5, 0.0}}, {2.0, second}};
+    const std::vector<Eigen::Vector2d> track = {{0.0, 0.0}, {3.0, 0.0}, Eigen::Vector2d(3.0, 0.0) + 6.0 * second};
+    const auto distance = [&](const Eigen::Vector2d& p) {
+      double best = std::numeric_limits<double>::infinity();
+      for (std::size_t i = 1; i < track.size(); ++i) {
+        const Eigen::Vector2d a = track[i - 1], ab = track[i] - a;
+        const double f = std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+        best = std::min(best, (p - a - f * ab).norm());
+      }
+      return best;
+    };
+    Simulation sim(c);
+    double brute = 0.0, furthest_x = 0.0;
+    while (!sim.done()) {
+      sim.Step();
+      brute = std::max(brute, distance({sim.state()[kX], sim.state()[kY]}));
+      furthest_x = std::max(furthest_x, sim.state()[kX]);
+    }
+    const double d = sim.metrics().avoidance.max_path_deviation_m;
+    EXPECT_GT(d, 0.05) << "the turn is not followed exactly";
+    EXPECT_LE(d, brute + 1e-12);
+    EXPECT_GT(d, brute - 2e-3) << "read at the velocity loop, within its period's travel";
+    EXPECT_GE(d, furthest_x - 3.0 - 2e-3) << "past the turn point is off the track";
+  }
+}
+
 TEST(Flight, Rk4ClosedLoopErrorFallsSixteenfoldPerHalving) {
   // Measured: 3.5e-9, 2.2e-10, 1.4e-11 at 4, 2, 1 ms (ratios 16.0, 15.4).
   const StateVector ref = FlyWithStep(0.125e-3);
