@@ -36,8 +36,19 @@ std::string CostLine(const engine::Config& c, const std::vector<std::string>& av
 }
 
 int Validate(const std::string& path) {
-  // A campaign file has a "campaign" section; anything else is a scenario config.
+  // A campaign file has a "campaign" section, a sweep file a "sweep"; anything else is a
+  // scenario config.
   const nlohmann::json probe = engine::ReadConfigJson(path);
+  if (probe.is_object() && probe.contains("sweep")) {
+    const sampler::SweepConfig s = runner::ResolveSweep(probe, path);
+    const sampler::CampaignConfig& cc = s.points.front().campaign;
+    engine::Config typical = cc.base;
+    typical.scenario.duration_s = cc.distribution.duration_s;
+    Out(Format("%s: ok (sweep of %zu points, %llu encounters each, %zu avoider(s))\n", path.c_str(), s.points.size(),
+               static_cast<unsigned long long>(cc.encounters), cc.avoiders.size()) +
+        CostLine(typical, cc.avoiders, cc.encounters * s.points.size()));
+    return 0;
+  }
   if (probe.is_object() && probe.contains("campaign")) {
     CampaignArgs va;
     va.config = path;

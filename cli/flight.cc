@@ -14,6 +14,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 
 #include "avoiders/avoider.h"
@@ -21,7 +22,9 @@
 #include "avoiders/plugins.h"
 #include "cli/cli.h"
 #include "pages/report_page.h"
+#include "pages/sweep_page.h"
 #include "reports/replay.h"
+#include "reports/sweep.h"
 #include "reports/verdict.h"
 #include "runner/campaign.h"
 #include "runner/output_file.h"
@@ -106,14 +109,18 @@ int Report(ReportArgs a) {
     throw engine::InputError("saa report: give --html FILE, --figures DIR or both");
   const pages::ExportOptions export_options = CheckFigureArgs(a.figures);
   a.options.source = a.path;
-  const reports::AnyDocument report = pages::ReadPageInput(a.path);
+  // A sweep's report has a page of its own; every other kind is read and checked as a report.
+  const nlohmann::json doc = engine::ReadJsonFile(a.path, engine::kReportLimits);
+  const bool sweep = reports::IsSweepDocument(doc);
+  std::optional<reports::AnyDocument> report;
+  if (!sweep) report = pages::ReadPageInput(a.path);
   if (!a.figures.html.empty() && std::filesystem::exists(a.figures.html) && std::filesystem::equivalent(a.figures.html, a.path)) {
     throw engine::InputError("--html " + a.figures.html + ": is the report itself");
   }
   std::unique_ptr<runner::OutputFile> html_file;
   if (!a.figures.html.empty()) html_file = std::make_unique<runner::OutputFile>(a.figures.html);
   const auto t0 = std::chrono::steady_clock::now();
-  const pages::Page page = pages::ReportPage(report, a.options);
+  const pages::Page page = sweep ? pages::SweepPage(doc, a.path) : pages::ReportPage(*report, a.options);
   if (html_file) {
     const std::string html = page.Html();
     html_file->Write(html);
@@ -305,8 +312,10 @@ Command AddReplay(CLI::App& app) {
 
 Command AddReport(CLI::App& app) {
   auto a = std::make_shared<ReportArgs>();
-  CLI::App* sub = app.add_subcommand("report", "Draw a campaign, estimate or falsification report as a page (and figures)");
-  sub->add_option("REPORT", a->path, "Campaign (saa.report), estimate (saa.estimate) or falsification (saa.falsify) report")
+  CLI::App* sub =
+      app.add_subcommand("report", "Draw a campaign, sweep, estimate or falsification report as a page (and figures)");
+  sub->add_option("REPORT", a->path,
+                  "Campaign (saa.report), sweep (saa.sweep), estimate (saa.estimate) or falsification (saa.falsify) report")
       ->required()
       ->check(CLI::ExistingFile);
   AddFigureOptions(sub, a->figures);

@@ -20,7 +20,7 @@ foreach(_pkg vega vega-lite vega-embed)
 endforeach()
 message(STATUS "saa: pages inline Vega-Lite from ${SAA_WEB_MODULES}")
 
-add_library(saa_pages assets.cc flight.cc page.cc report_page.cc export.cc)
+add_library(saa_pages assets.cc flight.cc page.cc report_page.cc sweep_page.cc export.cc)
 add_library(saa::pages ALIAS saa_pages)
 target_link_libraries(saa_pages PUBLIC saa::reports saa::engine nlohmann_json::nlohmann_json
   PRIVATE saa::runner saa::sampler OpenSSL::Crypto $<BUILD_INTERFACE:saa_warnings>)

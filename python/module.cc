@@ -26,6 +26,7 @@
 #include "reports/estimate.h"
 #include "reports/falsify.h"
 #include "reports/replay.h"
+#include "reports/sweep.h"
 #include "reports/verdict.h"
 #include "runner/campaign.h"
 #include "runner/journal.h"
@@ -249,6 +250,40 @@ py::dict Campaign(const Source& src, const runner::CampaignOverrides& o, int thr
   return out;
 }
 
+py::dict Sweep(const Source& src, int threads, const std::string& journal, bool resume, bool allow_other_build,
+               const std::string& shard, const py::object& progress, const py::object& warn) {
+  if (src.path.empty() && src.text.empty()) throw engine::InputError("sweep: give the sweep file (a path or a dict)");
+  const sampler::SweepConfig s = !src.path.empty() ? runner::LoadSweep(src.path) : runner::ResolveSweep(ParseText(src), src.name);
+  reports::SweepOptions o;
+  o.fly.threads = threads;
+  if (!shard.empty()) o.fly.shard = runner::ParseShard(shard);
+  o.fly.journal = journal, o.fly.resume = resume, o.fly.allow_other_build = allow_other_build;
+  o.fly.progress = Progress(progress);
+  o.fly.warn = [w = py::handle(warn)](const std::string& text) {
+    py::gil_scoped_acquire gil;
+    w(text);
+  };
+  std::vector<runner::EncounterRecord> kept;
+  std::vector<std::uint64_t> point_of;
+  o.keep = [&](std::size_t point, const runner::EncounterRecord& r) { kept.push_back(r), point_of.push_back(point); };
+  InterruptScope interrupt;
+  o.fly.cancel = interrupt.flag();
+  reports::SweepResult r;
+  {
+    py::gil_scoped_release release;
+    r = reports::RunSweep(s, o);
+  }
+  py::dict out;
+  out["report"] = reports::SweepReportJson(s, r).dump();
+  py::list columns = RecordColumns(kept, s.points.front().campaign.avoiders);
+  py::array_t<std::uint64_t> points(static_cast<py::ssize_t>(point_of.size()));
+  std::copy(point_of.begin(), point_of.end(), points.mutable_data());
+  columns.insert(0, py::make_tuple("point", points));
+  out["records"] = columns;
+  out["interrupted"] = r.interrupted || interrupt.interrupted();
+  return out;
+}
+
 py::dict Estimate(const Source& src, const runner::CampaignOverrides& o, const std::string& avoider, const std::string& method,
                   sampler::EstimateOptions options, int threads, const std::string& journal_path, bool resume,
                   bool allow_other_build, const py::object& progress, const py::object& warn) {
@@ -441,6 +476,7 @@ PYBIND11_MODULE(_saa, m) {
   m.def("sample", &Sample);
   m.def("replay", &Replay);
   m.def("campaign", &Campaign);
+  m.def("sweep", &Sweep);
   m.def("estimate", &Estimate);
   m.def("falsify", &Falsify);
   m.def("check_avoider", &CheckAvoider);

@@ -96,18 +96,23 @@ SweepAxis ReadAxis(const json& j, const std::string& file, const std::string& at
   if (current.is_object()) {
     FailAt(file, at + "/pointer", *p, "names a section; an axis sets one key (or one element of a list)");
   }
+  r.Document("name", "string", "", "how reports and pages label the axis (default: the pointer's last token)");
   a.name = LastToken(a.pointer);
-  r.String("name", a.name, 64, "how reports and pages label the axis (default: the pointer's last token)");
+  r.String("name", a.name, 64, "");
   if (a.name.empty()) r.Fail("name", a.name, "must not be empty");
-  r.Document("values", "array", json::array(), "the values the axis takes, in order (or give from, to and count)");
+  r.Document("values", "array", json::array(), "the values the axis takes, in order (or give from, to and count)",
+             engine::settings::Any(), "value");
   const json* values = r.Find("values");
+  r.Document("from", "number", nullptr, "a range's first value");
+  r.Document("to", "number", nullptr, "a range's last value");
   double from = std::numeric_limits<double>::quiet_NaN(), to = from;
   int count = 0;
   std::string scale = "linear";
-  r.Number("from", from, engine::settings::Any(), "a range's first value");
-  r.Number("to", to, engine::settings::Any(), "a range's last value");
+  r.Number("from", from, engine::settings::Any(), "");
+  r.Number("to", to, engine::settings::Any(), "");
   r.Integer("count", count, Between(1, static_cast<double>(kMaxSweepPoints)), "a range's number of values (grid)");
-  r.String("scale", scale, 16, "a range's spacing: linear or log");
+  r.Document("scale", "enum", scale, "a range's spacing", engine::settings::Any(), {}, {"linear", "log"});
+  r.String("scale", scale, 16, "");
   r.Bool("integer", a.integer, "a range of whole numbers: each value is rounded to the nearest");
   r.Finish();
   const bool range = r.Find("from") || r.Find("to") || r.Find("count");
@@ -255,7 +260,9 @@ SweepConfig SweepFromJson(const json& j, const std::string& file, const PointRes
              Between(0, static_cast<double>(kMaxEncounters)));
   if (encounters > 0) s.base.encounters = encounters;
   std::string design = "grid";
-  r.String("design", design, 32, "grid (every combination of the axes' values) or latin_hypercube");
+  r.Document("design", "enum", design, "grid (every combination of the axes' values) or latin_hypercube", engine::settings::Any(),
+             {}, {"grid", "latin_hypercube"});
+  r.String("design", design, 32, "");
   if (design != "grid" && design != "latin_hypercube") r.Fail("design", design, "must be grid or latin_hypercube");
   s.design = design == "grid" ? SweepDesign::kGrid : SweepDesign::kLatinHypercube;
   r.Unsigned("points", s.design_points, "latin_hypercube: the number of points",
@@ -267,8 +274,10 @@ SweepConfig SweepFromJson(const json& j, const std::string& file, const PointRes
   if (s.design == SweepDesign::kGrid && r.Find("points")) r.Fail("points", s.design_points, "applies to a latin_hypercube only");
   {
     SettingsReader pr = r.Child("pareto", "the pair of point metrics whose Pareto front the report lists, both minimised");
-    pr.String("x", s.pareto_x, 64, "the front's x metric");
-    pr.String("y", s.pareto_y, 64, "the front's y metric");
+    pr.Document("x", "enum", s.pareto_x, "the front's x metric", engine::settings::Any(), {}, SweepMetricNames());
+    pr.Document("y", "enum", s.pareto_y, "the front's y metric", engine::settings::Any(), {}, SweepMetricNames());
+    pr.String("x", s.pareto_x, 64, "");
+    pr.String("y", s.pareto_y, 64, "");
     pr.Finish();
     const std::vector<std::string>& names = SweepMetricNames();
     std::string valid;
@@ -330,7 +339,8 @@ ordered_json SweepToJson(const SweepConfig& s) {
     }
     axes.push_back(axis);
   }
-  ordered_json out = {{"description", s.description},
+  ordered_json out = {{"file", s.file},
+                      {"description", s.description},
                       {"campaign", s.campaign_file.empty() ? ordered_json(nullptr) : ordered_json(s.campaign_file)},
                       {"avoiders", s.base.avoiders},
                       {"encounters", s.base.encounters},

@@ -36,8 +36,8 @@ __version__ = _saa.version()
 
 __all__ = [
     "InputError", "ConfigError", "OutputError", "AvoiderInput", "load_campaign", "load_scenario", "sample", "replay",
-    "campaign", "estimate", "falsify", "register_avoider", "check_avoider", "avoiders", "load_plugin", "Campaign",
-    "Replay", "Sample",
+    "campaign", "sweep", "estimate", "falsify", "register_avoider", "check_avoider", "avoiders", "load_plugin", "Campaign",
+    "Sweep", "Replay", "Sample",
 ]
 
 
@@ -194,6 +194,25 @@ def campaign(config=None, *, encounters=None, first=None, seed=None, avoiders=No
         raise KeyboardInterrupt("campaign stopped: every finished block is in the journal" if journal else
                                 "campaign stopped (give journal= to make a campaign resumable)")
     return Campaign(json.loads(r["report"]), _array(r["records"]))
+
+
+class Sweep(NamedTuple):
+    report: dict  #: the saa.sweep document (saa sweep --out)
+    records: np.ndarray  #: one row per point, encounter and avoider: the point, then the records file's fields
+
+
+def sweep(sweep_file, *, threads=None, journal=None, resume=False, allow_other_build=False, shard=None, progress=True):
+    """Flies every point of a sweep file (a path, or a dict whose base campaign path is relative to the
+    working directory) on the same encounters, as saa sweep does: its report and every point's records.
+
+    Ctrl-C stops it as it stops campaign(): every finished block is in the journal.
+    """
+    r = _saa.sweep(_source(sweep_file), _threads(threads), os.fspath(journal) if journal else "", bool(resume),
+                   bool(allow_other_build), shard or "", _progress(progress, "sweep"), _warn)
+    if r["interrupted"]:
+        raise KeyboardInterrupt("sweep stopped: every finished block is in the journal" if journal else
+                                "sweep stopped (give journal= to make a sweep resumable)")
+    return Sweep(json.loads(r["report"]), _array(r["records"]))
 
 
 def estimate(config=None, avoider=None, *, method="mc", relative_error=0.2, max_runs=100000, seed=None, perception=None,

@@ -195,6 +195,18 @@ TEST(SaaSweep, ABadAxisIsExitTwoWithNothingWritten) {
   }
 }
 
+TEST(SaaSweep, EveryShippedSweepValidates) {
+  int n = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(SAA_SOURCE_DIR "/configs")) {
+    if (entry.path().filename().string().rfind("sweep_", 0) != 0) continue;
+    const Result r = Saa("validate " + entry.path().string());
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_NE(r.output.find(": ok (sweep of "), std::string::npos) << r.output;
+    ++n;
+  }
+  EXPECT_GE(n, 2);
+}
+
 #ifdef SAA_MPIEXEC
 TEST(SaaSweep, TwoMpiRanksFlyTheSingleProcessSweep) {
   const std::string dir = FreshDir("sweep_mpi");

@@ -58,8 +58,9 @@ def load_lines(path):
         return [json.loads(line) for line in f if line.strip()]
 
 
-config, report, record, replay, journal, estimate, falsify, check_avoider, avoider_case = (
-    schema(n) for n in ("config", "report", "record", "replay", "journal", "estimate", "falsify", "check_avoider", "avoider_case"))
+config, report, record, replay, journal, estimate, falsify, check_avoider, avoider_case, sweep = (
+    schema(n) for n in ("config", "report", "record", "replay", "journal", "estimate", "falsify", "check_avoider", "avoider_case",
+                        "sweep"))
 
 # Configs: the defaults, every shipped config, a sampled encounter.
 defaults = json.loads(run("defaults"))
@@ -167,6 +168,32 @@ check(replay, replay_doc, "replay summary")
 check(config, replay_doc["config"], "replay summary: config")
 check(record, replay_doc["record"], "replay summary: record")
 
+# A sweep and a sweep's shard merged; each point's report is a campaign report.
+sweep_file = os.path.join(work, "sweep.json")
+with open(sweep_file, "w") as f:
+    json.dump({"description": "validate", "sweep": {"avoiders": ["guidance"], "encounters": 4, "axes": [
+        {"pointer": "/zones/ttc_threshold_s", "values": [3, 5]},
+        {"pointer": "/perception/mode", "values": ["ground_truth"]}]}}, f)
+check(config, json.load(open(sweep_file)), "sweep file")
+sweep_docs = {}
+for name, extra in (("whole", []), ("shard0", ["--shard", "0/2"]), ("shard1", ["--shard", "1/2"])):
+    out = os.path.join(work, f"sweep_{name}.json")
+    run("sweep", sweep_file, "--out", out, *extra)
+    with open(out) as f:
+        sweep_docs[name] = json.load(f)
+merged_sweep = os.path.join(work, "sweep_merged.json")
+run("merge", os.path.join(work, "sweep_shard0.json"), os.path.join(work, "sweep_shard1.json"), "--out", merged_sweep)
+with open(merged_sweep) as f:
+    sweep_docs["merged"] = json.load(f)
+for name, doc in sweep_docs.items():
+    check(sweep, doc, f"sweep report ({name})")
+    for p in doc["points"]:
+        check(report, p["report"], f"sweep report ({name}): point {p['index']}")
+reject(sweep, broken(sweep_docs["whole"], lambda d: d.pop("pareto")), "sweep without its Pareto front")
+reject(sweep, broken(sweep_docs["whole"], lambda d: d["points"][0]["metrics"]["guidance"].pop("risk_ratio")),
+       "sweep point without its risk ratio")
+reject(sweep, broken(sweep_docs["whole"], lambda d: d["sweep"].update(design="random")), "sweep of an unknown design")
+
 # The schemas must reject broken documents.
 reject(config, broken(defaults, lambda d: d["sim"].update(dt_s=-1)), "config with a negative step")
 reject(config, broken(defaults, lambda d: d["zones"].update(gamma_m=2)), "config with an unknown key")
@@ -197,6 +224,6 @@ reject(falsify, broken(falsify_doc, lambda d: d["worst"][0].pop("config")), "fal
 
 for f in failures:
     print("FAIL:", f)
-checked = 10 + 4 + len(glob.glob(os.path.join(source, "configs", "*.json"))) + len(records) + len(lines)
-print(f"schemas: {checked} documents checked, 27 broken ones tried; {len(failures)} failure(s)")
+checked = 10 + 4 + 5 + len(glob.glob(os.path.join(source, "configs", "*.json"))) + len(records) + len(lines)
+print(f"schemas: {checked} documents checked, 30 broken ones tried; {len(failures)} failure(s)")
 sys.exit(1 if failures else 0)

@@ -106,7 +106,9 @@ TEST(Config, EveryShippedConfigValidates) {
   int n = 0;
   for (const auto& entry : std::filesystem::directory_iterator(SAA_SOURCE_DIR "/configs")) {
     if (entry.path().extension() != ".json") continue;
-    if (std::ifstream f(entry.path()); nlohmann::json::parse(f).contains("campaign")) continue;  // sampler's test
+    std::ifstream f(entry.path());
+    const nlohmann::json j = nlohmann::json::parse(f);
+    if (j.contains("campaign") || j.contains("sweep")) continue;  // campaigns and sweeps: the sampler's and saa validate's tests
     SCOPED_TRACE(entry.path().string());
     EXPECT_NO_THROW(LoadConfig(entry.path().string()));
     ++n;

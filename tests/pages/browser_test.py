@@ -2,8 +2,8 @@
 """saa's pages in a real browser: Debian's chromium, driven headless by chromedriver (Debian's
 chromium-driver) through Selenium (python3-selenium).
 
-Writes a replay page (the paper scenario with guidance), a campaign report page and an
-estimate report page with the saa under test, opens each, and checks numbers, not pictures:
+Writes a replay page (the paper scenario with guidance), a campaign report page, an estimate
+report page, a falsification page and a sweep page with the saa under test, opens each, and checks numbers, not pictures:
 no script errors, the plot elements with the series the data says (one path per object, a
 mode band per mode interval of the replay's events, one CDF per avoider), the data behind each
 plot against the JSON it came from, and a screenshot that is not blank.
@@ -163,6 +163,14 @@ def main():
     run([saa, "falsify", "--avoider", "guidance", "--budget", "90", "--starts", "3", "--keep", "3", "--threads", "2",
          "--out", search, "--html", search_html, "--replays", "1"])
 
+    sweep_file, sweep_report, sweep_html = (os.path.join(work, n) for n in ("sweep.json", "sweep_report.json", "sweep.html"))
+    with open(sweep_file, "w") as f:
+        json.dump({"sweep": {"avoiders": ["guidance", "vo"], "encounters": 24, "axes": [
+            {"name": "tau", "pointer": "/zones/ttc_threshold_s", "values": [2, 4, 6]},
+            {"name": "range", "pointer": "/perception/lidar/range_max_m", "values": [12, 30]}]}}, f)
+    run([saa, "sweep", sweep_file, "--threads", "2", "--out", sweep_report])
+    run([saa, "report", sweep_report, "--html", sweep_html])
+
     # Static figures: the same plots as PNG and SVG, from the command line.
     figures = os.path.join(work, "figures")
     os.makedirs(figures)
@@ -281,6 +289,36 @@ def main():
         rows = driver.execute_script("return document.querySelectorAll('table.worst tr').length")
         check(rows == 1 + len(f["worst"]), "falsify: a row per kept encounter (%d)" % (rows - 1))
         fits(driver, "falsification page", 1240, whole=("summary", "worst"))
+
+        # The sweep report page: every plot drawn with a mark per point the data says.
+        load(driver, sweep_html, "sweep page")
+        sw = json.load(open(sweep_report))
+        avoiders = sw["sweep"]["avoiders"]
+        points = sw["points"]
+        soc = [(p["index"], a) for p in points for a in avoiders if a != "none"
+               and p["metrics"][a]["risk_ratio"] is not None and p["metrics"][a]["unnecessary_intervention_rate"] is not None]
+        check(count(driver, "#sweep_soc g.soc_points_marks path") == len(soc) == len(points) * (len(avoiders) - 1),
+              "sweep: a SOC point per point and avoider but none (%d)" % len(soc))
+        plotted = data(driver, "sweep_soc", "sweep_soc")
+        check(all(r["x"] == points[r["point"]]["metrics"][r["avoider"]]["unnecessary_intervention_rate"] and
+                  r["y"] == points[r["point"]]["metrics"][r["avoider"]]["risk_ratio"] for r in plotted),
+              "sweep: the SOC points are the report's unnecessary-intervention rates and risk ratios")
+        check(count(driver, "#sweep_soc g.soc_lines_marks path") == 2 * (len(avoiders) - 1),
+              "sweep: a SOC curve per avoider and value of the other axis")
+        check(count(driver, "#sweep_soc g.soc_labels_marks text") == len(soc), "sweep: every SOC point labelled")
+        for a in range(2):
+            check(count(driver, "#sweep_axis_%d g.axis%d_points_marks path" % (a, a)) == len(points) * len(avoiders),
+                  "sweep: the collision rate against axis %d, a point per point and avoider" % a)
+        check(count(driver, "#sweep_heat g.heat_cells_marks path") == len(points) * len(avoiders),
+              "sweep: a heat-map cell per point and avoider")
+        pareto = data(driver, "sweep_pareto", "sweep_pareto")
+        front = {a: sorted(f) for a, f in sw["pareto"]["front"].items()}
+        check({a: sorted(r["point"] for r in pareto if r["front"] and r["avoider"] == a) for a in front} == front,
+              "sweep: the Pareto front drawn is the report's")
+        check(count(driver, "#sweep_pareto g.pareto_points_marks path") == len(pareto) > 0, "sweep: every point on the Pareto plot")
+        rows = driver.execute_script("return document.querySelectorAll('table.points tr').length")
+        check(rows == 1 + len(points) * len(avoiders), "sweep: a table row per point and avoider (%d)" % (rows - 1))
+        fits(driver, "sweep page", 1240)
     finally:
         driver.quit()
     if failures:

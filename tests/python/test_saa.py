@@ -67,6 +67,27 @@ def test_campaign_report_and_records_equal_the_commands(saa_binary, tmp):
                 assert same_value(got, value), (name, got, value)
 
 
+def test_sweep_report_and_records_equal_the_commands(saa_binary, tmp):
+    (tmp / "base.json").write_text(json.dumps({"campaign": {"encounters": 16, "block_size": 8,
+                                                            "distribution": {"duration_s": 8.0}}}))
+    sweep_file = tmp / "sweep.json"
+    sweep_file.write_text(json.dumps({"sweep": {"campaign": "base.json", "avoiders": ["guidance"], "axes": [
+        {"pointer": "/zones/ttc_threshold_s", "values": [2, 4]}]}}))
+    run_cli(saa_binary, "sweep", sweep_file, "--threads", 2, "--out", tmp / "cli.json", "--records", tmp / "cli.jsonl")
+    s = saa.sweep(sweep_file, threads=1, progress=False)
+    assert untimed(s.report) == untimed(read_json(tmp / "cli.json"))
+    lines = read_lines(tmp / "cli.jsonl")
+    assert len(s.records) == len(lines) == 2 * 16 * 2
+    assert list(s.records.dtype.names) == list(lines[0].keys())
+    assert list(s.records["point"]) == [line["point"] for line in lines]
+    for row, line in zip(s.records, lines):
+        for name in ("encounter", "avoider", "collision", "min_rd_m", "path_deviation_m", "interventions"):
+            got = row[name].item() if hasattr(row[name], "item") else row[name]
+            assert same_value(got, line[name]), (name, got, line[name])
+    with pytest.raises(saa.ConfigError, match="names no key"):
+        saa.sweep({"sweep": {"axes": [{"pointer": "/zones/no_such_key", "values": [1]}]}}, progress=False)
+
+
 def test_a_bad_config_raises_the_commands_error_with_its_parts(saa_binary, tmp):
     bad = tmp / "bad.json"
     bad.write_text(json.dumps({"campaign": {"encounters": 10, "sed": 3}}))
