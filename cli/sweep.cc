@@ -5,7 +5,9 @@
 #include <cstdio>
 
 #include "cli/cli.h"
+#include "reports/estimate.h"
 #include "runner/output_file.h"
+#include "sampler/estimate.h"
 
 namespace saa::cli {
 namespace {
@@ -15,6 +17,8 @@ struct SweepArgs {
   bool resume = false, allow_other_build = false;
   int threads = 0;
   std::int64_t point_config = -1;  // print this point's campaign file instead of flying
+  std::string estimate;            // fly each point through this estimator instead
+  sampler::EstimateOptions options;
   int Threads() const {
     CampaignArgs c;
     c.threads = threads;
@@ -37,6 +41,55 @@ void PrintPlan(const sampler::SweepConfig& s, const reports::SweepOptions& o) {
   }
 }
 
+// saa sweep --estimate: every point and avoider through the estimator. Under mpirun every rank
+// runs the same estimators, each batch's runs spread over the ranks; rank 0 alone speaks.
+int EstimateSweep(const SweepArgs& a, const sampler::SweepConfig& s, Ranks& ranks, int threads) {
+  if (!a.journal.empty() || !a.shard.empty() || !a.records.empty()) {
+    throw engine::InputError(
+        "saa sweep --estimate: --journal, --shard and --records are for campaign sweeps (an estimator "
+        "runs as long as its stopping rule needs, so its runs are neither blocks nor records)");
+  }
+  sampler::EstimateOptions o = a.options;
+  o.method = sampler::EstimateMethodFromName(a.estimate);
+  reports::CheckEstimateOptions(s.points.front().campaign.avoiders.back(), o);
+  o.seed = s.points.front().campaign.seed;  // one seed: the model's noise and the estimator's draws
+  std::unique_ptr<runner::OutputFile> report;
+  if (ranks.speaks()) {
+    CheckDistinctOutputs({{"--out", a.out}, {"SWEEP", a.sweep}});
+    report = std::make_unique<runner::OutputFile>(a.out);  // before any work
+  }
+  reports::EstimateRunOptions run;
+  run.threads = threads;
+  run.executor = ranks.Executor(threads, nullptr);
+  if (!ranks.active()) {
+    run.cancel = StopFlag();
+    InstallStopHandlers(Stopping::kEstimate);
+  }
+  if (ranks.speaks()) {
+    Out(Format(
+        "sweep: %zu points, each avoider's P(collision) by %s to relative error %.3g (at most %llu runs each), %d thread(s)%s\n",
+        s.points.size(), a.estimate.c_str(), o.relative_error, static_cast<unsigned long long>(o.max_runs), threads,
+        ranks.active() ? Format(" per rank, %d MPI rank(s)", ranks.size()).c_str() : ""));
+  }
+  reports::SweepEstimates r;
+  try {
+    r = reports::EstimateSweep(s, o, run, [&](std::size_t point, const std::string& avoider) {
+      if (ranks.speaks()) std::fprintf(stderr, "sweep: point %zu of %zu, %s\n", point + 1, s.points.size(), avoider.c_str());
+    });
+  } catch (const reports::EstimateInterrupted&) {
+    Out("sweep: stopped before it finished, so no report was written\n");
+    return ExitForSignal();
+  }
+  if (!ranks.speaks()) return 0;
+  const nlohmann::ordered_json doc = reports::SweepEstimateReportJson(s, o, r);
+  Out(reports::SweepSummaryTable(doc));
+  Out(Format("%llu runs in %.2f s wall\n", static_cast<unsigned long long>(doc["runs"].get<std::uint64_t>()), r.wall_time_s));
+  report->Write(doc.dump(2) + "\n");
+  report->Commit();
+  Out(Format("report: %s\n", a.out.c_str()));
+  return 0;
+}
+
 int Sweep(const SweepArgs& a, const std::vector<std::string>& argv) {
   Ranks ranks("sweep");
   const sampler::SweepConfig s = runner::LoadSweep(a.sweep);
@@ -49,6 +102,7 @@ int Sweep(const SweepArgs& a, const std::vector<std::string>& argv) {
     return 0;
   }
   const int threads = a.Threads();
+  if (!a.estimate.empty()) return EstimateSweep(a, s, ranks, threads);
   // Under mpirun: rank 0 flies the sweep as below; every other rank serves each point in turn.
   if (!ranks.speaks()) {
     for (const sampler::SweepPoint& p : s.points) {
@@ -131,6 +185,14 @@ Command AddSweep(CLI::App& app, const std::vector<std::string>& argv) {
   sub->add_option("--point-config", a->point_config,
                   "Print point I's campaign file (saa campaign flies it alone) instead of flying the sweep")
       ->check(CLI::NonNegativeNumber);
+  sub->add_option("--estimate", a->estimate,
+                  "Fly each point through saa estimate by this method (mc, ce or ams) instead of a campaign: rates "
+                  "under the point's encounter model with their intervals")
+      ->check(CLI::IsMember({"mc", "ce", "ams"}));
+  sub->add_option("--relative-error", a->options.relative_error, "--estimate: stop at this relative error (default 0.2)")
+      ->needs("--estimate");
+  sub->add_option("--max-runs", a->options.max_runs, "--estimate: at most this many runs per estimate (default 100000)")
+      ->needs("--estimate");
   Command c{sub, [a, &argv] { return Sweep(*a, argv); }};
   c.mpi = true;
   return c;

@@ -74,6 +74,41 @@ json Metrics(const json& e) {
           {"min_rd_p05_m", At(At(e, "min_rd_m"), "p05")}};
 }
 
+// A point's metrics for one avoider from its estimate (saa.estimate) and the pilot alone's:
+// the rate and its interval, the risk ratio with a log-normal interval from both relative
+// errors, and the intervention rate where the estimate's runs are draws of p (weighted or
+// not); what an estimate does not measure is null.
+json EstimateMetrics(const json& e, const json* none) {
+  json m = json::object();
+  for (const std::string& name : sampler::SweepMetricNames()) m[name] = nullptr;
+  const double p = Number(At(e, "p")), re = Number(At(e, "relative_error"));
+  m["runs"] = At(e, "runs");
+  m["collisions"] = At(e, "failures");
+  m["collision_rate"] = At(e, "p");
+  m["collision_rate_ci95"] = At(e, "ci95");
+  m["relative_error"] = At(e, "relative_error");
+  m["risk_ratio_ci95"] = nullptr;
+  if (none) {
+    const double p0 = Number(At(*none, "p")), re0 = Number(At(*none, "relative_error"));
+    if (p0 > 0.0 && std::isfinite(p)) {
+      const double rr = p / p0, s = std::sqrt(re * re + re0 * re0);
+      m["risk_ratio"] = rr;
+      if (rr > 0.0 && std::isfinite(s))
+        m["risk_ratio_ci95"] = {rr * std::exp(-1.959963984540054 * s), rr * std::exp(1.959963984540054 * s)};
+    }
+  }
+  const json& agg = At(e, "aggregate");
+  if (agg.is_object() && At(agg, "runs").is_number() && At(agg, "runs").get<std::uint64_t>() > 0) {
+    const json& w = At(agg, "weighted");
+    m["intervention_rate"] = w.is_object() ? At(At(w, "velocity_overshoot_mps"), "p_avoid")
+                                           : Ratio(At(At(agg, "velocity_overshoot_mps"), "runs_with_avoid").get<std::uint64_t>(),
+                                                   At(agg, "runs").get<std::uint64_t>());
+  }
+  for (const char* key : {"near_misses", "interventions", "unnecessary_interventions"}) m[key] = nullptr;
+  for (const char* key : {"intervention_rate_ci95", "unnecessary_intervention_rate_ci95"}) m[key] = nullptr;
+  return m;
+}
+
 // The encounters that count as collisions in an entry: collided and failed, in order.
 std::vector<std::uint64_t> Counted(const json& e) {
   const auto list = [&](const char* key) { return At(e, key).get<std::vector<std::uint64_t>>(); };
@@ -115,20 +150,36 @@ std::vector<std::tuple<std::size_t, std::size_t, std::size_t>> Neighbours(const 
 
 // The document from its parts: `head` (identity and the sweep), each point's head (index,
 // values, grid, overrides) and each point's campaign report. What a run and a merge share.
-json SweepDocument(json head, const std::vector<json>& point_heads, const std::vector<json>& reports) {
+json SweepDocument(json head, const std::vector<json>& point_heads, const std::vector<json>& reports,
+                   const std::vector<json>& estimates = {}) {
   const json sweep = head.at("sweep");  // a copy: head grows below (an ordered_map moves its values)
   const std::vector<std::string> avoiders = sweep.at("avoiders").get<std::vector<std::string>>();
   const std::size_t n_axes = sweep.at("axes").size();
   json points = json::array();
   std::uint64_t runs = 0, encounters = 0;
   bool complete = true;
-  for (std::size_t i = 0; i < reports.size(); ++i) {
-    const json& report = reports[i];
+  for (std::size_t i = 0; i < point_heads.size(); ++i) {
     json p = point_heads[i];
+    json metrics = json::object();
+    if (!estimates.empty()) {  // an estimate sweep: each avoider's estimate in place of a campaign
+      const json& e = estimates[i];
+      p["campaign_hash"] = e.at("none").at("model").at("hash");
+      p["encounters"] = nullptr;
+      p["complete"] = true;
+      for (const std::string& a : avoiders) {
+        metrics[a] = EstimateMetrics(e.at(a), a == "none" ? nullptr : &e.at("none"));
+        runs += metrics[a]["runs"].get<std::uint64_t>();
+      }
+      p["metrics"] = metrics;
+      p["report"] = nullptr;
+      p["estimates"] = e;
+      points.push_back(std::move(p));
+      continue;
+    }
+    const json& report = reports[i];
     p["campaign_hash"] = report.at("campaign_hash");
     p["encounters"] = report.at("encounters");
     p["complete"] = report.at("complete");
-    json metrics = json::object();
     for (const std::string& a : avoiders) {
       metrics[a] = Metrics(report.at("avoiders").at(a));
       runs += metrics[a]["runs"].get<std::uint64_t>();
@@ -146,6 +197,7 @@ json SweepDocument(json head, const std::vector<json>& point_heads, const std::v
   // The paired test between neighbours: the same encounters, so only the discordant ones count.
   json comparisons = json::array();
   for (const auto& [a, from, to] : Neighbours(points, n_axes)) {
+    if (!estimates.empty()) break;  // an estimate keeps no per-encounter collisions to pair
     const json &rf = points[from]["report"], &rt = points[to]["report"];
     if (rf.at("covered_ranges") != rt.at("covered_ranges")) continue;  // not the same encounters (a partial run)
     for (const std::string& name : avoiders) {
@@ -236,21 +288,65 @@ SweepResult RunSweep(const sampler::SweepConfig& s, const SweepOptions& o) {
   return r;
 }
 
-json SweepReportJson(const sampler::SweepConfig& s, const SweepResult& r) {
+namespace {
+
+json Head(const sampler::SweepConfig& s, bool interrupted, int threads, double wall_time_s) {
   const sampler::CampaignConfig& base = s.points.front().campaign;
-  json head = {{"schema", "saa.sweep"},
-               {"version", 1},
-               {"tool_version", runner::ToolVersion()},
-               {"tool_commit", runner::ToolCommit()},
-               {"sweep_hash", runner::SweepHash(s)},
-               {"seed", base.seed},
-               {"first_encounter", base.first},
-               {"encounters_requested", base.encounters},
-               {"interrupted", r.interrupted},
-               {"threads", r.threads},
-               {"wall_time_s", r.wall_time_s},
-               {"sweep", sampler::SweepToJson(s)},
-               {"plugins", runner::PluginsJson(base.avoiders)}};
+  return {{"schema", "saa.sweep"},
+          {"version", 1},
+          {"tool_version", runner::ToolVersion()},
+          {"tool_commit", runner::ToolCommit()},
+          {"sweep_hash", runner::SweepHash(s)},
+          {"seed", base.seed},
+          {"first_encounter", base.first},
+          {"encounters_requested", base.encounters},
+          {"interrupted", interrupted},
+          {"threads", threads},
+          {"wall_time_s", wall_time_s},
+          {"sweep", sampler::SweepToJson(s)},
+          {"plugins", runner::PluginsJson(base.avoiders)}};
+}
+
+}  // namespace
+
+SweepEstimates EstimateSweep(const sampler::SweepConfig& s, const sampler::EstimateOptions& options,
+                             const EstimateRunOptions& run,
+                             const std::function<void(std::size_t, const std::string&)>& starting) {
+  const auto start = std::chrono::steady_clock::now();
+  SweepEstimates r;
+  r.threads = std::max(1, run.threads);
+  for (std::size_t i = 0; i < s.points.size(); ++i) {
+    std::vector<EncounterEstimate> point;
+    for (const std::string& avoider : s.points[i].campaign.avoiders) {
+      if (starting) starting(i, avoider);
+      point.push_back(EstimateCollisionRate(s.points[i].campaign, avoider, options, run));
+    }
+    r.points.push_back(std::move(point));
+  }
+  r.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return r;
+}
+
+json SweepEstimateReportJson(const sampler::SweepConfig& s, const sampler::EstimateOptions& options, const SweepEstimates& r) {
+  json head = Head(s, false, r.threads, r.wall_time_s);
+  head["estimate"] = {{"method", std::string(sampler::ToString(options.method))},
+                      {"relative_error", options.relative_error},
+                      {"max_runs", options.max_runs}};
+  std::vector<json> heads, estimates;
+  for (std::size_t i = 0; i < s.points.size(); ++i) {
+    heads.push_back(PointHead(s, i));
+    json e = json::object();
+    for (std::size_t a = 0; a < r.points[i].size(); ++a) {
+      const std::string& name = s.points[i].campaign.avoiders[a];
+      e[name] = EstimateReportJson(s.points[i].campaign, name, options, r.points[i][a]);
+    }
+    estimates.push_back(std::move(e));
+  }
+  return SweepDocument(std::move(head), heads, {}, estimates);
+}
+
+json SweepReportJson(const sampler::SweepConfig& s, const SweepResult& r) {
+  json head = Head(s, r.interrupted, r.threads, r.wall_time_s);
   if (!r.builds.empty()) head["builds"] = runner::BuildsJson(r.builds);
   if (!r.shard.whole()) {
     head["shard"] = {

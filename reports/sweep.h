@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "reports/campaign.h"
+#include "reports/estimate.h"
 #include "runner/campaign.h"
 #include "sampler/sweep.h"
 
@@ -47,6 +48,24 @@ SweepResult RunSweep(const sampler::SweepConfig& s, const SweepOptions& options)
 
 /// The sweep document ("schema": "saa.sweep", "version": 1) of a run.
 nlohmann::ordered_json SweepReportJson(const sampler::SweepConfig& s, const SweepResult& r);
+
+/// Flies every point through the estimator instead of a campaign (saa sweep --estimate): for
+/// each point, each avoider's collision probability per encounter under the point's encounter
+/// model, by `options.method`, with the estimator's runs, seed and stopping rule. Every rank of
+/// an MPI job runs it alike (`run.executor`). Throws EstimateInterrupted when cancelled.
+struct SweepEstimates {
+  std::vector<std::vector<EncounterEstimate>> points;  ///< per point, per avoider (the sweep's order)
+  double wall_time_s = 0.0;
+  int threads = 1;
+};
+SweepEstimates EstimateSweep(const sampler::SweepConfig& s, const sampler::EstimateOptions& options,
+                             const EstimateRunOptions& run,
+                             const std::function<void(std::size_t point, const std::string& avoider)>& starting = {});
+
+/// The sweep document of an estimate sweep: each point's estimates (saa.estimate documents) in
+/// place of its campaign report, and its metrics from them.
+nlohmann::ordered_json SweepEstimateReportJson(const sampler::SweepConfig& s, const sampler::EstimateOptions& options,
+                                               const SweepEstimates& r);
 
 /// The indices of the points of `xy` (x, y: both minimised) that no other point dominates (no
 /// worse in both and better in one), in increasing x; points with a non-finite coordinate

@@ -46,7 +46,9 @@ json Read(const std::string& path) { return json::parse(Slurp(path)); }
 // solve times.
 json Comparable(json doc) {
   doc.erase("wall_time_s"), doc.erase("threads");
-  for (json& p : doc["points"]) p["report"] = saa::testing::Comparable(p["report"]);
+  for (json& p : doc["points"]) {
+    if (p["report"].is_object()) p["report"] = saa::testing::Comparable(p["report"]);
+  }
   return doc;
 }
 
@@ -195,6 +197,39 @@ TEST(SaaSweep, ABadAxisIsExitTwoWithNothingWritten) {
   }
 }
 
+// --estimate flies each point through saa estimate: each point's numbers are the estimate of the
+// point's campaign alone.
+TEST(SaaSweep, AnEstimateSweepGivesEachPointsEstimate) {
+  const std::string dir = FreshDir("sweep_estimate");
+  const std::string sweep = Sweep(dir);
+  const std::string options = " --estimate mc --max-runs 48 --relative-error 0.5 --threads 2";
+  Result r = Saa("sweep " + sweep + options + " --out " + dir + "/r.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const json doc = Read(dir + "/r.json");
+  EXPECT_EQ(doc["estimate"]["method"], "mc");
+  r = saa::testing::Shell(std::string(SAA_BINARY) + " sweep " + sweep + " --point-config 3 > " + dir + "/p3.json");
+  ASSERT_EQ(r.exit_code, 0);
+  for (const char* avoider : {"none", "guidance"}) {
+    r = Saa("estimate " + dir + "/p3.json --avoider " + avoider + " --method mc --max-runs 48 --relative-error 0.5 --out " + dir +
+            "/e.json");
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    const json e = Read(dir + "/e.json"), m = doc["points"][3]["metrics"][avoider];
+    EXPECT_EQ(m["collision_rate"], e["p"]) << avoider;
+    EXPECT_EQ(m["runs"], e["runs"]) << avoider;
+    EXPECT_EQ(doc["points"][3]["estimates"][avoider]["ci95"], e["ci95"]) << avoider;
+  }
+  const json& m = doc["points"][3]["metrics"];
+  if (m["none"]["collision_rate"].get<double>() > 0) {
+    EXPECT_DOUBLE_EQ(m["guidance"]["risk_ratio"].get<double>(),
+                     m["guidance"]["collision_rate"].get<double>() / m["none"]["collision_rate"].get<double>());
+  }
+  EXPECT_TRUE(m["guidance"]["unnecessary_intervention_rate"].is_null()) << "an estimate does not pair the pilot's runs";
+  // Journals, shards and records are a campaign sweep's.
+  r = Saa("sweep " + sweep + options + " --journal " + dir + "/j --out " + dir + "/r2.json");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/r2.json"));
+}
+
 TEST(SaaSweep, EveryShippedSweepValidates) {
   int n = 0;
   for (const auto& entry : std::filesystem::directory_iterator(SAA_SOURCE_DIR "/configs")) {
@@ -222,6 +257,26 @@ TEST(SaaSweep, TwoMpiRanksFlyTheSingleProcessSweep) {
   EXPECT_NE(r.output.find("2 MPI rank(s)"), std::string::npos) << r.output;
   EXPECT_EQ(Comparable(Read(dir + "/mpi.json")), Comparable(Read(dir + "/single.json")));
   EXPECT_EQ(saa::testing::LineCount(dir + "/mpi.journal"), 1 + 12);
+  // An estimate sweep: every rank runs the estimators, each batch spread over the ranks.
+  const std::string estimate = " --estimate mc --max-runs 32 --relative-error 0.5";
+  r = Saa("sweep " + sweep + estimate + " --threads 2 --out " + dir + "/single_estimate.json");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = saa::testing::Shell(
+      "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
+      "ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0 " SAA_MPIEXEC " -n 2 --oversubscribe --bind-to none " SAA_BINARY
+      " sweep " +
+      sweep + estimate + " --threads 1 --out " + dir + "/mpi_estimate.json 2>&1");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  json one = Read(dir + "/single_estimate.json"), two = Read(dir + "/mpi_estimate.json");
+  for (json* d : {&one, &two}) {
+    for (json& p : (*d)["points"]) {
+      for (auto& [name, e] : p["estimates"].items()) {
+        e.erase("threads"), e.erase("wall_time_s"), e.erase("simulated_s");
+        if (e["aggregate"].is_object()) e["aggregate"].erase("solve_time_us");
+      }
+    }
+  }
+  EXPECT_EQ(Comparable(two), Comparable(one));
 }
 #endif
 

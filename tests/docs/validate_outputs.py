@@ -185,10 +185,17 @@ merged_sweep = os.path.join(work, "sweep_merged.json")
 run("merge", os.path.join(work, "sweep_shard0.json"), os.path.join(work, "sweep_shard1.json"), "--out", merged_sweep)
 with open(merged_sweep) as f:
     sweep_docs["merged"] = json.load(f)
+estimate_sweep = os.path.join(work, "sweep_estimate.json")
+run("sweep", sweep_file, "--estimate", "mc", "--max-runs", "40", "--relative-error", "0.9", "--out", estimate_sweep)
+with open(estimate_sweep) as f:
+    sweep_docs["estimate"] = json.load(f)
 for name, doc in sweep_docs.items():
     check(sweep, doc, f"sweep report ({name})")
     for p in doc["points"]:
-        check(report, p["report"], f"sweep report ({name}): point {p['index']}")
+        if p["report"] is not None:
+            check(report, p["report"], f"sweep report ({name}): point {p['index']}")
+        for a, e in p.get("estimates", {}).items():
+            check(estimate, e, f"sweep report ({name}): point {p['index']}: {a}'s estimate")
 reject(sweep, broken(sweep_docs["whole"], lambda d: d.pop("pareto")), "sweep without its Pareto front")
 reject(sweep, broken(sweep_docs["whole"], lambda d: d["points"][0]["metrics"]["guidance"].pop("risk_ratio")),
        "sweep point without its risk ratio")
