@@ -176,7 +176,10 @@ with open(sweep_file, "w") as f:
         {"pointer": "/perception/mode", "values": ["ground_truth"]}]}}, f)
 check(config, json.load(open(sweep_file)), "sweep file")
 sweep_docs = {}
-for name, extra in (("whole", []), ("shard0", ["--shard", "0/2"]), ("shard1", ["--shard", "1/2"])):
+sweep_journal = os.path.join(work, "sweep.journal")
+if os.path.exists(sweep_journal):
+    os.remove(sweep_journal)
+for name, extra in (("whole", ["--journal", sweep_journal]), ("shard0", ["--shard", "0/2"]), ("shard1", ["--shard", "1/2"])):
     out = os.path.join(work, f"sweep_{name}.json")
     run("sweep", sweep_file, "--out", out, *extra)
     with open(out) as f:
@@ -196,6 +199,14 @@ for name, doc in sweep_docs.items():
             check(report, p["report"], f"sweep report ({name}): point {p['index']}")
         for a, e in p.get("estimates", {}).items():
             check(estimate, e, f"sweep report ({name}): point {p['index']}: {a}'s estimate")
+sweep_lines = load_lines(sweep_journal)
+if len(sweep_lines) != 1 + 2 or sweep_lines[0].get("journal") != "saa.sweep":
+    failures.append(f"sweep journal: {len(sweep_lines)} lines, expected a saa.sweep header and 2 blocks")
+for i, line in enumerate(sweep_lines):
+    check(journal, line, f"sweep journal line {i + 1}")
+    for r in line.get("records", []):
+        check(record, r, f"sweep journal line {i + 1} record")
+reject(journal, broken(sweep_lines[1], lambda d: d.update(point=-1)), "sweep journal block of a negative point")
 reject(sweep, broken(sweep_docs["whole"], lambda d: d.pop("pareto")), "sweep without its Pareto front")
 reject(sweep, broken(sweep_docs["whole"], lambda d: d["points"][0]["metrics"]["guidance"].pop("risk_ratio")),
        "sweep point without its risk ratio")
@@ -232,5 +243,5 @@ reject(falsify, broken(falsify_doc, lambda d: d["worst"][0].pop("config")), "fal
 for f in failures:
     print("FAIL:", f)
 checked = 10 + 4 + 5 + len(glob.glob(os.path.join(source, "configs", "*.json"))) + len(records) + len(lines)
-print(f"schemas: {checked} documents checked, 30 broken ones tried; {len(failures)} failure(s)")
+print(f"schemas: {checked} documents checked, 31 broken ones tried; {len(failures)} failure(s)")
 sys.exit(1 if failures else 0)
