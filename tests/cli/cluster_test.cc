@@ -1,20 +1,20 @@
 // Campaigns beyond one process, end to end through the saa binary: shards merged with saa
 // merge, and (when saa is built with MPI) mpirun, each compared with a single-process run.
 
+#include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/stat.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
-
+#include "testing/mpi.h"
 #include "testing/reports.h"
 #include "testing/saa_cli.h"
 
@@ -179,16 +179,8 @@ TEST(SaaRecipes, TheJobArrayRecipeRunLocallyGivesTheSingleRunsReportAndResumes) 
 }
 
 #ifdef SAA_MPIEXEC
-// The environment of every mpirun here: as root, as CI runs; and no LeakSanitizer report at exit in
-// a sanitizer build, where Open MPI's own start-up allocations (in components it has unloaded,
-// so no suppression can name them) would otherwise fail every rank. ASan and UBSan stay on.
-#define SAA_MPI_ENV \
-  "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0 "
+using saa::testing::Mpirun;
 
-// mpirun with more ranks than cores.
-std::string Mpirun(int ranks) {
-  return SAA_MPI_ENV SAA_MPIEXEC " -n " + std::to_string(ranks) + " --oversubscribe --bind-to none ";
-}
 Result Sh(const std::string& cmd) { return saa::testing::Shell(cmd + " 2>&1"); }
 
 TEST(SaaMpi, TwoAndThreeRanksWriteTheSingleProcessReportRecordsAndJournal) {

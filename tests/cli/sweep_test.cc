@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "testing/mpi.h"
 #include "testing/reports.h"
 #include "testing/saa_cli.h"
 
@@ -248,11 +249,8 @@ TEST(SaaSweep, TwoMpiRanksFlyTheSingleProcessSweep) {
   const std::string sweep = Sweep(dir);
   Result r = Saa("sweep " + sweep + " --threads 2 --out " + dir + "/single.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  r = saa::testing::Shell(
-      "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
-      "ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0 " SAA_MPIEXEC " -n 2 --oversubscribe --bind-to none " SAA_BINARY
-      " sweep " +
-      sweep + " --threads 1 --journal " + dir + "/mpi.journal --out " + dir + "/mpi.json 2>&1");
+  r = saa::testing::Shell(saa::testing::Mpirun(2) + SAA_BINARY " sweep " + sweep + " --threads 1 --journal " + dir +
+                          "/mpi.journal --out " + dir + "/mpi.json 2>&1");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("2 MPI rank(s)"), std::string::npos) << r.output;
   EXPECT_EQ(Comparable(Read(dir + "/mpi.json")), Comparable(Read(dir + "/single.json")));
@@ -261,11 +259,8 @@ TEST(SaaSweep, TwoMpiRanksFlyTheSingleProcessSweep) {
   const std::string estimate = " --estimate mc --max-runs 32 --relative-error 0.5";
   r = Saa("sweep " + sweep + estimate + " --threads 2 --out " + dir + "/single_estimate.json");
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  r = saa::testing::Shell(
-      "OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
-      "ASAN_OPTIONS=${ASAN_OPTIONS:+$ASAN_OPTIONS:}detect_leaks=0 " SAA_MPIEXEC " -n 2 --oversubscribe --bind-to none " SAA_BINARY
-      " sweep " +
-      sweep + estimate + " --threads 1 --out " + dir + "/mpi_estimate.json 2>&1");
+  r = saa::testing::Shell(saa::testing::Mpirun(2) + SAA_BINARY " sweep " + sweep + estimate + " --threads 1 --out " + dir +
+                          "/mpi_estimate.json 2>&1");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   json one = Read(dir + "/single_estimate.json"), two = Read(dir + "/mpi_estimate.json");
   for (json* d : {&one, &two}) {
