@@ -50,6 +50,14 @@ void PrintEstimate(const reports::EncounterEstimate& r) {
   Out(Format("p = %.4g  95%% CI [%.4g, %.4g]  relative error %.3f%s  (%s, %llu runs, %llu failures)\n", e.p, e.ci_lo, e.ci_hi,
              e.relative_error, e.target_reached ? "" : " (target not reached)", std::string(sampler::ToString(e.method)).c_str(),
              static_cast<unsigned long long>(e.runs), static_cast<unsigned long long>(e.failures)));
+  if (!e.components.empty()) {
+    // Which failure modes carry the estimate.
+    Out("component       weight     runs  failures  share of p     ESS\n");
+    for (const sampler::EstimateComponent& k : e.components) {
+      Out(Format("%-14s %7.3f %8llu %9llu %10.1f %% %7.1f\n", k.name.c_str(), k.weight, static_cast<unsigned long long>(k.runs),
+                 static_cast<unsigned long long>(k.failures), 100.0 * k.failure_share, k.ess));
+    }
+  }
   if (!e.worst.empty()) {
     const double low = e.worst.front().score;
     Out(Format("lowest score: %s (run %llu)\n",
@@ -219,9 +227,9 @@ Command AddEstimate(CLI::App& app, const std::vector<std::string>& argv) {
   AddModelOptions(sub, a->campaign, "Seed of the noise and the estimator (default: the config's campaign seed, 1)");
   sub->add_option("--avoider", a->avoider, "Avoider (" + AvoiderNamesText() + ")")->required();
   sub->add_option("--method", a->method,
-                  "mc (naive Monte Carlo, the default), ce (cross-entropy importance sampling) or ams (adaptive multilevel "
-                  "splitting)")
-      ->check(CLI::IsMember({"mc", "ce", "ams"}));
+                  "mc (naive Monte Carlo, the default), ce (cross-entropy importance sampling), ams (adaptive multilevel "
+                  "splitting) or mixture (importance sampling from a mixture with a component per failure mode)")
+      ->check(CLI::IsMember({"mc", "ce", "ams", "mixture"}));
   sub->add_option("--relative-error", o.relative_error, "Stop at this relative error (default 0.2)")
       ->check(CLI::Range(1e-6, 10.0));
   sub->add_option("--max-runs", o.max_runs, "Stop after this many runs in all (default 100000)")
@@ -238,6 +246,14 @@ Command AddEstimate(CLI::App& app, const std::vector<std::string>& argv) {
   sub->add_option("--particles", o.ams_particles, "Splitting particles (default 200)")->check(CLI::Range(2, 10000000));
   sub->add_option("--kill", o.ams_kill, "Particles killed per splitting level (default 20)")->check(CLI::Range(1, 10000000));
   sub->add_option("--moves", o.ams_moves, "Metropolis-Hastings moves per clone and level (default 5)")
+      ->check(CLI::Range(1, 1000));
+  sub->add_option("--mixture-samples", o.mixture_samples, "Runs per mixture stage and final batch (default 400)")
+      ->check(CLI::Range(10, 10000000));
+  sub->add_option("--defensive", o.mixture_defensive, "The prior's share of the mixture proposal (default 0.2)")
+      ->check(CLI::Range(0.01, 0.99));
+  sub->add_option("--min-elites", o.mixture_min_elites, "Elite runs a failure mode needs for a component (default 5)")
+      ->check(CLI::Range(1, 10000000));
+  sub->add_option("--max-components", o.mixture_max_components, "Mixture components besides the prior (default 12)")
       ->check(CLI::Range(1, 1000));
   Command c{sub, [a, &argv] { return Estimate(*a, argv); }};
   c.mpi = true;

@@ -186,9 +186,9 @@ Command AddSweep(CLI::App& app, const std::vector<std::string>& argv) {
                   "Print point I's campaign file (saa campaign flies it alone) instead of flying the sweep")
       ->check(CLI::NonNegativeNumber);
   sub->add_option("--estimate", a->estimate,
-                  "Fly each point through saa estimate by this method (mc, ce or ams) instead of a campaign: rates "
+                  "Fly each point through saa estimate by this method (mc, ce, ams or mixture) instead of a campaign: rates "
                   "under the point's encounter model with their intervals")
-      ->check(CLI::IsMember({"mc", "ce", "ams"}));
+      ->check(CLI::IsMember({"mc", "ce", "ams", "mixture"}));
   sub->add_option("--relative-error", a->options.relative_error, "--estimate: stop at this relative error (default 0.2)")
       ->needs("--estimate");
   sub->add_option("--max-runs", a->options.max_runs, "--estimate: at most this many runs per estimate (default 100000)")

@@ -457,7 +457,11 @@ PYBIND11_MODULE(_saa, m) {
       .def_readwrite("ce_samples", &saa::sampler::EstimateOptions::ce_samples)
       .def_readwrite("ams_particles", &saa::sampler::EstimateOptions::ams_particles)
       .def_readwrite("ams_kill", &saa::sampler::EstimateOptions::ams_kill)
-      .def_readwrite("ams_moves", &saa::sampler::EstimateOptions::ams_moves);
+      .def_readwrite("ams_moves", &saa::sampler::EstimateOptions::ams_moves)
+      .def_readwrite("mixture_samples", &saa::sampler::EstimateOptions::mixture_samples)
+      .def_readwrite("mixture_defensive", &saa::sampler::EstimateOptions::mixture_defensive)
+      .def_readwrite("mixture_min_elites", &saa::sampler::EstimateOptions::mixture_min_elites)
+      .def_readwrite("mixture_max_components", &saa::sampler::EstimateOptions::mixture_max_components);
   py::class_<saa::sampler::FalsifyOptions>(m, "FalsifyOptions")
       .def(py::init<>())
       .def_readwrite("budget", &saa::sampler::FalsifyOptions::budget)

@@ -48,6 +48,19 @@ void ParseRunText(const std::string& text, const std::string& avoider, Encounter
   for (char& a : active) a = a == '1';
 }
 
+// The failure mode of a run, for the mixture method: the slot of its critical object (the first
+// to collide, else the closest; records count objects from 1, static obstacles first), −1
+// without one. Static slots are 0, 1, …; moving slots 1000, 1001, ….
+constexpr int kMovingModes = 1000;
+int ModeOf(int object, int statics) {
+  if (object <= 0) return -1;
+  return object <= statics ? object - 1 : kMovingModes + object - statics - 1;
+}
+std::string ModeName(int mode) {
+  if (mode < 0) return "no object";
+  return mode < kMovingModes ? "static[" + std::to_string(mode) + "]" : "moving[" + std::to_string(mode - kMovingModes) + "]";
+}
+
 }  // namespace
 
 double RunScore(double min_rd_m, Outcome outcome) {
@@ -77,6 +90,14 @@ void CheckEstimateOptions(const std::string& avoider, const sampler::EstimateOpt
   check(o.ams_moves >= 1 && o.ams_moves <= 1000, "--moves", std::to_string(o.ams_moves), "must be in [1, 1000]");
   check(o.ams_kill < o.ams_particles, "--kill", std::to_string(o.ams_kill),
         "must be less than --particles " + std::to_string(o.ams_particles));
+  check(o.mixture_samples >= 10 && o.mixture_samples <= 10000000, "--mixture-samples", std::to_string(o.mixture_samples),
+        "must be in [10, 10000000]");
+  check(o.mixture_defensive >= 0.01 && o.mixture_defensive <= 0.99, "--defensive", std::to_string(o.mixture_defensive),
+        "must be in [0.01, 0.99]");
+  check(o.mixture_min_elites >= 1 && o.mixture_min_elites <= 10000000, "--min-elites", std::to_string(o.mixture_min_elites),
+        "must be in [1, 10000000]");
+  check(o.mixture_max_components >= 1 && o.mixture_max_components <= 1000, "--max-components",
+        std::to_string(o.mixture_max_components), "must be in [1, 1000]");
 }
 
 std::unique_ptr<runner::EstimateJournal> OpenEstimateJournal(const std::string& path, const sampler::CampaignConfig& c,
@@ -112,10 +133,13 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
     // encounter, and found again for runs built elsewhere (other ranks, the journal).
     std::vector<std::vector<char>> active(n);
     std::vector<char> noted(n, 0);
+    std::vector<int> statics(n, 0);  // each run's static obstacles, which come first among its objects
     xs.assign(n, sampler::ParameterVector{});
     const auto note = [&](std::uint64_t i, const sampler::Encounter& e) {
       active[i] = sampler::ActiveInSpaceOrder(layout, e.x.active);
       xs[i] = e.x;
+      statics[i] = static_cast<int>(std::count_if(e.config.scenario.objects.begin(), e.config.scenario.objects.end(),
+                                                  [](const engine::ObjectConfig& o) { return o.label == "static"; }));
       noted[i] = 1;
     };
     std::vector<std::string> texts;
@@ -147,7 +171,7 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
         } catch (const std::exception&) {  // not built: the run is an error, scored as a failure
         }
       }
-      out[i] = {RunScore(records[i].min_rd_m, records[i].outcome), std::move(active[i])};
+      out[i] = {RunScore(records[i].min_rd_m, records[i].outcome), std::move(active[i]), ModeOf(records[i].object, statics[i])};
     }
     if (journaled) {
       result.journaled_runs += n;
@@ -176,6 +200,7 @@ EncounterEstimate EstimateCollisionRate(const sampler::CampaignConfig& c, const 
   problem.score_prior = [&](std::uint64_t first, std::uint64_t n) {
     return fly(first, n, [&](std::size_t i) { return sampler::DrawEncounter(c, first + i); });
   };
+  problem.mode_name = ModeName;
   problem.weighted = [&](std::uint64_t k, double weight) {
     result.aggregate.Add(batch.at(k - batch_first), c.base.avoider.r_max_mps, weight);
     result.aggregate.AddEncounter(layout, xs.at(k - batch_first), batch.at(k - batch_first), weight);
@@ -208,6 +233,12 @@ json EstimateJournalHeader(const sampler::CampaignConfig& c, const std::string& 
               {"ams_kill", o.ams_kill},
               {"ams_moves", o.ams_moves},
               {"keep_worst", o.keep_worst}}}};
+  // The mixture's options name only its journals, so that every other method's header is as before.
+  if (o.method == sampler::EstimateMethod::kMixture) {
+    json& e = h["estimator"];
+    e["mixture_samples"] = o.mixture_samples, e["mixture_defensive"] = o.mixture_defensive;
+    e["mixture_min_elites"] = o.mixture_min_elites, e["mixture_max_components"] = o.mixture_max_components;
+  }
   // A plugin avoider is known by its name and the SHA-256 of its file, wherever the file lies.
   json plugins = json::array();
   for (json p : runner::PluginsJson({avoider})) {
@@ -240,6 +271,8 @@ json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avo
     if (s.kind == "ams_level") {
       st["level_m"] = NumberOrNull(s.threshold), st["surviving_fraction"] = s.fraction, st["acceptance"] = s.acceptance;
     }
+    if (s.kind == "mixture") st["threshold_m"] = NumberOrNull(s.threshold);
+    if (s.components >= 0) st["components"] = s.components;
     if (s.ess >= 0.0) st["effective_sample_size"] = s.ess, st["largest_weight_share"] = s.max_weight_share;
     stages.push_back(st);
   }
@@ -255,6 +288,16 @@ json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avo
                      {"log_p", enc.x.log_p},
                      {"x", sampler::ParametersToJson(layout, enc.x)},
                      {"config", config}});
+  }
+  // The mixture's components: which failure modes carry the estimate.
+  json components = json::array();
+  for (const sampler::EstimateComponent& k : e.components) {
+    components.push_back({{"mode", k.name},
+                          {"weight", k.weight},
+                          {"runs", k.runs},
+                          {"failures", k.failures},
+                          {"failure_share", k.failure_share},
+                          {"effective_sample_size", k.ess}});
   }
   // The runs that estimate p, as a campaign report aggregates an avoider (weighted for ce).
   const json aggregate = r.aggregate.runs > 0 ? AvoiderAggregateJson(r.aggregate) : json(nullptr);
@@ -292,6 +335,7 @@ json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avo
       {"wall_time_s", r.wall_time_s},
       {"simulated_s", r.simulated_s},
       {"stages", stages},
+      {"components", components},
       {"aggregate", aggregate},
       {"worst", worst},
       {"plugins", runner::PluginsJson({avoider})},

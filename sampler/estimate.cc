@@ -1,16 +1,15 @@
 #include "sampler/estimate.h"
 
-#include "engine/names.h"
-
 #include <algorithm>
+#include <boost/math/distributions/beta.hpp>
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <limits>
 #include <numbers>
 #include <stdexcept>
 
-#include <boost/math/distributions/beta.hpp>
-
+#include "engine/names.h"
 #include "engine/rng.h"
 
 namespace saa::sampler {
@@ -120,6 +119,10 @@ void Validate(const Problem& problem, const EstimateOptions& o) {
       !(o.ce_defensive >= 0.0 && o.ce_defensive < 1.0)) {
     throw std::invalid_argument("cross-entropy options out of range");
   }
+  if (o.mixture_samples < 10 || !(o.mixture_defensive > 0.0 && o.mixture_defensive < 1.0) || o.mixture_min_elites < 1 ||
+      o.mixture_max_components < 1) {
+    throw std::invalid_argument("mixture options out of range");
+  }
   if (o.ams_particles < 2 || o.ams_kill < 1 || o.ams_kill >= o.ams_particles || o.ams_moves < 1) {
     throw std::invalid_argument("splitting needs particles >= 2, 1 <= kill < particles and moves >= 1");
   }
@@ -215,13 +218,20 @@ std::vector<Weighted> DrawAndScore(const Problem& problem, const Proposal& q, co
   return out;
 }
 
-// Refits q to the elite samples by weighted maximum likelihood (weights p/q), smoothed.
-void Refit(Proposal& q, const std::vector<const Weighted*>& elite, const Space& space, const EstimateOptions& o) {
-  const std::size_t nc = q.mean.size();
+// The elite's weights p/q relative to the largest.
+std::vector<double> RelativeWeights(const std::vector<const Weighted*>& elite) {
   double max_log_w = -kInf;
   for (const Weighted* w : elite) max_log_w = std::max(max_log_w, w->log_w);
   std::vector<double> w;
-  for (const Weighted* e : elite) w.push_back(std::exp(e->log_w - max_log_w));  // relative weights
+  for (const Weighted* e : elite) w.push_back(std::exp(e->log_w - max_log_w));
+  return w;
+}
+
+// Refits q to the elite samples by weighted maximum likelihood (w: their weights p/q, to scale),
+// smoothed.
+void Refit(Proposal& q, const std::vector<const Weighted*>& elite, const std::vector<double>& w, const Space& space,
+           const EstimateOptions& o) {
+  const std::size_t nc = q.mean.size();
   const double a = o.ce_smoothing;
   // Screening: a coordinate stays at the prior until its elite mean or sd differs from the
   // prior's by more than three standard errors at the elite's effective size; from then on it
@@ -293,6 +303,30 @@ std::pair<double, double> EffectiveSize(const std::vector<double>& w) {
   return {s * s / s2, mx / s};
 }
 
+// The importance-sampling estimate from a final stage's weighted failures: Σw and Σw² over n
+// runs, with the normal (CLT) interval.
+void SetWeightedMean(Estimate& est, double sum, double sum2, std::uint64_t n) {
+  const double nn = static_cast<double>(std::max<std::uint64_t>(n, 1));
+  est.p = sum / nn;
+  est.std_error = std::sqrt(std::max(0.0, sum2 / nn - est.p * est.p) / std::max(1.0, nn - 1.0));
+  est.relative_error = est.p > 0.0 ? est.std_error / est.p : kInf;
+  est.ci_lo = std::max(0.0, est.p - kZ95 * est.std_error);
+  est.ci_hi = est.p + kZ95 * est.std_error;
+  est.upper95 = est.p + kZ95OneSided * est.std_error;
+}
+
+// The warnings of a final stage whose failures are few or carried by a few weights.
+void WarnIfDegenerate(Estimate& est, std::uint64_t fails, double ess, double share) {
+  if (fails == 0) {
+    est.warnings.push_back("no failure in the final stage: the estimate is 0 and its interval says nothing");
+  } else if (ess < 20.0 || share > 0.2) {
+    est.warnings.push_back(
+        Format("unreliable importance sampling: the failures' effective sample size is %.1f and the "
+               "largest weight is %.0f %% of their total",
+               ess, 100.0 * share));
+  }
+}
+
 Estimate CrossEntropy(const Problem& problem, const EstimateOptions& o) {
   Estimate est;
   Worst worst(o.keep_worst);
@@ -325,7 +359,7 @@ Estimate CrossEntropy(const Problem& problem, const EstimateOptions& o) {
     const auto [ess, share] = EffectiveSize(elite_w);
     est.stages.push_back({"ce", n, fails, gamma, 1.0, ess, share, -1.0});
     if (o.progress) o.progress(Format("ce stage: threshold %.3f m, %.0f failures, elite ESS %.1f", gamma, static_cast<double>(fails), ess));
-    Refit(q, elite, problem.space, o);
+    Refit(q, elite, RelativeWeights(elite), problem.space, o);
     run += n;
     // A threshold that stops falling means the family cannot get closer (failures of several
     // kinds that no one product proposal covers): further stages would only spend runs.
@@ -364,25 +398,507 @@ Estimate CrossEntropy(const Problem& problem, const EstimateOptions& o) {
       break;
     }
   }
-  const double nn = static_cast<double>(std::max<std::uint64_t>(final_runs, 1));
-  est.p = sum / nn;
-  est.std_error = std::sqrt(std::max(0.0, sum2 / nn - est.p * est.p) / std::max(1.0, nn - 1.0));
-  est.relative_error = est.p > 0.0 ? est.std_error / est.p : kInf;
-  est.ci_lo = std::max(0.0, est.p - kZ95 * est.std_error);
-  est.ci_hi = est.p + kZ95 * est.std_error;
-  est.upper95 = est.p + kZ95OneSided * est.std_error;
+  SetWeightedMean(est, sum, sum2, final_runs);
   est.interval =
       "normal (CLT) interval of the final stage's weighted mean: the runs are independent draws from the fixed "
       "defensive mixture of p and q, whose weights are bounded (at most 1/alpha), so their variance is finite";
   const auto [ess, share] = EffectiveSize(fail_w);
   est.stages.push_back({"final", final_runs, fails, 0.0, 1.0, ess, share, -1.0});
   est.runs = run, est.failures = fails;
-  if (fails == 0) {
-    est.warnings.push_back("no failure in the final stage: the estimate is 0 and its interval says nothing");
-  } else if (ess < 20.0 || share > 0.2) {
-    est.warnings.push_back(Format("unreliable importance sampling: the failures' effective sample size is %.1f and the "
-                                  "largest weight is %.0f %% of their total",
-                                  ess, 100.0 * share));
+  WarnIfDegenerate(est, fails, ess, share);
+  est.worst = worst.Take();
+  return est;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Mixture importance sampling: cross-entropy stages whose proposal has one component per
+// failure mode (Kurtz and Song 2013; Geyer, Papaioannou and Straub 2019), the modes being the
+// problem's labels, and the prior kept as a defensive component (Hesterberg 1995; Owen and
+// Zhou 2000).
+
+// α p + (1 − α) Σ πₖ qₖ, each qₖ a product proposal fitted to one mode's elite runs.
+struct Mixture {
+  double defensive = 1.0;  // α; 1 (no components) is the prior itself
+  std::vector<Proposal> parts;
+  std::vector<double> weights;  // πₖ, summing to 1
+  std::vector<int> modes;       // the mode each part was fitted to
+
+  // The component run `run` is drawn from: −1 for the prior.
+  int Pick(std::uint64_t seed, std::uint64_t run) const {
+    if (parts.empty()) return -1;
+    const double u = RunDraws(seed, run, kMixture).Uniform();
+    if (u < defensive) return -1;
+    const double v = (u - defensive) / (1.0 - defensive);
+    double acc = 0.0;
+    for (std::size_t k = 0; k + 1 < parts.size(); ++k) {
+      acc += weights[k];
+      if (v < acc) return static_cast<int>(k);
+    }
+    return static_cast<int>(parts.size()) - 1;
+  }
+  // log p/q over the active coordinates: exact, as every component is a product over them.
+  double LogWeight(const Proposal& prior, const StandardPoint& x, const std::vector<char>& active) const {
+    if (parts.empty()) return 0.0;
+    const double lp = prior.LogDensity(x, active);
+    std::vector<double> terms{std::log(defensive)};
+    for (std::size_t k = 0; k < parts.size(); ++k) {
+      terms.push_back(std::log((1.0 - defensive) * weights[k]) + parts[k].LogDensity(x, active) - lp);
+    }
+    const double mx = *std::max_element(terms.begin(), terms.end());
+    double s = 0.0;
+    for (double t : terms) s += std::exp(t - mx);
+    return -(mx + std::log(s));
+  }
+};
+
+struct MixtureRun {
+  Weighted w;
+  int source = -1;  // the component that drew it, −1 the prior
+};
+
+std::vector<MixtureRun> DrawMixture(const Problem& problem, const Mixture& q, const Proposal& prior, std::uint64_t seed,
+                                    std::uint64_t first, std::uint64_t n) {
+  std::vector<StandardPoint> points;
+  std::vector<int> sources;
+  for (std::uint64_t i = 0; i < n; ++i) {
+    const int k = q.Pick(seed, first + i);
+    sources.push_back(k);
+    points.push_back((k < 0 ? prior : q.parts[static_cast<std::size_t>(k)]).Draw(seed, first + i));
+  }
+  std::vector<Evaluation> e = Score(problem, points, first);
+  std::vector<MixtureRun> out;
+  for (std::uint64_t i = 0; i < n; ++i) {
+    const double log_w = q.LogWeight(prior, points[i], e[i].active);
+    out.push_back({{std::move(points[i]), std::move(e[i]), log_w}, sources[i]});
+  }
+  return out;
+}
+
+std::string ModeName(const Problem& problem, int mode) {
+  if (problem.mode_name) return problem.mode_name(mode);
+  return mode < 0 ? "unlabelled" : "mode " + std::to_string(mode);
+}
+
+// The continuous coordinates whose elite mean or sd differs from the prior's by more than two
+// standard errors at the elite's effective size: the ones clustering looks at. Looser than the
+// screening of Refit, since a coordinate that matters to one cluster only is diluted by the
+// others.
+std::vector<std::size_t> ClusterDims(const std::vector<const Weighted*>& elite, const std::vector<double>& w, int continuous) {
+  double ws = 0.0, ws2 = 0.0;
+  for (double v : w) ws += v, ws2 += v * v;
+  const double n_eff = ws2 > 0.0 ? ws * ws / ws2 : 0.0;
+  std::vector<std::size_t> dims;
+  for (std::size_t i = 0; i < static_cast<std::size_t>(continuous); ++i) {
+    double sw = 0.0, sz = 0.0, sz2 = 0.0;
+    int used = 0;
+    for (std::size_t e = 0; e < elite.size(); ++e) {
+      if (!Active(elite[e]->eval.active, i)) continue;
+      const double z = elite[e]->point.z[i];
+      sw += w[e], sz += w[e] * z, sz2 += w[e] * z * z, ++used;
+    }
+    if (used < 5 || !(sw > 0.0)) continue;
+    const double mean = sz / sw, sd = std::sqrt(std::max(0.0, sz2 / sw - mean * mean));
+    const double m_eff = n_eff * used / static_cast<double>(elite.size());
+    if (std::abs(mean) > 2.0 / std::sqrt(m_eff) || std::abs(sd - 1.0) > 2.0 / std::sqrt(2.0 * m_eff)) dims.push_back(i);
+  }
+  return dims;
+}
+
+// A mode's elite runs split into clusters: weighted EM of a mixture of diagonal normals over the
+// continuous coordinates `dims` (an unused one counts as 0, its prior mean), with 1 to
+// `max_clusters` clusters, the number chosen by BIC at the elite's effective size. Returns each
+// cluster's responsibility for every run. A collision one mode's object causes can come about in
+// several ways (too close at the start, a fast crossing later), which one product proposal
+// covers badly.
+std::vector<std::vector<double>> Clusters(const std::vector<const Weighted*>& elite, const std::vector<double>& w,
+                                          const std::vector<std::size_t>& dims, int max_clusters, int min_size) {
+  const std::size_t n = elite.size(), nd = dims.size();
+  std::vector<std::vector<double>> one{std::vector<double>(n, 1.0)};
+  if (nd == 0 || max_clusters < 2) return one;
+  std::vector<std::vector<double>> x(n, std::vector<double>(nd, 0.0));
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t d = 0; d < nd; ++d) {
+      if (Active(elite[i]->eval.active, dims[d])) x[i][d] = elite[i]->point.z[dims[d]];
+    }
+  }
+  double ws = 0.0, ws2 = 0.0;
+  for (double v : w) ws += v, ws2 += v * v;
+  const double n_eff = ws * ws / ws2;
+  std::vector<double> u(n);  // weights scaled to sum to the effective size
+  for (std::size_t i = 0; i < n; ++i) u[i] = w[i] * n_eff / ws;
+  const auto fit = [&](int k, std::vector<std::vector<double>>& r) {
+    // Seeds: the weighted mean, then each next the run farthest from the seeds so far.
+    std::vector<std::vector<double>> mu(1, std::vector<double>(nd, 0.0));
+    for (std::size_t i = 0; i < n; ++i) {
+      for (std::size_t d = 0; d < nd; ++d) mu[0][d] += u[i] * x[i][d] / n_eff;
+    }
+    const auto dist2 = [&](const std::vector<double>& a, const std::vector<double>& b) {
+      double s2 = 0.0;
+      for (std::size_t d = 0; d < nd; ++d) s2 += (a[d] - b[d]) * (a[d] - b[d]);
+      return s2;
+    };
+    const std::size_t seeds = k > 1 ? static_cast<std::size_t>(k) + 1 : 1;
+    while (mu.size() < seeds) {
+      std::size_t far = 0;
+      double best = -1.0;
+      for (std::size_t i = 0; i < n; ++i) {
+        double m = kInf;
+        for (const std::vector<double>& c : mu) m = std::min(m, dist2(x[i], c));
+        if (m > best) best = m, far = i;
+      }
+      mu.push_back(x[far]);
+    }
+    if (k > 1) mu.erase(mu.begin());  // the mean only seeds the first farthest run
+    const auto kk = static_cast<std::size_t>(k);
+    r.assign(kk, std::vector<double>(n, 0.0));
+    for (std::size_t i = 0; i < n; ++i) {  // hard start: the nearest seed
+      std::size_t best = 0;
+      for (std::size_t c = 1; c < kk; ++c) best = dist2(x[i], mu[c]) < dist2(x[i], mu[best]) ? c : best;
+      r[best][i] = 1.0;
+    }
+    double ll = -kInf;
+    for (int iter = 0; iter < 50; ++iter) {
+      std::vector<double> pi(kk, 0.0);
+      std::vector<std::vector<double>> var(kk, std::vector<double>(nd, 0.0));
+      for (std::size_t c = 0; c < kk; ++c) {
+        double sc = 0.0;
+        std::fill(mu[c].begin(), mu[c].end(), 0.0);
+        for (std::size_t i = 0; i < n; ++i) {
+          sc += u[i] * r[c][i];
+          for (std::size_t d = 0; d < nd; ++d) mu[c][d] += u[i] * r[c][i] * x[i][d];
+        }
+        pi[c] = sc / n_eff;
+        for (std::size_t d = 0; d < nd; ++d) mu[c][d] = sc > 0.0 ? mu[c][d] / sc : 0.0;
+        for (std::size_t i = 0; i < n; ++i) {
+          for (std::size_t d = 0; d < nd; ++d) var[c][d] += u[i] * r[c][i] * (x[i][d] - mu[c][d]) * (x[i][d] - mu[c][d]);
+        }
+        for (std::size_t d = 0; d < nd; ++d) var[c][d] = std::max(sc > 0.0 ? var[c][d] / sc : 1.0, 0.01);
+      }
+      double next = 0.0;
+      for (std::size_t i = 0; i < n; ++i) {
+        std::vector<double> lr(kk);
+        for (std::size_t c = 0; c < kk; ++c) {
+          lr[c] = pi[c] > 0.0 ? std::log(pi[c]) : -kInf;
+          for (std::size_t d = 0; d < nd; ++d) {
+            const double t = x[i][d] - mu[c][d];
+            lr[c] += -0.5 * t * t / var[c][d] - 0.5 * std::log(var[c][d]) - kLogSqrt2Pi;
+          }
+        }
+        const double mx = *std::max_element(lr.begin(), lr.end());
+        double sum = 0.0;
+        for (double v : lr) sum += std::exp(v - mx);
+        for (std::size_t c = 0; c < kk; ++c) r[c][i] = std::exp(lr[c] - mx) / sum;
+        next += u[i] * (mx + std::log(sum));
+      }
+      if (std::abs(next - ll) < 1e-8 * std::max(1.0, std::abs(next))) {
+        ll = next;
+        break;
+      }
+      ll = next;
+    }
+    for (std::size_t c = 0; c < kk; ++c) {  // every cluster must be a mode of its own size
+      double sc = 0.0;
+      for (std::size_t i = 0; i < n; ++i) sc += u[i] * r[c][i];
+      if (sc < static_cast<double>(min_size)) return kInf;
+    }
+    const double params = static_cast<double>(k) * 2.0 * static_cast<double>(nd) + static_cast<double>(k - 1);
+    return -2.0 * ll + 2.0 * params;
+  };
+  std::vector<std::vector<double>> best = one, r;
+  double best_bic = fit(1, r);
+  for (int k = 2; k <= max_clusters; ++k) {
+    const double bic = fit(k, r);
+    if (bic < best_bic) best_bic = bic, best = r;
+  }
+  return best;
+}
+
+// Fits the next mixture to the runs so far. A mode (label) first seen with enough runs below the
+// threshold is split into clusters (Clusters) and gets a component per cluster, fitted by
+// weighted maximum likelihood from the prior. From then on the mode keeps that many components:
+// each run is shared among them by their densities (an EM step from the previous mixture) and
+// each is refitted to its share, so that a cluster whose elite thins out as the threshold falls
+// keeps its component rather than merging into another. Each component's weight is its share of
+// the elite's mass p/q. Once the threshold has reached 0, a mode with too few failures is fitted
+// to its lowest-scoring runs instead.
+constexpr std::size_t kMaxClusters = 4;  // components per mode
+constexpr int kMinCluster = 3;           // effective runs a cluster needs
+
+Mixture FitMixture(const std::vector<MixtureRun>& pool, double gamma, bool reached, const Mixture& previous,
+                   const Proposal& prior, const Space& space, const EstimateOptions& o) {
+  std::vector<int> modes;
+  std::vector<std::vector<const MixtureRun*>> runs;  // each mode's runs, lowest score first
+  for (const MixtureRun& r : pool) {
+    const auto at = std::find(modes.begin(), modes.end(), r.w.eval.mode);
+    if (at == modes.end()) {
+      modes.push_back(r.w.eval.mode);
+      runs.emplace_back(1, &r);
+    } else {
+      runs[static_cast<std::size_t>(at - modes.begin())].push_back(&r);
+    }
+  }
+  const auto min_elites = static_cast<std::size_t>(o.mixture_min_elites);
+  // Every fit starts from the prior on the pool of every stage so far: nothing to smooth.
+  EstimateOptions fo = o;
+  fo.ce_smoothing = 1.0;
+  std::vector<std::vector<const Weighted*>> elite(modes.size());
+  for (std::size_t m = 0; m < modes.size(); ++m) {
+    std::stable_sort(runs[m].begin(), runs[m].end(),
+                     [](const MixtureRun* a, const MixtureRun* b) { return a->w.eval.score < b->w.eval.score; });
+    for (const MixtureRun* r : runs[m]) {
+      const double sc = r->w.eval.score;
+      if (reached ? sc < 0.0 : sc <= gamma) elite[m].push_back(&r->w);
+    }
+    if (elite[m].size() < min_elites && runs[m].size() >= min_elites && std::isfinite(runs[m][0]->w.eval.score)) {
+      elite[m].clear();
+      for (std::size_t i = 0; i < min_elites; ++i) elite[m].push_back(&runs[m][i]->w);
+    }
+  }
+  // Every run's weight is relative to one scale, so that the modes' masses compare.
+  double max_log_w = -kInf;
+  for (const std::vector<const Weighted*>& e : elite) {
+    for (const Weighted* w : e) max_log_w = std::max(max_log_w, w->log_w);
+  }
+  struct Fit {
+    int mode;
+    double mass;
+    Proposal q;
+  };
+  std::vector<Fit> fits;
+  for (std::size_t m = 0; m < modes.size(); ++m) {
+    std::vector<std::size_t> had;  // the previous mixture's components for this mode
+    for (std::size_t k = 0; k < previous.parts.size(); ++k) {
+      if (previous.modes[k] == modes[m]) had.push_back(k);
+    }
+    if (elite[m].size() < min_elites) {
+      for (std::size_t k : had) fits.push_back({modes[m], 0.0, previous.parts[k]});  // kept as it was
+      continue;
+    }
+    std::vector<double> w;
+    for (const Weighted* e : elite[m]) w.push_back(std::exp(e->log_w - max_log_w));
+    std::vector<std::vector<double>> r;
+    std::deque<Proposal> born;          // components new to this mode (stable addresses)
+    std::vector<const Proposal*> kept;  // what each of r's clusters was, when it was one before
+    // The elite clustered afresh: a mode whose elite now shows more clusters than it has
+    // components (two failure regions merged while the elite was small) starts over from them.
+    r = Clusters(elite[m], w, ClusterDims(elite[m], w, space.continuous), static_cast<int>(kMaxClusters), kMinCluster);
+    if (r.size() <= had.size()) {
+      // The mode's components so far, and a new one for each cluster of the elite runs that the
+      // previous mixture samples no more often than the prior does (p/q ≥ 1): clusters it missed.
+      std::vector<const Proposal*> start;
+      std::vector<double> start_w;
+      for (std::size_t k : had) start.push_back(&previous.parts[k]), start_w.push_back(previous.weights[k]);
+      std::vector<const Weighted*> missed;
+      std::vector<double> missed_w;
+      for (std::size_t i = 0; i < elite[m].size(); ++i) {
+        if (previous.LogWeight(prior, elite[m][i]->point, elite[m][i]->eval.active) >= 0.0) {
+          missed.push_back(elite[m][i]), missed_w.push_back(w[i]);
+        }
+      }
+      if (missed.size() >= min_elites && had.size() < kMaxClusters) {
+        const auto room = static_cast<int>(kMaxClusters - had.size());
+        const std::vector<std::size_t> dims = ClusterDims(missed, missed_w, space.continuous);
+        for (const std::vector<double>& rc : Clusters(missed, missed_w, dims, room, kMinCluster)) {
+          std::vector<double> wc(missed_w.size());
+          for (std::size_t i = 0; i < wc.size(); ++i) wc[i] = missed_w[i] * rc[i];
+          born.push_back(prior);
+          Refit(born.back(), missed, wc, space, fo);
+        }
+        for (const Proposal& q : born) start.push_back(&q), start_w.push_back(1.0 / static_cast<double>(start.size()));
+      }
+      r.assign(start.size(), std::vector<double>(elite[m].size(), 0.0));
+      for (std::size_t i = 0; i < elite[m].size(); ++i) {
+        std::vector<double> lr;
+        for (std::size_t k = 0; k < start.size(); ++k) {
+          lr.push_back(std::log(start_w[k]) + start[k]->LogDensity(elite[m][i]->point, elite[m][i]->eval.active));
+        }
+        const double mx = *std::max_element(lr.begin(), lr.end());
+        double sum = 0.0;
+        for (double v : lr) sum += std::exp(v - mx);
+        for (std::size_t c = 0; c < start.size(); ++c) r[c][i] = std::exp(lr[c] - mx) / sum;
+      }
+      kept.assign(start.begin(), start.end());
+    }
+    for (std::size_t c = 0; c < r.size(); ++c) {
+      std::vector<double> wc(w.size());
+      double mass = 0.0, share = 0.0;
+      for (std::size_t i = 0; i < w.size(); ++i) {
+        wc[i] = w[i] * r[c][i];
+        share += r[c][i];
+        // Mass below the common threshold only: a mode fitted to its own best runs has none yet.
+        const double sc = elite[m][i]->eval.score;
+        if (reached ? sc < 0.0 : sc <= gamma) mass += wc[i];
+      }
+      if (!kept.empty() && share < static_cast<double>(kMinCluster)) {
+        fits.push_back({modes[m], mass, *kept[c]});  // too little left to refit: kept as it was
+        continue;
+      }
+      Proposal q = prior;
+      Refit(q, elite[m], wc, space, fo);
+      fits.push_back({modes[m], mass, std::move(q)});
+    }
+  }
+  // The heaviest first (ties: the smaller label), at most mixture_max_components.
+  std::stable_sort(fits.begin(), fits.end(),
+                   [](const Fit& a, const Fit& b) { return a.mass > b.mass || (a.mass == b.mass && a.mode < b.mode); });
+  if (fits.size() > static_cast<std::size_t>(o.mixture_max_components))
+    fits.resize(static_cast<std::size_t>(o.mixture_max_components));
+  Mixture next;
+  if (fits.empty()) return next;
+  double total = 0.0;
+  for (const Fit& f : fits) total += f.mass;
+  next.defensive = o.mixture_defensive;
+  for (Fit& f : fits) {
+    // A component's share is its mass, but no less than a fortieth: a mode the sample saw little
+    // of may carry more of p than it showed.
+    next.weights.push_back(std::max(total > 0.0 ? f.mass / total : 0.0, 0.5 / static_cast<double>(fits.size())));
+    next.modes.push_back(f.mode);
+    next.parts.push_back(std::move(f.q));
+  }
+  double sum = 0.0;
+  for (double v : next.weights) sum += v;
+  for (double& v : next.weights) v /= sum;
+  return next;
+}
+
+Estimate MixtureSampling(const Problem& problem, const EstimateOptions& o) {
+  Estimate est;
+  Worst worst(o.keep_worst);
+  const Proposal prior = Proposal::Prior(problem.space);
+  Mixture q;                     // the prior, until a stage has elite runs
+  std::vector<MixtureRun> pool;  // every adaptive stage's runs: each stage's weights represent p
+  std::uint64_t run = 0;
+  bool reached = false;  // the common threshold has reached 0
+  bool settled = false;  // and every mode with a component has failures of its own, or has stalled
+  double best_gamma = kInf;
+  struct Progress {
+    double best = kInf;  // the mode's lowest score so far
+    int stalled = 0;     // stages in a row it did not fall
+  };
+  std::vector<std::pair<int, Progress>> progress;  // per mode
+  const auto n = static_cast<std::uint64_t>(o.mixture_samples);
+  for (int stage = 0; stage < o.ce_max_stages && !settled && run + n <= o.max_runs / 2; ++stage) {
+    const int drawn_components = static_cast<int>(q.parts.size());
+    std::vector<MixtureRun> s = DrawMixture(problem, q, prior, o.seed, run, n);
+    std::vector<double> scores;
+    std::uint64_t fails = 0;
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      scores.push_back(s[i].w.eval.score);
+      fails += s[i].w.eval.score < 0.0;
+      worst.Offer({run + i, true, s[i].w.point, s[i].w.eval.score});
+    }
+    const auto m = static_cast<std::size_t>(std::ceil(o.ce_rho * static_cast<double>(n))) - 1;
+    std::nth_element(scores.begin(), scores.begin() + static_cast<std::ptrdiff_t>(m), scores.end());
+    double gamma = std::min(scores[m], best_gamma);  // the threshold never rises
+    if (gamma < 0.0 || reached) gamma = 0.0, reached = true;
+    for (MixtureRun& r : s) pool.push_back(std::move(r));
+    q = FitMixture(pool, gamma, reached, q, prior, problem.space, o);
+    EstimateStage st{"mixture", n, fails, gamma, 1.0, -1.0, -1.0, -1.0};
+    st.components = drawn_components;
+    est.stages.push_back(st);
+    if (o.progress) {
+      o.progress(Format("mixture stage: threshold %.3f m, %.0f failures, %.0f components next", gamma, static_cast<double>(fails),
+                        static_cast<double>(q.parts.size())));
+    }
+    run += n;
+    best_gamma = std::min(best_gamma, gamma);
+    // Each mode's own progress: a mode still approaching failure is given more stages, so that
+    // the final proposal is fitted to every mode's failures, not to the commonest mode's alone.
+    std::vector<std::pair<int, std::pair<double, std::uint64_t>>> now;  // mode: lowest score, failures
+    for (const MixtureRun& r : pool) {
+      auto it = std::find_if(now.begin(), now.end(), [&](const auto& e) { return e.first == r.w.eval.mode; });
+      if (it == now.end()) now.push_back({r.w.eval.mode, {kInf, 0}}), it = now.end() - 1;
+      it->second.first = std::min(it->second.first, r.w.eval.score);
+      it->second.second += r.w.eval.score < 0.0;
+    }
+    settled = reached;
+    for (const auto& [mode, stat] : now) {
+      auto it = std::find_if(progress.begin(), progress.end(), [&](const auto& e) { return e.first == mode; });
+      if (it == progress.end()) progress.push_back({mode, Progress{}}), it = progress.end() - 1;
+      Progress& pr = it->second;
+      pr.stalled = stat.first < pr.best - 0.01 * std::max(1.0, std::abs(pr.best)) ? 0 : pr.stalled + 1;
+      pr.best = std::min(pr.best, stat.first);
+      const bool fitted = std::find(q.modes.begin(), q.modes.end(), mode) != q.modes.end();
+      if (fitted && stat.second < static_cast<std::uint64_t>(o.mixture_min_elites) && pr.stalled < 3) settled = false;
+    }
+  }
+  if (!reached) {
+    est.warnings.push_back(
+        "the mixture's stages did not reach score 0 within their budget: the proposal may miss failures, "
+        "and the estimate leans on the defensive component");
+  }
+  if (q.parts.empty()) q.defensive = 1.0;
+
+  // The final stage: the mixture fixed, weights p/q, until the target relative error or the budget.
+  const std::size_t nk = q.parts.size() + 1;  // the prior, then each part
+  std::vector<EstimateComponent> comps(nk);
+  std::vector<std::vector<double>> comp_fail_w(nk);
+  comps[0].mode = -1, comps[0].name = "prior", comps[0].weight = q.parts.empty() ? 1.0 : q.defensive;
+  for (std::size_t k = 0; k < q.parts.size(); ++k) {
+    comps[k + 1].mode = q.modes[k], comps[k + 1].name = ModeName(problem, q.modes[k]);
+    comps[k + 1].weight = (1.0 - q.defensive) * q.weights[k];
+  }
+  double sum = 0.0, sum2 = 0.0, unfitted = 0.0;  // unfitted: the weight of failures of modes with no component
+  std::uint64_t final_runs = 0, fails = 0;
+  std::vector<double> fail_w;
+  while (run < o.max_runs) {
+    const std::uint64_t b = std::min<std::uint64_t>(n, o.max_runs - run);
+    const std::vector<MixtureRun> s = DrawMixture(problem, q, prior, o.seed, run, b);
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      const double w = std::exp(s[i].w.log_w);
+      const bool fail = s[i].w.eval.score < 0.0;
+      const auto k = static_cast<std::size_t>(s[i].source + 1);
+      worst.Offer({run + i, true, s[i].w.point, s[i].w.eval.score});
+      est.weights.push_back(w);
+      est.scores.push_back(s[i].w.eval.score);
+      if (problem.weighted) problem.weighted(run + i, w);
+      ++comps[k].runs;
+      if (fail) {
+        sum += w, sum2 += w * w, ++fails, fail_w.push_back(w);
+        ++comps[k].failures, comps[k].failure_share += w, comp_fail_w[k].push_back(w);
+      }
+    }
+    run += b, final_runs += b;
+    const double nn = static_cast<double>(final_runs);
+    const double p = sum / nn;
+    const double se = std::sqrt(std::max(0.0, sum2 / nn - p * p) / std::max(1.0, nn - 1.0));
+    if (o.progress) o.progress(Format("mixture final: %.0f runs, p = %.3g, relative error %.3f", nn, p, p > 0 ? se / p : kInf));
+    // Stop only once the failures' weights are not carried by a few: their effective sample size
+    // is at least the reliability floor, so the standard error itself can be trusted.
+    if (fails >= 10 && p > 0.0 && se / p <= o.relative_error && EffectiveSize(fail_w).first >= 20.0) {
+      est.target_reached = true;
+      break;
+    }
+  }
+  SetWeightedMean(est, sum, sum2, final_runs);
+  est.interval =
+      "normal (CLT) interval of the final stage's weighted mean: the runs are independent draws from the fixed mixture "
+      "of the prior and the fitted components, whose weights are bounded (at most 1/alpha), so their variance is finite";
+  for (std::size_t k = 0; k < nk; ++k) {
+    comps[k].failure_share = sum > 0.0 ? comps[k].failure_share / sum : 0.0;
+    comps[k].ess = EffectiveSize(comp_fail_w[k]).first;
+  }
+  est.components = std::move(comps);
+  const auto [ess, share] = EffectiveSize(fail_w);
+  EstimateStage fin{"final", final_runs, fails, 0.0, 1.0, ess, share, -1.0};
+  fin.components = static_cast<int>(q.parts.size());
+  est.stages.push_back(fin);
+  est.runs = run, est.failures = fails;
+  WarnIfDegenerate(est, fails, ess, share);
+  // Failures drawn through the prior carry a share near α/(α + (1 − α) q/p) of the estimate
+  // where the components cover them: a large share says they do not, whatever the labels.
+  const double defensive_share = est.components.front().failure_share;
+  if (sum > 0.0 && (defensive_share >= 0.1 || unfitted / sum >= 0.1)) {
+    est.warnings.push_back(
+        Format("failures the fitted components do not cover carry %.0f %% of the estimate (%.0f %% from "
+               "modes with no component): the defensive component keeps it unbiased, but rare, heavy "
+               "weights set its variance, and the interval may be too narrow",
+               100.0 * std::max(defensive_share, unfitted / sum), 100.0 * unfitted / sum));
+  } else if (unfitted > 0.0) {
+    est.notes.push_back(
+        Format("failures of modes the mixture has no component for carry %.1f %% of the estimate (drawn "
+               "through the defensive component)",
+               100.0 * unfitted / sum));
   }
   est.worst = worst.Take();
   return est;
@@ -592,14 +1108,19 @@ Estimate RunEstimate(const Problem& problem, const EstimateOptions& options) {
     case EstimateMethod::kAms:
       e = MultilevelSplitting(problem, options);
       break;
+    case EstimateMethod::kMixture:
+      e = MixtureSampling(problem, options);
+      break;
   }
   e.method = options.method;
   return e;
 }
 
 namespace {
-constexpr engine::Names<EstimateMethod, 3> kEstimateMethods(
-    {{{EstimateMethod::kMc, "mc"}, {EstimateMethod::kCe, "ce"}, {EstimateMethod::kAms, "ams"}}});
+constexpr engine::Names<EstimateMethod, 4> kEstimateMethods({{{EstimateMethod::kMc, "mc"},
+                                                              {EstimateMethod::kCe, "ce"},
+                                                              {EstimateMethod::kAms, "ams"},
+                                                              {EstimateMethod::kMixture, "mixture"}}});
 }  // namespace
 
 std::string_view ToString(EstimateMethod m) { return kEstimateMethods.Of(m); }

@@ -2,8 +2,9 @@
 
 // Rare-event estimators of P(score < 0) for x ~ p, written for any black-box score over the
 // standard coordinates of sampler/model.h (n standard normals and some discrete coordinates
-// with prior probabilities): naive Monte Carlo, cross-entropy importance sampling and adaptive
-// multilevel splitting. Every random draw is keyed by (seed, run), runs are numbered in the
+// with prior probabilities): naive Monte Carlo, cross-entropy importance sampling, adaptive
+// multilevel splitting, and importance sampling from a mixture with one component per failure
+// mode. Every random draw is keyed by (seed, run), runs are numbered in the
 // order the algorithm asks for them, and batches are scored by the caller (in parallel), so an
 // estimate is the same for any thread count.
 
@@ -39,6 +40,10 @@ std::vector<char> ActiveInSpaceOrder(const Layout& layout, const std::vector<cha
 struct Evaluation {
   double score = 0.0;
   std::vector<char> active;
+  /// Which failure mode the run came closest to, as the problem labels them (an encounter:
+  /// the slot of the object that came closest); −1 when the problem does not say. The mixture
+  /// method fits one proposal component per label.
+  int mode = -1;
 };
 
 struct Problem {
@@ -51,12 +56,14 @@ struct Problem {
   /// Optional: told, right after each batch of the runs that estimate p is scored (mc's runs,
   /// ce's final stage), each run's importance weight p/q (1 for mc).
   std::function<void(std::uint64_t run, double weight)> weighted;
+  /// Optional: a mode label (Evaluation::mode) as a reader should see it ("moving[1]").
+  std::function<std::string(int mode)> mode_name;
 };
 
-/// How p is estimated: naive Monte Carlo, cross-entropy importance sampling, or adaptive
-/// multilevel splitting.
-enum class EstimateMethod { kMc, kCe, kAms };
-/// "mc", "ce" or "ams": the names the command line and reports use.
+/// How p is estimated: naive Monte Carlo, cross-entropy importance sampling, adaptive
+/// multilevel splitting, or mixture importance sampling.
+enum class EstimateMethod { kMc, kCe, kAms, kMixture };
+/// "mc", "ce", "ams" or "mixture": the names the command line and reports use.
 std::string_view ToString(EstimateMethod m);
 /// The method of that name; throws std::invalid_argument naming the choices for any other.
 EstimateMethod EstimateMethodFromName(std::string_view name);
@@ -81,6 +88,11 @@ struct EstimateOptions {
   int ams_particles = 200;
   int ams_kill = 20;   ///< particles killed per level (more with ties)
   int ams_moves = 5;   ///< Metropolis–Hastings moves per clone per level
+  // Mixture importance sampling (cross-entropy stages with one component per failure mode).
+  int mixture_samples = 400;        ///< runs per stage, the final stage's batches included
+  double mixture_defensive = 0.2;   ///< the prior's share of every stage's proposal: weights ≤ 1/this
+  int mixture_min_elites = 5;       ///< a mode gets a component once it has this many elite runs
+  int mixture_max_components = 12;  ///< at most this many components besides the prior
   int keep_worst = 10;
   /// Called after each stage or batch with a line for a person.
   std::function<void(const std::string&)> progress;
@@ -95,7 +107,7 @@ struct ScoredRun {
 };
 
 struct EstimateStage {
-  std::string kind;  ///< "mc", "ce", "final", "ams_initial", "ams_level"
+  std::string kind;  ///< "mc", "ce", "mixture", "final", "ams_initial", "ams_level"
   std::uint64_t runs = 0;
   std::uint64_t failures = 0;
   double threshold = 0.0;  ///< ce: the elite threshold; ams: the level
@@ -103,6 +115,18 @@ struct EstimateStage {
   double ess = -1.0;       ///< importance sampling: effective sample size of the failures' weights
   double max_weight_share = -1.0;
   double acceptance = -1.0;  ///< ams: MH acceptance rate at this level
+  int components = -1;       ///< mixture: components the stage drew from, besides the prior
+};
+
+/// One component of a mixture proposal, as the final stage used it: the prior's (the
+/// defensive component, mode −1) comes first.
+struct EstimateComponent {
+  int mode = -1;
+  std::string name;                      ///< the mode's name, "prior" for the defensive component
+  double weight = 0.0;                   ///< its share of the proposal
+  std::uint64_t runs = 0, failures = 0;  ///< final-stage runs it drew, and failures among them
+  double failure_share = 0.0;            ///< its failures' share of the estimate (of their weights' sum)
+  double ess = 0.0;                      ///< effective sample size of its failures' weights
 };
 
 struct Estimate {
@@ -120,6 +144,8 @@ struct Estimate {
   /// Final importance-sampling stage (ce) or plain draws (mc): every run's weight and score, for
   /// the weighted distributions of the nominal model. Empty for ams.
   std::vector<double> weights, scores;
+  /// mixture: the final proposal's components, the prior's first.
+  std::vector<EstimateComponent> components;
 };
 
 /// Throws std::invalid_argument for options that make no sense (checked before any run).

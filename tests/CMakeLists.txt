@@ -38,6 +38,7 @@ saa_test(avoiders_allocation_test SOURCES avoiders/allocation_free_test.cc testi
 saa_test(sampler_test SOURCES sampler/sampler_test.cc sampler/sweep_test.cc LIBS saa::sampler)
 saa_test(model_test SOURCES sampler/model_test.cc LIBS saa::sampler)
 saa_test(estimate_test SOURCES sampler/estimate_test.cc LIBS saa::sampler)
+saa_test(mixture_test SOURCES sampler/mixture_test.cc LIBS saa::sampler)
 saa_test(falsify_test SOURCES sampler/falsify_test.cc LIBS saa::sampler)
 saa_test(runner_test SOURCES runner/output_file_test.cc runner/journal_test.cc runner/executor_test.cc runner/record_test.cc
   runner/ranges_test.cc runner/cause_test.cc

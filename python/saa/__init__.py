@@ -217,13 +217,15 @@ def sweep(sweep_file, *, threads=None, journal=None, resume=False, allow_other_b
 
 def estimate(config=None, avoider=None, *, method="mc", relative_error=0.2, max_runs=100000, seed=None, perception=None,
              threads=None, journal=None, resume=False, allow_other_build=False, keep=10, ce_samples=1000, particles=200,
-             kill=20, moves=5, progress=False):
+             kill=20, moves=5, mixture_samples=400, defensive=0.2, min_elites=5, max_components=12, progress=False):
     """P(collision) per encounter under the campaign's encounter model (saa estimate): the saa.estimate report."""
     if not avoider:
         raise InputError("estimate: give the avoider")
     o = _saa.EstimateOptions()
     o.relative_error, o.max_runs, o.keep_worst = float(relative_error), int(max_runs), int(keep)
     o.ce_samples, o.ams_particles, o.ams_kill, o.ams_moves = int(ce_samples), int(particles), int(kill), int(moves)
+    o.mixture_samples, o.mixture_defensive = int(mixture_samples), float(defensive)
+    o.mixture_min_elites, o.mixture_max_components = int(min_elites), int(max_components)
     if progress is True:
         def progress(line):
             print(f"estimate: {line}", file=sys.stderr)

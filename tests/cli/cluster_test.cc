@@ -269,11 +269,12 @@ TEST(SaaRecipes, TheMpiRecipeGivesTheSingleRunsReport) {
 }
 
 // saa estimate under mpirun: every rank runs the estimator, each batch's runs are spread over
-// them, and the estimate is the single process's (ce's stages, ams's small batches of moves).
+// them, and the estimate is the single process's (ce's and the mixture's stages, ams's small
+// batches of moves).
 TEST(SaaMpi, EstimatesAreTheSingleProcessEstimatesUnderThreeRanks) {
   const std::string dir = FreshDir("cli_mpi_estimate");
   const std::string model = SAA_SOURCE_DIR "/configs/campaign_nominal.json";
-  for (const char* method : {"ce --ce-samples 40", "ams --particles 20 --kill 2 --moves 1"}) {
+  for (const char* method : {"ce --ce-samples 40", "ams --particles 20 --kill 2 --moves 1", "mixture --mixture-samples 40"}) {
     const std::string common = std::string(" estimate ") + model + " --avoider guidance --method " + method +
                                " --max-runs 120 --seed 11 --threads 1 --perception ground_truth";
     Result r = Saa(common + " --out " + dir + "/single.json");

@@ -30,22 +30,23 @@ json Estimate(const std::string& name, const std::string& args) {
   return r.exit_code == 0 ? json::parse(Slurp(out)) : json();
 }
 
-TEST(SaaEstimateStatistical, TheThreeMethodsAgreeOnThePilotAloneUnderTheNominalModel) {
+TEST(SaaEstimateStatistical, TheFourMethodsAgreeOnThePilotAloneUnderTheNominalModel) {
   // p is a few per cent here, so naive Monte Carlo is cheap and the reference.
   const json mc = Estimate("none_mc", "--avoider none --method mc --relative-error 0.12 --max-runs 6000 --seed 3");
   const json ce = Estimate("none_ce", "--avoider none --method ce --relative-error 0.12 --ce-samples 500 --max-runs 8000 --seed 4");
   const json ams =
       Estimate("none_ams", "--avoider none --method ams --relative-error 0.15 --particles 150 --kill 15 --moves 3 --max-runs 12000 --seed 5");
-  ASSERT_FALSE(mc.is_null() || ce.is_null() || ams.is_null());
+  const json mix = Estimate("none_mixture", "--avoider none --method mixture --relative-error 0.12 --max-runs 8000 --seed 6");
+  ASSERT_FALSE(mc.is_null() || ce.is_null() || ams.is_null() || mix.is_null());
   const double p = mc["p"].get<double>();
   EXPECT_GT(p, 0.01);
   EXPECT_LT(p, 0.06);  // the calibration docs/estimate.md states: the pilot alone collides in 1–5 %
-  for (const json* e : {&mc, &ce, &ams}) {
+  for (const json* e : {&mc, &ce, &ams, &mix}) {
     SCOPED_TRACE((*e)["method"].get<std::string>());
     EXPECT_EQ((*e)["schema"], "saa.estimate");
     EXPECT_TRUE((*e)["target_reached"].get<bool>());
     // Each pair of 95 % intervals overlaps.
-    for (const json* f : {&mc, &ce, &ams}) {
+    for (const json* f : {&mc, &ce, &ams, &mix}) {
       EXPECT_LE((*e)["ci95"][0].get<double>(), (*f)["ci95"][1].get<double>()) << (*f)["method"];
     }
     // Every run is counted, and ce and ams spent their runs on the failure region.
@@ -61,6 +62,26 @@ TEST(SaaEstimateStatistical, TheThreeMethodsAgreeOnThePilotAloneUnderTheNominalM
   EXPECT_FALSE(mc["aggregate"].contains("weighted"));
   EXPECT_EQ(mc["aggregate"]["collision_rate"].get<double>(), p);
   EXPECT_TRUE(ams["aggregate"].is_null());
+  // The mixture's components: the prior first, at the defensive share, then failure modes named
+  // by the critical object's slot; their shares of p add up to 1, as their weights do.
+  ASSERT_GE(mix["components"].size(), 2u);
+  EXPECT_EQ(mix["components"][0]["mode"], "prior");
+  EXPECT_DOUBLE_EQ(mix["components"][0]["weight"].get<double>(), 0.2);
+  double weights = 0.0, shares = 0.0;
+  std::uint64_t final_runs = 0;
+  for (const json& k : mix["components"]) {
+    weights += k["weight"].get<double>(), shares += k["failure_share"].get<double>();
+    final_runs += k["runs"].get<std::uint64_t>();
+    const std::string mode = k["mode"].get<std::string>();
+    if (mode != "prior") {
+      EXPECT_TRUE(mode.rfind("moving[", 0) == 0 || mode.rfind("static[", 0) == 0) << mode;
+    }
+  }
+  EXPECT_NEAR(weights, 1.0, 1e-9);
+  EXPECT_NEAR(shares, 1.0, 1e-9);
+  EXPECT_EQ(final_runs, mix["stages"].back()["runs"].get<std::uint64_t>());
+  EXPECT_NEAR(mix["aggregate"]["weighted"]["collision_rate"].get<double>(), mix["p"].get<double>(), 1e-12);
+  EXPECT_TRUE(mc["components"].empty());
   // Causes under the nominal model: ce's weighted per-cause rates add up to its p, and each
   // cause's share of the collisions agrees with naive Monte Carlo's within sampling error.
   double total = 0.0;
@@ -108,7 +129,7 @@ TEST(SaaEstimate, AKeptEncounterReplaysToItsScoreExactly) {
 }
 
 TEST(SaaEstimate, TheSameSeedGivesTheSameReportForOneOrTwoThreads) {
-  for (const char* method : {"ce --ce-samples 60", "ams --particles 30 --kill 3 --moves 2"}) {
+  for (const char* method : {"ce --ce-samples 60", "ams --particles 30 --kill 3 --moves 2", "mixture --mixture-samples 60"}) {
     const std::string common = std::string("--avoider guidance --method ") + method + " --max-runs 240 --seed 11";
     json one = Estimate("threads1", common + " --threads 1"), two = Estimate("threads2", common + " --threads 2");
     ASSERT_FALSE(one.is_null() || two.is_null());
@@ -186,9 +207,11 @@ TEST(SaaEstimate, ADivergingRunIsACountedCollisionNeverADroppedSample) {
 TEST(SaaEstimate, BadArgumentsAreRefusedBeforeAnyRun) {
   const std::string out = ::testing::TempDir() + "/never.json";
   std::filesystem::remove(out);
-  for (const std::string& args : {std::string("--avoider none --method is"), std::string("--avoider nobody"),
-                                  std::string("--avoider none --method ams --particles 10 --kill 10"),
-                                  std::string("--avoider none,guidance")}) {
+  for (const std::string& args :
+       {std::string("--avoider none --method is"), std::string("--avoider nobody"),
+        std::string("--avoider none --method ams --particles 10 --kill 10"), std::string("--avoider none,guidance"),
+        std::string("--avoider none --method mixture --defensive 1"),
+        std::string("--avoider none --method mixture --mixture-samples 5")}) {
     const auto r = Saa("estimate " + kNominal + " --out " + out + " " + args);
     EXPECT_EQ(r.exit_code, 2) << args << ": " << r.output;
     EXPECT_FALSE(std::filesystem::exists(out)) << args;
@@ -207,8 +230,9 @@ json Timeless(json j) {
 TEST(SaaEstimate, AJournalCutAnywhereResumesToTheUninterruptedReport) {
   const std::string dir = saa::testing::FreshDir("estimate_journal");
   // mc scores batches of 500; ground-truth perception keeps its two batches quick.
-  for (const std::string method : {"mc --max-runs 1000 --perception ground_truth", "ce --ce-samples 40 --max-runs 160",
-                                   "ams --particles 20 --kill 2 --moves 1 --max-runs 120"}) {
+  for (const std::string method :
+       {"mc --max-runs 1000 --perception ground_truth", "ce --ce-samples 40 --max-runs 160",
+        "ams --particles 20 --kill 2 --moves 1 --max-runs 120", "mixture --mixture-samples 40 --max-runs 160"}) {
     const std::string common = kNominal + " --avoider guidance --method " + method + " --seed 5 --threads 2";
     auto r = Saa("estimate " + common + " --out " + dir + "/plain.json");
     ASSERT_EQ(r.exit_code, 0) << r.output;

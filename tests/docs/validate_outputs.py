@@ -137,7 +137,8 @@ for i, line in enumerate(lines):
 nominal = os.path.join(source, "configs", "campaign_nominal.json")
 estimates = {}
 for method, extra in (("mc", ["--max-runs", "40"]), ("ce", ["--ce-samples", "20", "--max-runs", "60"]),
-                      ("ams", ["--particles", "10", "--kill", "2", "--moves", "1", "--max-runs", "60"])):
+                      ("ams", ["--particles", "10", "--kill", "2", "--moves", "1", "--max-runs", "60"]),
+                      ("mixture", ["--mixture-samples", "20", "--max-runs", "80"])):
     out = os.path.join(work, f"estimate_{method}.json")
     run("estimate", nominal, "--avoider", "guidance", "--method", method, "--keep", "2", "--out", out, *extra)
     with open(out) as f:

@@ -152,7 +152,7 @@ TEST(Estimate, MonteCarloStopsAtTheTargetRelativeError) {
 
 TEST(Estimate, TheSameSeedGivesTheSameEstimate) {
   const Toy toy = AtLevel(1e-2);
-  for (const char* method : {"mc", "ce", "ams"}) {
+  for (const char* method : {"mc", "ce", "ams", "mixture"}) {
     EstimateOptions o;
     o.method = EstimateMethodFromName(method);
     o.max_runs = 20000;
@@ -221,6 +221,10 @@ TEST(Estimate, BadOptionsAreRefusedBeforeAnyRun) {
   EXPECT_THROW(EstimateMethodFromName("is"), std::invalid_argument);
   o.method = EstimateMethod::kAms;
   o.ams_kill = o.ams_particles;
+  EXPECT_THROW(RunEstimate(problem, o), std::invalid_argument);
+  o = EstimateOptions{};
+  o.method = EstimateMethod::kMixture;
+  o.mixture_defensive = 0.0;  // no defensive component: weights unbounded
   EXPECT_THROW(RunEstimate(problem, o), std::invalid_argument);
   EXPECT_EQ(calls, 0);
 }
