@@ -259,6 +259,15 @@ void CheckEstimateRunText(const std::string& text, const std::string& avoider, s
     throw std::invalid_argument("the record of run " + std::to_string(r.encounter) + ", not of run " + std::to_string(run));
 }
 
+// The mixture's check on its own coverage: the model's failures its prior drew, weighed under
+// the final proposal; null for the other methods.
+json ModelFailuresJson(const sampler::Estimate& e) {
+  if (e.method != sampler::EstimateMethod::kMixture) return nullptr;
+  return {{"count", e.model_failures},
+          {"uncovered", e.model_failures_uncovered},
+          {"mean_weight", e.model_failures > 0 ? json(e.model_failure_mean_weight) : json(nullptr)}};
+}
+
 json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avoider, const sampler::EstimateOptions& options,
                         const EncounterEstimate& r) {
   const sampler::Estimate& e = r.estimate;
@@ -336,6 +345,7 @@ json EstimateReportJson(const sampler::CampaignConfig& c, const std::string& avo
       {"simulated_s", r.simulated_s},
       {"stages", stages},
       {"components", components},
+      {"model_failures", ModelFailuresJson(e)},
       {"aggregate", aggregate},
       {"worst", worst},
       {"plugins", runner::PluginsJson({avoider})},

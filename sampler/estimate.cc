@@ -841,6 +841,24 @@ Estimate MixtureSampling(const Problem& problem, const EstimateOptions& o) {
   double sum = 0.0, sum2 = 0.0, unfitted = 0.0;  // unfitted: the weight of failures of modes with no component
   std::uint64_t final_runs = 0, fails = 0;
   std::vector<double> fail_w;
+  // The model's own failures, those the prior drew in the stages and then in the final stage,
+  // weighed under the final proposal. They are draws from p given failure whatever the fit, so
+  // their mean weight m estimates E[p/q | failure], and p (m − p) the variance of a final-stage
+  // run's weight: an estimate that, unlike the sample variance, does not miss the heavy weights
+  // of failures the components rarely draw.
+  double model_w = 0.0;
+  const auto weigh = [&](double w) { ++est.model_failures, model_w += w, est.model_failures_uncovered += w >= 1.0; };
+  for (const MixtureRun& r : pool) {
+    if (r.source < 0 && r.w.eval.score < 0.0) weigh(std::exp(q.LogWeight(prior, r.w.point, r.w.eval.active)));
+  }
+  // The standard error of the mean of n final-stage runs: the larger of the sample's and the
+  // model failures' (once there are three of them).
+  const auto std_error = [&](double p, double runs) {
+    const double sample = std::sqrt(std::max(0.0, sum2 / runs - p * p) / std::max(1.0, runs - 1.0));
+    if (est.model_failures < 3) return sample;
+    const double m = model_w / static_cast<double>(est.model_failures);
+    return std::max(sample, std::sqrt(std::max(0.0, p * (m - p)) / runs));
+  };
   while (run < o.max_runs) {
     const std::uint64_t b = std::min<std::uint64_t>(n, o.max_runs - run);
     const std::vector<MixtureRun> s = DrawMixture(problem, q, prior, o.seed, run, b);
@@ -853,15 +871,17 @@ Estimate MixtureSampling(const Problem& problem, const EstimateOptions& o) {
       est.scores.push_back(s[i].w.eval.score);
       if (problem.weighted) problem.weighted(run + i, w);
       ++comps[k].runs;
+      if (fail && s[i].source < 0) weigh(w);
       if (fail) {
         sum += w, sum2 += w * w, ++fails, fail_w.push_back(w);
         ++comps[k].failures, comps[k].failure_share += w, comp_fail_w[k].push_back(w);
+        if (std::find(q.modes.begin(), q.modes.end(), s[i].w.eval.mode) == q.modes.end()) unfitted += w;
       }
     }
     run += b, final_runs += b;
     const double nn = static_cast<double>(final_runs);
     const double p = sum / nn;
-    const double se = std::sqrt(std::max(0.0, sum2 / nn - p * p) / std::max(1.0, nn - 1.0));
+    const double se = std_error(p, nn);
     if (o.progress) o.progress(Format("mixture final: %.0f runs, p = %.3g, relative error %.3f", nn, p, p > 0 ? se / p : kInf));
     // Stop only once the failures' weights are not carried by a few: their effective sample size
     // is at least the reliability floor, so the standard error itself can be trusted.
@@ -871,9 +891,18 @@ Estimate MixtureSampling(const Problem& problem, const EstimateOptions& o) {
     }
   }
   SetWeightedMean(est, sum, sum2, final_runs);
+  if (est.model_failures >= 3 && est.p > 0.0) {
+    est.std_error = std_error(est.p, static_cast<double>(std::max<std::uint64_t>(final_runs, 1)));
+    est.relative_error = est.std_error / est.p;
+    est.ci_lo = std::max(0.0, est.p - kZ95 * est.std_error);
+    est.ci_hi = est.p + kZ95 * est.std_error;
+    est.upper95 = est.p + kZ95OneSided * est.std_error;
+  }
   est.interval =
       "normal (CLT) interval of the final stage's weighted mean: the runs are independent draws from the fixed mixture "
-      "of the prior and the fitted components, whose weights are bounded (at most 1/alpha), so their variance is finite";
+      "of the prior and the fitted components, whose weights are bounded (at most 1/alpha), so their variance is finite; "
+      "the standard error is the larger of the sample's and p (m - p)/n, m the mean weight of the failures the prior "
+      "itself drew (once there are three), which sees failures the components rarely draw";
   for (std::size_t k = 0; k < nk; ++k) {
     comps[k].failure_share = sum > 0.0 ? comps[k].failure_share / sum : 0.0;
     comps[k].ess = EffectiveSize(comp_fail_w[k]).first;
@@ -885,6 +914,14 @@ Estimate MixtureSampling(const Problem& problem, const EstimateOptions& o) {
   est.stages.push_back(fin);
   est.runs = run, est.failures = fails;
   WarnIfDegenerate(est, fails, ess, share);
+  if (est.model_failures > 0) est.model_failure_mean_weight = model_w / static_cast<double>(est.model_failures);
+  if (est.model_failures >= 3 && 3 * est.model_failures_uncovered >= est.model_failures) {
+    est.warnings.push_back(
+        Format("%.0f of the %.0f failures the model itself produced (the prior's draws) lie where the "
+               "mixture samples no more often than the model does: its components miss part of p, "
+               "and the estimate and its interval may be too low",
+               static_cast<double>(est.model_failures_uncovered), static_cast<double>(est.model_failures)));
+  }
   // Failures drawn through the prior carry a share near α/(α + (1 − α) q/p) of the estimate
   // where the components cover them: a large share says they do not, whatever the labels.
   const double defensive_share = est.components.front().failure_share;

@@ -146,6 +146,13 @@ struct Estimate {
   std::vector<double> weights, scores;
   /// mixture: the final proposal's components, the prior's first.
   std::vector<EstimateComponent> components;
+  /// mixture: the failures the prior itself drew, in every stage, and their mean weight p/q
+  /// under the final proposal. They are draws of the model's own failures, so the mean weight
+  /// estimates E[p/q | failure]: a final-stage run is worth about 1/mean_weight Monte Carlo runs.
+  /// The mean is −1 when the prior drew none.
+  std::uint64_t model_failures = 0;
+  double model_failure_mean_weight = -1.0;
+  std::uint64_t model_failures_uncovered = 0;  ///< of those, where q ≤ p (weight ≥ 1)
 };
 
 /// Throws std::invalid_argument for options that make no sense (checked before any run).

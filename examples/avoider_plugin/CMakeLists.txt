@@ -15,7 +15,7 @@ endif()
 
 # saa's CMake package finds saa's own dependencies (Eigen, nlohmann-json, …) and defines
 # saa_add_avoider_plugin(), which builds a shared library against saa's headers (saa::plugin).
-find_package(saa 0.7 CONFIG REQUIRED)
+find_package(saa 0.8 CONFIG REQUIRED)
 
 saa_add_avoider_plugin(brake_and_turn plugin.cc)
 target_compile_options(brake_and_turn PRIVATE -Wall -Wextra -Wpedantic)

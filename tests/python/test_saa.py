@@ -161,6 +161,14 @@ def test_estimate_equals_saa_estimate(saa_binary, tmp):
     assert untimed(py) == untimed(read_json(tmp / "e.json"))
     with pytest.raises(saa.ConfigError, match="--kill 300: must be less than --particles 200"):
         saa.estimate(None, "none", method="ams", kill=300)
+    # The mixture's options reach it: its report, components included, is the command's.
+    run_cli(saa_binary, "estimate", "--avoider", "none", "--method", "mixture", "--mixture-samples", 60,
+            "--defensive", 0.3, "--max-runs", 300, "--threads", 2, "--out", tmp / "m.json")
+    py = saa.estimate(None, "none", method="mixture", mixture_samples=60, defensive=0.3, max_runs=300, threads=2)
+    assert untimed(py) == untimed(read_json(tmp / "m.json"))
+    assert py["components"][0] == {**py["components"][0], "mode": "prior", "weight": 0.3}
+    with pytest.raises(saa.ConfigError, match="--defensive 0.000000: must be in"):
+        saa.estimate(None, "none", method="mixture", defensive=0.0)
 
 
 def test_falsify_equals_saa_falsify(saa_binary, tmp):
