@@ -812,7 +812,9 @@ Estimate MixtureSampling(const Problem& problem, const EstimateOptions& o) {
       it->second.second += r.w.eval.score < 0.0;
     }
     settled = reached;
-    for (const auto& [mode, stat] : now) {
+    for (const auto& entry : now) {  // (a structured binding cannot be captured in C++20)
+      const int mode = entry.first;
+      const std::pair<double, std::uint64_t>& stat = entry.second;
       auto it = std::find_if(progress.begin(), progress.end(), [&](const auto& e) { return e.first == mode; });
       if (it == progress.end()) progress.push_back({mode, Progress{}}), it = progress.end() - 1;
       Progress& pr = it->second;
