@@ -303,12 +303,16 @@ std::pair<double, double> EffectiveSize(const std::vector<double>& w) {
   return {s * s / s2, mx / s};
 }
 
-// The importance-sampling estimate from a final stage's weighted failures: Σw and Σw² over n
-// runs, with the normal (CLT) interval.
-void SetWeightedMean(Estimate& est, double sum, double sum2, std::uint64_t n) {
-  const double nn = static_cast<double>(std::max<std::uint64_t>(n, 1));
-  est.p = sum / nn;
-  est.std_error = std::sqrt(std::max(0.0, sum2 / nn - est.p * est.p) / std::max(1.0, nn - 1.0));
+// The sample standard error of a mean of n runs' weights, from their sum and sum of squares.
+double SampleStdError(double sum, double sum2, double n) {
+  const double p = sum / n;
+  return std::sqrt(std::max(0.0, sum2 / n - p * p) / std::max(1.0, n - 1.0));
+}
+
+// An importance-sampling estimate p with its standard error, and the normal (CLT) interval.
+void SetWeightedMean(Estimate& est, double p, double std_error) {
+  est.p = p;
+  est.std_error = std_error;
   est.relative_error = est.p > 0.0 ? est.std_error / est.p : kInf;
   est.ci_lo = std::max(0.0, est.p - kZ95 * est.std_error);
   est.ci_hi = est.p + kZ95 * est.std_error;
@@ -391,14 +395,15 @@ Estimate CrossEntropy(const Problem& problem, const EstimateOptions& o) {
     run += b, final_runs += b;
     const double nn = static_cast<double>(final_runs);
     const double p = sum / nn;
-    const double se = std::sqrt(std::max(0.0, sum2 / nn - p * p) / std::max(1.0, nn - 1.0));
+    const double se = SampleStdError(sum, sum2, nn);
     if (o.progress) o.progress(Format("ce final: %.0f runs, p = %.3g, relative error %.3f", nn, p, p > 0 ? se / p : kInf));
     if (fails >= 10 && p > 0.0 && se / p <= o.relative_error) {
       est.target_reached = true;
       break;
     }
   }
-  SetWeightedMean(est, sum, sum2, final_runs);
+  const double runs = static_cast<double>(std::max<std::uint64_t>(final_runs, 1));
+  SetWeightedMean(est, sum / runs, SampleStdError(sum, sum2, runs));
   est.interval =
       "normal (CLT) interval of the final stage's weighted mean: the runs are independent draws from the fixed "
       "defensive mixture of p and q, whose weights are bounded (at most 1/alpha), so their variance is finite";
@@ -856,7 +861,7 @@ Estimate MixtureSampling(const Problem& problem, const EstimateOptions& o) {
   // The standard error of the mean of n final-stage runs: the larger of the sample's and the
   // model failures' (once there are three of them).
   const auto std_error = [&](double p, double runs) {
-    const double sample = std::sqrt(std::max(0.0, sum2 / runs - p * p) / std::max(1.0, runs - 1.0));
+    const double sample = SampleStdError(sum, sum2, runs);
     if (est.model_failures < 3) return sample;
     const double m = model_w / static_cast<double>(est.model_failures);
     return std::max(sample, std::sqrt(std::max(0.0, p * (m - p)) / runs));
@@ -892,14 +897,8 @@ Estimate MixtureSampling(const Problem& problem, const EstimateOptions& o) {
       break;
     }
   }
-  SetWeightedMean(est, sum, sum2, final_runs);
-  if (est.model_failures >= 3 && est.p > 0.0) {
-    est.std_error = std_error(est.p, static_cast<double>(std::max<std::uint64_t>(final_runs, 1)));
-    est.relative_error = est.std_error / est.p;
-    est.ci_lo = std::max(0.0, est.p - kZ95 * est.std_error);
-    est.ci_hi = est.p + kZ95 * est.std_error;
-    est.upper95 = est.p + kZ95OneSided * est.std_error;
-  }
+  const double runs = static_cast<double>(std::max<std::uint64_t>(final_runs, 1));
+  SetWeightedMean(est, sum / runs, std_error(sum / runs, runs));
   est.interval =
       "normal (CLT) interval of the final stage's weighted mean: the runs are independent draws from the fixed mixture "
       "of the prior and the fitted components, whose weights are bounded (at most 1/alpha), so their variance is finite; "
