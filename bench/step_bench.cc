@@ -29,6 +29,44 @@ void BM_DynamicsStep(benchmark::State& state) {
 }
 BENCHMARK(BM_DynamicsStep);
 
+// Rk4Lanes for as many vehicles as T has lanes, each from its own state as a simulation holds
+// it: the states gathered into lanes, one step, the results scattered back. Items: vehicle-steps.
+template <typename T>
+void BM_Rk4Lanes(benchmark::State& state) {
+  constexpr int kWidth = kLaneCount<T>;
+  const Dynamics dynamics{VehicleParams{}};
+  VehicleConstants<T> c;
+  for (int k = 0; k < kWidth; ++k) SetLane(c, k, dynamics.constants());
+  const RotorSpeeds w = Rotors();
+  const Inputs u = InputsFromRotorSpeeds(VehicleParams{}, w);
+  std::array<StateVector, kWidth> x;
+  const auto reset = [&] {
+    for (int k = 0; k < kWidth; ++k) x[k] = Cruising(), x[k][state::kRoll] += 0.01 * k;
+  };
+  reset();
+  std::int64_t i = 0;
+  for (auto _ : state) {
+    StepLanes<T> lanes;
+    for (int k = 0; k < kWidth; ++k) {
+      StepLanes<double> one;
+      dynamics.Load(x[k], w, u, Eigen::Vector3d::Zero(), one);
+      SetLane(lanes, k, one);
+    }
+    Rk4Lanes(c, lanes, T{} + 1e-3);
+    for (int k = 0; k < kWidth; ++k) {
+      for (int j = 0; j < 12; ++j) x[k][j] = GetLane(lanes.next[j], k);
+    }
+    benchmark::DoNotOptimize(x);
+    if (++i % 1000 == 0) reset();
+  }
+  state.SetItemsProcessed(state.iterations() * kWidth);
+}
+BENCHMARK(BM_Rk4Lanes<double>)->Name("BM_Rk4Lanes/1");
+BENCHMARK(BM_Rk4Lanes<Double2>)->Name("BM_Rk4Lanes/2");
+#if defined(__AVX__)
+BENCHMARK(BM_Rk4Lanes<Double4>)->Name("BM_Rk4Lanes/4");
+#endif
+
 void BM_MixerAllocate(benchmark::State& state) {
   const VehicleParams p;
   const Mixer mixer(p);

@@ -33,6 +33,11 @@ using Int4 = std::int64_t __attribute__((vector_size(32)));
 template <typename V>
 struct Lanes;
 template <>
+struct Lanes<double> {
+  using Int = std::int64_t;
+  static constexpr int kCount = 1;
+};
+template <>
 struct Lanes<Double2> {
   using Int = Int2;
   static constexpr int kCount = 2;

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <numbers>
+#include <stdexcept>
 
 #include "engine/angles.h"
 #include "engine/pilot.h"
@@ -165,6 +166,16 @@ Simulation::Simulation(const Config& config, Avoider* avoider)
 
 void Simulation::Step() {
   if (done_) return;
+  Control();
+  x_ = dynamics_.Step(x_, allocation_.rotor_speeds_radps, allocation_.applied, config_.sim.dt_s);
+  Advance();
+}
+
+void Simulation::LoadStep(StepLanes<double>& s) const {
+  dynamics_.Load(x_, allocation_.rotor_speeds_radps, allocation_.applied, Eigen::Vector3d::Zero(), s);
+}
+
+void Simulation::Control() {
   const double t = time_s();
   SaturationCounts& sat = metrics_.saturation;
   // Each loop runs when the step index reaches its next multiple of the loop's period: the same
@@ -206,7 +217,9 @@ void Simulation::Step() {
     sat.mixer_thrust_clipped += allocation_.thrust_clipped;
     sat.mixer_roll_pitch_reduced += allocation_.roll_pitch_reduced;
   }
-  x_ = dynamics_.Step(x_, allocation_.rotor_speeds_radps, allocation_.applied, config_.sim.dt_s);
+}
+
+void Simulation::Advance() {
   ++step_;
   Observe();
 }
@@ -511,6 +524,89 @@ void Simulation::Finish() {
     m.last_confirmed_s = c.seen.last_confirmed_s;
     m.tracked_at_contact = c.seen.tracked, m.in_view_at_contact = c.seen.in_view;
   }
+}
+
+namespace {
+
+// FlyInLockstep for T's lanes (sims.size() ≤ its lane count). A lane with nothing to fly, or
+// done, steps the zero state with zero inputs: finite, so it never sends the lanes' trigonometry
+// down its lane-by-lane path, and its result is never read.
+template <typename T>
+bool FlyLanes(std::span<Simulation* const> sims, std::span<std::exception_ptr> errors, const std::atomic<bool>* stop) {
+  constexpr int kWidth = kLaneCount<T>;
+  const int n = static_cast<int>(sims.size());
+  const StepLanes<double> idle{};
+  VehicleConstants<T> c{};
+  StepLanes<T> lanes;
+  T dt{};
+  bool active[kWidth] = {};
+  int left = 0;
+  for (int k = 0; k < kWidth; ++k) {
+    Simulation* const sim = k < n ? sims[static_cast<std::size_t>(k)] : sims[0];
+    SetLane(c, k, sim->vehicle_constants());
+    SetLane(dt, k, sim->config().sim.dt_s);
+    SetLane(lanes, k, idle);
+    active[k] = k < n && !sim->done();
+    left += active[k];
+  }
+  const auto retire = [&](int k) {
+    active[k] = false, --left;
+    SetLane(lanes, k, idle);
+  };
+  while (left > 0) {
+    if (stop && stop->load(std::memory_order_relaxed)) return false;
+    for (int k = 0; k < kWidth; ++k) {
+      if (!active[k]) continue;
+      Simulation& sim = *sims[static_cast<std::size_t>(k)];
+      try {
+        sim.Control();
+        StepLanes<double> one;
+        sim.LoadStep(one);
+        SetLane(lanes, k, one);
+      } catch (...) {
+        errors[static_cast<std::size_t>(k)] = std::current_exception();
+        retire(k);
+      }
+    }
+    Rk4Lanes(c, lanes, dt);
+    for (int k = 0; k < kWidth; ++k) {
+      if (!active[k]) continue;
+      Simulation& sim = *sims[static_cast<std::size_t>(k)];
+      try {
+        sim.Advance(lanes, k);
+        if (sim.done()) retire(k);
+      } catch (...) {
+        errors[static_cast<std::size_t>(k)] = std::current_exception();
+        retire(k);
+      }
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+bool FlyInLockstep(std::span<Simulation* const> sims, std::span<std::exception_ptr> errors, const std::atomic<bool>* stop) {
+  if (sims.empty()) return true;
+  if (errors.size() != sims.size() || sims.size() > 4) {
+    throw std::invalid_argument("FlyInLockstep: one error slot per simulation, and at most four simulations");
+  }
+  switch (sims.size()) {
+    case 1:
+      return FlyLanes<double>(sims, errors, stop);
+    case 2:
+      return FlyLanes<Double2>(sims, errors, stop);
+    default:
+      return FlyLanes<Double4>(sims, errors, stop);
+  }
+}
+
+int LockstepWidth() {
+#if defined(__AVX__)
+  return 4;
+#else
+  return 2;
+#endif
 }
 
 }  // namespace saa::engine

@@ -4,7 +4,9 @@
 #include <atomic>
 #include <cmath>
 #include <cstdint>
+#include <exception>
 #include <limits>
+#include <span>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -170,6 +172,19 @@ class Simulation {
 
   /// Advances one dynamics step of sim.dt_s. No-op once done().
   void Step();
+  /// Step() in three parts, for flying several simulations in lockstep (FlyInLockstep): the
+  /// loops that run before the dynamics (perception, evaluation, avoider, velocity and attitude
+  /// loops, mixer); the dynamics step's inputs, for Rk4Lanes; and, given its result, the step's
+  /// end (the truth checks, done()). Control(), then Rk4Lanes on LoadStep()'s inputs with
+  /// sim.dt_s, then Advance(next) is Step(), bit for bit. Only while !done().
+  void Control();
+  void LoadStep(StepLanes<double>& s) const;
+  const VehicleConstants<double>& vehicle_constants() const { return dynamics_.constants(); }
+  template <typename T>
+  void Advance(const StepLanes<T>& s, int lane) {
+    for (int i = 0; i < 12; ++i) x_[i] = GetLane(s.next[i], lane);
+    Advance();
+  }
   /// Runs Step() until done(), or until `stop` (when given) reads true before a step: false
   /// then, the flight left unfinished. The flag is read once per step, so a stop takes effect
   /// within one step's time.
@@ -199,6 +214,7 @@ class Simulation {
   const Config& config() const { return config_; }
 
  private:
+  void Advance();
   void Observe();
   void ScorePerception(double t_s);
   void Evaluate(double t_s);
@@ -262,6 +278,20 @@ class Simulation {
   std::int64_t next_perception_ = 0, next_evaluation_ = 0, next_velocity_ = 0, next_attitude_ = 0;
   bool done_ = false;
 };
+
+/// Flies every simulation in `sims` (at most four) to done() side by side on this core: each
+/// keeps its own loops, avoider, perception and events (Control(), Advance()), while their
+/// dynamics steps run together in the lanes of one vector (Rk4Lanes: Double2 for two, Double4
+/// for three or four). Each simulation's result is the bits that Run() gives it alone, whatever
+/// flies beside it and whenever it ends. An exception from one simulation ends only its flight:
+/// errors[i] (sized as sims) holds it, and the others fly on. Returns false, leaving the flights
+/// unfinished, if `stop` reads true before a step.
+bool FlyInLockstep(std::span<Simulation* const> sims, std::span<std::exception_ptr> errors,
+                   const std::atomic<bool>* stop = nullptr);
+
+/// How many simulations FlyInLockstep flies best together on this build: 4 with AVX (one
+/// register), else 2 (without AVX a four-lane vector is emulated lane by lane).
+int LockstepWidth();
 
 /// Initial heading in radians per UavInit::yaw_deg's rule.
 double InitialYaw(const ScenarioConfig& s);

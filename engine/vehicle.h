@@ -2,6 +2,8 @@
 
 #include <Eigen/Core>
 
+#include "engine/vehicle_lanes.h"
+
 namespace saa::engine {
 
 /// Physical parameters of the quadrotor (paper Eq. 1–5). Defaults: the OS4 of Bouabdallah &
@@ -55,6 +57,9 @@ inline Inputs InputsFromRotorSpeeds(const VehicleParams& p, const RotorSpeeds& w
 /// Rotor speed at which the four rotors together carry the weight: √(m g / 4b).
 double HoverRotorSpeed(const VehicleParams& p);
 
+/// Eq. 4's constants of these parameters, for the lane-generic kernels (engine/vehicle_lanes.h).
+VehicleConstants<double> ConstantsOf(const VehicleParams& p);
+
 /// Eq. 4 with the gyroscopic terms (row 10 corrected: docs/model.md, "Vehicle"). Pure: no state, RNG, I/O or allocation.
 /// `external_force_n` is an optional inertial-frame force (wind), zero by default.
 StateVector Derivative(const VehicleParams& p, const StateVector& x, const RotorSpeeds& w,
@@ -67,20 +72,23 @@ class Dynamics {
  public:
   explicit Dynamics(const VehicleParams& p);
 
-  /// One RK4 step of length dt_s: the stages and weights of the textbook method on Derivative(),
-  /// with the stages' attitude sines and cosines from the step's own by angle addition
-  /// (SinCosOfSum) and the step's own from FastSinCos: both agree with libm to rounding.
+  /// One RK4 step of length dt_s: Rk4Lanes (engine/vehicle_lanes.h) for one vehicle, the
+  /// textbook method on Derivative() but for the stages' attitude sines and cosines, which come
+  /// from FastSinCos and SinCosOfSum and agree with libm to rounding.
   StateVector Step(const StateVector& x, const RotorSpeeds& w, double dt_s,
                    const Eigen::Vector3d& external_force_n = Eigen::Vector3d::Zero()) const;
   /// The same, with u = InputsFromRotorSpeeds(p, w) already at hand (the mixer's `applied`).
   StateVector Step(const StateVector& x, const RotorSpeeds& w, const Inputs& u, double dt_s,
                    const Eigen::Vector3d& external_force_n = Eigen::Vector3d::Zero()) const;
+  /// Step()'s inputs laid out for Rk4Lanes with T = double: the state, the rotor speeds, the
+  /// inputs and the force per mass (exactly 0 without a force, as Step() takes it).
+  void Load(const StateVector& x, const RotorSpeeds& w, const Inputs& u, const Eigen::Vector3d& external_force_n,
+            StepLanes<double>& s) const;
+  const VehicleConstants<double>& constants() const { return c_; }
 
  private:
   VehicleParams p_;
-  double i1_, i2_, i3_;          // Euler's cross-coupling ratios (I_y − I_z)/I_x, …
-  double gyro_x_, gyro_y_;       // I_R / I_x, I_R / I_y
-  double arm_x_, arm_y_;         // L / I_x, L / I_y
+  VehicleConstants<double> c_;
 };
 
 /// One classical fourth-order Runge–Kutta step of length dt_s with rotor speeds held constant

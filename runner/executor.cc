@@ -3,8 +3,12 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <array>
+#include <exception>
 #include <limits>
 #include <memory>
+#include <stdexcept>
+#include <tuple>
 
 #include "avoiders/avoider.h"
 #include "engine/simulation.h"
@@ -170,7 +174,61 @@ Batch BlockBatch(const sampler::CampaignConfig& c, std::uint64_t block) {
   return b;
 }
 
-ThreadExecutor::ThreadExecutor(int threads, const std::atomic<bool>* cancel) : threads_(std::max(1, threads)), cancel_(cancel) {}
+bool FlyRuns(const Batch& batch, std::uint64_t lo, std::uint64_t hi, std::span<EncounterRecord> records,
+             const std::atomic<bool>* stop) {
+  constexpr std::uint64_t kMaxLanes = 4;
+  if (hi < lo || hi - lo > kMaxLanes || records.size() != hi - lo) {
+    throw std::invalid_argument("FlyRuns: at most four runs, one record each");
+  }
+  // Each run's encounter, avoider and simulation, built as RunEncounter builds them; a run whose
+  // building throws has its error record now and does not fly.
+  struct Lane {
+    engine::Config encounter;
+    std::unique_ptr<engine::Avoider> avoider;
+    std::optional<engine::Simulation> sim;
+    std::uint64_t k = 0;
+    int avoider_index = 0;
+  };
+  std::array<Lane, kMaxLanes> lanes;
+  std::array<engine::Simulation*, kMaxLanes> flying{};
+  std::array<std::size_t, kMaxLanes> slot{};  // flying[j] is run lo + slot[j]
+  std::size_t n = 0;
+  for (std::uint64_t i = lo; i < hi; ++i) {
+    Lane& lane = lanes[i - lo];
+    std::tie(lane.k, lane.avoider_index) = batch.id(i);
+    try {
+      lane.encounter = batch.make(i);
+      lane.avoider = avoiders::MakeAvoider(lane.encounter.avoider.name, lane.encounter);
+      lane.sim.emplace(lane.encounter, lane.avoider.get());
+      flying[n] = &*lane.sim, slot[n] = i - lo, ++n;
+    } catch (const std::exception& e) {  // building the encounter failed: still an outcome
+      records[i - lo] = ErrorRecord(lane.k, lane.avoider_index, e.what(), batch.near_miss_m);
+    } catch (...) {
+      records[i - lo] = ErrorRecord(lane.k, lane.avoider_index, "unknown exception", batch.near_miss_m);
+    }
+  }
+  std::array<std::exception_ptr, kMaxLanes> errors{};
+  if (!engine::FlyInLockstep(std::span(flying.data(), n), std::span(errors.data(), n), stop)) return false;
+  for (std::size_t j = 0; j < n; ++j) {
+    const Lane& lane = lanes[slot[j]];
+    EncounterRecord& r = records[slot[j]];
+    if (!errors[j]) {
+      r = RecordOf(lane.encounter, lane.sim->metrics(), lane.k, lane.avoider_index, batch.near_miss_m);
+      continue;
+    }
+    try {
+      std::rethrow_exception(errors[j]);
+    } catch (const std::exception& e) {
+      r = ErrorRecord(lane.k, lane.avoider_index, e.what(), batch.near_miss_m);
+    } catch (...) {
+      r = ErrorRecord(lane.k, lane.avoider_index, "unknown exception", batch.near_miss_m);
+    }
+  }
+  return true;
+}
+
+ThreadExecutor::ThreadExecutor(int threads, const std::atomic<bool>* cancel, int lanes)
+    : threads_(std::max(1, threads)), lanes_(lanes > 0 ? std::min(lanes, 4) : engine::LockstepWidth()), cancel_(cancel) {}
 
 bool ThreadExecutor::Fly(const Batch& batch, std::vector<EncounterRecord>& records) {
   if (batch.known) {
@@ -179,26 +237,24 @@ bool ThreadExecutor::Fly(const Batch& batch, std::vector<EncounterRecord>& recor
   }
   if (cancelled()) return false;
   records.assign(batch.size, EncounterRecord{});
+  // Runs lo .. lo + lanes_ − 1 fly together, in lockstep; a chunk's runs are the same on any
+  // thread count, and its records are each run's own whatever the chunk.
+  const auto width = static_cast<std::uint64_t>(lanes_);
+  const auto chunks = static_cast<std::int64_t>((batch.size + width - 1) / width);
+  const auto fly = [&](std::int64_t c) {
+    const std::uint64_t lo = static_cast<std::uint64_t>(c) * width, hi = std::min(batch.size, lo + width);
+    // A stop asked for before the runs start, or during them: the batch is dropped.
+    return !cancelled() && FlyRuns(batch, lo, hi, std::span(records).subspan(lo, hi - lo), cancel_);
+  };
   if (threads_ == 1) {
-    for (std::uint64_t i = 0; i < batch.size; ++i) {
-      std::optional<EncounterRecord> r = cancelled() ? std::nullopt : FlyRun(batch, i, cancel_);
-      if (!r) return false;
-      records[i] = std::move(*r);
+    for (std::int64_t c = 0; c < chunks; ++c) {
+      if (!fly(c)) return false;
     }
     return true;
   }
   std::uint64_t skipped = 0;
-  const auto n = static_cast<std::int64_t>(batch.size);
 #pragma omp parallel for schedule(dynamic, 1) num_threads(threads_) reduction(+ : skipped)
-  for (std::int64_t t = 0; t < n; ++t) {
-    // A stop asked for before the run starts, or during it: the batch is dropped.
-    std::optional<EncounterRecord> r = cancelled() ? std::nullopt : FlyRun(batch, static_cast<std::uint64_t>(t), cancel_);
-    if (!r) {
-      ++skipped;
-      continue;
-    }
-    records[static_cast<std::size_t>(t)] = std::move(*r);
-  }
+  for (std::int64_t c = 0; c < chunks; ++c) skipped += !fly(c);
   return skipped == 0;
 }
 

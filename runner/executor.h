@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <functional>
 #include <optional>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -60,6 +61,13 @@ EncounterRecord ErrorRecord(std::uint64_t k, int avoider_index, std::string reas
 /// Builds run i of `batch` and flies it: an exception while building is an error record too.
 std::optional<EncounterRecord> FlyRun(const Batch& batch, std::uint64_t i, const std::atomic<bool>* stop = nullptr);
 
+/// Runs lo .. hi − 1 of `batch` (at most four) flown together in lockstep on this thread
+/// (engine::FlyInLockstep), each record into records[i − lo]: each the record FlyRun gives that
+/// run alone, whatever flies beside it, however it ends (a run that throws, in building or in
+/// flight, gets its error record and the others fly on). False if `stop` ended the flights.
+bool FlyRuns(const Batch& batch, std::uint64_t lo, std::uint64_t hi, std::span<EncounterRecord> records,
+             const std::atomic<bool>* stop = nullptr);
+
 /// The runs of block `block` of campaign c, encounter-major and avoider-minor: run t is
 /// encounter BlockFirst + t / n of avoider t % n, sampled from (seed, encounter).
 Batch BlockBatch(const sampler::CampaignConfig& c, std::uint64_t block);
@@ -97,7 +105,9 @@ class Executor {
 /// flight is dropped.
 class ThreadExecutor final : public Executor {
  public:
-  explicit ThreadExecutor(int threads, const std::atomic<bool>* cancel = nullptr);
+  /// `lanes`: how many runs each thread flies together in lockstep (1–4; 0, the default:
+  /// engine::LockstepWidth()). Records do not depend on it, nor on `threads`.
+  explicit ThreadExecutor(int threads, const std::atomic<bool>* cancel = nullptr, int lanes = 0);
   bool Fly(const Batch& batch, std::vector<EncounterRecord>& records) override;
   void Start(const sampler::CampaignConfig& c, const std::vector<std::uint64_t>& blocks, BlockSink journal) override;
   bool Next(std::uint64_t block, std::vector<EncounterRecord>& records) override;
@@ -108,6 +118,7 @@ class ThreadExecutor final : public Executor {
   bool cancelled() const { return cancel_ && cancel_->load(std::memory_order_relaxed); }
 
   int threads_;
+  int lanes_;
   const std::atomic<bool>* cancel_;
   const sampler::CampaignConfig* campaign_ = nullptr;
   BlockSink journal_;

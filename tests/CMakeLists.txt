@@ -27,7 +27,7 @@ endfunction()
 
 saa_test(engine_test
   SOURCES engine/vehicle_test.cc engine/mixer_test.cc engine/controller_test.cc engine/flight_test.cc
-          engine/config_test.cc engine/json_input_test.cc engine/rng_test.cc engine/world_test.cc engine/evaluation_test.cc engine/lidar_test.cc engine/detection_test.cc engine/tracking_test.cc engine/trig_test.cc engine/simd_test.cc
+          engine/config_test.cc engine/json_input_test.cc engine/rng_test.cc engine/world_test.cc engine/evaluation_test.cc engine/lidar_test.cc engine/detection_test.cc engine/tracking_test.cc engine/trig_test.cc engine/simd_test.cc engine/vehicle_lanes_test.cc
   LIBS saa::engine)
 saa_test(engine_allocation_test SOURCES engine/allocation_free_test.cc testing/counting_new.cc LIBS saa::engine)
 saa_test(avoiders_test SOURCES avoiders/contract_test.cc avoiders/conformance_test.cc avoiders/registry_test.cc avoiders/field_test.cc avoiders/guidance_test.cc

@@ -9,6 +9,8 @@
 #include <limits>
 #include <memory>
 #include <sstream>
+#include <stdexcept>
+#include <string>
 
 #include "avoiders/avoider.h"
 #include "engine/simulation.h"
@@ -184,6 +186,96 @@ TEST(Executor, AStopMidFlightEndsTheFlightAtTheNextStepAndLeavesNoRecord) {
     std::vector<EncounterRecord> records;
     EXPECT_FALSE(executor.Fly(batch, records)) << threads << " thread(s)";
   }
+}
+
+// Runs flown in lockstep (FlyRuns) against each flown alone (RunEncounter): every avoider, on
+// the default campaign's encounters with LIDAR perception, whatever the lockstep's width and the
+// thread count. The durations differ within each group, so runs end at different steps.
+TEST(Executor, RunsInLockstepAreEachTheRunFlownAloneWhateverTheWidthAndTheThreads) {
+  const sampler::CampaignConfig c = sampler::DefaultCampaign();
+  for (const std::string& avoider : avoiders::AvoiderNames()) {
+    const bool slow = avoider == "mpc";  // Ipopt: shorter flights
+    Batch batch;
+    batch.size = slow ? 5 : 8;
+    batch.id = [](std::uint64_t i) { return std::pair<std::uint64_t, int>(i, 0); };
+    batch.make = [&c, &avoider, slow](std::uint64_t i) {
+      engine::Config e = sampler::SampleEncounter(c, i);
+      e.avoider.name = avoider;
+      e.scenario.duration_s = (slow ? 6.0 : 20.0) - 2.0 * static_cast<double>(i % 4);
+      return e;
+    };
+    std::vector<EncounterRecord> alone(batch.size);
+    for (std::uint64_t i = 0; i < batch.size; ++i) alone[i] = *RunEncounter(batch.make(i), i, 0);
+    for (int lanes = 1; lanes <= 4; ++lanes) {
+      for (int threads : {1, 2}) {
+        if (slow && threads == 2 && lanes != 4) continue;
+        ThreadExecutor executor(threads, nullptr, lanes);
+        std::vector<EncounterRecord> records;
+        ASSERT_TRUE(executor.Fly(batch, records));
+        for (std::uint64_t i = 0; i < batch.size; ++i) {
+          EXPECT_EQ(records[i], alone[i]) << avoider << ", run " << i << ", " << lanes << " in lockstep, " << threads
+                                          << " thread(s)";
+        }
+      }
+    }
+  }
+}
+
+// Throws at its first call: in flight, after the run has flown for a while.
+class ThrowsInFlight final : public engine::Avoider {
+ public:
+  std::string_view name() const override { return "throws_in_flight"; }
+  engine::AvoiderOutput Command(const engine::AvoiderInput& in) override {
+    throw std::runtime_error("throws_in_flight: asked at t = " + std::to_string(in.t_s) + " s");
+  }
+};
+
+// One lockstep group of four whose runs end four ways: at its full duration, at a shorter one,
+// diverged (a tumble limit of 1° that the first acceleration passes), and by an exception from
+// its avoider mid-flight. Each gets its own record, the one it gets alone, and the others fly
+// on past the ones that ended.
+TEST(Executor, ALockstepGroupWhoseRunsEndDifferentlyGivesEachItsOwnRecord) {
+  avoiders::RegisterAvoider(avoiders::AvoiderType<NoSettings>{
+      "throws_in_flight", "throws when first asked for a command",
+      [](avoiders::SettingsReader r) {
+        r.Finish();
+        return NoSettings{};
+      },
+      [](const NoSettings&) { return nlohmann::ordered_json::object(); },
+      [](const NoSettings&) -> std::unique_ptr<engine::Avoider> { return std::make_unique<ThrowsInFlight>(); }});
+  engine::Config paper;  // the paper's scenario: the avoider is first asked at t1 ≈ 3.1 s
+  paper.perception.mode = engine::PerceptionMode::kGroundTruth;
+  Batch batch;
+  batch.size = 4;
+  batch.id = [](std::uint64_t i) { return std::pair<std::uint64_t, int>(i, static_cast<int>(i)); };
+  batch.make = [&paper](std::uint64_t i) {
+    engine::Config e = paper;
+    e.avoider.name = "guidance";
+    if (i == 1) e.scenario.duration_s = 2.5;
+    if (i == 2) e.sim.max_attitude_deg = 1.0;
+    if (i == 3) e.avoider.name = "throws_in_flight";
+    return e;
+  };
+  std::vector<EncounterRecord> alone(4);
+  for (std::uint64_t i = 0; i < 4; ++i) alone[i] = *RunEncounter(batch.make(i), i, static_cast<int>(i));
+  EXPECT_EQ(alone[0].outcome, Outcome::kOk);
+  EXPECT_EQ(alone[0].simulated_s, paper.scenario.duration_s);
+  EXPECT_EQ(alone[1].simulated_s, 2.5);
+  EXPECT_EQ(alone[2].outcome, Outcome::kDiverged);
+  EXPECT_LT(alone[2].simulated_s, paper.scenario.duration_s);
+  EXPECT_NE(alone[2].simulated_s, alone[1].simulated_s);
+  EXPECT_EQ(alone[3].outcome, Outcome::kError);
+  EXPECT_EQ(alone[3].reason.rfind("throws_in_flight: asked at t = 3.", 0), 0u) << alone[3].reason;
+  std::vector<EncounterRecord> together(4);
+  ASSERT_TRUE(FlyRuns(batch, 0, 4, together));
+  EXPECT_EQ(together, alone);
+  for (int lanes = 1; lanes <= 4; ++lanes) {
+    ThreadExecutor executor(1, nullptr, lanes);
+    std::vector<EncounterRecord> records;
+    ASSERT_TRUE(executor.Fly(batch, records));
+    EXPECT_EQ(records, alone) << lanes << " in lockstep";
+  }
+  EXPECT_THROW(FlyRuns(batch, 0, 5, together), std::invalid_argument) << "at most four together";
 }
 
 TEST(Executor, ACampaignThroughTheExecutorHandsOnEveryBlockInOrder) {
