@@ -167,8 +167,18 @@ Simulation::Simulation(const Config& config, Avoider* avoider)
 void Simulation::Step() {
   if (done_) return;
   Control();
+  if (mix_pending_) ApplyAllocation(mixer_.Allocate(demand_));
   x_ = dynamics_.Step(x_, allocation_.rotor_speeds_radps, allocation_.applied, config_.sim.dt_s);
   Advance();
+}
+
+void Simulation::ApplyAllocation(const Allocation& a) {
+  mix_pending_ = false;
+  allocation_ = a;
+  SaturationCounts& sat = metrics_.saturation;
+  sat.mixer_yaw_reduced += allocation_.yaw_reduced;
+  sat.mixer_thrust_clipped += allocation_.thrust_clipped;
+  sat.mixer_roll_pitch_reduced += allocation_.roll_pitch_reduced;
 }
 
 void Simulation::LoadStep(StepLanes<double>& s) const {
@@ -211,11 +221,9 @@ void Simulation::Control() {
   }
   if (step_ == next_attitude_) {
     next_attitude_ += attitude_period_;
-    allocation_ = mixer_.Allocate(attitude_.Update(x_, setpoint_));
+    demand_ = attitude_.Update(x_, setpoint_);
+    mix_pending_ = true;
     ++sat.attitude_updates;
-    sat.mixer_yaw_reduced += allocation_.yaw_reduced;
-    sat.mixer_thrust_clipped += allocation_.thrust_clipped;
-    sat.mixer_roll_pitch_reduced += allocation_.roll_pitch_reduced;
   }
 }
 
@@ -537,6 +545,8 @@ bool FlyLanes(std::span<Simulation* const> sims, std::span<std::exception_ptr> e
   const int n = static_cast<int>(sims.size());
   const StepLanes<double> idle{};
   VehicleConstants<T> c{};
+  MixerConstants<T> mixer{};
+  AllocationLanes<T> mix{};
   StepLanes<T> lanes;
   T dt{};
   bool active[kWidth] = {};
@@ -544,6 +554,7 @@ bool FlyLanes(std::span<Simulation* const> sims, std::span<std::exception_ptr> e
   for (int k = 0; k < kWidth; ++k) {
     Simulation* const sim = k < n ? sims[static_cast<std::size_t>(k)] : sims[0];
     SetLane(c, k, sim->vehicle_constants());
+    SetLane(mixer, k, sim->mixer_constants());
     SetLane(dt, k, sim->config().sim.dt_s);
     SetLane(lanes, k, idle);
     active[k] = k < n && !sim->done();
@@ -555,18 +566,30 @@ bool FlyLanes(std::span<Simulation* const> sims, std::span<std::exception_ptr> e
   };
   while (left > 0) {
     if (stop && stop->load(std::memory_order_relaxed)) return false;
+    bool mixing = false;
     for (int k = 0; k < kWidth; ++k) {
       if (!active[k]) continue;
       Simulation& sim = *sims[static_cast<std::size_t>(k)];
       try {
         sim.Control();
-        StepLanes<double> one;
-        sim.LoadStep(one);
-        SetLane(lanes, k, one);
       } catch (...) {
         errors[static_cast<std::size_t>(k)] = std::current_exception();
         retire(k);
+        continue;
       }
+      // A lane whose attitude loop did not run mixes zeros, and its result is not read.
+      const bool pending = sim.mix_pending();
+      for (int i = 0; i < 4; ++i) SetLane(mix.demanded[i], k, pending ? sim.demand()[i] : 0.0);
+      mixing = mixing || pending;
+    }
+    if (mixing) AllocateLanes(mixer, mix);
+    for (int k = 0; k < kWidth; ++k) {
+      if (!active[k]) continue;
+      Simulation& sim = *sims[static_cast<std::size_t>(k)];
+      if (sim.mix_pending()) sim.ApplyAllocation(mix, k);
+      StepLanes<double> one;
+      sim.LoadStep(one);
+      SetLane(lanes, k, one);
     }
     Rk4Lanes(c, lanes, dt);
     for (int k = 0; k < kWidth; ++k) {

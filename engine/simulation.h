@@ -172,14 +172,29 @@ class Simulation {
 
   /// Advances one dynamics step of sim.dt_s. No-op once done().
   void Step();
-  /// Step() in three parts, for flying several simulations in lockstep (FlyInLockstep): the
-  /// loops that run before the dynamics (perception, evaluation, avoider, velocity and attitude
-  /// loops, mixer); the dynamics step's inputs, for Rk4Lanes; and, given its result, the step's
-  /// end (the truth checks, done()). Control(), then Rk4Lanes on LoadStep()'s inputs with
-  /// sim.dt_s, then Advance(next) is Step(), bit for bit. Only while !done().
+  /// Step() in parts, for flying several simulations in lockstep (FlyInLockstep): the loops
+  /// that run before the mixer (perception, evaluation, avoider, velocity and attitude loops);
+  /// when the attitude loop ran (mix_pending()), the mixer's allocation of its demand(),
+  /// applied; the dynamics step's inputs, for Rk4Lanes; and, given its result, the step's end
+  /// (the truth checks, done()). Control(); if mix_pending(), ApplyAllocation of AllocateLanes
+  /// on demand(); Rk4Lanes on LoadStep()'s inputs with sim.dt_s; then Advance(next): that is
+  /// Step(), bit for bit. Only while !done().
   void Control();
+  bool mix_pending() const { return mix_pending_; }
+  const Inputs& demand() const { return demand_; }
+  void ApplyAllocation(const Allocation& a);
+  template <typename T>
+  void ApplyAllocation(const AllocationLanes<T>& a, int lane) {
+    Allocation one;
+    for (int i = 0; i < 4; ++i)
+      one.rotor_speeds_radps[i] = GetLane(a.rotor_speeds[i], lane), one.applied[i] = GetLane(a.applied[i], lane);
+    one.roll_pitch_reduced = LaneSet(a.roll_pitch_reduced, lane), one.thrust_clipped = LaneSet(a.thrust_clipped, lane);
+    one.yaw_reduced = LaneSet(a.yaw_reduced, lane);
+    ApplyAllocation(one);
+  }
   void LoadStep(StepLanes<double>& s) const;
   const VehicleConstants<double>& vehicle_constants() const { return dynamics_.constants(); }
+  const MixerConstants<double>& mixer_constants() const { return mixer_.constants(); }
   template <typename T>
   void Advance(const StepLanes<T>& s, int lane) {
     for (int i = 0; i < 12; ++i) x_[i] = GetLane(s.next[i], lane);
@@ -246,6 +261,8 @@ class Simulation {
   Dynamics dynamics_;
   StateVector x_;
   Allocation allocation_;
+  Inputs demand_ = Inputs::Zero();  // the attitude loop's last demand
+  bool mix_pending_ = false;        // the attitude loop ran this step and its demand awaits the mixer
   VelocityCommand command_;
   AttitudeSetpoint setpoint_;
   std::vector<double> nearest_d2_;  // per object: the squared distance of its least R_d so far

@@ -1,9 +1,14 @@
 #include "engine/mixer.h"
 
-#include <algorithm>
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <iterator>
+#include <limits>
+#include <random>
 
 namespace saa::engine {
 namespace {
@@ -78,6 +83,61 @@ TEST(Mixer, RollPitchKeepPriorityOverThrust) {
   EXPECT_NEAR(a.applied[1], demanded[1], 1e-9);
   EXPECT_GT(a.applied[0], demanded[0]);
 }
+
+// The mixer's lane forms against its one-vehicle form, bit for bit (any NaN as one): demands
+// from idle to beyond every limit, saturating roll/pitch, thrust and yaw alone and together, the
+// lanes' vehicles different, special values in some lanes beside ordinary ones. Among them, a
+// demand from flight whose roll/pitch fill the rotor range exactly, where rounding puts the
+// thrust's lower bound above its upper one and only std::clamp's own arithmetic gives its bits.
+template <typename V>
+void ExpectMixerLanesAreTheOneVehicleForm() {
+  constexpr int kWidth = kLaneCount<V>;
+  const auto bits = [](double x) { return std::isnan(x) ? 0x7ff8000000000000u : std::bit_cast<std::uint64_t>(x); };
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const double special[] = {0.0, -0.0, kInf, -kInf, std::numeric_limits<double>::quiet_NaN(), 4.9e-324, 1e300};
+  VehicleParams params[kWidth];
+  MixerConstants<V> c{};
+  for (int k = 0; k < kWidth; ++k) {
+    params[k].rotor_speed_min_radps = 20.0 * k, params[k].drag_factor_nms2 = 7.5e-7 * (1.0 + 0.1 * k);
+    SetLane(c, k, Mixer(params[k]).constants());
+  }
+  std::mt19937_64 rng(29 + kWidth);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  int reduced = 0, clipped = 0, yaw_reduced = 0;
+  for (int trial = 0; trial < 100000; ++trial) {
+    AllocationLanes<V> lanes{};
+    Inputs demand[kWidth];
+    for (int k = 0; k < kWidth; ++k) {
+      const double w = Weight(params[k]);
+      const double scale = trial % 4 == 0 ? 20.0 : trial % 4 == 1 ? 2.0 : 0.2;
+      demand[k] = {w * (1.5 + 1.6 * unit(rng)), scale * unit(rng), scale * unit(rng), (trial % 3 == 0 ? 2.0 : 0.02) * unit(rng)};
+      if (trial % 7 == 0) demand[k][static_cast<int>(rng() % 4)] = special[rng() % std::size(special)];
+      if (trial == 1 && k == 0)
+        demand[k] = {0x1.72f1dc5788fap+2, 0x1.140bc1519a82ap+3, -0x1.972c0da812f9p+3, 0x1.05616905f83b6p+1};
+      for (int i = 0; i < 4; ++i) SetLane(lanes.demanded[i], k, demand[k][i]);
+    }
+    AllocateLanes(c, lanes);
+    for (int k = 0; k < kWidth; ++k) {
+      const Allocation one = Mixer(params[k]).Allocate(demand[k]);
+      for (int i = 0; i < 4; ++i) {
+        ASSERT_EQ(bits(GetLane(lanes.rotor_speeds[i], k)), bits(one.rotor_speeds_radps[i]))
+            << trial << ", lane " << k << ", rotor " << i;
+        ASSERT_EQ(bits(GetLane(lanes.applied[i], k)), bits(one.applied[i])) << trial << ", lane " << k << ", input " << i;
+      }
+      ASSERT_EQ(LaneSet(lanes.roll_pitch_reduced, k), one.roll_pitch_reduced) << trial;
+      ASSERT_EQ(LaneSet(lanes.thrust_clipped, k), one.thrust_clipped) << trial;
+      ASSERT_EQ(LaneSet(lanes.yaw_reduced, k), one.yaw_reduced) << trial;
+      reduced += one.roll_pitch_reduced, clipped += one.thrust_clipped, yaw_reduced += one.yaw_reduced;
+    }
+  }
+  EXPECT_GT(reduced, 1000) << "every limit was reached";
+  EXPECT_GT(clipped, 1000);
+  EXPECT_GT(yaw_reduced, 1000);
+}
+
+TEST(Mixer, TwoVehiclesSideBySideAreEachTheOneVehicleFormBitForBit) { ExpectMixerLanesAreTheOneVehicleForm<Double2>(); }
+
+TEST(Mixer, FourVehiclesSideBySideAreEachTheOneVehicleFormBitForBit) { ExpectMixerLanesAreTheOneVehicleForm<Double4>(); }
 
 }  // namespace
 }  // namespace saa::engine
