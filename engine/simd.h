@@ -57,10 +57,14 @@ struct Lanes<Double4> {
 #endif
 }
 
+/// Correctly rounded square root of each of four lanes (vsqrtpd; without AVX, lane by lane).
+[[gnu::always_inline]] inline Double4 Sqrt(Double4 v) {
 #if defined(__AVX__)
-/// Correctly rounded square root of each of four lanes (vsqrtpd).
-[[gnu::always_inline]] inline Double4 Sqrt(Double4 v) { return _mm256_sqrt_pd(v); }
+  return _mm256_sqrt_pd(v);
+#else
+  return Double4{std::sqrt(v[0]), std::sqrt(v[1]), std::sqrt(v[2]), std::sqrt(v[3])};
 #endif
+}
 
 /// Lanes where mask is all ones from a, the others from b.
 template <typename V>
