@@ -76,6 +76,37 @@ void BM_MixerAllocate(benchmark::State& state) {
 }
 BENCHMARK(BM_MixerAllocate);
 
+// AllocateLanes for as many vehicles as T has lanes, the demands set lane by lane and the
+// allocations read back as the lockstep does. Items: vehicle-allocations.
+template <typename T>
+void BM_AllocateLanes(benchmark::State& state) {
+  constexpr int kWidth = kLaneCount<T>;
+  const VehicleParams p;
+  const Mixer mixer(p);
+  MixerConstants<T> c;
+  for (int k = 0; k < kWidth; ++k) SetLane(c, k, mixer.constants());
+  const std::array<Inputs, 16> demands = MixerDemands();
+  std::size_t i = 0;
+  for (auto _ : state) {
+    AllocationLanes<T> a;
+    for (int k = 0; k < kWidth; ++k) {
+      const Inputs& d = demands[(i + static_cast<std::size_t>(k)) % demands.size()];
+      for (int j = 0; j < 4; ++j) SetLane(a.demanded[j], k, d[j]);
+    }
+    ++i;
+    AllocateLanes(c, a);
+    double sum = 0.0;
+    for (int k = 0; k < kWidth; ++k) sum += GetLane(a.rotor_speeds[0], k) + GetLane(a.applied[3], k) + LaneSet(a.yaw_reduced, k);
+    benchmark::DoNotOptimize(sum);
+  }
+  state.SetItemsProcessed(state.iterations() * kWidth);
+}
+BENCHMARK(BM_AllocateLanes<double>)->Name("BM_AllocateLanes/1");
+BENCHMARK(BM_AllocateLanes<Double2>)->Name("BM_AllocateLanes/2");
+#if defined(__AVX__)
+BENCHMARK(BM_AllocateLanes<Double4>)->Name("BM_AllocateLanes/4");
+#endif
+
 void BM_AttitudeControllerUpdate(benchmark::State& state) {
   const VehicleParams p;
   const AttitudeController attitude(ControlConfig{}, p);
