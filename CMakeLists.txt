@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(saa VERSION 0.8.0 DESCRIPTION "Sense-and-avoid safety campaigns for piloted quadrotors" LANGUAGES CXX)
+project(saa VERSION 0.8.1 DESCRIPTION "Sense-and-avoid safety campaigns for piloted quadrotors" LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -63,7 +63,7 @@ inline void SetLane(VehicleConstants<T>& to, int lane, const VehicleConstants<do
   SetLane(to.arm_x, lane, from.arm_x), SetLane(to.arm_y, lane, from.arm_y);
 }
 
-/// Lane `lane` of `to` set to one vehicle's step inputs; and that vehicle's result read back.
+/// Lane `lane` of `to` set to one vehicle's step inputs (its result is GetLane of each `next`).
 template <typename T>
 inline void SetLane(StepLanes<T>& to, int lane, const StepLanes<double>& from) {
   for (int i = 0; i < 12; ++i) SetLane(to.x[i], lane, from.x[i]);
