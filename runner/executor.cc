@@ -147,19 +147,6 @@ std::optional<EncounterRecord> RunEncounter(const engine::Config& encounter, std
   }
 }
 
-std::optional<EncounterRecord> FlyRun(const Batch& batch, std::uint64_t i, const std::atomic<bool>* stop) {
-  const auto [k, avoider] = batch.id(i);
-  engine::Config encounter;
-  try {
-    encounter = batch.make(i);
-  } catch (const std::exception& e) {  // building the encounter failed: still an outcome
-    return ErrorRecord(k, avoider, e.what(), batch.near_miss_m);
-  } catch (...) {
-    return ErrorRecord(k, avoider, "unknown exception", batch.near_miss_m);
-  }
-  return RunEncounter(encounter, k, avoider, stop, batch.near_miss_m);
-}
-
 Batch BlockBatch(const sampler::CampaignConfig& c, std::uint64_t block) {
   const std::uint64_t k0 = BlockFirst(c, block), n = c.avoiders.size();
   Batch b;

@@ -1,10 +1,11 @@
 #pragma once
 
 // Where runs are flown. Every command that flies encounters (campaign, estimate, falsify)
-// hands its work to an Executor as batches of runs; the executor flies each run through
-// FlyRun, the one place where a run that throws or diverges becomes a recorded outcome. This
-// process's threads (ThreadExecutor) or MPI ranks (runner/mpi.h) fly the same batch to the same
-// records, in index order, so no result depends on who flew what.
+// hands its work to an Executor as batches of runs; the executor flies them through FlyRuns,
+// several at a time in lockstep, the one place where a run that throws or diverges becomes a
+// recorded outcome (RunEncounter does the same for one encounter alone). This process's
+// threads (ThreadExecutor) or MPI ranks (runner/mpi.h) fly the same batch to the same records,
+// in index order, so no result depends on who flew what, nor on which runs flew together.
 
 #include <atomic>
 #include <cstdint>
@@ -58,13 +59,10 @@ EncounterRecord RecordOf(const engine::Config& encounter, const engine::RunMetri
 /// The record of a run that raised an error: a failed run, its cause "solver".
 EncounterRecord ErrorRecord(std::uint64_t k, int avoider_index, std::string reason, double near_miss_m);
 
-/// Builds run i of `batch` and flies it: an exception while building is an error record too.
-std::optional<EncounterRecord> FlyRun(const Batch& batch, std::uint64_t i, const std::atomic<bool>* stop = nullptr);
-
 /// Runs lo .. hi − 1 of `batch` (at most four) flown together in lockstep on this thread
-/// (engine::FlyInLockstep), each record into records[i − lo]: each the record FlyRun gives that
-/// run alone, whatever flies beside it, however it ends (a run that throws, in building or in
-/// flight, gets its error record and the others fly on). False if `stop` ended the flights.
+/// (engine::FlyInLockstep), each record into records[i − lo]: each the record RunEncounter gives
+/// that run alone, whatever flies beside it, however it ends (a run that throws, in building or
+/// in flight, gets its error record and the others fly on). False if `stop` ended the flights.
 bool FlyRuns(const Batch& batch, std::uint64_t lo, std::uint64_t hi, std::span<EncounterRecord> records,
              const std::atomic<bool>* stop = nullptr);
 
