@@ -99,16 +99,6 @@ template <typename T>
   }
 }
 template <typename T>
-[[gnu::always_inline]] inline bool Any(typename Lanes<T>::Int mask) {
-  if constexpr (std::is_same_v<T, double>) {
-    return mask != 0;
-  } else {
-    bool any = false;
-    for (int i = 0; i < Lanes<T>::kCount; ++i) any = any || mask[i] != 0;
-    return any;
-  }
-}
-template <typename T>
 [[gnu::always_inline]] inline T SquareRoot(T v) {
   if constexpr (std::is_same_v<T, double>) {
     return std::sqrt(v);
@@ -163,7 +153,7 @@ template <typename T>
   T lo = Min(Min(roll_pitch[0], roll_pitch[1]), Min(roll_pitch[2], roll_pitch[3]));
   const T range = c.s_max - c.s_min, spread = hi - lo;
   a.roll_pitch_reduced = Less(range, spread);
-  if (Any<T>(a.roll_pitch_reduced)) {
+  if (AnyLane(a.roll_pitch_reduced)) {
     const T k = range / spread;
     for (T& v : roll_pitch) v = Pick(a.roll_pitch_reduced, v * k, v);
     hi = Pick(a.roll_pitch_reduced, hi * k, hi), lo = Pick(a.roll_pitch_reduced, lo * k, lo);
@@ -183,7 +173,7 @@ template <typename T>
     outside = outside | Less(c.s_max, full[i]) | Less(full[i], c.s_min);
   }
   T k = T{} + 1.0;
-  if (Any<T>(outside)) {  // rotor by rotor, in the lanes that need it
+  if (AnyLane(outside)) {  // rotor by rotor, in the lanes that need it
     for (int lane = 0; lane < Lanes<T>::kCount; ++lane) {
       double fraction = 1.0;
       const double s_min = GetLane(c.s_min, lane), s_max = GetLane(c.s_max, lane);

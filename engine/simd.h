@@ -9,9 +9,11 @@
 
 #include <bit>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 
 #if defined(__AVX__)
 #include <immintrin.h>
@@ -89,6 +91,25 @@ template <typename V>
   bool all = true;
   for (int i = 0; i < Lanes<V>::kCount; ++i) all = all && within[i] != 0;
   return all;
+}
+
+/// Whether any lane of a comparison's mask (all ones or zero per lane; a plain integer for one
+/// lane) is set: one movemask, where a loop over the lanes would store and reload them.
+template <typename I>
+[[gnu::always_inline]] inline bool AnyLane(I mask) {
+  if constexpr (std::is_integral_v<I>) {
+    return mask != 0;
+  } else {
+#if defined(__AVX__)
+    if constexpr (sizeof(I) == 32) return _mm256_movemask_pd(std::bit_cast<__m256d>(mask)) != 0;
+#endif
+#if defined(__SSE2__)
+    if constexpr (sizeof(I) == 16) return _mm_movemask_pd(std::bit_cast<__m128d>(mask)) != 0;
+#endif
+    bool any = false;
+    for (std::size_t i = 0; i < sizeof(I) / sizeof(std::int64_t); ++i) any = any || mask[i] != 0;
+    return any;
+  }
 }
 
 /// Whether every entry of a fixed-size vector of doubles is finite: Eigen's allFinite(),

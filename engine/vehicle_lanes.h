@@ -78,6 +78,18 @@ struct Three {
   T x, y, z;
 };
 
+// What the rotors do, held over a step: the residual rotor speed g(u), the thrust per mass a and
+// the torques per inertia τ.
+template <typename T>
+struct Forcing {
+  T g_u, a;
+  Three<T> tau;
+};
+template <typename T>
+[[gnu::always_inline]] inline Forcing<T> ForcingOf(const VehicleConstants<T>& c, const T (&w)[4], const T (&u)[4]) {
+  return {w[0] - w[1] + w[2] - w[3], u[0] / c.mass_kg, {c.arm_x * u[1], c.arm_y * u[2], u[3] / c.inertia_z_kgm2}};
+}
+
 // Rows 10–12 of Eq. 4 (row 10 reads I_R/I_x; the paper prints I_R/I_R), signs as Eq. 2:
 // ṗ = q r i1 − (I_R/I_x) q g(u) + τ_x,  q̇ = p r i2 + (I_R/I_y) p g(u) + τ_y,  ṙ = p q i3 + τ_z.
 template <typename T>
@@ -182,9 +194,9 @@ template <typename T>
                                                    const T (&u)[4], const T (&f)[3], const T (&sin)[3], const T (&cos)[3],
                                                    T (&dx)[12]) {
   using vehicle_internal::Three;
-  const T g_u = w[0] - w[1] + w[2] - w[3];  // residual rotor speed g(u)
-  const T a = u[0] / c.mass_kg;
-  const Three<T> tau = {c.arm_x * u[1], c.arm_y * u[2], u[3] / c.inertia_z_kgm2};
+  const vehicle_internal::Forcing<T> drive = vehicle_internal::ForcingOf(c, w, u);
+  const T g_u = drive.g_u, a = drive.a;
+  const Three<T> tau = drive.tau;
   const Three<T> rd = vehicle_internal::RatesDot(c, g_u, tau, {x[9], x[10], x[11]});
   const Three<T> acc = vehicle_internal::Accel(c, a, {f[0], f[1], f[2]}, {sin[0], sin[1], sin[2]}, {cos[0], cos[1], cos[2]});
   dx[0] = x[3], dx[1] = x[4], dx[2] = x[5];
@@ -202,9 +214,9 @@ template <typename T>
 template <typename T>
 [[gnu::always_inline]] inline void Rk4Lanes(const VehicleConstants<T>& c, StepLanes<T>& s, T dt_s) {
   using vehicle_internal::Three;
-  const T g_u = s.w[0] - s.w[1] + s.w[2] - s.w[3];
-  const T a = s.u[0] / c.mass_kg;
-  const Three<T> tau = {c.arm_x * s.u[1], c.arm_y * s.u[2], s.u[3] / c.inertia_z_kgm2};
+  const vehicle_internal::Forcing<T> drive = vehicle_internal::ForcingOf(c, s.w, s.u);
+  const T g_u = drive.g_u, a = drive.a;
+  const Three<T> tau = drive.tau;
   const T half = 0.5 * dt_s;
 
   const Three<T> w0 = {s.x[9], s.x[10], s.x[11]};

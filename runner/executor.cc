@@ -133,6 +133,21 @@ EncounterRecord RecordOf(const engine::Config& encounter, const engine::RunMetri
   return r;
 }
 
+namespace {
+
+// The error record of a run that threw `error`: its message, if it is a std::exception.
+EncounterRecord ErrorRecordOf(std::exception_ptr error, std::uint64_t k, int avoider_index, double near_miss_m) {
+  try {
+    std::rethrow_exception(error);
+  } catch (const std::exception& e) {
+    return ErrorRecord(k, avoider_index, e.what(), near_miss_m);
+  } catch (...) {
+    return ErrorRecord(k, avoider_index, "unknown exception", near_miss_m);
+  }
+}
+
+}  // namespace
+
 std::optional<EncounterRecord> RunEncounter(const engine::Config& encounter, std::uint64_t k, int avoider_index,
                                             const std::atomic<bool>* stop, double near_miss_m) {
   try {
@@ -140,10 +155,8 @@ std::optional<EncounterRecord> RunEncounter(const engine::Config& encounter, std
     engine::Simulation sim(encounter, avoider.get());
     if (!sim.Run(stop)) return std::nullopt;
     return RecordOf(encounter, sim.metrics(), k, avoider_index, near_miss_m);
-  } catch (const std::exception& e) {
-    return ErrorRecord(k, avoider_index, e.what(), near_miss_m);
   } catch (...) {
-    return ErrorRecord(k, avoider_index, "unknown exception", near_miss_m);
+    return ErrorRecordOf(std::current_exception(), k, avoider_index, near_miss_m);
   }
 }
 
@@ -188,28 +201,16 @@ bool FlyRuns(const Batch& batch, std::uint64_t lo, std::uint64_t hi, std::span<E
       lane.avoider = avoiders::MakeAvoider(lane.encounter.avoider.name, lane.encounter);
       lane.sim.emplace(lane.encounter, lane.avoider.get());
       flying[n] = &*lane.sim, slot[n] = i - lo, ++n;
-    } catch (const std::exception& e) {  // building the encounter failed: still an outcome
-      records[i - lo] = ErrorRecord(lane.k, lane.avoider_index, e.what(), batch.near_miss_m);
-    } catch (...) {
-      records[i - lo] = ErrorRecord(lane.k, lane.avoider_index, "unknown exception", batch.near_miss_m);
+    } catch (...) {  // building the encounter failed: still an outcome
+      records[i - lo] = ErrorRecordOf(std::current_exception(), lane.k, lane.avoider_index, batch.near_miss_m);
     }
   }
   std::array<std::exception_ptr, kMaxLanes> errors{};
   if (!engine::FlyInLockstep(std::span(flying.data(), n), std::span(errors.data(), n), stop)) return false;
   for (std::size_t j = 0; j < n; ++j) {
     const Lane& lane = lanes[slot[j]];
-    EncounterRecord& r = records[slot[j]];
-    if (!errors[j]) {
-      r = RecordOf(lane.encounter, lane.sim->metrics(), lane.k, lane.avoider_index, batch.near_miss_m);
-      continue;
-    }
-    try {
-      std::rethrow_exception(errors[j]);
-    } catch (const std::exception& e) {
-      r = ErrorRecord(lane.k, lane.avoider_index, e.what(), batch.near_miss_m);
-    } catch (...) {
-      r = ErrorRecord(lane.k, lane.avoider_index, "unknown exception", batch.near_miss_m);
-    }
+    records[slot[j]] = errors[j] ? ErrorRecordOf(errors[j], lane.k, lane.avoider_index, batch.near_miss_m)
+                                 : RecordOf(lane.encounter, lane.sim->metrics(), lane.k, lane.avoider_index, batch.near_miss_m);
   }
   return true;
 }
